@@ -1,0 +1,34 @@
+"""The ``bearingcert`` command: a thin shell over the library.
+
+Exit codes of every command: 0 the property holds, 1 it does not,
+2 bad input or usage, 3 numerically inconclusive.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import typer
+
+__all__ = ["app", "main", "COMMAND_MODULES"]
+
+app = typer.Typer(
+    name="bearingcert",
+    help="Design and certify bearing-only formation controllers "
+    "(exit codes: 0 holds, 1 does not, 2 bad input, 3 inconclusive).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+#: Modules of :mod:`bearingcert.cli` that each define ``register(app)``.
+COMMAND_MODULES: tuple[str, ...] = ("spec_cmds",)
+
+for _name in COMMAND_MODULES:
+    importlib.import_module(f"bearingcert.cli.{_name}").register(app)
+
+
+def main() -> None:
+    """Run the command line (the ``bearingcert`` console script)."""
+    app()

@@ -1,0 +1,33 @@
+"""The formation spec: the safe expression parser, the pydantic models, loading."""
+
+from __future__ import annotations
+
+from bearingcert.spec.expressions import parse_expression, parse_number, position_symbols
+from bearingcert.spec.formation import Formation, build_formation
+from bearingcert.spec.loader import (
+    DEFAULT_FORMATION,
+    formation_from_dict,
+    formations_dir,
+    load_formation,
+    loads_formation,
+    resolve_spec_path,
+    shipped_formations,
+)
+from bearingcert.spec.model import FormationSpec, spec_json_schema
+
+__all__ = [
+    "DEFAULT_FORMATION",
+    "Formation",
+    "FormationSpec",
+    "build_formation",
+    "formation_from_dict",
+    "formations_dir",
+    "load_formation",
+    "loads_formation",
+    "parse_expression",
+    "parse_number",
+    "position_symbols",
+    "resolve_spec_path",
+    "shipped_formations",
+    "spec_json_schema",
+]

@@ -1,0 +1,292 @@
+"""The one safe expression parser of bearingcert.
+
+User text from a spec never reaches ``eval``, ``sympify`` or ``parse_expr``.
+It is parsed by :func:`ast.parse` and the syntax tree is walked against a
+whitelist — numbers, ``+ - * / **``, unary signs, calls of a fixed set of
+functions, the constants ``pi`` and ``e`` and the symbols allowed in the
+field — and turned into :mod:`sympy` objects directly. Decimal literals are
+kept exact (``0.1`` becomes ``1/10``).
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from collections.abc import Iterable, Mapping
+
+import sympy as sp
+
+from bearingcert.errors import ExpressionError
+
+__all__ = [
+    "FUNCTIONS",
+    "CONSTANTS",
+    "MAX_LENGTH",
+    "parse_expression",
+    "parse_number",
+    "position_symbols",
+    "TIME",
+    "ROBOT_ID",
+]
+
+#: Functions an expression may call, with the sympy callable and the allowed argument counts.
+FUNCTIONS: Mapping[str, tuple[object, tuple[int, ...]]] = {
+    "sin": (sp.sin, (1,)),
+    "cos": (sp.cos, (1,)),
+    "tan": (sp.tan, (1,)),
+    "asin": (sp.asin, (1,)),
+    "acos": (sp.acos, (1,)),
+    "atan": (sp.atan, (1,)),
+    "atan2": (sp.atan2, (2,)),
+    "sinh": (sp.sinh, (1,)),
+    "cosh": (sp.cosh, (1,)),
+    "tanh": (sp.tanh, (1,)),
+    "exp": (sp.exp, (1,)),
+    "log": (sp.log, (1,)),
+    "sqrt": (sp.sqrt, (1,)),
+    "abs": (sp.Abs, (1,)),
+    "sign": (sp.sign, (1,)),
+    "min": (sp.Min, (2, 3, 4, 5, 6, 7, 8)),
+    "max": (sp.Max, (2, 3, 4, 5, 6, 7, 8)),
+}
+
+#: Named constants.
+CONSTANTS: Mapping[str, sp.Expr] = {"pi": sp.pi, "e": sp.E}
+
+#: Longest expression accepted, in characters.
+MAX_LENGTH = 2000
+_MAX_DEPTH = 60
+_MAX_EXPONENT = 1000
+
+#: The time symbol of dynamics, bounds and leader velocities.
+TIME = sp.Symbol("t", real=True)
+#: The robot-id symbol of dynamics.
+ROBOT_ID = sp.Symbol("i", integer=True, positive=True)
+
+
+def position_symbols(p: int) -> tuple[sp.Symbol, ...]:
+    """Return the symbols ``x1 .. xp`` of a robot's own position.
+
+    Parameters
+    ----------
+    p : int
+        The dimension.
+
+    Returns
+    -------
+    tuple of sympy.Symbol
+
+    Examples
+    --------
+    >>> position_symbols(3)
+    (x1, x2, x3)
+    """
+    return tuple(sp.Symbol(f"x{k + 1}", real=True) for k in range(p))
+
+
+_BINOPS = {
+    ast.Add: lambda a, b: a + b,
+    ast.Sub: lambda a, b: a - b,
+    ast.Mult: lambda a, b: a * b,
+    ast.Div: lambda a, b: a / b,
+}
+
+
+def _describe(node: ast.AST) -> str:
+    if isinstance(node, ast.Attribute):
+        return "attribute access"
+    if isinstance(node, ast.Lambda):
+        return "lambda"
+    if isinstance(node, (ast.Subscript, ast.Slice)):
+        return "subscript"
+    if isinstance(node, (ast.List, ast.Tuple, ast.Set, ast.Dict)):
+        return "container literal"
+    if isinstance(node, (ast.Compare, ast.BoolOp)):
+        return "comparison or boolean operator"
+    if isinstance(node, ast.IfExp):
+        return "conditional expression"
+    if isinstance(node, (ast.ListComp, ast.GeneratorExp, ast.SetComp, ast.DictComp)):
+        return "comprehension"
+    if isinstance(node, ast.NamedExpr):
+        return "assignment"
+    if isinstance(node, ast.Starred):
+        return "starred argument"
+    if isinstance(node, (ast.JoinedStr, ast.FormattedValue)):
+        return "string"
+    return type(node).__name__
+
+
+class _Converter:
+    def __init__(self, symbols: Mapping[str, sp.Symbol]) -> None:
+        self.symbols = symbols
+
+    def convert(self, node: ast.AST, depth: int = 0) -> sp.Expr:
+        if depth > _MAX_DEPTH:
+            raise ExpressionError("expression is nested too deeply")
+        if isinstance(node, ast.Expression):
+            return self.convert(node.body, depth + 1)
+        if isinstance(node, ast.Constant):
+            return _constant(node.value)
+        if isinstance(node, ast.Name):
+            return self._name(node.id)
+        if isinstance(node, ast.UnaryOp):
+            operand = self.convert(node.operand, depth + 1)
+            if isinstance(node.op, ast.USub):
+                return -operand
+            if isinstance(node.op, ast.UAdd):
+                return operand
+            raise ExpressionError(f"operator '{type(node.op).__name__}' is not allowed")
+        if isinstance(node, ast.BinOp):
+            left = self.convert(node.left, depth + 1)
+            right = self.convert(node.right, depth + 1)
+            if isinstance(node.op, ast.Pow):
+                if right.is_Number and abs(right) > _MAX_EXPONENT:
+                    raise ExpressionError(f"exponent {right} is too large (limit {_MAX_EXPONENT})")
+                return left**right
+            op = _BINOPS.get(type(node.op))
+            if op is None:
+                raise ExpressionError(f"operator '{type(node.op).__name__}' is not allowed")
+            return op(left, right)
+        if isinstance(node, ast.Call):
+            return self._call(node, depth)
+        raise ExpressionError(f"{_describe(node)} is not allowed in an expression")
+
+    def _name(self, name: str) -> sp.Expr:
+        if name in self.symbols:
+            return self.symbols[name]
+        if name in CONSTANTS:
+            return CONSTANTS[name]
+        if name in FUNCTIONS:
+            raise ExpressionError(f"function '{name}' used without a call")
+        allowed = sorted(self.symbols) + sorted(CONSTANTS)
+        raise ExpressionError(f"unknown name '{name}' (allowed here: {', '.join(allowed)})")
+
+    def _call(self, node: ast.Call, depth: int) -> sp.Expr:
+        if not isinstance(node.func, ast.Name):
+            raise ExpressionError(f"calling a {_describe(node.func)} is not allowed")
+        name = node.func.id
+        if name not in FUNCTIONS:
+            raise ExpressionError(
+                f"unknown function '{name}' (allowed: {', '.join(sorted(FUNCTIONS))})"
+            )
+        if node.keywords:
+            raise ExpressionError(f"keyword arguments are not allowed in '{name}(...)'")
+        func, arities = FUNCTIONS[name]
+        if len(node.args) not in arities:
+            want = " or ".join(str(a) for a in arities[:2]) + ("+" if len(arities) > 2 else "")
+            raise ExpressionError(f"'{name}' takes {want} argument(s), got {len(node.args)}")
+        args = [self.convert(a, depth + 1) for a in node.args]
+        return func(*args)  # type: ignore[operator]
+
+
+def _constant(value: object) -> sp.Expr:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ExpressionError(f"literal {value!r} is not a number")
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ExpressionError("number is not finite")
+        return sp.Rational(repr(value))
+    return sp.Integer(value)
+
+
+def parse_expression(
+    text: str | int | float,
+    symbols: Iterable[sp.Symbol] = (),
+) -> sp.Expr:
+    """Parse a spec expression into a sympy expression, safely.
+
+    Parameters
+    ----------
+    text : str or int or float
+        The expression, such as ``"0.5*sin(i*x1)/(t+1)"``; numbers pass through.
+    symbols : iterable of sympy.Symbol
+        The symbols allowed in this field (matched by name).
+
+    Returns
+    -------
+    sympy.Expr
+        The expression; decimal literals are exact rationals.
+
+    Raises
+    ------
+    ExpressionError
+        If the text is not a valid expression or uses a name, operator or
+        construct outside the whitelist.
+
+    Examples
+    --------
+    >>> parse_expression("6 + 3*cos(2*pi/5)")
+    3*cos(2*pi/5) + 6
+    >>> parse_expression("0.1*t", [TIME])
+    t/10
+    >>> parse_expression("__import__('os')")
+    Traceback (most recent call last):
+    ...
+    bearingcert.errors.ExpressionError: unknown function '__import__' (allowed: ...)
+    """
+    table = {s.name: s for s in symbols}
+    if isinstance(text, bool):
+        raise ExpressionError("a boolean is not a number or an expression")
+    if isinstance(text, (int, float)):
+        return _constant(text)
+    if not isinstance(text, str):
+        raise ExpressionError(f"expected a number or an expression string, got {type(text).__name__}")
+    source = text.strip()
+    if not source:
+        raise ExpressionError("empty expression")
+    if len(source) > MAX_LENGTH:
+        raise ExpressionError(f"expression longer than {MAX_LENGTH} characters")
+    if "**" not in source and "^" in source:
+        raise ExpressionError("'^' is not a power: use '**'")
+    try:
+        tree = ast.parse(source, mode="eval")
+    except SyntaxError as exc:
+        detail = exc.msg or "invalid syntax"
+        if "never closed" in detail or "unmatched" in detail or "does not match" in detail:
+            detail = f"unbalanced parentheses ({detail})"
+        raise ExpressionError(f"cannot parse '{source}': {detail}") from None
+    except (ValueError, RecursionError, MemoryError) as exc:
+        raise ExpressionError(f"cannot parse '{source}': {exc}") from None
+    try:
+        expr = _Converter(table).convert(tree)
+    except ExpressionError:
+        raise
+    except (TypeError, ValueError, ZeroDivisionError, RecursionError, OverflowError) as exc:
+        raise ExpressionError(f"cannot evaluate '{source}': {exc}") from None
+    if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
+        raise ExpressionError(f"'{source}' is not finite")
+    return sp.sympify(expr)  # already a sympy object: sympify only normalises ints
+
+
+def parse_number(text: str | int | float) -> tuple[sp.Expr, float]:
+    """Parse a constant coordinate: the exact value and its float.
+
+    Parameters
+    ----------
+    text : str or int or float
+        A number or a constant expression (no symbols).
+
+    Returns
+    -------
+    exact : sympy.Expr
+        The exact value.
+    value : float
+        Its nearest double.
+
+    Raises
+    ------
+    ExpressionError
+        If the text is not a finite real constant.
+
+    Examples
+    --------
+    >>> parse_number("sqrt(2)/2")
+    (sqrt(2)/2, 0.7071067811865476)
+    """
+    expr = parse_expression(text, ())
+    if expr.free_symbols:
+        raise ExpressionError("must be a constant")
+    value = complex(sp.N(expr, 30))
+    if value.imag != 0.0 or not math.isfinite(value.real):
+        raise ExpressionError(f"'{text}' is not a finite real number")
+    return expr, float(value.real)
