@@ -1,0 +1,44 @@
+"""Shared fixtures: small formations with known closed-form properties."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import pytest
+
+from bearingcert.spec import Formation, formation_from_dict
+
+SQUARE: dict[str, Any] = {
+    "name": "square-diagonals",
+    "description": "Unit square with both diagonals, leaders 1 and 2 adjacent.",
+    "dimension": 2,
+    "robots": [
+        {"id": 1, "role": "leader", "target": [0, 0]},
+        {"id": 2, "role": "leader", "target": [1, 0]},
+        {"id": 3, "role": "follower", "target": [1, 1], "initial": [1.3, 1.4]},
+        {"id": 4, "role": "follower", "target": [0, 1], "initial": [-0.2, 1.3]},
+    ],
+    "edges": [[1, 2], [2, 3], [3, 4], [4, 1], [1, 3], [2, 4]],
+    "gains": {"a": 10, "b": 1},
+    "simulation": {"horizon": 10},
+}
+
+
+def make_spec(base: dict[str, Any] = SQUARE, **changes: Any) -> dict[str, Any]:
+    """Return a deep copy of ``base`` with top-level fields replaced."""
+    data = copy.deepcopy(base)
+    data.update(copy.deepcopy(changes))
+    return data
+
+
+@pytest.fixture
+def square_dict() -> dict[str, Any]:
+    """The square-with-diagonals spec as plain data (lambda_min = 1 - 1/sqrt(2))."""
+    return make_spec()
+
+
+@pytest.fixture
+def square(square_dict: dict[str, Any]) -> Formation:
+    """The square-with-diagonals formation."""
+    return formation_from_dict(square_dict)
