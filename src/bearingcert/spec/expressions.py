@@ -216,7 +216,7 @@ def parse_expression(
     Examples
     --------
     >>> parse_expression("6 + 3*cos(2*pi/5)")
-    3*cos(2*pi/5) + 6
+    3*sqrt(5)/4 + 21/4
     >>> parse_expression("0.1*t", [TIME])
     t/10
     >>> parse_expression("__import__('os')")

@@ -118,8 +118,16 @@ def _format_loc(loc: tuple[Any, ...]) -> str:
     return out or "(top level)"
 
 
-def _message(err: dict[str, Any]) -> str:
+_UNION_HINTS = {
+    "sigma": "must be 'auto', a positive number, or an interval [lo, hi]",
+    "S0": "must be a positive number or an interval [lo, hi]",
+}
+
+
+def _message(err: dict[str, Any], field: str = "", n_errors: int = 1) -> str:
     kind = err.get("type", "")
+    if n_errors > 1 and field in _UNION_HINTS:
+        return _UNION_HINTS[field]
     if kind == "extra_forbidden":
         return "unknown field"
     if kind == "missing":
@@ -129,6 +137,8 @@ def _message(err: dict[str, Any]) -> str:
         msg = msg[len("Value error, "):]
     if kind == "finite_number":
         msg = "must be a finite number (NaN and infinity are not allowed)"
+    if msg.startswith("Input should be "):
+        msg = "must be " + msg[len("Input should be "):]
     return msg
 
 
@@ -174,7 +184,9 @@ def formation_from_dict(
         errors = exc.errors()
         # prefer the most specific error (a union reports one per member)
         first = errors[0]
-        raise SpecError(_message(first), field=_format_loc(tuple(first["loc"])), file=source) from None
+        field = _format_loc(tuple(first["loc"]))
+        same = sum(1 for e in errors if _format_loc(tuple(e["loc"]))[: len(field)] == field)
+        raise SpecError(_message(first, field, same), field=field, file=source) from None
     return build_formation(spec, source, sha256)
 
 

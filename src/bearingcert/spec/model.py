@@ -19,7 +19,7 @@ from pydantic import (
     StrictInt,
     StrictStr,
     WithJsonSchema,
-    model_validator,
+    field_validator,
 )
 
 __all__ = [
@@ -69,9 +69,10 @@ NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 PositiveInterval = Annotated[list[PositiveFloat], Field(min_length=2, max_length=2)]
 
 
-def _check_interval(value: list[float] | None, name: str) -> None:
-    if value is not None and value[0] > value[1]:
-        raise ValueError(f"{name}: lower end {value[0]} exceeds upper end {value[1]}")
+def _check_interval(value: Any) -> Any:
+    if isinstance(value, list) and len(value) == 2 and value[0] > value[1]:
+        raise ValueError(f"interval [{value[0]}, {value[1]}]: lower end exceeds upper end")
+    return value
 
 
 class _Model(BaseModel):
@@ -110,11 +111,7 @@ class GainLimitsSpec(_Model):
     a: PositiveInterval | None = None
     b: PositiveInterval | None = None
 
-    @model_validator(mode="after")
-    def _ordered(self) -> GainLimitsSpec:
-        _check_interval(self.a, "a")
-        _check_interval(self.b, "b")
-        return self
+    _ordered = field_validator("a", "b")(_check_interval)
 
 
 class SimulationSpec(_Model):
@@ -165,13 +162,7 @@ class FormationSpec(_Model):
     )
     simulation: SimulationSpec = SimulationSpec()
 
-    @model_validator(mode="after")
-    def _intervals(self) -> FormationSpec:
-        if isinstance(self.sigma, list):
-            _check_interval(self.sigma, "sigma")
-        if isinstance(self.S0, list):
-            _check_interval(self.S0, "S0")
-        return self
+    _intervals = field_validator("sigma", "S0")(_check_interval)
 
 
 def spec_json_schema() -> dict[str, Any]:

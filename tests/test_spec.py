@@ -1,0 +1,301 @@
+"""The formation spec: loading, exactness, and every kind of bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+import yaml
+from typer.testing import CliRunner
+
+from bearingcert.cli.app import app
+from bearingcert.errors import ExpressionError, SpecError, SpecFileError
+from bearingcert.spec import (
+    formation_from_dict,
+    load_formation,
+    loads_formation,
+    parse_expression,
+    shipped_formations,
+)
+from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
+
+from conftest import SQUARE, make_spec
+
+ISSUE_EXAMPLE = """\
+name: paper-case1
+description: Two pentagons, fixed leaders (paper Section 4.1); topology reconstructed.
+dimension: 2
+robots:
+  - {id: 1, role: leader,   target: [3, 0]}
+  - {id: 2, role: leader,   target: [6, 0]}
+  - {id: 3, role: follower, target: ["6 + 3*cos(2*pi/5)", "3*sin(2*pi/5)"], initial: [15.9, 2]}
+  # ...
+edges: [[1, 2], [2, 3]]            # undirected sensing graph, robots by id
+dynamics:                          # psi_i of the followers; symbols t, x1..xp (own position), i (robot id)
+  default: ["0.5*sin(i*x1)/(t+1)", "0.5*sin(i*x2)/(t+1)"]
+  # 5: ["0", "0.1*x1"]             # per-robot override by id
+bound: "1/(t+1)"                   # psitilde(t) of Assumption 1
+leaders:
+  velocity: null                   # or a p-vector of expressions in t: moving leaders (Theorem 2)
+gains: {a: 10, b: 2}
+gain_limits: {a: [1, 50], b: [0.5, 4]}   # optional
+sigma: auto                        # Assumption 4's sigma: a number, or auto
+simulation: {horizon: 30, rtol: 1.0e-6, atol: 1.0e-8, regularization: 1.0e-6}
+"""
+
+
+def test_issue_example_loads_exactly():
+    f = loads_formation(ISSUE_EXAMPLE, "yaml", "example.yaml")
+    assert (f.n, f.m, f.n_leaders, f.dimension) == (3, 2, 2, 2)
+    # the exact target is kept exactly: 6 + 3 cos(72 deg) = 6 + 3 (sqrt(5) - 1) / 4
+    exact = f.targets_exact[2, 0]
+    assert sp.simplify(exact - (6 + sp.Rational(3, 4) * (sp.sqrt(5) - 1))) == 0
+    assert f.targets[2, 0] == pytest.approx(6 + 3 * math.cos(2 * math.pi / 5), abs=1e-15)
+    # psi_3 has i substituted by the robot id 3
+    x1, x2 = position_symbols(2)
+    assert sp.simplify(f.dynamics[0][0] - sp.sin(3 * x1) / (2 * (TIME + 1))) == 0
+    assert f.bound == 1 / (TIME + 1)
+    assert f.leader_velocity is None
+    assert f.spec.gain_limits.a == [1.0, 50.0]
+
+
+def test_shipped_paper_cases():
+    names = shipped_formations()
+    assert {"paper-case1", "paper-case2"} <= set(names)
+    c1 = load_formation("paper-case1")
+    assert (c1.n, c1.m, c1.n_followers) == (8, 15, 6)
+    np.testing.assert_allclose(c1.initial[2:], [[15.9, 2], [10, 2], [-5, 1], [-5.9, 3], [4, -9], [14, -8]])
+    # the two pentagons have side 3: every pentagon side in the target has length 3
+    sides = [(1, 2), (2, 3), (3, 4), (4, 5), (5, 1), (2, 6), (6, 7), (7, 8), (8, 1)]
+    for u, v in sides:
+        d = np.linalg.norm(c1.targets[c1.index_of(u)] - c1.targets[c1.index_of(v)])
+        assert d == pytest.approx(3.0, abs=1e-12)
+    c2 = load_formation("paper-case2")
+    assert c2.moving_leaders and (c2.n, c2.m) == (6, 11)
+    # regular hexagon of side 2
+    for u, v in [(1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (6, 1)]:
+        d = np.linalg.norm(c2.targets[c2.index_of(u)] - c2.targets[c2.index_of(v)])
+        assert d == pytest.approx(2.0, abs=1e-12)
+    v = [float(e.subs(TIME, 40)) for e in c2.leader_velocity]
+    assert v == pytest.approx([0.1, 0.1 * math.sin(math.pi / 2) + 0.01 * math.cos(0.8 * math.pi) ** 5])
+
+
+@pytest.mark.parametrize("fmt", ["toml", "json"])
+def test_formats_load_the_same(tmp_path, fmt):
+    import tomli_w  # test dependency
+
+    data = make_spec()
+    text = tomli_w.dumps(data) if fmt == "toml" else json.dumps(data)
+    path = tmp_path / f"square.{fmt}"
+    path.write_text(text)
+    f = load_formation(path)
+    g = formation_from_dict(SQUARE)
+    np.testing.assert_array_equal(f.targets, g.targets)
+    np.testing.assert_array_equal(f.edges, g.edges)
+
+
+def test_leaders_first_and_ids():
+    data = make_spec(robots=[SQUARE["robots"][2], SQUARE["robots"][0], SQUARE["robots"][3],
+                             SQUARE["robots"][1]])
+    f = formation_from_dict(data)
+    assert f.ids == (1, 2, 3, 4)
+    assert f.leader_ids == (1, 2) and f.follower_ids == (3, 4)
+    # a leader's initial position defaults to its target
+    np.testing.assert_array_equal(f.initial[:2], f.targets[:2])
+
+
+def test_dynamics_override_and_zero_default():
+    data = make_spec(dynamics={"default": ["0.5*sin(i*x1)", "0"], 4: ["0", "0.1*x1"]})
+    f = formation_from_dict(data)
+    x1, _ = position_symbols(2)
+    assert f.dynamics[0] == (sp.sin(3 * x1) / 2, 0)
+    assert f.dynamics[1] == (0, x1 / 10)
+    g = formation_from_dict(make_spec())
+    assert g.psi_is_zero and g.bound == 0
+
+
+def test_parse_expression_exact_decimals():
+    assert parse_expression("0.1") == sp.Rational(1, 10)
+    assert parse_expression("2*x1 - 0.25", position_symbols(2)) == 2 * sp.Symbol("x1", real=True) - sp.Rational(1, 4)
+    assert parse_expression("min(1, 2) + max(3, 4)") == 5
+    assert parse_expression("atan2(1, 1)") == sp.pi / 4
+    assert parse_expression("-e**0") == -1
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("__import__('os').system('true')", "attribute access"),
+        ("__import__('os')", "unknown function '__import__'"),
+        ("x1.real", "attribute access"),
+        ("(lambda: 1)()", "calling a lambda"),
+        ("lambda: 1", "lambda is not allowed"),
+        ("[1, 2][0]", "subscript"),
+        ("foo + 1", "unknown name 'foo'"),
+        ("sin(1", "unbalanced parentheses"),
+        ("(1 + 2))", "unbalanced parentheses"),
+        ("1 +* 2", "cannot parse"),
+        ("'abc'", "not a number"),
+        ("sin(x=1)", "keyword arguments"),
+        ("1 if t else 2", "conditional expression"),
+        ("1 < 2", "comparison"),
+        ("2^3", "use '**'"),
+        ("1/0", "not finite"),
+        ("2**(10**6)", "too large"),
+        ("sin", "without a call"),
+        ("sin(1, 2)", "takes 1 argument"),
+        ("", "empty expression"),
+        ("1" * 3000, "longer than"),
+    ],
+)
+def test_parse_expression_error(text, message):
+    with pytest.raises(ExpressionError, match=message.replace("(", r"\(").replace("*", r"\*")):
+        parse_expression(text, (TIME,))
+
+
+def test_parse_expression_never_evaluates(tmp_path, monkeypatch):
+    marker = tmp_path / "pwned"
+    monkeypatch.chdir(tmp_path)
+    for text in [f"__import__('pathlib').Path('{marker}').touch()", "open('pwned', 'w')"]:
+        with pytest.raises(ExpressionError):
+            parse_expression(text)
+    assert not marker.exists()
+
+
+def _robots(**changes):
+    robots = [dict(r) for r in SQUARE["robots"]]
+    for index, robot in changes.items():
+        robots[int(index[1:])] = robot
+    return robots
+
+
+BAD_SPECS = {
+    "unknown field": (make_spec(colour="red"), "colour", "unknown field"),
+    "unknown nested field": (make_spec(simulation={"horizon": 3, "stepsize": 1}),
+                             "simulation.stepsize", "unknown field"),
+    "wrong length": (make_spec(robots=_robots(r2={"id": 3, "role": "follower", "target": [1, 1, 0],
+                                                   "initial": [0, 0]})),
+                     "robots[2].target", "expected 2 components"),
+    "wrong initial length": (make_spec(robots=_robots(r3={"id": 4, "role": "follower",
+                                                          "target": [0, 1], "initial": [0]})),
+                             "robots[3].initial", "expected 2 components"),
+    "duplicate id": (make_spec(robots=_robots(r3={"id": 3, "role": "follower", "target": [0, 1],
+                                                  "initial": [0, 2]})),
+                     "robots[3].id", "duplicate robot id 3"),
+    "unknown edge id": (make_spec(edges=SQUARE["edges"] + [[4, 9]]), "edges[6]", "unknown robot id 9"),
+    "self-loop": (make_spec(edges=SQUARE["edges"][:4] + [[3, 3]]), "edges[4]", "self-loop"),
+    "duplicate edge": (make_spec(edges=SQUARE["edges"] + [[2, 1]]), "edges[6]", "duplicate edge"),
+    "no leader": (make_spec(robots=[dict(r, role="follower", initial=r["target"])
+                                    for r in SQUARE["robots"]]), "robots", "no leader"),
+    "no follower": (make_spec(robots=[dict(r, role="leader") for r in SQUARE["robots"]]),
+                    "robots", "no follower"),
+    "same target": (make_spec(robots=_robots(r3={"id": 4, "role": "follower", "target": ["1", "1.0"],
+                                                 "initial": [0, 2]})),
+                    "edges[2]", "same target"),
+    "nan": (make_spec(robots=_robots(r2={"id": 3, "role": "follower", "target": [1, float("nan")],
+                                         "initial": [0, 0]})),
+            "robots[2].target[1]", "finite"),
+    "infinite gain": (make_spec(gains={"a": float("inf"), "b": 1}), "gains.a", "finite"),
+    "negative gain": (make_spec(gains={"a": 1, "b": -2}), "gains.b", "greater than or equal to 0"),
+    "negative horizon": (make_spec(simulation={"horizon": -1}), "simulation.horizon", "greater than 0"),
+    "unparsable expression": (make_spec(bound="1/(t+"), "bound", "cannot parse"),
+    "unbalanced expression": (make_spec(dynamics={"default": ["sin(x1", "0"]}),
+                              "dynamics.default[0]", "unbalanced"),
+    "import": (make_spec(dynamics={"default": ["0", "__import__('os')"]}),
+               "dynamics.default[1]", "__import__"),
+    "attribute": (make_spec(bound="t.real"), "bound", "attribute access"),
+    "lambda": (make_spec(bound="(lambda t: t)(1)"), "bound", "lambda"),
+    "subscript": (make_spec(leaders={"velocity": ["t[0]", "0"]}), "leaders.velocity[0]", "subscript"),
+    "unknown name": (make_spec(bound="x1 + t"), "bound", "unknown name 'x1'"),
+    "expression target symbol": (make_spec(robots=_robots(r2={"id": 3, "role": "follower",
+                                                              "target": ["t", 1], "initial": [0, 0]})),
+                                 "robots[2].target[0]", "unknown name 't'"),
+    "bad sigma": (make_spec(sigma="sometimes"), "sigma", "auto"),
+    "reversed interval": (make_spec(sigma=[2, 1]), "sigma", "lower end exceeds"),
+    "bad role": (make_spec(robots=_robots(r0={"id": 1, "role": "boss", "target": [0, 0]})),
+                 "robots[0].role", "'leader' or 'follower'"),
+    "leader dynamics": (make_spec(dynamics={1: ["0", "0"]}), "dynamics.1", "is a leader"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SPECS))
+def test_formation_from_dict_error(case):
+    data, field, message = BAD_SPECS[case]
+    with pytest.raises(SpecError) as info:
+        formation_from_dict(data, "bad.yaml")
+    err = info.value
+    assert err.file == "bad.yaml"
+    assert err.field == field, str(err)
+    assert message in err.message, str(err)
+    assert "\n" not in str(err)
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SPECS))
+def test_validate_cli_error(tmp_path, case):
+    data, field, message = BAD_SPECS[case]
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))  # NaN and Infinity are written as JSON extensions
+    result = CliRunner().invoke(app, ["validate", str(path)])
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert str(path) in lines[0] and field in lines[0] and message in lines[0]
+    assert "Traceback" not in result.output and result.stdout == ""
+
+
+@pytest.mark.parametrize(
+    "name, text, message",
+    [
+        ("spec.txt", "name: x", "not a YAML, TOML or JSON file"),
+        ("spec", "name: x", "no such file"),
+        ("spec.yaml", "name: [unclosed", "not valid YAML"),
+        ("spec.yaml", "- just\n- a list\n", "top level must be a mapping"),
+        ("spec.toml", "name = ", "not valid TOML"),
+        ("spec.json", "{\"name\": ", "not valid JSON"),
+        ("spec.yaml", "", "top level must be a mapping"),
+    ],
+)
+def test_load_formation_file_error(tmp_path, name, text, message):
+    path = tmp_path / name
+    if name != "spec":
+        path.write_text(text)
+    with pytest.raises(SpecFileError, match=message):
+        load_formation(path)
+
+
+def test_validate_cli_not_a_spec_file(tmp_path):
+    path = tmp_path / "notes.txt"
+    path.write_text("hello")
+    result = CliRunner().invoke(app, ["validate", str(path)])
+    assert result.exit_code == 2
+    assert result.stderr.count("\n") == 1 and "notes.txt" in result.stderr
+
+
+def test_validate_cli_ok():
+    result = CliRunner().invoke(app, ["validate", "paper-case2", "--json"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert doc["valid"] and doc["n"] == 6 and doc["m"] == 11 and doc["moving_leaders"]
+
+
+def test_console_script_bad_input_no_traceback(tmp_path):
+    path = tmp_path / "bad.yaml"
+    data = make_spec(edges=SQUARE["edges"] + [[4, 4]])
+    path.write_text(yaml.safe_dump(data))
+    proc = subprocess.run([sys.executable, "-m", "bearingcert", "validate", str(path)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "edges[6]" in proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stdout == ""
+
+
+def test_shipped_formations_all_valid():
+    for name, path in shipped_formations().items():
+        f = load_formation(name)
+        assert f.name == name, f"{path}: name field must match the file name"
