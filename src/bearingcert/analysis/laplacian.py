@@ -1,0 +1,273 @@
+"""The bearing Laplacian ``B``, its follower block ``B_ff`` and the bearing rigidity matrix.
+
+Assembly is vectorised over edges: the ``p x p`` projection blocks
+``P_k = I_p - z_k z_k^T`` of all edges are computed at once and scattered
+into COO triplets with numpy, then summed by scipy.sparse. Robots are
+assumed ordered leaders first (as in :class:`~bearingcert.spec.Formation`);
+the follower block is the trailing ``p n_f x p n_f`` submatrix.
+
+Conventions (THEORY.md): the off-diagonal block ``(i, j)`` for an edge is
+``z z^T - I_p = -P``, the diagonal block ``i`` is ``sum_{k in N_i} P_k``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sps
+
+from bearingcert.analysis.graph import edge_vectors
+from bearingcert.datatypes import FloatArray, IntArray
+
+__all__ = [
+    "DENSE_MAX",
+    "projection_blocks",
+    "bearing_laplacian",
+    "partition_laplacian",
+    "follower_block",
+    "formation_laplacian",
+    "formation_follower_block",
+    "bearing_rigidity_matrix",
+    "laplacian_row_bound",
+]
+
+#: Largest matrix dimension ``p n`` assembled dense when ``sparse=None``.
+DENSE_MAX = 600
+
+
+def projection_blocks(positions: FloatArray, edges: IntArray) -> FloatArray:
+    """Return ``P_k = I_p - z_k z_k^T`` for every edge, computed from ``y_k``.
+
+    Computed as ``I - y y^T / (y^T y)`` (no square root), the form whose
+    rounding errors :mod:`bearingcert.analysis.verified` bounds.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Positions (targets).
+    edges : ndarray, shape (m, 2)
+        Edges as (tail, head) index pairs.
+
+    Returns
+    -------
+    ndarray, shape (m, p, p)
+
+    Examples
+    --------
+    >>> projection_blocks(np.array([[0., 0.], [2., 0.]]), np.array([[0, 1]]))[0]
+    array([[0., 0.],
+           [0., 1.]])
+    """
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    y = edge_vectors(np.asarray(positions, dtype=float), edges)
+    p = y.shape[-1]
+    s = (y * y).sum(axis=-1)
+    q = y[:, :, None] * y[:, None, :] / s[:, None, None]
+    return np.eye(p)[None, :, :] - q
+
+
+def _triplets(blocks: FloatArray, edges: IntArray, p: int) -> tuple[IntArray, IntArray, FloatArray]:
+    """COO triplets of ``H~^T blkdiag(blocks) H~`` (four blocks per edge)."""
+    t, h = edges[:, 0], edges[:, 1]
+    a = np.arange(p)
+    # block rows/cols for the four blocks: (t,t) +P, (h,h) +P, (t,h) -P, (h,t) -P
+    bi = np.stack([t, h, t, h])  # (4, m)
+    bj = np.stack([t, h, h, t])
+    sign = np.array([1.0, 1.0, -1.0, -1.0])[:, None, None, None]
+    shape = (4, edges.shape[0], p, p)
+    rows = np.broadcast_to(bi[:, :, None, None] * p + a[None, None, :, None], shape)
+    cols = np.broadcast_to(bj[:, :, None, None] * p + a[None, None, None, :], shape)
+    vals = sign * blocks[None, :, :, :]
+    return rows.ravel(), cols.ravel(), vals.ravel()
+
+
+def bearing_laplacian(
+    positions: FloatArray, edges: IntArray, *, sparse: bool | None = None
+) -> FloatArray | sps.csr_matrix:
+    """Assemble the bearing Laplacian ``B = H~^T blkdiag(P_k) H~`` (pn x pn).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Target positions ``x*``.
+    edges : ndarray, shape (m, 2)
+        Edges as (tail, head) index pairs.
+    sparse : bool or None
+        True for a ``scipy.sparse.csr_matrix``, False for a dense array, None
+        to choose dense when ``p n <= DENSE_MAX``.
+
+    Returns
+    -------
+    ndarray or scipy.sparse.csr_matrix
+        Symmetric positive semidefinite, with ``B x* = 0`` and ``B (1 (x) I_p) = 0``.
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [0., 1.]])
+    >>> B = bearing_laplacian(x, np.array([[0, 1], [1, 2], [2, 0]]))
+    >>> bool(np.allclose(B @ x.ravel(), 0))
+    True
+    """
+    x = np.asarray(positions, dtype=float)
+    n, p = x.shape
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    rows, cols, vals = _triplets(projection_blocks(x, edges), edges, p)
+    B = sps.coo_matrix((vals, (rows, cols)), shape=(p * n, p * n)).tocsr()
+    B.sum_duplicates()
+    if sparse is None:
+        sparse = p * n > DENSE_MAX
+    return B if sparse else B.toarray()
+
+
+def partition_laplacian(
+    B: FloatArray | sps.spmatrix, n_leaders: int, p: int
+) -> tuple[object, object, object, object]:
+    """Split ``B`` into the leader/follower blocks ``(B_ll, B_lf, B_fl, B_ff)``.
+
+    Parameters
+    ----------
+    B : ndarray or scipy.sparse matrix, shape (pn, pn)
+        A bearing Laplacian with the leaders first.
+    n_leaders : int
+        Number of leaders.
+    p : int
+        Dimension.
+
+    Returns
+    -------
+    tuple
+        The four blocks, dense or sparse like ``B``.
+
+    Examples
+    --------
+    >>> B = np.arange(16.0).reshape(4, 4)
+    >>> [b.shape for b in partition_laplacian(B, 1, 2)]
+    [(2, 2), (2, 2), (2, 2), (2, 2)]
+    """
+    k = p * n_leaders
+    if sps.issparse(B):
+        B = sps.csr_matrix(B)
+    return B[:k, :k], B[:k, k:], B[k:, :k], B[k:, k:]
+
+
+def follower_block(B: FloatArray | sps.spmatrix, n_leaders: int, p: int) -> FloatArray | sps.csr_matrix:
+    """Return ``B_ff``, the follower block of ``B`` (leaders first).
+
+    Parameters
+    ----------
+    B : ndarray or scipy.sparse matrix
+        A bearing Laplacian.
+    n_leaders : int
+        Number of leaders.
+    p : int
+        Dimension.
+
+    Returns
+    -------
+    ndarray or scipy.sparse.csr_matrix
+
+    Examples
+    --------
+    >>> follower_block(np.eye(4), 1, 2)
+    array([[1., 0.],
+           [0., 1.]])
+    """
+    return partition_laplacian(B, n_leaders, p)[3]
+
+
+def formation_laplacian(formation, *, sparse: bool | None = None) -> FloatArray | sps.csr_matrix:
+    """Assemble the bearing Laplacian of a formation's targets.
+
+    Parameters
+    ----------
+    formation : Formation
+        A loaded formation (leaders first).
+    sparse : bool or None
+        As in :func:`bearing_laplacian`.
+
+    Returns
+    -------
+    ndarray or scipy.sparse.csr_matrix
+    """
+    return bearing_laplacian(formation.targets, formation.edges, sparse=sparse)
+
+
+def formation_follower_block(formation, *, sparse: bool | None = None) -> FloatArray | sps.csr_matrix:
+    """Return ``B_ff`` of a formation.
+
+    Parameters
+    ----------
+    formation : Formation
+        A loaded formation.
+    sparse : bool or None
+        As in :func:`bearing_laplacian`.
+
+    Returns
+    -------
+    ndarray or scipy.sparse.csr_matrix
+    """
+    return follower_block(
+        formation_laplacian(formation, sparse=sparse), formation.n_leaders, formation.dimension
+    )
+
+
+def bearing_rigidity_matrix(positions: FloatArray, edges: IntArray) -> sps.csr_matrix:
+    """The bearing rigidity matrix ``R_B = blkdiag(P_k / ||y_k||) H~`` (Zhao & Zelazo 2016).
+
+    Shape ``(m p, n p)``. The framework is infinitesimally bearing rigid iff
+    ``rank R_B = p n - p - 1``. Note ``R_B^T R_B`` is the bearing Laplacian
+    with weights ``1/||y_k||^2``, so ``rank R_B = rank B``.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Positions.
+    edges : ndarray, shape (m, 2)
+        Edges as (tail, head).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [0., 1.]])
+    >>> R = bearing_rigidity_matrix(x, np.array([[0, 1], [1, 2], [2, 0]]))
+    >>> R.shape, int(np.linalg.matrix_rank(R.toarray()))
+    ((6, 6), 3)
+    """
+    x = np.asarray(positions, dtype=float)
+    n, p = x.shape
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    m = edges.shape[0]
+    P = projection_blocks(x, edges) / np.linalg.norm(edge_vectors(x, edges), axis=-1)[:, None, None]
+    a = np.arange(p)
+    k = np.arange(m)
+    rows = np.broadcast_to(k[None, :, None, None] * p + a[None, None, :, None], (2, m, p, p))
+    ends = np.stack([edges[:, 0], edges[:, 1]])
+    cols = np.broadcast_to(ends[:, :, None, None] * p + a[None, None, None, :], (2, m, p, p))
+    vals = np.array([-1.0, 1.0])[:, None, None, None] * P[None]
+    return sps.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(m * p, n * p))
+
+
+def laplacian_row_bound(B: FloatArray | sps.spmatrix) -> float:
+    """Return ``max_i sum_j |B_ij|``, an upper bound on ``||B||_2`` for symmetric ``B``.
+
+    Parameters
+    ----------
+    B : ndarray or scipy.sparse matrix
+        A symmetric matrix.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> laplacian_row_bound(np.array([[2., -1.], [-1., 2.]]))
+    3.0
+    """
+    if B.shape[0] == 0:
+        return 0.0
+    if sps.issparse(B):
+        return float(abs(B).sum(axis=1).max())
+    return float(np.abs(B).sum(axis=1).max())

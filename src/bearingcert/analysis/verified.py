@@ -1,0 +1,784 @@
+"""Rigorous lower bounds on ``lambda_min(B_ff)``.
+
+A float estimate ``lam`` of ``lambda_min(B_ff)`` is turned into a proven
+bound by choosing ``delta`` just below ``lam`` and proving
+``B_ff - delta I`` positive definite, in one of two ways:
+
+``exact`` (small formations)
+    The targets are enclosed in rational intervals (exactly when they are
+    rational; otherwise by :mod:`mpmath` interval arithmetic on the exact
+    sympy values, 200 bits). From the rational midpoints the follower block
+    ``B^_ff`` is formed exactly (``z z^T = y y^T / y^T y`` is rational for
+    rational ``y``). The distance to the true ``B_ff`` is bounded
+    rigorously: ``||P(y) - P(y^)||_2 = sin(angle) <= 2 ||y - y^|| / ||y^||``
+    per edge, summed over each follower's block row (a block Schur bound,
+    ``||M||_2 <= max_i sum_j ||M_ij||_2``). If the matrix is integerised by
+    rounding to a dyadic grid, that rounding error (``<= N 2^-(K+1)``) is added
+    too. Positive definiteness of the shifted integer matrix is decided by an
+    LDL^T in exact integer arithmetic (fraction-free Bareiss elimination: the
+    pivots are the leading principal minors, all positive iff PD).
+
+``verified`` (up to a few thousand unknowns)
+    Rump's verified positive-definiteness test (S. M. Rump, "Verification of
+    positive definiteness", BIT 46, 2006): if the floating-point Cholesky
+    factorisation of ``fl(A - c I)`` succeeds with
+    ``c >= gamma_{N+1}/(1 - gamma_{N+1}) tr(A) + u max a_ii + (underflow)``,
+    ``gamma_k = k u / (1 - k u)``, ``u = 2^-53``, then ``A`` is positive
+    definite (Demmel's backward error bound of Cholesky holds for any order
+    of summation, so LAPACK's blocked ``dpotrf`` qualifies). The rounding
+    errors in forming the float ``B_ff`` from the targets are bounded a
+    priori (:func:`float_follower_block_error`) and added to ``delta``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import mpmath
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+import sympy as sp
+
+from bearingcert.analysis.laplacian import bearing_laplacian, follower_block
+from bearingcert.datatypes import FloatArray, IntArray
+
+__all__ = [
+    "EXACT_MAX",
+    "VERIFIED_MAX",
+    "UNIT_ROUNDOFF",
+    "LowerBound",
+    "gamma",
+    "interval_of",
+    "target_enclosure",
+    "exact_follower_block",
+    "enclosure_error",
+    "is_positive_definite_exact",
+    "is_positive_definite_verified",
+    "float_follower_block_error",
+    "lower_bound_lambda_min",
+]
+
+#: Largest ``p n_f`` for which the exact method is used by default.
+EXACT_MAX = 80
+#: Largest ``p n_f`` for which the verified floating-point method is used by default.
+VERIFIED_MAX = 6000
+#: Unit roundoff of IEEE double precision.
+UNIT_ROUNDOFF = 2.0**-53
+_ETA = 2.0**-1074  # smallest positive subnormal
+_IV_PREC = 200
+_DYADIC_BITS = 128
+_EXACT_LCM_BITS = 512
+#: Fractions of the float value tried for ``delta``, closest first.
+DELTA_FACTORS = (1 - 2**-10, 1 - 2**-8, 0.99, 0.9, 0.5)
+
+
+@dataclass(frozen=True)
+class LowerBound:
+    """A proven lower bound on ``lambda_min(B_ff)``, or the record of a failed attempt.
+
+    Attributes
+    ----------
+    value : float or None
+        ``delta`` with ``lambda_min(B_ff) > delta`` proven, or None.
+    proven : bool
+        True when ``value`` is a proven bound.
+    method : str
+        ``"exact"``, ``"verified"`` or ``"none"``.
+    description : str
+        One line naming the method and its settings.
+    lambda_float : float
+        The float estimate the bound was chosen under.
+    relative_gap : float or None
+        ``(lambda_float - value) / lambda_float``.
+    settings : dict
+        Error terms and parameters used.
+    """
+
+    value: float | None
+    proven: bool
+    method: str
+    description: str
+    lambda_float: float
+    relative_gap: float | None
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the bound as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return {
+            "value": self.value, "proven": self.proven, "method": self.method,
+            "description": self.description, "lambda_float": self.lambda_float,
+            "relative_gap": self.relative_gap, "settings": dict(self.settings),
+        }
+
+
+def gamma(k: int, u: float = UNIT_ROUNDOFF) -> float:
+    """Return Higham's ``gamma_k = k u / (1 - k u)``, rounded upwards.
+
+    Parameters
+    ----------
+    k : int
+        Number of rounding errors.
+    u : float
+        Unit roundoff.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> gamma(1) > 2.0**-53
+    True
+    """
+    if k * u >= 1:
+        raise ValueError("k u >= 1: gamma_k undefined")
+    return float(np.nextafter(k * u / (1 - k * u), np.inf)) * (1 + 4 * u)
+
+
+# --------------------------------------------------------------- enclosures
+
+
+def _raw_to_fraction(raw: tuple) -> Fraction:
+    sign, man, exp, _ = raw
+    value = Fraction(man) * (Fraction(2) ** exp)
+    return -value if sign else value
+
+
+def _iv(expr: sp.Expr):
+    """Evaluate a constant sympy expression in mpmath interval arithmetic."""
+    iv = mpmath.iv
+    if expr.is_Integer:
+        return iv.mpf(int(expr))
+    if expr.is_Rational:
+        return iv.mpf(int(expr.p)) / iv.mpf(int(expr.q))
+    if expr.is_Float:
+        num, den = sp.Rational(expr).as_numer_denom()
+        return iv.mpf(int(num)) / iv.mpf(int(den))
+    if expr is sp.pi:
+        return iv.pi
+    if expr is sp.E:
+        return iv.e
+    args = [_iv(a) for a in expr.args]
+    if expr.is_Add:
+        out = args[0]
+        for a in args[1:]:
+            out = out + a
+        return out
+    if expr.is_Mul:
+        out = args[0]
+        for a in args[1:]:
+            out = out * a
+        return out
+    if expr.is_Pow:
+        base, ex = expr.args
+        if ex.is_Integer:
+            return args[0] ** int(ex)
+        if ex == sp.Rational(1, 2):
+            return iv.sqrt(args[0])
+        if ex == sp.Rational(-1, 2):
+            return 1 / iv.sqrt(args[0])
+        return iv.exp(args[1] * iv.log(args[0]))
+    func = expr.func
+    direct = {sp.sin: iv.sin, sp.cos: iv.cos, sp.tan: iv.tan, sp.exp: iv.exp, sp.log: iv.log}
+    if func in direct:
+        return direct[func](args[0])
+    if func is sp.atan:
+        return iv.atan2(args[0], iv.mpf(1))
+    if func is sp.atan2:
+        return iv.atan2(args[0], args[1])
+    if func is sp.asin:
+        return iv.atan2(args[0], iv.sqrt(1 - args[0] ** 2))
+    if func is sp.acos:
+        return iv.atan2(iv.sqrt(1 - args[0] ** 2), args[0])
+    if func in (sp.sinh, sp.cosh, sp.tanh):
+        ep, em = iv.exp(args[0]), iv.exp(-args[0])
+        return {sp.sinh: (ep - em) / 2, sp.cosh: (ep + em) / 2, sp.tanh: (ep - em) / (ep + em)}[func]
+    if func is sp.Abs:
+        return abs(args[0])
+    if func in (sp.Min, sp.Max):
+        los = [_raw_to_fraction(a._mpi_[0]) for a in args]
+        his = [_raw_to_fraction(a._mpi_[1]) for a in args]
+        pick = min if func is sp.Min else max
+        return _interval_from_fractions(pick(los), pick(his))
+    if func is sp.sign:
+        lo, hi = (_raw_to_fraction(r) for r in args[0]._mpi_)
+        if lo > 0:
+            return iv.mpf(1)
+        if hi < 0:
+            return iv.mpf(-1)
+        if lo == hi == 0:
+            return iv.mpf(0)
+        raise ArithmeticError("sign of an interval containing 0")
+    raise ArithmeticError(f"no interval evaluation for {func}")
+
+
+def _interval_from_fractions(lo: Fraction, hi: Fraction):
+    iv = mpmath.iv
+    a = iv.mpf(lo.numerator) / iv.mpf(lo.denominator)
+    b = iv.mpf(hi.numerator) / iv.mpf(hi.denominator)
+    return iv.mpf([a.a, b.b])
+
+
+def interval_of(expr: sp.Expr, prec: int = _IV_PREC) -> tuple[Fraction, Fraction]:
+    """Return a rigorous rational enclosure ``[lo, hi]`` of a constant expression.
+
+    Rational numbers are returned exactly (``lo == hi``); anything else is
+    evaluated in :mod:`mpmath` interval arithmetic.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A real constant (as produced by the spec parser).
+    prec : int
+        Working precision in bits.
+
+    Returns
+    -------
+    tuple of fractions.Fraction
+
+    Examples
+    --------
+    >>> lo, hi = interval_of(sp.sqrt(2))
+    >>> lo <= Fraction(14142135623730951, 10**16) and lo * lo <= 2 <= hi * hi
+    True
+    >>> interval_of(sp.Rational(1, 3))
+    (Fraction(1, 3), Fraction(1, 3))
+    """
+    expr = sp.sympify(expr)
+    if expr.is_Rational:
+        q = Fraction(int(expr.p), int(expr.q))
+        return q, q
+    if expr.is_Float:
+        num, den = sp.Rational(expr).as_numer_denom()
+        q = Fraction(int(num), int(den))
+        return q, q
+    old = mpmath.iv.prec
+    mpmath.iv.prec = prec
+    try:
+        x = _iv(expr)
+    finally:
+        mpmath.iv.prec = old
+    lo, hi = (_raw_to_fraction(r) for r in x._mpi_)
+    return lo, hi
+
+
+def target_enclosure(
+    targets_exact: Any, shape: tuple[int, int] | None = None
+) -> tuple[list[list[Fraction]], list[Fraction]]:
+    """Rational midpoints and per-robot radii enclosing the exact targets.
+
+    Parameters
+    ----------
+    targets_exact : sympy.Matrix or array_like
+        Exact targets (sympy numbers/expressions), or floats (taken as exact).
+    shape : tuple of int, optional
+        ``(n, p)``; inferred when omitted.
+
+    Returns
+    -------
+    mid : list of list of Fraction
+        Midpoints, ``n x p``.
+    radius : list of Fraction
+        For each robot, the largest coordinate radius (0 when exact).
+
+    Examples
+    --------
+    >>> mid, rad = target_enclosure(sp.Matrix([[0, sp.Rational(1, 2)]]))
+    >>> mid, rad
+    ([[Fraction(0, 1), Fraction(1, 2)]], [Fraction(0, 1)])
+    """
+    if isinstance(targets_exact, sp.MatrixBase):
+        n, p = targets_exact.shape
+        cells = [[targets_exact[i, j] for j in range(p)] for i in range(n)]
+    else:
+        arr = np.asarray(targets_exact, dtype=float)
+        cells = [[Fraction(float(v)) for v in row] for row in arr.reshape(shape or arr.shape)]
+    mid, rad = [], []
+    for row in cells:
+        mrow, r = [], Fraction(0)
+        for c in row:
+            if isinstance(c, Fraction):
+                lo = hi = c
+            else:
+                lo, hi = interval_of(c)
+            m = (lo + hi) / 2
+            mrow.append(m)
+            r = max(r, hi - m)
+        mid.append(mrow)
+        rad.append(r)
+    return mid, rad
+
+
+def _exact_blocks(mid: list[list[Fraction]], edges: IntArray) -> list[list[list[Fraction]]]:
+    blocks = []
+    for t, h in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
+        y = [mid[h][a] - mid[t][a] for a in range(len(mid[0]))]
+        s = sum(v * v for v in y)
+        p = len(y)
+        blocks.append([[(1 if a == b else 0) - y[a] * y[b] / s for b in range(p)] for a in range(p)])
+    return blocks
+
+
+def exact_follower_block(
+    mid: list[list[Fraction]], edges: IntArray, n_leaders: int
+) -> list[list[Fraction]]:
+    """Form ``B_ff`` exactly from rational positions (leaders first).
+
+    Parameters
+    ----------
+    mid : list of list of Fraction
+        Rational positions, ``n x p``.
+    edges : ndarray, shape (m, 2)
+        Edges as (tail, head).
+    n_leaders : int
+        Number of leaders.
+
+    Returns
+    -------
+    list of list of Fraction
+        The ``p n_f x p n_f`` follower block.
+
+    Examples
+    --------
+    >>> F = Fraction
+    >>> B = exact_follower_block([[F(0), F(0)], [F(1), F(1)]], np.array([[0, 1]]), 1)
+    >>> [[str(v) for v in row] for row in B]
+    [['1/2', '-1/2'], ['-1/2', '1/2']]
+    """
+    n, p = len(mid), len(mid[0])
+    nf = n - n_leaders
+    N = p * nf
+    B = [[Fraction(0)] * N for _ in range(N)]
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    for (t, h), P in zip(edges, _exact_blocks(mid, edges)):
+        ft, fh = int(t) - n_leaders, int(h) - n_leaders
+        for i, j, sgn in ((ft, ft, 1), (fh, fh, 1), (ft, fh, -1), (fh, ft, -1)):
+            if i < 0 or j < 0:
+                continue
+            for a in range(p):
+                for b in range(p):
+                    B[i * p + a][j * p + b] += sgn * P[a][b]
+    return B
+
+
+def _sqrt_up(q: Fraction) -> Fraction:
+    """A rational upper bound on sqrt(q), q >= 0 (relative excess < 2^-60)."""
+    if q == 0:
+        return Fraction(0)
+    a, b = q.numerator, q.denominator
+    scale = 4**64
+    root = math.isqrt(a * b * scale)
+    return Fraction(root + 1, b * 2**64)
+
+
+def _sqrt_down(q: Fraction) -> Fraction:
+    if q == 0:
+        return Fraction(0)
+    a, b = q.numerator, q.denominator
+    return Fraction(math.isqrt(a * b * 4**64), b * 2**64)
+
+
+def enclosure_error(
+    mid: list[list[Fraction]], radius: list[Fraction], edges: IntArray, n_leaders: int
+) -> Fraction:
+    """Bound ``||B_ff(x) - B_ff(mid)||_2`` over all ``x`` within ``radius`` of ``mid``.
+
+    Per edge, ``||P(y) - P(y^)||_2 <= 2 ||y - y^|| / ||y^||`` with
+    ``||y - y^|| <= sqrt(p) (r_i + r_j)``; the edge terms are summed over
+    each follower's block row, doubled (diagonal plus off-diagonal block),
+    and the largest row is returned.
+
+    Parameters
+    ----------
+    mid : list of list of Fraction
+        Rational midpoints, ``n x p``.
+    radius : list of Fraction
+        Per-robot coordinate radius.
+    edges : ndarray, shape (m, 2)
+        Edges as (tail, head).
+    n_leaders : int
+        Number of leaders.
+
+    Returns
+    -------
+    fractions.Fraction
+        An upper bound (0 when every radius is 0).
+
+    Examples
+    --------
+    >>> F = Fraction
+    >>> enclosure_error([[F(0), F(0)], [F(1), F(0)]], [F(0), F(0)], np.array([[0, 1]]), 1)
+    Fraction(0, 1)
+    """
+    n, p = len(mid), len(mid[0])
+    rows = [Fraction(0)] * n
+    for t, h in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
+        t, h = int(t), int(h)
+        r = radius[t] + radius[h]
+        if r == 0:
+            continue
+        ylen2 = sum((mid[h][a] - mid[t][a]) ** 2 for a in range(p))
+        eps = _sqrt_up(4 * p * r * r / ylen2)
+        rows[t] += 2 * eps
+        rows[h] += 2 * eps
+    return max(rows[n_leaders:], default=Fraction(0))
+
+
+# ----------------------------------------------------------- exact PD test
+
+
+def _bareiss_is_pd(M: np.ndarray) -> bool:
+    """PD test of a symmetric integer (object) matrix by fraction-free elimination."""
+    N = M.shape[0]
+    prev = 1
+    for k in range(N):
+        piv = M[k, k]
+        if piv <= 0:
+            return False
+        if k + 1 < N:
+            col = M[k + 1 :, k]
+            M[k + 1 :, k + 1 :] = (piv * M[k + 1 :, k + 1 :] - np.outer(col, col)) // prev
+        prev = piv
+    return True
+
+
+def is_positive_definite_exact(
+    A: list[list[Fraction]] | np.ndarray, shift: Fraction | float | int = 0
+) -> tuple[bool, dict[str, Any]]:
+    """Decide exactly whether ``A - shift I`` is positive definite.
+
+    The rational matrix is scaled to integers, exactly by the common
+    denominator when it has at most 512 bits, otherwise by rounding to the
+    grid ``2^-128`` with the rounding error (``<= N 2^-129`` in 2-norm) added
+    to the shift (so a True answer is still a proof; False then means "not
+    proven"). Then an exact LDL^T (Bareiss elimination) checks that every
+    leading principal minor is positive.
+
+    Parameters
+    ----------
+    A : list of list of Fraction or ndarray
+        A symmetric rational matrix (floats are taken as exact).
+    shift : Fraction or float or int
+        The shift.
+
+    Returns
+    -------
+    positive_definite : bool
+        True when ``A - shift I`` is proven PD.
+    info : dict
+        ``scaling`` ('exact' or 'dyadic') and ``rounding_error``.
+
+    Examples
+    --------
+    >>> F = Fraction
+    >>> A = [[F(2), F(-1)], [F(-1), F(2)]]
+    >>> is_positive_definite_exact(A, F(999, 1000))[0], is_positive_definite_exact(A, 1)[0]
+    (True, False)
+    """
+    rows = [[v if isinstance(v, Fraction) else Fraction(v) for v in row] for row in A]
+    N = len(rows)
+    s = shift if isinstance(shift, Fraction) else Fraction(shift)
+    if N == 0:
+        return True, {"scaling": "exact", "rounding_error": 0.0}
+    lcm = s.denominator
+    for row in rows:
+        for v in row:
+            lcm = lcm * v.denominator // math.gcd(lcm, v.denominator)
+            if lcm.bit_length() > _EXACT_LCM_BITS:
+                break
+        if lcm.bit_length() > _EXACT_LCM_BITS:
+            break
+    M = np.empty((N, N), dtype=object)
+    if lcm.bit_length() <= _EXACT_LCM_BITS:
+        for i, row in enumerate(rows):
+            for j, v in enumerate(row):
+                M[i, j] = v.numerator * (lcm // v.denominator)
+        S = s * lcm  # integer by construction
+        rounding = Fraction(0)
+        scaling = "exact"
+    else:
+        K = _DYADIC_BITS
+        scale = 2**K
+        for i, row in enumerate(rows):
+            for j, v in enumerate(row):
+                M[i, j] = round(v * scale)
+        rounding = Fraction(N, 2 ** (K + 1))
+        S = (s + rounding) * scale
+        scaling = f"dyadic 2^-{K}"
+    S_int = -((-S.numerator) // S.denominator)  # ceil
+    for i in range(N):
+        M[i, i] -= S_int
+    return _bareiss_is_pd(M), {"scaling": scaling, "rounding_error": float(rounding)}
+
+
+# -------------------------------------------------------- verified float test
+
+
+def is_positive_definite_verified(
+    A: FloatArray | sps.spmatrix, shift: float = 0.0, error: float = 0.0
+) -> tuple[bool, dict[str, Any]]:
+    """Rump's verified test: is every ``A'`` with ``||A' - A||_2 <= error`` such that ``A' - shift I`` is PD?
+
+    Computes ``c = alpha tr(A - shift I) + u max_i (a_ii - shift) + underflow``,
+    ``alpha = gamma_{N+1} / (1 - gamma_{N+1})`` (times ``1 + 1e-6`` for the
+    rounding of ``c`` itself), forms ``fl(A - (shift + error + c) I)`` and runs
+    LAPACK's Cholesky on it. Success proves the claim (S. M. Rump, BIT 2006,
+    from Demmel's bound ``|R^T R - A~| <= gamma_{N+1} |R^T||R|``).
+
+    Parameters
+    ----------
+    A : ndarray or scipy.sparse matrix, shape (N, N)
+        A symmetric float matrix (densified).
+    shift : float
+        The shift ``delta``.
+    error : float
+        A bound on ``||A' - A||_2`` for the true matrix ``A'``.
+
+    Returns
+    -------
+    positive_definite : bool
+        True when proven.
+    info : dict
+        The constants used (``c``, ``alpha``, ``total_shift``) and, on
+        failure, why.
+
+    Examples
+    --------
+    >>> A = np.array([[2.0, -1.0], [-1.0, 2.0]])
+    >>> is_positive_definite_verified(A, 0.999)[0], is_positive_definite_verified(A, 1.0)[0]
+    (True, False)
+    """
+    A = A.toarray() if sps.issparse(A) else np.array(A, dtype=float, copy=True)
+    N = A.shape[0]
+    u = UNIT_ROUNDOFF
+    info: dict[str, Any] = {"N": N, "shift": float(shift), "error": float(error)}
+    if N == 0:
+        return True, info
+    g = gamma(N + 1)
+    alpha = g / (1 - g) * (1 + 4 * u)
+    d = np.diag(A) - shift
+    if not np.all(d > 0):
+        info["reason"] = "a diagonal entry of A - shift I is not positive"
+        return False, info
+    maxd = float(d.max())
+    uf = 4.0 * (N + 1) * (2.0 * (N + 2) + maxd) * _ETA
+    c = (alpha * float(d.sum()) + u * maxd + uf) * (1 + 1e-6)
+    total = float(np.nextafter((shift + error + c) * (1 + 4 * u), np.inf))
+    info.update({"alpha": alpha, "c": c, "total_shift": total})
+    idx = np.arange(N)
+    A[idx, idx] -= total
+    if not np.all(A[idx, idx] > 0):
+        info["reason"] = "a diagonal entry of the shifted matrix is not positive"
+        return False, info
+    try:
+        sla.cholesky(A, lower=False, overwrite_a=True, check_finite=True)
+    except np.linalg.LinAlgError:
+        info["reason"] = "floating-point Cholesky of the shifted matrix failed"
+        return False, info
+    return True, info
+
+
+def float_follower_block_error(
+    targets: FloatArray,
+    edges: IntArray,
+    n_leaders: int,
+    target_error: FloatArray | None = None,
+) -> float:
+    """Bound ``||B_ff(x*) - fl(B_ff)||_2`` for the float block assembled by
+    :func:`bearingcert.analysis.laplacian.bearing_laplacian`.
+
+    Per edge: ``2 sqrt(p) (rho_i + rho_j) / ||y||`` for the targets' own error
+    ``rho`` (distance of the float targets from the exact ones), ``2 u`` for
+    the subtraction ``y = x_j - x_i``, and ``p gamma_{p+4}`` for forming
+    ``I - y y^T / y^T y``; per follower block row, twice the sum over its
+    edges plus ``p gamma_{d_i} d_i`` for summing the ``d_i`` diagonal terms
+    (block Schur bound). Everything is inflated by ``1 + 1e-6``.
+
+    Parameters
+    ----------
+    targets : ndarray, shape (n, p)
+        The float targets used for assembly.
+    edges : ndarray, shape (m, 2)
+        Edges as (tail, head).
+    n_leaders : int
+        Number of leaders (first robots).
+    target_error : ndarray, shape (n,), optional
+        ``rho_i``: bound on the distance of each float coordinate from the
+        exact one; zero (the floats are the data) when omitted.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [0., 1.]])
+    >>> 0 < float_follower_block_error(x, np.array([[0, 2], [1, 2]]), 2) < 1e-14
+    True
+    """
+    x = np.asarray(targets, dtype=float)
+    n, p = x.shape
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    u = UNIT_ROUNDOFF
+    y = x[edges[:, 1]] - x[edges[:, 0]]
+    ylen = np.linalg.norm(y, axis=1) * (1 - 8 * u)
+    eps = np.full(edges.shape[0], 2 * u + p * gamma(p + 4))
+    if target_error is not None:
+        rho = np.asarray(target_error, dtype=float)
+        eps = eps + 2 * math.sqrt(p) * (rho[edges[:, 0]] + rho[edges[:, 1]]) / ylen
+    rows = np.bincount(edges.ravel(), weights=np.repeat(2 * eps, 2), minlength=n)
+    deg = np.bincount(edges.ravel(), minlength=n).astype(float)
+    gam_deg = deg * u / (1 - deg * u) * (1 + 4 * u)
+    rows = rows + p * gam_deg * deg * (1 + 1e-12)
+    if n_leaders >= n:
+        return 0.0
+    return float(rows[n_leaders:].max() * (1 + 1e-6))
+
+
+# ----------------------------------------------------------- orchestration
+
+
+def _target_radius_float(targets: FloatArray, mid: list[list[Fraction]], radius: list[Fraction]) -> FloatArray:
+    """rho_i: distance of float targets from the exact enclosure, rounded up."""
+    out = np.zeros(len(mid))
+    for i, row in enumerate(mid):
+        worst = Fraction(0)
+        for a, m in enumerate(row):
+            worst = max(worst, abs(Fraction(float(targets[i, a])) - m) + radius[i])
+        out[i] = float(np.nextafter(float(worst), np.inf)) * (1 + 4 * UNIT_ROUNDOFF)
+    return out
+
+
+def lower_bound_lambda_min(
+    targets: FloatArray,
+    edges: IntArray,
+    n_leaders: int,
+    lambda_float: float,
+    *,
+    targets_exact: Any = None,
+    method: str = "auto",
+    B_ff: FloatArray | sps.spmatrix | None = None,
+    exact_max: int = EXACT_MAX,
+    verified_max: int = VERIFIED_MAX,
+    factors: tuple[float, ...] = DELTA_FACTORS,
+) -> LowerBound:
+    """Prove ``lambda_min(B_ff) > delta`` for ``delta`` just below a float estimate.
+
+    ``delta = f * lambda_float`` is tried for ``f`` in ``factors`` (closest to 1
+    first); the first proven value is returned.
+
+    Parameters
+    ----------
+    targets : ndarray, shape (n, p)
+        Float targets, leaders first.
+    edges : ndarray, shape (m, 2)
+        Edges as (tail, head).
+    n_leaders : int
+        Number of leaders.
+    lambda_float : float
+        A float estimate of ``lambda_min(B_ff)``.
+    targets_exact : sympy.Matrix, optional
+        Exact targets; when omitted the float targets are the exact data.
+    method : {'auto', 'exact', 'verified'}
+        'auto' uses 'exact' when ``p n_f <= exact_max``, 'verified' when
+        ``p n_f <= verified_max``, and otherwise gives up (``proven=False``).
+    B_ff : ndarray or sparse matrix, optional
+        The float follower block, if already assembled.
+    exact_max : int
+        Size limit of the exact method under 'auto'.
+    verified_max : int
+        Size limit of the verified method under 'auto'.
+    factors : tuple of float
+        Fractions of ``lambda_float`` tried as ``delta``.
+
+    Returns
+    -------
+    LowerBound
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]])
+    >>> e = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
+    >>> lb = lower_bound_lambda_min(x, e, 2, 1 - 2**-0.5)
+    >>> lb.proven, lb.method, lb.value < 1 - 2**-0.5
+    (True, 'exact', True)
+    """
+    x = np.asarray(targets, dtype=float)
+    n, p = x.shape
+    N = p * (n - n_leaders)
+    lam = float(lambda_float)
+    if method not in ("auto", "exact", "verified"):
+        raise ValueError(f"unknown method {method!r} (use auto, exact or verified)")
+    if method == "auto":
+        method = "exact" if N <= exact_max else "verified" if N <= verified_max else "none"
+    if method == "none":
+        return LowerBound(None, False, "none",
+                          f"no rigorous bound: p n_f = {N} exceeds the verified limit {verified_max}",
+                          lam, None, {"N": N, "verified_max": verified_max})
+    if not (lam > 0 and math.isfinite(lam)):
+        return LowerBound(None, False, "none",
+                          f"no rigorous bound attempted: float lambda_min = {lam:.3g} is not positive",
+                          lam, None, {"N": N})
+    if targets_exact is None:
+        mid, radius = target_enclosure(x)
+    else:
+        mid, radius = target_enclosure(targets_exact)
+    exact_data = all(r == 0 for r in radius)
+    if method == "exact":
+        Bhat = exact_follower_block(mid, edges, n_leaders)
+        err = enclosure_error(mid, radius, edges, n_leaders)
+        for f in factors:
+            delta = float(f * lam)
+            ok, info = is_positive_definite_exact(Bhat, Fraction(delta) + err)
+            if ok:
+                enc = ("of B_ff itself (rational targets)" if exact_data and info["scaling"] == "exact"
+                       else f"of a rational enclosure of B_ff (target radius <= "
+                       f"{float(max(radius)):.1e} by mpmath interval arithmetic at {_IV_PREC} bits; "
+                       f"enclosure error {float(err):.1e}, scaling {info['scaling']} error "
+                       f"{info['rounding_error']:.1e}, both added to delta)")
+                return LowerBound(
+                    delta, True, "exact",
+                    f"exact: LDL^T in exact integer arithmetic (Bareiss) {enc} proves "
+                    f"B_ff - {delta:.6g} I positive definite",
+                    lam, (lam - delta) / lam,
+                    {"N": N, "delta_factor": f, "enclosure_error": float(err),
+                     "target_radius": float(max(radius)), **info},
+                )
+        return LowerBound(None, False, "exact",
+                          f"exact LDL^T could not prove B_ff - delta I PD for delta >= "
+                          f"{factors[-1]} * {lam:.6g}", lam, None, {"N": N})
+    # verified floating point
+    if B_ff is None:
+        B_ff = follower_block(bearing_laplacian(x, edges, sparse=True), n_leaders, p)
+    rho = None if exact_data and all(
+        Fraction(float(x[i, a])) == mid[i][a] for i in range(n) for a in range(p)
+    ) else _target_radius_float(x, mid, radius)
+    data_err = float_follower_block_error(x, edges, n_leaders, rho)
+    A = B_ff.toarray() if sps.issparse(B_ff) else np.asarray(B_ff, dtype=float)
+    last: dict[str, Any] = {}
+    for f in factors:
+        delta = float(f * lam)
+        ok, info = is_positive_definite_verified(A, delta, data_err)
+        last = info
+        if ok:
+            return LowerBound(
+                delta, True, "verified",
+                f"verified floating point: Rump (2006) Cholesky test proves B_ff - {delta:.6g} I "
+                f"positive definite (N = {N}, Cholesky shift c = {info['c']:.2e}, assembly and "
+                f"target error bound {data_err:.2e} added)",
+                lam, (lam - delta) / lam,
+                {"delta_factor": f, "data_error": data_err,
+                 "target_error_max": 0.0 if rho is None else float(rho.max()), **info},
+            )
+    return LowerBound(None, False, "verified",
+                      f"verified Cholesky test failed for delta >= {factors[-1]} * {lam:.6g}: "
+                      f"{last.get('reason', '')}", lam, None, {"data_error": data_err, **last})
