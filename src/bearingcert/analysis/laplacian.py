@@ -28,6 +28,8 @@ __all__ = [
     "formation_follower_block",
     "bearing_rigidity_matrix",
     "laplacian_row_bound",
+    "nested_dissection_order",
+    "follower_ordering",
 ]
 
 #: Largest matrix dimension ``p n`` assembled dense when ``sparse=None``.
@@ -271,3 +273,97 @@ def laplacian_row_bound(B: FloatArray | sps.spmatrix) -> float:
     if sps.issparse(B):
         return float(abs(B).sum(axis=1).max())
     return float(np.abs(B).sum(axis=1).max())
+
+
+def nested_dissection_order(positions: FloatArray, edges: IntArray, *, leaf: int = 64) -> IntArray:
+    """A geometric nested-dissection ordering of the vertices (for sparse factorisation).
+
+    Recursively halves the vertex set at the median of its widest coordinate;
+    the vertices of the first half adjacent to the second form the separator,
+    ordered last. Pre-ordering ``B_ff`` this way makes SuperLU's factorisation
+    several times faster on mesh-like formations.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Vertex positions.
+    edges : ndarray, shape (m, 2)
+        Edges.
+    leaf : int
+        Sets of at most this size are not split.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        A permutation of ``0 .. n-1``.
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [2., 0.], [3., 0.]])
+    >>> nested_dissection_order(x, np.array([[0, 1], [1, 2], [2, 3]]), leaf=1).tolist()
+    [0, 3, 2, 1]
+    """
+    x = np.asarray(positions, dtype=float)
+    n = x.shape[0]
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    A = sps.coo_matrix(
+        (np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n)
+    ).tocsr()
+    side = np.zeros(n, dtype=np.int8)
+    pieces: list[IntArray] = []
+    stack: list[tuple[IntArray, bool]] = [(np.arange(n), False)]
+    # iterative post-order: a set is emitted as (left, right, separator)
+    while stack:
+        idx, done = stack.pop()
+        if done or idx.size <= leaf:
+            pieces.append(idx)
+            continue
+        pts = x[idx]
+        axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
+        half = idx.size // 2
+        part = np.argpartition(pts[:, axis], half)
+        left, right = idx[part[:half]], idx[part[half:]]
+        side[right] = 1
+        sub = A[left]
+        hit = (side[sub.indices] == 1).astype(np.int64)
+        counts = np.zeros(left.size, dtype=np.int64)
+        nonempty = np.diff(sub.indptr) > 0
+        if hit.size:
+            counts[nonempty] = np.add.reduceat(hit, sub.indptr[:-1][nonempty])
+        side[right] = 0
+        sep = counts > 0
+        # pushed in reverse: left first, then right, then the separator
+        stack.append((left[sep], True))
+        stack.append((right, False))
+        stack.append((left[~sep], False))
+    return np.concatenate(pieces) if pieces else np.arange(0)
+
+
+def follower_ordering(positions: FloatArray, edges: IntArray, n_leaders: int) -> IntArray:
+    """Nested-dissection permutation of the rows/columns of ``B_ff`` (p per follower).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Positions, leaders first.
+    edges : ndarray, shape (m, 2)
+        Edges.
+    n_leaders : int
+        Number of leaders.
+
+    Returns
+    -------
+    ndarray, shape (p n_f,)
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [2., 0.]])
+    >>> follower_ordering(x, np.array([[0, 1], [1, 2]]), 1).tolist()
+    [0, 1, 2, 3]
+    """
+    x = np.asarray(positions, dtype=float)
+    p = x.shape[1]
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    ff = e[(e >= n_leaders).all(axis=1)] - n_leaders
+    order = nested_dissection_order(x[n_leaders:], ff)
+    return (order[:, None] * p + np.arange(p)[None, :]).ravel()

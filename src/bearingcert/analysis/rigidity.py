@@ -34,7 +34,9 @@ from bearingcert.analysis.laplacian import (
     bearing_laplacian,
     bearing_rigidity_matrix,
     follower_block,
+    follower_ordering,
     laplacian_row_bound,
+    nested_dissection_order,
 )
 from bearingcert.analysis.verified import LowerBound, lower_bound_lambda_min
 from bearingcert.datatypes import FloatArray, IntArray, RobotId
@@ -57,7 +59,7 @@ __all__ = [
 ]
 
 #: ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` counts as singular (not unique).
-NULL_RTOL = 1e-9
+NULL_RTOL = 1e-11
 #: Largest ``p n`` for which the rank of ``R_B`` is computed by a dense SVD.
 RANK_SVD_MAX = 600
 _SHIFT_RTOL = 1e-6  # shift-invert uses sigma = -_SHIFT_RTOL * ||A||
@@ -99,7 +101,11 @@ def _splu_inverse(A: sps.spmatrix) -> spla.LinearOperator:
 
 
 def smallest_eigenpairs(
-    A: FloatArray | sps.spmatrix, k: int = 1, *, dense_max: int = DENSE_MAX
+    A: FloatArray | sps.spmatrix,
+    k: int = 1,
+    *,
+    dense_max: int = DENSE_MAX,
+    ordering: IntArray | None = None,
 ) -> EigenResult:
     """Compute the ``k`` smallest eigenpairs of a symmetric PSD matrix.
 
@@ -117,6 +123,9 @@ def smallest_eigenpairs(
         Number of pairs (clipped to ``N``).
     dense_max : int
         Size limit of the dense method for sparse input.
+    ordering : ndarray, optional
+        A symmetric permutation applied before the sparse factorisation
+        (e.g. :func:`~bearingcert.analysis.laplacian.follower_ordering`).
 
     Returns
     -------
@@ -139,19 +148,28 @@ def smallest_eigenpairs(
         A = sps.csr_matrix(A)
         if k >= N - 1:
             return smallest_eigenpairs(A.toarray(), k)
+        Ap = A if ordering is None else A[ordering][:, ordering].tocsr()
         sigma = -_SHIFT_RTOL * laplacian_row_bound(A)
-        shifted = (A - sigma * sps.identity(N, format="csr")).tocsc()
+        shifted = (Ap - sigma * sps.identity(N, format="csr")).tocsc()
         OPinv = _splu_inverse(shifted)
-        vals, vecs = spla.eigsh(A, k=k, sigma=sigma, which="LM", OPinv=OPinv, tol=0)
+        vals, vp = spla.eigsh(Ap, k=k, sigma=sigma, which="LM", OPinv=OPinv, tol=0)
+        if ordering is None:
+            vecs = vp
+        else:
+            vecs = np.empty_like(vp)
+            vecs[ordering] = vp
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
-        method = (f"sparse shift-invert eigsh (ARPACK, sigma = {sigma:.3g}, SuperLU), "
-                  f"N = {N}, nnz = {A.nnz}")
+        pre = "nested-dissection pre-ordering, " if ordering is not None else ""
+        method = (f"sparse shift-invert eigsh (ARPACK, sigma = {sigma:.3g}, SuperLU with "
+                  f"{pre}MMD ordering), N = {N}, nnz = {A.nnz}")
     res = np.linalg.norm(A @ vecs - vecs * vals[None, :], axis=0)
     return EigenResult(np.asarray(vals, dtype=float), np.asarray(vecs), method, res)
 
 
-def lambda_min(A: FloatArray | sps.spmatrix, *, dense_max: int = DENSE_MAX) -> tuple[float, str]:
+def lambda_min(
+    A: FloatArray | sps.spmatrix, *, dense_max: int = DENSE_MAX, ordering: IntArray | None = None
+) -> tuple[float, str]:
     """Return ``lambda_min`` of a symmetric PSD matrix and the method used.
 
     Parameters
@@ -160,6 +178,8 @@ def lambda_min(A: FloatArray | sps.spmatrix, *, dense_max: int = DENSE_MAX) -> t
         Symmetric positive semidefinite, e.g. ``B_ff``.
     dense_max : int
         Dense ``eigh`` up to this size, sparse shift-invert beyond.
+    ordering : ndarray, optional
+        Symmetric pre-ordering for the sparse factorisation.
 
     Returns
     -------
@@ -171,12 +191,16 @@ def lambda_min(A: FloatArray | sps.spmatrix, *, dense_max: int = DENSE_MAX) -> t
     >>> lambda_min(np.array([[2.0, -1.0], [-1.0, 2.0]]))[0]
     1.0
     """
-    r = smallest_eigenpairs(A, 1, dense_max=dense_max)
+    r = smallest_eigenpairs(A, 1, dense_max=dense_max, ordering=ordering)
     return r.value, r.method
 
 
 def null_space(
-    A: FloatArray | sps.spmatrix, tol: float, *, dense_max: int = DENSE_MAX
+    A: FloatArray | sps.spmatrix,
+    tol: float,
+    *,
+    dense_max: int = DENSE_MAX,
+    ordering: IntArray | None = None,
 ) -> tuple[FloatArray, str]:
     """Eigenvectors of ``A`` with eigenvalue ``<= tol`` (a numerical null space).
 
@@ -188,6 +212,8 @@ def null_space(
         Eigenvalue threshold.
     dense_max : int
         Dense up to this size.
+    ordering : ndarray, optional
+        Symmetric pre-ordering for the sparse factorisation.
 
     Returns
     -------
@@ -208,7 +234,7 @@ def null_space(
         return vecs[:, vals <= tol], f"dense eigh, eigenvalues <= {tol:.3g}"
     k = 8
     while True:
-        r = smallest_eigenpairs(A, k, dense_max=dense_max)
+        r = smallest_eigenpairs(A, k, dense_max=dense_max, ordering=ordering)
         d = int(np.sum(r.values <= tol))
         if d < k or k >= min(_MAX_NULL, N - 2):
             note = "" if d < k else f" (truncated at {k})"
@@ -257,7 +283,8 @@ def rigidity_rank(positions: FloatArray, edges: IntArray, *, svd_max: int = RANK
     L = (R.T @ R).tocsr()
     tol = NULL_RTOL * laplacian_row_bound(L)
     k = p + 2
-    r = smallest_eigenpairs(L, k)
+    nodes = nested_dissection_order(x, edges)
+    r = smallest_eigenpairs(L, k, ordering=(nodes[:, None] * p + np.arange(p)).ravel())
     zeros = int(np.sum(r.values <= tol))
     note = " (upper bound: all computed eigenvalues are zero)" if zeros == k else ""
     return p * n - zeros, (f"{k} smallest eigenvalues of R_B^T R_B ({r.method}), "
@@ -604,7 +631,8 @@ def analyze_targets(
     N = Bff.shape[0]
     norm = laplacian_row_bound(Bff)
     tol = null_rtol * norm
-    eig = smallest_eigenpairs(Bff, 1)
+    ordering = follower_ordering(x, edges, n_leaders) if N > DENSE_MAX else None
+    eig = smallest_eigenpairs(Bff, 1, ordering=ordering)
     lam = eig.value
     bound: LowerBound | None = None
     if rigorous and lam > tol:
@@ -633,7 +661,7 @@ def analyze_targets(
     complete = True
     null_dim = 0
     if unique is False:
-        basis, _ = null_space(Bff, tol)
+        basis, _ = null_space(Bff, tol, ordering=ordering)
         null_dim = basis.shape[1]
         free = free_followers(basis, n_leaders, p, ids)
         if suggest:

@@ -43,6 +43,7 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import sympy as sp
 
+from bearingcert.analysis.intervals import compile_interval
 from bearingcert.analysis.laplacian import bearing_laplacian, follower_block
 from bearingcert.datatypes import FloatArray, IntArray
 
@@ -153,86 +154,12 @@ def _raw_to_fraction(raw: tuple) -> Fraction:
     return -value if sign else value
 
 
-def _iv(expr: sp.Expr):
-    """Evaluate a constant sympy expression in mpmath interval arithmetic."""
-    iv = mpmath.iv
-    if expr.is_Integer:
-        return iv.mpf(int(expr))
-    if expr.is_Rational:
-        return iv.mpf(int(expr.p)) / iv.mpf(int(expr.q))
-    if expr.is_Float:
-        num, den = sp.Rational(expr).as_numer_denom()
-        return iv.mpf(int(num)) / iv.mpf(int(den))
-    if expr is sp.pi:
-        return iv.pi
-    if expr is sp.E:
-        return iv.e
-    args = [_iv(a) for a in expr.args]
-    if expr.is_Add:
-        out = args[0]
-        for a in args[1:]:
-            out = out + a
-        return out
-    if expr.is_Mul:
-        out = args[0]
-        for a in args[1:]:
-            out = out * a
-        return out
-    if expr.is_Pow:
-        base, ex = expr.args
-        if ex.is_Integer:
-            return args[0] ** int(ex)
-        if ex == sp.Rational(1, 2):
-            return iv.sqrt(args[0])
-        if ex == sp.Rational(-1, 2):
-            return 1 / iv.sqrt(args[0])
-        return iv.exp(args[1] * iv.log(args[0]))
-    func = expr.func
-    direct = {sp.sin: iv.sin, sp.cos: iv.cos, sp.tan: iv.tan, sp.exp: iv.exp, sp.log: iv.log}
-    if func in direct:
-        return direct[func](args[0])
-    if func is sp.atan:
-        return iv.atan2(args[0], iv.mpf(1))
-    if func is sp.atan2:
-        return iv.atan2(args[0], args[1])
-    if func is sp.asin:
-        return iv.atan2(args[0], iv.sqrt(1 - args[0] ** 2))
-    if func is sp.acos:
-        return iv.atan2(iv.sqrt(1 - args[0] ** 2), args[0])
-    if func in (sp.sinh, sp.cosh, sp.tanh):
-        ep, em = iv.exp(args[0]), iv.exp(-args[0])
-        return {sp.sinh: (ep - em) / 2, sp.cosh: (ep + em) / 2, sp.tanh: (ep - em) / (ep + em)}[func]
-    if func is sp.Abs:
-        return abs(args[0])
-    if func in (sp.Min, sp.Max):
-        los = [_raw_to_fraction(a._mpi_[0]) for a in args]
-        his = [_raw_to_fraction(a._mpi_[1]) for a in args]
-        pick = min if func is sp.Min else max
-        return _interval_from_fractions(pick(los), pick(his))
-    if func is sp.sign:
-        lo, hi = (_raw_to_fraction(r) for r in args[0]._mpi_)
-        if lo > 0:
-            return iv.mpf(1)
-        if hi < 0:
-            return iv.mpf(-1)
-        if lo == hi == 0:
-            return iv.mpf(0)
-        raise ArithmeticError("sign of an interval containing 0")
-    raise ArithmeticError(f"no interval evaluation for {func}")
-
-
-def _interval_from_fractions(lo: Fraction, hi: Fraction):
-    iv = mpmath.iv
-    a = iv.mpf(lo.numerator) / iv.mpf(lo.denominator)
-    b = iv.mpf(hi.numerator) / iv.mpf(hi.denominator)
-    return iv.mpf([a.a, b.b])
-
-
 def interval_of(expr: sp.Expr, prec: int = _IV_PREC) -> tuple[Fraction, Fraction]:
     """Return a rigorous rational enclosure ``[lo, hi]`` of a constant expression.
 
     Rational numbers are returned exactly (``lo == hi``); anything else is
-    evaluated in :mod:`mpmath` interval arithmetic.
+    evaluated in :mod:`mpmath` interval arithmetic by the shared walker
+    :func:`bearingcert.analysis.intervals.compile_interval`.
 
     Parameters
     ----------
@@ -264,7 +191,7 @@ def interval_of(expr: sp.Expr, prec: int = _IV_PREC) -> tuple[Fraction, Fraction
     old = mpmath.iv.prec
     mpmath.iv.prec = prec
     try:
-        x = _iv(expr)
+        x = compile_interval(expr, [])([])
     finally:
         mpmath.iv.prec = old
     lo, hi = (_raw_to_fraction(r) for r in x._mpi_)

@@ -7,8 +7,8 @@ default dynamics (24), bound ``1/(t+1)``, gains ``a = 10, b = 2`` and
 follower initial positions = targets + a seeded Gaussian perturbation;
 :func:`spec_to_yaml` writes it with one robot per line.
 
-Two leaders are chosen: the robot nearest the centroid and its nearest
-graph neighbour.
+Two leaders are chosen, half the formation's width apart (see
+:func:`_leaders_first`).
 """
 
 from __future__ import annotations
@@ -89,12 +89,23 @@ def _check(n: int, dimension: int) -> None:
 
 
 def _leaders_first(positions: FloatArray, edges: IntArray) -> tuple[FloatArray, IntArray]:
-    """Reorder so the robot nearest the centroid and its nearest neighbour come first."""
+    """Reorder so the two leaders come first.
+
+    The leaders are the robots nearest to the points a quarter of the
+    formation's width left and right of its centroid (along the widest axis):
+    far-apart leaders fix the scale well, so ``lambda_min(B_ff)`` decays like
+    ``1/n`` rather than ``1/n^2`` as with two adjacent leaders.
+    """
     n = positions.shape[0]
     c = positions.mean(axis=0)
-    first = int(np.argmin(np.linalg.norm(positions - c, axis=1)))
-    nbrs = np.concatenate([edges[edges[:, 0] == first, 1], edges[edges[:, 1] == first, 0]])
-    second = int(nbrs[np.argmin(np.linalg.norm(positions[nbrs] - positions[first], axis=1))])
+    width = positions.max(axis=0) - positions.min(axis=0)
+    axis = int(np.argmax(width))
+    shift = np.zeros(positions.shape[1])
+    shift[axis] = 0.25 * width[axis]
+    first = int(np.argmin(np.linalg.norm(positions - (c - shift), axis=1)))
+    dist = np.linalg.norm(positions - (c + shift), axis=1)
+    dist[first] = np.inf
+    second = int(np.argmin(dist))
     rest = np.setdiff1d(np.arange(n), [first, second])
     order = np.concatenate([[first, second], rest])
     new = np.empty(n, dtype=np.int64)
@@ -395,7 +406,9 @@ def spec_to_yaml(spec: dict[str, Any], header: str = "") -> str:
         elif key == "edges":
             lines.append("edges:")
             lines.extend(f"  - {json.dumps(e)}" for e in value)
+        elif isinstance(value, (dict, list)):
+            flow = yaml.safe_dump(value, sort_keys=False, default_flow_style=True, width=1000)
+            lines.append(f"{key}: {flow.strip()}")
         else:
-            lines.append(yaml.safe_dump({key: value}, sort_keys=False, default_flow_style=None,
-                                        width=100).rstrip())
+            lines.append(yaml.safe_dump({key: value}, sort_keys=False, width=1000).rstrip())
     return "\n".join(lines) + "\n"
