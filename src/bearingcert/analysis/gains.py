@@ -535,6 +535,7 @@ class _Problems:
     def __init__(self, effort: bool) -> None:
         import cvxpy as cp
 
+        self.effort = effort
         self.a = cp.Variable(name="a")
         self.b = cp.Variable(name="b")
         P = cp.Parameter
@@ -580,6 +581,7 @@ class _Problems:
         except cp.error.SolverError as exc:
             raise SolverError(f"solver error ({exc})", _SOLVER) from None
         if prob.status != cp.OPTIMAL:
+            _CACHE.pop(self.effort, None)  # never reuse a problem after a failed solve
             raise SolverError(str(prob.status), _SOLVER)
         # interior-point output sits within the solver tolerance of the limits: clip into them
         a = min(max(float(self.a.value), self.a_lo.value), self.a_hi.value)
@@ -678,8 +680,10 @@ def design_gains(
     }
     if region.empty:
         return GainDesign(None, None, objective, _SOLVER, "region empty", settings=settings)
-    probs = _problems(region.has_effort_limit)
     opts = dict(solver_options or {})
+    # custom solver settings get their own problems: cvxpy may keep a solver's settings
+    # with the compiled problem, and they must not leak into later default solves
+    probs = _Problems(region.has_effort_limit) if opts else _problems(region.has_effort_limit)
     probs.set(region, c1, c2, rate_floor)
 
     def finish(a: float, b: float) -> tuple[float, float, float, float]:
