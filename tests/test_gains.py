@@ -349,3 +349,18 @@ def test_is_dpp_and_reused():
         probs = gains_mod._problems(effort)
         assert all(p.is_dcp(dpp=True) for p in probs.problems.values())
         assert gains_mod._problems(effort) is probs  # sweeps reuse the compiled problems
+
+
+def test_effort_limit_from_spec(square_dict):
+    data = make_spec(square_dict, gains={"a": 10, "b": 2}, u_max=200.0, bound="1/(t+1)",
+                     simulation={"horizon": 10, "regularization": 0.01})
+    r = analyze_gains(formation_from_dict(data), lambda_min=LAMBDA_SQUARE)
+    # both followers have degree 3; psitilde_max = psitilde(0) = 1; c = 1 / (2 sqrt(0.01)) = 5
+    assert r.region.max_degree == 3 and r.region.effort_rhs == pytest.approx(200 / 3)
+    assert r.region.effort_coeff == pytest.approx(5.0, rel=1e-3) and r.region.effort_coeff >= 5.0
+    rec = r.recommended
+    assert r.region.contains(rec.a, rec.b, rtol=1e-7)
+    assert 3 * (2 * rec.a + 5.0 * rec.b) <= 200 * (1 + 1e-6)
+    data["simulation"]["regularization"] = 0.0
+    r0 = analyze_gains(formation_from_dict(data), lambda_min=LAMBDA_SQUARE)
+    assert r0.region.empty and "eps = 0" in r0.region.reason and r0.exit_code == 1
