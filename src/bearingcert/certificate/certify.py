@@ -622,31 +622,39 @@ def decide_verdict(checks: tuple[Check, ...] | list[Check]) -> Verdict:
     return "inconclusive"
 
 
+def _clause(message: str) -> str:
+    """A check's sentence as a clause: first letter lowered (unless a symbol), no final stop."""
+    text = message.rstrip(".")
+    if len(text) > 1 and text[0].isupper() and text[1].islower():
+        text = text[0].lower() + text[1:]
+    return text
+
+
 def _headline(verdict: Verdict, checks: list[Check], moving: bool) -> str:
     by_key = {c.key: c for c in checks}
     motion = by_key.get("boundedness" if moving else "convergence")
     thm = "Theorem 2" if moving else "Theorem 1"
     if verdict == "certified":
-        cond = by_key["condition"].message
-        return f"Certified by {thm}: {cond[0].lower()}{cond[1:-1]}, and the simulation keeps the promise."
+        return (f"Certified by {thm}: {_clause(by_key['condition'].message)}, and the "
+                "simulation keeps the promise.")
     if verdict == "failed":
         loud = by_key.get("promise")
         if loud is not None and loud.status == FAIL:
             return ("FAILED LOUDLY: the theorem's conditions hold but the simulation breaks its "
-                    f"promise — {loud.message[0].lower()}{loud.message[1:]}")
+                    f"promise — {_clause(loud.message)}.")
         for key in _FAILURE_CLASS:
             c = by_key.get(key)
             if c is not None and c.status == FAIL:
-                return f"Failed: {c.message[0].lower()}{c.message[1:]}"
+                return f"Failed: {_clause(c.message)}."
     if verdict == "empirical":
         failing = [c for k in _CERTIFICATION_CLASS if (c := by_key.get(k)) and c.status == FAIL]
-        first = failing[0].message.rstrip(".")
-        tail = motion.message if motion is not None else ""
         word = "stayed bounded" if moving else "converged"
-        return f"{first}; the simulation {word} empirically ({tail[0].lower()}{tail[1:-1]})."
+        tail = f" ({_clause(motion.message)})" if motion is not None else ""
+        first = failing[0].message.rstrip(".")
+        return f"{first}; the simulation {word} empirically{tail}."
     for c in checks:
         if c.status == INCONCLUSIVE:
-            return f"Inconclusive: {c.message[0].lower()}{c.message[1:]}"
+            return f"Inconclusive: {_clause(c.message)}."
     return f"Verdict: {verdict}."
 
 

@@ -1,0 +1,310 @@
+"""The reports: HTML structure and figures, PDF pages and text, determinism, escaping,
+atomic writing, the CLI, and the shipped reports being current."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+import yaml
+
+from bearingcert.certificate import (
+    atomic_write,
+    certify,
+    read_manifest,
+    render_html,
+    render_pdf,
+    write_report,
+)
+from bearingcert.certificate import reports as reports_mod
+from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
+
+from conftest import make_spec
+
+REPO = Path(__file__).resolve().parents[1]
+SECTIONS = ["verdict", "spec", "topology", "rigidity", "gains", "trajectories", "errors",
+            "assumptions", "integrator", "reproducibility"]
+FIGURES = ["topology", "gains", "trajectories", "errors", "assumptions"]
+
+
+class _Collector(HTMLParser):
+    """Records the tags of a document: section ids, figures with inline SVG, forbidden tags."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.sections: list[str] = []
+        self.figures: list[str] = []
+        self.svg_in_figure: list[str] = []
+        self.tags: list[str] = []
+        self.attrs: list[tuple[str, str | None]] = []
+        self._figure: str | None = None
+        self.text: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        self.attrs.extend(attrs)
+        a = dict(attrs)
+        if tag == "section":
+            self.sections.append(a.get("id"))
+        if tag == "figure":
+            self._figure = a.get("id", "").removeprefix("figure-")
+            self.figures.append(self._figure)
+        if tag == "svg" and self._figure is not None:
+            self.svg_in_figure.append(self._figure)
+
+    def handle_endtag(self, tag):
+        if tag == "figure":
+            self._figure = None
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def _parse(html: str) -> _Collector:
+    p = _Collector()
+    p.feed(html)
+    p.close()
+    return p
+
+
+@pytest.fixture(scope="module")
+def cert():
+    return certify(formation_from_dict(make_spec(gains={"a": 20, "b": 2})))
+
+
+@pytest.fixture(scope="module")
+def written(cert, tmp_path_factory):
+    out = tmp_path_factory.mktemp("reports")
+    return write_report(cert, out)
+
+
+def test_write_report_files(written, cert):
+    assert {k: p.name for k, p in written.items()} == {
+        "html": "report.html", "pdf": "report.pdf", "json": "certificate.json"}
+    assert {p.parent.name for p in written.values()} == {"square-diagonals"}
+    data = json.loads(written["json"].read_text())
+    assert data["verdict"] == "certified" == cert.verdict
+    assert data["spec"]["sha256"] == cert.formation.sha256
+    assert "timings" not in data and "wall_time_s" not in data["simulation"]["stats"]
+    # no temporary files left behind
+    assert sorted(p.name for p in written["json"].parent.iterdir()) == [
+        "certificate.json", "report.html", "report.pdf"]
+
+
+def test_html_sections_and_figures(written, cert):
+    html = written["html"].read_text(encoding="utf-8")
+    doc = _parse(html)
+    assert doc.sections == SECTIONS
+    assert doc.figures == FIGURES
+    assert doc.svg_in_figure == FIGURES  # every figure is an inline SVG
+    text = " ".join(doc.text)
+    assert "CERTIFIED" in text and cert.headline in text
+    assert f"{cert.gains_posterior['kappa1']:.6g}" in text
+    assert cert.formation.sha256 in text
+    # self-contained: no scripts, no external resources
+    assert "script" not in doc.tags and "link" not in doc.tags and "img" not in doc.tags
+    assert not [v for k, v in doc.attrs if k in ("src", "href") and v and not v.startswith("#")]
+    assert "@import" not in html and not re.search(r"url\((?!#)", html)  # only in-page refs
+
+
+def test_pdf_pages_and_text(written, cert):
+    pypdf = pytest.importorskip("pypdf")
+    reader = pypdf.PdfReader(str(written["pdf"]))
+    assert len(reader.pages) >= 2 + len(FIGURES)
+    text = "\n".join(page.extract_text() for page in reader.pages)
+    assert "CERTIFIED" in reader.pages[0].extract_text()
+    for title in ("Verdict", "Spec summary", "Rigidity", "Gains", "Reproducibility"):
+        assert title in text
+    assert cert.formation.sha256 in text.replace("\n", "")
+    assert "/CreationDate" not in (reader.metadata or {})
+    assert reader.metadata["/Subject"] == "verdict: certified"
+
+
+def test_pdf_source_date_epoch(cert, monkeypatch):
+    pypdf = pytest.importorskip("pypdf")
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "946684800")  # 2000-01-01T00:00:00Z
+    reader = pypdf.PdfReader(io.BytesIO(render_pdf(cert)))
+    assert reader.metadata["/CreationDate"].startswith("D:20000101000000")
+    html = render_html(cert)
+    assert "2000-01-01 00:00:00 UTC" in html
+
+
+def test_reports_deterministic(tmp_path):
+    """Two separate runs of the command give byte-identical JSON, HTML and PDF."""
+    spec = tmp_path / "square.yaml"
+    spec.write_text(yaml.safe_dump(make_spec(gains={"a": 20, "b": 2}, simulation={"horizon": 3})))
+    env = {k: v for k, v in os.environ.items() if k != "SOURCE_DATE_EPOCH"}
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"run{k}"
+        proc = subprocess.run([sys.executable, "-m", "bearingcert", "certify", str(spec), "--out",
+                               str(out), "--quiet"], capture_output=True, text=True, env=env,
+                              cwd=tmp_path, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        outs.append(out / "square-diagonals")
+    for name in ("certificate.json", "report.html", "report.pdf"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+
+
+def test_hostile_names_are_escaped(tmp_path):
+    hostile = "<script>alert(1)</script>"
+    data = make_spec(name=hostile, description='"><img src=x onerror=alert(2)>',
+                     simulation={"horizon": 2})
+    data["robots"][2]["id"] = "<b>x</b>"
+    data["edges"] = [[e if e != 3 else "<b>x</b>" for e in edge] for edge in data["edges"]]
+    c = certify(formation_from_dict(data))
+    files = write_report(c, tmp_path, ("html", "json"))
+    assert files["html"].parent.name == "script-alert-1-script"
+    html = files["html"].read_text(encoding="utf-8")
+    doc = _parse(html)
+    assert "script" not in doc.tags and "img" not in doc.tags and "b" not in doc.tags
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert hostile in " ".join(doc.text)  # shown to the reader as text
+    assert json.loads(files["json"].read_text())["name"] == hostile
+
+
+def test_atomic_write_failure_leaves_no_file(tmp_path, monkeypatch):
+    target = tmp_path / "report.html"
+    target.write_text("old report")
+
+    real_fdopen = os.fdopen
+
+    def failing_fdopen(fd, mode="r", *args, **kwargs):
+        fh = real_fdopen(fd, mode, *args, **kwargs)
+        real_write = fh.write
+
+        def write(data):
+            real_write(data[: len(data) // 2])  # half of it reaches the disk...
+            raise OSError(28, "No space left on device")  # ...then the disk is full
+
+        fh.write = write
+        return fh
+
+    monkeypatch.setattr(reports_mod.os, "fdopen", failing_fdopen)
+    with pytest.raises(OSError, match="No space"):
+        atomic_write(target, "new report " * 1000)
+    assert target.read_text() == "old report"  # untouched
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.html"]  # no temp file
+    with pytest.raises(OSError):
+        atomic_write(tmp_path / "new.pdf", b"%PDF" * 100)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.html"]
+
+
+def test_write_report_interrupted_leaves_no_partial_file(cert, tmp_path, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(reports_mod, "render_pdf", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_report(cert, tmp_path)
+    names = sorted(p.name for p in (tmp_path / "square-diagonals").iterdir())
+    assert names == ["report.html"]  # html finished before; no pdf, no temporaries
+
+
+def test_write_report_error(cert, tmp_path):
+    with pytest.raises(ValueError, match="unknown report format"):
+        write_report(cert, tmp_path, ("docx",))
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None,
+                    reason="chromium is not on PATH: headless screenshot not possible here")
+def test_html_renders_in_chromium(written, tmp_path):
+    png = tmp_path / "shot.png"
+    profile = tmp_path / "profile"
+    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                    "--disable-background-networking", "--disable-component-update",
+                    "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
+                    "--window-size=1200,2000", f"--screenshot={png}",
+                    written["html"].resolve().as_uri()], capture_output=True, timeout=120,
+                   check=True)
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(str(png))
+    assert img.shape[0] > 100 and img.shape[1] > 100
+    assert float(img[..., :3].std()) > 0.02  # not a blank page
+
+
+def test_cli_certify_json(tmp_path):
+    from typer.testing import CliRunner
+
+    from bearingcert.cli.app import app
+
+    spec = tmp_path / "sq.yaml"
+    spec.write_text(yaml.safe_dump(make_spec(gains={"a": 20, "b": 2}, simulation={"horizon": 3})))
+    runner = CliRunner()
+    res = runner.invoke(app, ["certify", str(spec), "--out", str(tmp_path / "r"), "--json",
+                              "--format", "json", "-q"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    assert data["verdict"] == "certified" and data["exit_code"] == 0
+    assert "wall_time_s" in data["simulation"]["stats"]
+    assert (tmp_path / "r" / "square-diagonals" / "certificate.json").is_file()
+    assert not (tmp_path / "r" / "square-diagonals" / "report.html").exists()
+
+
+def test_cli_certify_error(tmp_path):
+    from typer.testing import CliRunner
+
+    from bearingcert.cli.app import app
+
+    runner = CliRunner()
+    res = runner.invoke(app, ["certify", str(tmp_path / "missing.yaml"), "--out", str(tmp_path)])
+    assert res.exit_code == 2
+    assert "missing.yaml" in res.stderr and "Traceback" not in res.stderr
+    res = runner.invoke(app, ["certify", "--format", "html,docx", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "docx" in res.stderr
+    # several specs: the worst code (bad input 2 beats empirical 1)
+    res = runner.invoke(app, ["certify", "paper-case1", str(tmp_path / "missing.yaml"),
+                              "--out", str(tmp_path), "--format", "json", "-q"])
+    assert res.exit_code == 2
+    assert json.loads((tmp_path / "paper-case1" / "certificate.json").read_text())[
+        "verdict"] == "empirical"
+
+
+def test_regenerate_writes_manifest(tmp_path, monkeypatch):
+    from bearingcert.cli import certify_cmds
+    from bearingcert.spec import loader
+
+    spec = tmp_path / "specs" / "sq.yaml"
+    spec.parent.mkdir()
+    spec.write_text(yaml.safe_dump(make_spec(gains={"a": 20, "b": 2}, simulation={"horizon": 3})))
+    monkeypatch.setattr(loader, "shipped_formations", lambda: {"sq": spec})
+    monkeypatch.setattr("bearingcert.spec.shipped_formations", lambda: {"sq": spec})
+    code, certs = certify_cmds.regenerate_shipped_reports(tmp_path / "out", ("json",), quiet=True)
+    assert code == 0 and [c.verdict for c in certs] == ["certified"]
+    index = read_manifest(tmp_path / "out")
+    (entry,) = index["reports"]
+    assert entry["sha256"] == hashlib.sha256(spec.read_bytes()).hexdigest()
+    assert entry["spec"] == "sq.yaml" and entry["directory"] == "square-diagonals"
+    assert index["bearingcert_version"] == certs[0].versions["bearingcert"]
+
+
+def test_shipped_reports_are_current():
+    """reports/ was regenerated (bearingcert certify --all --out reports) after the specs changed."""
+    reports = REPO / "reports"
+    assert (reports / "index.json").is_file(), \
+        "reports/index.json is missing: run bearingcert certify --all --out reports"
+    index = read_manifest(reports)
+    by_spec = {e["spec"]: e for e in index["reports"]}
+    shipped = shipped_formations()
+    assert sorted(by_spec) == sorted(p.name for p in shipped.values()), \
+        "reports/index.json does not list exactly the shipped formations: regenerate reports/"
+    for path in shipped.values():
+        entry = by_spec[path.name]
+        sha = hashlib.sha256(path.read_bytes()).hexdigest()
+        assert entry["sha256"] == sha, f"reports/ is stale for {path.name}: regenerate it"
+        folder = reports / entry["directory"]
+        cert = json.loads((folder / "certificate.json").read_text(encoding="utf-8"))
+        assert cert["spec"]["sha256"] == sha and cert["verdict"] == entry["verdict"]
+        for name in entry["files"]:
+            assert (folder / name).stat().st_size > 0
+        assert load_formation(path).name == cert["name"]
