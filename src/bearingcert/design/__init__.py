@@ -1,4 +1,4 @@
-"""Design tools: formation generators (grid, Delaunay)."""
+"""Design tools: formation generators (grid, Delaunay) and sensing-topology design."""
 
 from __future__ import annotations
 
@@ -13,6 +13,13 @@ from bearingcert.design.generators import (
     make_layout,
     spec_to_yaml,
 )
+from bearingcert.design.topology import (
+    TopologyDesign,
+    candidate_pairs,
+    design_topology,
+    edge_contributions,
+    exhaustive_topology,
+)
 
 __all__ = [
     "KINDS",
@@ -24,4 +31,9 @@ __all__ = [
     "layout_to_graph",
     "make_layout",
     "spec_to_yaml",
+    "TopologyDesign",
+    "candidate_pairs",
+    "design_topology",
+    "edge_contributions",
+    "exhaustive_topology",
 ]

@@ -1,0 +1,365 @@
+"""Sensing-topology design: choose edges that maximise ``lambda_min(B_ff)``.
+
+Each candidate pair ``k = (i, j)`` contributes a constant PSD matrix
+``B_ff^(k)`` (its projection ``P_k = I - z_k z_k^T`` placed on the follower
+blocks of i and j), and ``B_ff = sum_k w_k B_ff^(k)`` is linear in edge
+weights ``w``. Choosing at most ``budget`` edges to maximise the smallest
+eigenvalue is a combinatorial problem; its convex relaxation
+
+    maximise t  s.t.  sum_k w_k B_ff^(k) - t I  PSD,  sum_k w_k <= budget,  0 <= w <= 1
+
+is a small SDP (cvxpy + Clarabel) whose optimum ``t*`` is an upper bound on
+every choice's ``lambda_min``. The weights are rounded (largest first) and
+improved by single swaps; the result reports the relaxation's bound, so the
+gap to optimality is visible. Leader–leader pairs do not enter ``B_ff`` and
+are never candidates; the spec's existing leader–leader edges are kept.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from bearingcert.analysis.laplacian import projection_blocks
+from bearingcert.datatypes import FloatArray, IntArray, RobotId
+from bearingcert.errors import SolverError, SpecError
+from bearingcert.spec.formation import Formation
+from bearingcert.spec.loader import formation_from_dict
+
+__all__ = [
+    "TopologyDesign",
+    "candidate_pairs",
+    "edge_contributions",
+    "design_topology",
+    "exhaustive_topology",
+]
+
+#: Largest follower-block dimension ``p n_f`` for the SDP relaxation.
+SDP_MAX_DIMENSION = 300
+
+
+def candidate_pairs(positions: FloatArray, n_leaders: int, radius: float | None = None) -> IntArray:
+    """Return the pairs ``(i, j)``, ``i < j``, with a follower, closer than ``radius``.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Target positions, leaders first.
+    n_leaders : int
+        Number of leaders.
+    radius : float, optional
+        Sensing range; all pairs when None.
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.]])
+    >>> candidate_pairs(x, 2).tolist()
+    [[0, 2], [1, 2]]
+    >>> candidate_pairs(x, 2, radius=1.2).tolist()
+    [[1, 2]]
+    """
+    x = np.asarray(positions, dtype=float)
+    n = x.shape[0]
+    i, j = np.triu_indices(n, k=1)
+    keep = j >= n_leaders  # at least one follower (j > i)
+    if radius is not None:
+        keep &= np.linalg.norm(x[j] - x[i], axis=1) < radius
+    return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
+
+
+def edge_contributions(positions: FloatArray, pairs: IntArray, n_leaders: int) -> FloatArray:
+    """Return each pair's contribution ``B_ff^(k)`` to the follower block (dense).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Target positions, leaders first.
+    pairs : ndarray, shape (N, 2)
+        Candidate edges.
+    n_leaders : int
+        Number of leaders.
+
+    Returns
+    -------
+    ndarray, shape (N, p n_f, p n_f)
+        Summing the contributions of a graph's edges gives its ``B_ff``.
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.]])
+    >>> edge_contributions(x, np.array([[0, 2], [1, 2]]), 2).sum(axis=0)
+    array([[ 1.5, -0.5],
+           [-0.5,  0.5]])
+    """
+    x = np.asarray(positions, dtype=float)
+    n, p = x.shape
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    d = p * (n - n_leaders)
+    P = projection_blocks(x, pairs)
+    out = np.zeros((pairs.shape[0], d, d))
+    k = np.arange(pairs.shape[0])
+    a = np.arange(p)
+    fi, fj = pairs[:, 0] - n_leaders, pairs[:, 1] - n_leaders
+    for fu, fv, sign in ((fi, fi, 1.0), (fj, fj, 1.0), (fi, fj, -1.0), (fj, fi, -1.0)):
+        ok = (fu >= 0) & (fv >= 0)
+        rows = fu[ok, None, None] * p + a[None, :, None]
+        cols = fv[ok, None, None] * p + a[None, None, :]
+        out[k[ok, None, None], rows, cols] += sign * P[ok]
+    return out
+
+
+def _lambda_min(M: FloatArray) -> float:
+    return float(np.linalg.eigvalsh(M)[0])
+
+
+@dataclass(frozen=True)
+class TopologyDesign:
+    """A designed sensing topology.
+
+    Attributes
+    ----------
+    edges : list of (id, id)
+        The chosen edges, by spec id (existing leader–leader edges included).
+    lambda_min : float
+        ``lambda_min(B_ff)`` of the chosen graph (dense ``eigvalsh``).
+    relaxation_bound : float
+        The SDP optimum ``t*``: no choice of ``budget`` edges does better.
+    budget : int
+        The number of follower-incident edges allowed.
+    candidates : int
+        Number of candidate pairs.
+    baseline_lambda_min : float
+        ``lambda_min(B_ff)`` of the spec's own graph.
+    baseline_m, m : int
+        Edge counts of the spec's graph and of the design.
+    kappa1, baseline_kappa1 : float
+        Condition (8)'s threshold for the design and for the spec (a-priori sigma).
+    method : str
+        How the design was found.
+    settings : dict
+        Solver, radius, swaps.
+    formation : Formation
+        The spec with the designed edges.
+    """
+
+    edges: list[tuple[RobotId, RobotId]]
+    lambda_min: float
+    relaxation_bound: float
+    budget: int
+    candidates: int
+    baseline_lambda_min: float
+    baseline_m: int
+    m: int
+    kappa1: float
+    baseline_kappa1: float
+    method: str
+    settings: dict[str, Any] = field(default_factory=dict)
+    formation: Formation | None = field(default=None, repr=False, compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the design as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return {
+            "edges": [list(e) for e in self.edges], "m": self.m, "budget": self.budget,
+            "candidates": self.candidates, "lambda_min": self.lambda_min,
+            "relaxation_bound": self.relaxation_bound,
+            "optimality_gap": self.relaxation_bound - self.lambda_min,
+            "baseline_lambda_min": self.baseline_lambda_min, "baseline_m": self.baseline_m,
+            "kappa1": self.kappa1, "baseline_kappa1": self.baseline_kappa1,
+            "method": self.method, "settings": self.settings,
+        }
+
+
+def _relaxation(contrib: FloatArray, budget: int) -> tuple[FloatArray, float, str]:
+    import cvxpy as cp
+
+    N, d, _ = contrib.shape
+    w = cp.Variable(N)
+    t = cp.Variable()
+    flat = contrib.reshape(N, d * d)
+    M = cp.reshape(flat.T @ w, (d, d), order="C")
+    constraints = [(M + M.T) / 2 - t * np.eye(d) >> 0, cp.sum(w) <= budget, w >= 0, w <= 1]
+    problem = cp.Problem(cp.Maximize(t), constraints)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # cvxpy's reshape-order notices are not ours to act on
+        problem.solve(solver=cp.CLARABEL)
+    if problem.status != cp.OPTIMAL:
+        raise SolverError(str(problem.status), "CLARABEL")
+    return np.clip(np.asarray(w.value).ravel(), 0.0, 1.0), float(t.value), str(problem.status)
+
+
+def _round_and_swap(contrib: FloatArray, weights: FloatArray, budget: int,
+                    max_swaps: int) -> tuple[FloatArray, float, int]:
+    N = contrib.shape[0]
+    chosen = np.zeros(N, dtype=bool)
+    chosen[np.argsort(-weights, kind="stable")[:budget]] = True
+    M = contrib[chosen].sum(axis=0)
+    best = _lambda_min(M)
+    swaps = 0
+    improved = True
+    while improved and swaps < max_swaps:
+        improved = False
+        for out_k in np.flatnonzero(chosen):
+            base = M - contrib[out_k]
+            outside = np.flatnonzero(~chosen)
+            if outside.size == 0:
+                break
+            values = np.linalg.eigvalsh(base[None] + contrib[outside])[:, 0]
+            k = int(np.argmax(values))
+            if values[k] > best * (1 + 1e-9) + 1e-14:
+                chosen[out_k], chosen[outside[k]] = False, True
+                M, best = base + contrib[outside[k]], float(values[k])
+                swaps += 1
+                improved = True
+                break
+    return chosen, best, swaps
+
+
+def _formation_with_edges(formation: Formation, edges: list[tuple[RobotId, RobotId]],
+                          suffix: str) -> Formation:
+    data = formation.spec.model_dump(mode="json", exclude_none=True)
+    data["edges"] = [list(e) for e in edges]
+    data["name"] = f"{formation.name}{suffix}"
+    return formation_from_dict(data, source=f"{formation.source} (designed)")
+
+
+def _kappa1(formation: Formation, lam: float) -> float:
+    from bearingcert.analysis.gains import analyze_gains
+
+    return analyze_gains(formation, lambda_min=lam, objective="min-gain").kappa1
+
+
+def design_topology(
+    formation: Formation,
+    budget: int,
+    *,
+    radius: float | None = None,
+    max_swaps: int = 200,
+    suffix: str = "-designed",
+) -> TopologyDesign:
+    """Choose ``budget`` follower-incident edges that maximise ``lambda_min(B_ff)``.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation whose targets are kept (its edges are replaced).
+    budget : int
+        Number of edges with at least one follower to choose.
+    radius : float, optional
+        Sensing range: only pairs closer than this are candidates.
+    max_swaps : int
+        Limit of improving single swaps after rounding.
+    suffix : str
+        Appended to the name of the designed formation.
+
+    Returns
+    -------
+    TopologyDesign
+
+    Raises
+    ------
+    SpecError
+        If the budget exceeds the candidates or the formation is too large
+        for the dense SDP relaxation.
+    SolverError
+        If Clarabel does not solve the relaxation to optimality.
+
+    Examples
+    --------
+    >>> from bearingcert import load_formation
+    >>> d = design_topology(load_formation("paper-case1"), 13, radius=6.5)
+    >>> round(d.lambda_min, 3), d.lambda_min <= d.relaxation_bound + 1e-6
+    (0.191, True)
+    """
+    x, nl, p = formation.targets, formation.n_leaders, formation.dimension
+    d = p * formation.n_followers
+    if d > SDP_MAX_DIMENSION:
+        raise SpecError(f"the SDP relaxation is dense: p*n_f = {d} exceeds {SDP_MAX_DIMENSION}",
+                        field="robots", file=formation.source)
+    pairs = candidate_pairs(x, nl, radius)
+    if not 1 <= budget <= len(pairs):
+        raise SpecError(f"budget {budget} must be between 1 and the {len(pairs)} candidate pairs",
+                        field="budget", file=formation.source)
+    contrib = edge_contributions(x, pairs, nl)
+    weights, bound, status = _relaxation(contrib, budget)
+    chosen, lam, swaps = _round_and_swap(contrib, weights, budget, max_swaps)
+    ids = formation.ids
+    keep = [(ids[u], ids[v]) for u, v in formation.edges if u < nl and v < nl]
+    edges = keep + [(ids[u], ids[v]) for u, v in pairs[chosen]]
+    designed = _formation_with_edges(formation, edges, suffix)
+    base = edge_contributions(x, formation.edges, nl).sum(axis=0)
+    base_lam = _lambda_min(base)
+    return TopologyDesign(
+        edges=edges, lambda_min=lam, relaxation_bound=bound, budget=budget,
+        candidates=len(pairs), baseline_lambda_min=base_lam, baseline_m=formation.m,
+        m=designed.m, kappa1=_kappa1(designed, lam), baseline_kappa1=_kappa1(formation, base_lam),
+        method="SDP relaxation (cvxpy + Clarabel), rounded largest-weight-first, "
+               "then improving single swaps; lambda_min by dense eigvalsh",
+        settings={"solver": "CLARABEL", "status": status, "radius": radius, "swaps": swaps,
+                  "max_swaps": max_swaps},
+        formation=designed,
+    )
+
+
+def exhaustive_topology(formation: Formation, budget: int, *, radius: float | None = None,
+                        limit: int = 2_000_000) -> tuple[float, list[tuple[RobotId, RobotId]]]:
+    """Return the best ``lambda_min(B_ff)`` over all choices of ``budget`` candidates.
+
+    A brute-force reference for :func:`design_topology` on small formations.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    budget : int
+        Number of follower-incident edges.
+    radius : float, optional
+        Sensing range.
+    limit : int
+        Refuse when there are more combinations than this.
+
+    Returns
+    -------
+    best : float
+    edges : list of (id, id)
+        The follower-incident edges of an optimal choice.
+
+    Examples
+    --------
+    >>> from bearingcert import load_formation
+    >>> best, _ = exhaustive_topology(load_formation("paper-case2"), 10)
+    >>> round(best, 4)
+    0.134
+    """
+    x, nl = formation.targets, formation.n_leaders
+    pairs = candidate_pairs(x, nl, radius)
+    total = math.comb(len(pairs), budget)
+    if total > limit:
+        raise SpecError(f"{total} combinations exceed the limit {limit}", field="budget",
+                        file=formation.source)
+    contrib = edge_contributions(x, pairs, nl)
+    best, best_combo = -math.inf, ()
+    combos = itertools.combinations(range(len(pairs)), budget)
+    while True:
+        chunk = np.array(list(itertools.islice(combos, 20_000)), dtype=np.int64)
+        if chunk.size == 0:
+            break
+        values = np.linalg.eigvalsh(contrib[chunk].sum(axis=1))[:, 0]
+        k = int(np.argmax(values))
+        if values[k] > best:
+            best, best_combo = float(values[k]), tuple(chunk[k])
+    ids = formation.ids
+    return best, [(ids[pairs[k][0]], ids[pairs[k][1]]) for k in best_combo]
