@@ -18,6 +18,19 @@ from bearingcert.analysis.graph import (
     incidence_matrix,
 )
 from bearingcert.analysis.intervals import BoundCheck, SupNormBound, sup_norm, verify_psi_bound
+from bearingcert.analysis.laplacian import (
+    bearing_laplacian,
+    bearing_rigidity_matrix,
+    follower_block,
+    formation_follower_block,
+)
+from bearingcert.analysis.rigidity import (
+    RigidityReport,
+    analyze_rigidity,
+    lambda_min,
+    rigidity_from_graph,
+)
+from bearingcert.analysis.verified import LowerBound, lower_bound_lambda_min
 
 __all__ = [
     "AdmissibleRegion",
@@ -35,4 +48,14 @@ __all__ = [
     "edge_vectors",
     "formation_scale",
     "incidence_matrix",
+    "bearing_laplacian",
+    "bearing_rigidity_matrix",
+    "follower_block",
+    "formation_follower_block",
+    "RigidityReport",
+    "analyze_rigidity",
+    "lambda_min",
+    "rigidity_from_graph",
+    "LowerBound",
+    "lower_bound_lambda_min",
 ]

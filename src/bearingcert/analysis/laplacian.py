@@ -1,8 +1,9 @@
 """The bearing Laplacian ``B``, its follower block ``B_ff`` and the bearing rigidity matrix.
 
 Assembly is vectorised over edges: the ``p x p`` projection blocks
-``P_k = I_p - z_k z_k^T`` of all edges are computed at once and scattered
-into COO triplets with numpy, then summed by scipy.sparse. Robots are
+``P_k = I_p - z_k z_k^T`` of all edges are computed at once, the diagonal
+blocks summed per robot with :func:`numpy.bincount` and the off-diagonal
+blocks scattered as COO triplets (no Python loop over edges). Robots are
 assumed ordered leaders first (as in :class:`~bearingcert.spec.Formation`);
 the follower block is the trailing ``p n_f x p n_f`` submatrix.
 
@@ -68,17 +69,15 @@ def projection_blocks(positions: FloatArray, edges: IntArray) -> FloatArray:
 
 
 def _triplets(blocks: FloatArray, edges: IntArray, p: int) -> tuple[IntArray, IntArray, FloatArray]:
-    """COO triplets of ``H~^T blkdiag(blocks) H~`` (four blocks per edge)."""
+    """COO triplets of the off-diagonal blocks ``-P_k`` at (tail, head) and (head, tail)."""
     t, h = edges[:, 0], edges[:, 1]
     a = np.arange(p)
-    # block rows/cols for the four blocks: (t,t) +P, (h,h) +P, (t,h) -P, (h,t) -P
-    bi = np.stack([t, h, t, h])  # (4, m)
-    bj = np.stack([t, h, h, t])
-    sign = np.array([1.0, 1.0, -1.0, -1.0])[:, None, None, None]
-    shape = (4, edges.shape[0], p, p)
+    bi = np.stack([t, h])  # (2, m)
+    bj = np.stack([h, t])
+    shape = (2, edges.shape[0], p, p)
     rows = np.broadcast_to(bi[:, :, None, None] * p + a[None, None, :, None], shape)
     cols = np.broadcast_to(bj[:, :, None, None] * p + a[None, None, None, :], shape)
-    vals = sign * blocks[None, :, :, :]
+    vals = np.broadcast_to(-blocks[None, :, :, :], shape)
     return rows.ravel(), cols.ravel(), vals.ravel()
 
 
@@ -112,9 +111,25 @@ def bearing_laplacian(
     x = np.asarray(positions, dtype=float)
     n, p = x.shape
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    rows, cols, vals = _triplets(projection_blocks(x, edges), edges, p)
-    B = sps.coo_matrix((vals, (rows, cols)), shape=(p * n, p * n)).tocsr()
-    B.sum_duplicates()
+    P = projection_blocks(x, edges)
+    # diagonal blocks: sum_k P_k over incident edges, by bincount (the same
+    # summation order for entries (a, b) and (b, a), so B is exactly symmetric)
+    D = np.empty((n, p, p))
+    t, h = edges[:, 0], edges[:, 1]
+    for a in range(p):
+        for b in range(p):
+            D[:, a, b] = np.bincount(t, P[:, a, b], n) + np.bincount(h, P[:, a, b], n)
+    rows, cols, vals = _triplets(P, edges, p)
+    node = np.arange(n)
+    ar = np.arange(p)
+    shape = (n, p, p)
+    drows = np.broadcast_to(node[:, None, None] * p + ar[None, :, None], shape)
+    dcols = np.broadcast_to(node[:, None, None] * p + ar[None, None, :], shape)
+    B = sps.csr_matrix(
+        (np.concatenate([D.ravel(), vals]),
+         (np.concatenate([drows.ravel(), rows]), np.concatenate([dcols.ravel(), cols]))),
+        shape=(p * n, p * n),
+    )
     if sparse is None:
         sparse = p * n > DENSE_MAX
     return B if sparse else B.toarray()

@@ -62,7 +62,7 @@ __all__ = [
 NULL_RTOL = 1e-11
 #: Largest ``p n`` for which the rank of ``R_B`` is computed by a dense SVD.
 RANK_SVD_MAX = 600
-_SHIFT_RTOL = 1e-6  # shift-invert uses sigma = -_SHIFT_RTOL * ||A||
+_SHIFT_RTOL = 1e-9  # shift-invert uses sigma = -_SHIFT_RTOL * ||A||
 _MAX_NULL = 64
 
 
@@ -111,7 +111,7 @@ def smallest_eigenpairs(
 
     Dense LAPACK ``eigh`` when ``N <= dense_max`` (or when ``A`` is dense);
     otherwise ARPACK ``eigsh`` in shift-invert mode about
-    ``sigma = -1e-6 ||A||`` (a negative shift keeps ``A - sigma I``
+    ``sigma = -1e-9 ||A||`` (a negative shift keeps ``A - sigma I``
     nonsingular even when ``A`` is singular), with a sparse LU
     (SuperLU, minimum-degree ordering on ``A + A^T``).
 
@@ -152,7 +152,8 @@ def smallest_eigenpairs(
         sigma = -_SHIFT_RTOL * laplacian_row_bound(A)
         shifted = (Ap - sigma * sps.identity(N, format="csr")).tocsc()
         OPinv = _splu_inverse(shifted)
-        vals, vp = spla.eigsh(Ap, k=k, sigma=sigma, which="LM", OPinv=OPinv, tol=0)
+        ncv = min(N - 1, max(2 * k + 2, 8))
+        vals, vp = spla.eigsh(Ap, k=k, sigma=sigma, which="LM", OPinv=OPinv, tol=0, ncv=ncv)
         if ordering is None:
             vecs = vp
         else:
@@ -161,7 +162,8 @@ def smallest_eigenpairs(
         order = np.argsort(vals)
         vals, vecs = vals[order], vecs[:, order]
         pre = "nested-dissection pre-ordering, " if ordering is not None else ""
-        method = (f"sparse shift-invert eigsh (ARPACK, sigma = {sigma:.3g}, SuperLU with "
+        method = (f"sparse shift-invert eigsh (ARPACK, ncv = {ncv}, tol = machine precision, "
+                  f"sigma = {sigma:.3g}, SuperLU with "
                   f"{pre}MMD ordering), N = {N}, nnz = {A.nnz}")
     res = np.linalg.norm(A @ vecs - vecs * vals[None, :], axis=0)
     return EigenResult(np.asarray(vals, dtype=float), np.asarray(vecs), method, res)

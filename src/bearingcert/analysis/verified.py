@@ -64,14 +64,14 @@ __all__ = [
 ]
 
 #: Largest ``p n_f`` for which the exact method is used by default.
-EXACT_MAX = 80
+EXACT_MAX = 60
 #: Largest ``p n_f`` for which the verified floating-point method is used by default.
 VERIFIED_MAX = 6000
 #: Unit roundoff of IEEE double precision.
 UNIT_ROUNDOFF = 2.0**-53
 _ETA = 2.0**-1074  # smallest positive subnormal
 _IV_PREC = 200
-_DYADIC_BITS = 128
+_DYADIC_BITS = 64
 _EXACT_LCM_BITS = 512
 #: Fractions of the float value tried for ``delta``, closest first.
 DELTA_FACTORS = (1 - 2**-10, 1 - 2**-8, 0.99, 0.9, 0.5)

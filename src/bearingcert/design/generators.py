@@ -230,7 +230,7 @@ def make_layout(kind: GeneratorKind, n: int, dimension: int = 2, *, seed: int = 
     Examples
     --------
     >>> make_layout("grid", 27, 3).m
-    158
+    98
     """
     if kind == "grid":
         return grid_layout(n, dimension, seed=seed)

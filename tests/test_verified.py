@@ -1,0 +1,151 @@
+"""Rigorous lower bounds on lambda_min(B_ff): exact LDL^T and Rump's verified Cholesky test."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+from bearingcert.analysis.laplacian import formation_follower_block
+from bearingcert.analysis.verified import (
+    UNIT_ROUNDOFF,
+    enclosure_error,
+    exact_follower_block,
+    float_follower_block_error,
+    gamma,
+    interval_of,
+    is_positive_definite_exact,
+    is_positive_definite_verified,
+    lower_bound_lambda_min,
+    target_enclosure,
+)
+from bearingcert.design.generators import delaunay_layout
+from bearingcert.spec import load_formation
+
+LAM_SQUARE = 1 - 1 / np.sqrt(2)
+
+
+def test_gamma_value():
+    assert gamma(10) == pytest.approx(10 * UNIT_ROUNDOFF / (1 - 10 * UNIT_ROUNDOFF), rel=1e-14)
+    assert gamma(10) >= 10 * UNIT_ROUNDOFF / (1 - 10 * UNIT_ROUNDOFF)
+
+
+def test_gamma_error():
+    with pytest.raises(ValueError):
+        gamma(2**53)
+
+
+@pytest.mark.parametrize("expr", [sp.sqrt(3), 3 * sp.sin(2 * sp.pi / 5), 6 + 3 * sp.cos(2 * sp.pi / 5),
+                                  sp.atan(sp.Rational(1, 3)), sp.exp(sp.Rational(1, 2))])
+def test_interval_of_encloses(expr):
+    lo, hi = interval_of(expr)
+    with mpmath.workdps(80):
+        v = mpmath.mpf(str(sp.N(expr, 80)))
+        assert mpmath.mpf(lo.numerator) / lo.denominator <= v <= mpmath.mpf(hi.numerator) / hi.denominator
+    assert hi - lo < Fraction(1, 10**50)
+
+
+def test_enclosure_error_zero_for_rational(square):
+    mid, rad = target_enclosure(square.targets_exact)
+    assert all(r == 0 for r in rad)
+    assert enclosure_error(mid, rad, square.edges, 2) == 0
+
+
+def test_exact_block_equals_float_block(square):
+    mid, _ = target_enclosure(square.targets_exact)
+    exact = np.array([[float(v) for v in row] for row in exact_follower_block(mid, square.edges, 2)])
+    assert np.abs(exact - formation_follower_block(square, sparse=False)).max() < 1e-15
+
+
+def test_float_error_bound_covers_actual_error():
+    """The a-priori bound on ||B_ff - fl(B_ff)|| is at least the true difference (paper case 1)."""
+    f = load_formation("paper-case1")
+    mid, rad = target_enclosure(f.targets_exact)
+    exact = exact_follower_block(mid, f.edges, f.n_leaders)
+    fl = formation_follower_block(f, sparse=False)
+    diff = np.array([[float(Fraction(fl[i, j]) - exact[i][j]) for j in range(fl.shape[1])]
+                     for i in range(fl.shape[0])])
+    actual = np.linalg.norm(diff, 2) - float(enclosure_error(mid, rad, f.edges, f.n_leaders))
+    rho = np.full(f.n, 2 * UNIT_ROUNDOFF * np.abs(f.targets).max())
+    bound = float_follower_block_error(f.targets, f.edges, f.n_leaders, rho)
+    assert 0 < actual <= bound < 1e-12
+
+
+@pytest.mark.parametrize("method", ["exact", "verified"])
+def test_square_bound_both_methods(square, method):
+    lb = lower_bound_lambda_min(square.targets, square.edges, 2, LAM_SQUARE,
+                                targets_exact=square.targets_exact, method=method)
+    assert lb.proven and lb.method == method
+    assert lb.value <= LAM_SQUARE <= lb.value * 1.01 + 1e-12
+
+
+@pytest.mark.parametrize("name, lam", [("paper-case1", 0.102), ("paper-case2", 0.0563)])
+@pytest.mark.parametrize("method", ["exact", "verified"])
+def test_paper_bounds_both_methods(name, lam, method):
+    f = load_formation(name)
+    lam_float = float(np.linalg.eigvalsh(formation_follower_block(f, sparse=False))[0])
+    assert lam_float == pytest.approx(lam, abs=5e-4)
+    lb = lower_bound_lambda_min(f.targets, f.edges, f.n_leaders, lam_float,
+                                targets_exact=f.targets_exact, method=method)
+    assert lb.proven and lb.value <= lam_float <= lb.value * 1.01 + 1e-12
+    assert method in lb.description and lb.relative_gap < 0.01
+
+
+def test_exact_refuses_above_true_lambda(square):
+    """lambda = 1 - 1/sqrt(2) is irrational: a shift 1e-12 above must be refused, 1e-12 below proven."""
+    mid, _ = target_enclosure(square.targets_exact)
+    B = exact_follower_block(mid, square.edges, 2)
+    above = Fraction(LAM_SQUARE) + Fraction(1, 10**12)
+    below = Fraction(LAM_SQUARE) - Fraction(1, 10**12)
+    assert is_positive_definite_exact(B, above)[0] is False
+    assert is_positive_definite_exact(B, below)[0] is True
+
+
+def test_exact_dyadic_scaling_path():
+    """Entries with huge denominators take the dyadic path; the verdict is still right."""
+    big = Fraction(1, 3**400)
+    A = [[Fraction(2) + big, Fraction(-1)], [Fraction(-1), Fraction(2) + big]]  # lambda = 1 + big
+    ok, info = is_positive_definite_exact(A, Fraction(999, 1000))
+    assert ok and info["scaling"].startswith("dyadic")
+    assert is_positive_definite_exact(A, Fraction(1001, 1000))[0] is False
+
+
+def test_verified_refuses_above_true_lambda():
+    A = np.array([[2.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 2.0]])
+    lam = 2 - np.sqrt(2)  # exact smallest eigenvalue
+    assert is_positive_definite_verified(A, lam * (1 - 1e-9))[0]
+    assert not is_positive_definite_verified(A, lam * (1 + 1e-9))[0]
+    # a data error larger than the margin must make it refuse too
+    assert not is_positive_definite_verified(A, lam * (1 - 1e-9), error=1e-6)[0]
+
+
+def test_lower_bound_refuses_wrong_estimate(square):
+    """An estimate 5% too high: every delta tried close to it is above lambda, so refuse."""
+    lb = lower_bound_lambda_min(square.targets, square.edges, 2, LAM_SQUARE * 1.05,
+                                method="exact", factors=(0.999, 0.99))
+    assert not lb.proven and lb.value is None
+
+
+def test_lower_bound_not_positive(square):
+    lb = lower_bound_lambda_min(square.targets, square.edges, 2, 0.0)
+    assert not lb.proven and "not positive" in lb.description
+
+
+def test_verified_float_medium_size():
+    """Verified bound on a 2-D Delaunay formation with p n_f = 996 (checked against dense eigvalsh)."""
+    lay = delaunay_layout(500, 2, seed=11)
+    from bearingcert.analysis.laplacian import bearing_laplacian, follower_block
+
+    Bff = follower_block(bearing_laplacian(lay.positions, lay.edges, sparse=True), 2, 2)
+    lam = float(np.linalg.eigvalsh(Bff.toarray())[0])
+    lb = lower_bound_lambda_min(lay.positions, lay.edges, 2, lam, B_ff=Bff)
+    assert lb.method == "verified" and lb.proven
+    assert lb.value <= lam <= lb.value * 1.01
+
+
+def test_lower_bound_method_error(square):
+    with pytest.raises(ValueError):
+        lower_bound_lambda_min(square.targets, square.edges, 2, 0.1, method="magic")
