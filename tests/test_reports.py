@@ -189,7 +189,7 @@ def test_atomic_write_failure_leaves_no_file(tmp_path, monkeypatch):
         fh.write = write
         return fh
 
-    monkeypatch.setattr(reports_mod.os, "fdopen", failing_fdopen)
+    monkeypatch.setattr(os, "fdopen", failing_fdopen)
     with pytest.raises(OSError, match="No space"):
         atomic_write(target, "new report " * 1000)
     assert target.read_text() == "old report"  # untouched

@@ -149,7 +149,8 @@ class CertifySettings:
         Relative margin required of the recommended gains (``a b >= kappa (1 + margin)``).
     convergence_rtol : float
         Fixed leaders converge when the final ``||e||`` is at most
-        ``convergence_rtol * ||e(0)||`` plus twice the regularisation floor.
+        ``convergence_rtol * ||e(0)||`` plus twice the regularisation floor
+        (the floor's share capped at ``0.1 ||e(0)||``).
     divergence_factor : float
         Diverged when ``||e||`` exceeds ``divergence_factor * max(||e(0)||, 1)``.
     envelope_safety : float
@@ -968,11 +969,12 @@ def _motion_and_promise(formation, traj, trep, gains, rig, checks, sim, settings
                      "divergence_threshold": diverge_at, "min_edge_length": min_len,
                      "empirical_rate": _get(trep, "empirical_rate"), "floor_final": finite_floor}
     if not formation.moving_leaders:
-        threshold = settings.convergence_rtol * e0 + 2.0 * (finite_floor if math.isfinite(floor_T)
-                                                             else 0.0)
+        allowance = min(2.0 * finite_floor, 0.1 * e0) if math.isfinite(floor_T) else 0.0
+        threshold = settings.convergence_rtol * e0 + allowance
         motion_values["threshold"] = threshold
         method = "simulated: final ||e|| against a threshold"
-        tol_text = f"||e(T)|| <= {settings.convergence_rtol:g}·||e(0)|| + 2·floor(T)"
+        tol_text = (f"||e(T)|| <= {settings.convergence_rtol:g}·||e(0)|| + "
+                    "min(2·floor(T), 0.1·||e(0)||)")
         if collision:
             motion = Check("convergence", "Convergence (fixed leaders)", FAIL,
                            f"Collision: an edge length fell to {_fmt(min_len)}.", method, tol_text,

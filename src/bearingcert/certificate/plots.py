@@ -169,7 +169,8 @@ def figure_topology(formation: Formation) -> Figure:
         ax.scatter(*coords, s=size, marker="o", facecolors="white", edgecolors=_FOLLOWER,
                    linewidths=1.2, zorder=3, label="follower")
         coords = [pos[:nl, k] for k in range(p)]
-        ax.scatter(*coords, s=size * 4, marker="*", color=_LEADER, zorder=4, label="leader")
+        ax.scatter(*coords, s=max(size * 4, 110), marker="*", color=_LEADER, zorder=4,
+                   label="leader")
         if formation.n <= MAX_LABELLED_ROBOTS:
             span = float(np.ptp(pos, axis=0).max()) or 1.0
             for k, rid in enumerate(formation.ids):

@@ -17,7 +17,6 @@ from __future__ import annotations
 import io
 import os
 import re
-import tempfile
 import textwrap
 from collections.abc import Iterable, Mapping, Sequence
 from importlib import resources
@@ -35,6 +34,7 @@ from matplotlib.patches import FancyBboxPatch  # noqa: E402
 from bearingcert.certificate.certify import CERTIFICATE_SCHEMA_VERSION  # noqa: E402
 from bearingcert.certificate.content import Section, report_sections, source_date  # noqa: E402
 from bearingcert.certificate.plots import RC_PARAMS, figure_svg, report_figures  # noqa: E402
+from bearingcert.fileio import atomic_write  # noqa: E402
 from bearingcert.jsonutil import dumps  # noqa: E402
 
 __all__ = [
@@ -61,53 +61,6 @@ MANIFEST_NAME = "index.json"
 
 _VERDICT_COLOURS = {"certified": ("#dafbe1", "#1a7f37"), "empirical": ("#fff8c5", "#9a6700"),
                     "failed": ("#ffebe9", "#cf222e"), "inconclusive": ("#eaeef2", "#57606a")}
-
-
-def atomic_write(path: str | os.PathLike[str], data: bytes | str) -> Path:
-    """Write a file atomically: a temporary file in the same directory, then a rename.
-
-    On any failure the temporary file is removed and an existing file at
-    ``path`` is left untouched.
-
-    Parameters
-    ----------
-    path : str or path-like
-        Target file; its directory is created if needed.
-    data : bytes or str
-        The content (str is encoded as UTF-8).
-
-    Returns
-    -------
-    pathlib.Path
-        The target path.
-
-    Examples
-    --------
-    >>> import tempfile, pathlib
-    >>> d = pathlib.Path(tempfile.mkdtemp())
-    >>> atomic_write(d / "a.txt", "hi").read_text()
-    'hi'
-    >>> sorted(p.name for p in d.iterdir())
-    ['a.txt']
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    payload = data.encode("utf-8") if isinstance(data, str) else bytes(data)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(payload)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return target
 
 
 def report_dirname(name: str) -> str:
@@ -261,9 +214,10 @@ class _TextPages:
         lines = textwrap.wrap(headline, width=95)
         height = 26 + 12.5 * len(lines) + 8
         fig = self._page()
-        if self.y + height > (self.height_in - self.margin_in) * 72:
+        if self.y + height + 6 > (self.height_in - self.margin_in) * 72:
             self.flush()
             fig = self._page()
+        self.y += 6
         top = 1 - self.y / (self.height_in * 72)
         h = height / (self.height_in * 72)
         x0 = self.margin_in / self.width_in
