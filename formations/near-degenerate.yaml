@@ -3,9 +3,10 @@
 # bearings that fix it are nearly parallel (they differ by about 0.02 rad): its
 # position along the leader edge is barely constrained. Follower 4 sits above
 # and sees both leaders. lambda_min(B_ff) = 2/10001 ~ 2e-4 (the x-motion of
-# follower 3) — small but positive, and the exact rigorous bound proves it. A controller certified by Theorem 1 needs a b
-# larger in proportion to 1/lambda_min, so this spec is a stress test for the
-# gain conditions and for the integrator.
+# follower 3) — small but positive, and the exact rigorous bound proves it.
+# A controller certified by Theorem 1 needs a b larger in proportion to
+# 1/lambda_min, so this spec is a stress test for the gain conditions and for
+# the integrator.
 name: near-degenerate
 description: Nearly collinear follower between the two leaders; lambda_min(B_ff) = 2/10001.
 notes: Hand-made test formation (not from the paper).

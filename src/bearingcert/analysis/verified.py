@@ -50,6 +50,7 @@ from bearingcert.datatypes import FloatArray, IntArray
 __all__ = [
     "EXACT_MAX",
     "VERIFIED_MAX",
+    "DELTA_FACTORS",
     "UNIT_ROUNDOFF",
     "LowerBound",
     "gamma",
@@ -305,13 +306,6 @@ def _sqrt_up(q: Fraction) -> Fraction:
     scale = 4**64
     root = math.isqrt(a * b * scale)
     return Fraction(root + 1, b * 2**64)
-
-
-def _sqrt_down(q: Fraction) -> Fraction:
-    if q == 0:
-        return Fraction(0)
-    a, b = q.numerator, q.denominator
-    return Fraction(math.isqrt(a * b * 4**64), b * 2**64)
 
 
 def enclosure_error(
