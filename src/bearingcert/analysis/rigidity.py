@@ -248,10 +248,11 @@ def rigidity_rank(positions: FloatArray, edges: IntArray, *, svd_max: int = RANK
     """Numerical rank of the bearing rigidity matrix ``R_B``.
 
     Dense SVD of ``R_B`` for ``p n <= svd_max`` (numpy's ``matrix_rank``
-    tolerance ``s_max max(rows, cols) eps``). Beyond, ``rank R_B = rank (R_B^T R_B)``:
-    the ``p + 2`` smallest eigenvalues of ``R_B^T R_B`` by shift-invert, counting
-    those ``<= 1e-9 ||R_B^T R_B||`` as zero; if all ``p + 2`` are zero the returned
-    rank ``p n - p - 2`` is an upper bound.
+    tolerance ``s_max max(rows, cols) eps``). Beyond, ``rank R_B = rank B`` (the
+    bearing Laplacian, ``B = H~^T blkdiag(P_k) H~`` while ``R_B = diag(1/||y_k||)
+    blkdiag(P_k) H~``): the ``p + 2`` smallest eigenvalues of ``B`` by shift-invert,
+    counting those ``<= NULL_RTOL ||B||`` as zero; if all ``p + 2`` are zero the
+    returned rank ``p n - p - 2`` is an upper bound.
 
     Parameters
     ----------
@@ -275,21 +276,23 @@ def rigidity_rank(positions: FloatArray, edges: IntArray, *, svd_max: int = RANK
     """
     x = np.asarray(positions, dtype=float)
     n, p = x.shape
-    R = bearing_rigidity_matrix(x, edges)
     if p * n <= svd_max:
+        R = bearing_rigidity_matrix(x, edges)
         if R.shape[0] == 0:
             return 0, "no edges"
         s = np.linalg.svd(R.toarray(), compute_uv=False)
         tol = float(s.max()) * max(R.shape) * np.finfo(float).eps
         return int(np.sum(s > tol)), f"dense SVD of R_B, tolerance {tol:.2e}"
-    L = (R.T @ R).tocsr()
+    # rank R_B = rank B (R_B = diag(1/||y_k||) blkdiag(P_k) H~ and B = H~^T blkdiag(P_k) H~):
+    # the unweighted B is better scaled than R_B^T R_B when edge lengths vary
+    L = bearing_laplacian(x, edges, sparse=True)
     tol = NULL_RTOL * laplacian_row_bound(L)
     k = p + 2
     nodes = nested_dissection_order(x, edges)
     r = smallest_eigenpairs(L, k, ordering=(nodes[:, None] * p + np.arange(p)).ravel())
     zeros = int(np.sum(r.values <= tol))
     note = " (upper bound: all computed eigenvalues are zero)" if zeros == k else ""
-    return p * n - zeros, (f"{k} smallest eigenvalues of R_B^T R_B ({r.method}), "
+    return p * n - zeros, (f"{k} smallest eigenvalues of B (rank B = rank R_B; {r.method}), "
                            f"zero if <= {tol:.2e}{note}")
 
 
