@@ -18,6 +18,8 @@ from typing import Any
 
 __all__ = ["Table", "Section", "report_sections", "format_value", "source_date"]
 
+_MAX_LISTED = 20
+
 
 @dataclass(frozen=True)
 class Table:
@@ -81,6 +83,10 @@ def format_value(value: Any) -> str:
     ('0.292893', 'n/a', '1, 2')
     >>> format_value(1.5e-7), format_value(True)
     ('1.5e-07', 'yes')
+    >>> format_value(list(range(1, 101)))
+    '1, 2, 3, 4, 5, 6, 7, 8, 9, 10, …, 98, 99, 100 (100 in all)'
+
+    Lists longer than 20 items are abbreviated (the JSON keeps them whole).
     """
     if value is None:
         return "n/a"
@@ -95,6 +101,10 @@ def format_value(value: Any) -> str:
     if isinstance(value, Mapping):
         return "; ".join(f"{k} = {format_value(v)}" for k, v in value.items())
     if isinstance(value, (list, tuple)):
+        if len(value) > _MAX_LISTED:
+            head = ", ".join(format_value(v) for v in value[:10])
+            tail = ", ".join(format_value(v) for v in value[-3:])
+            return f"{head}, …, {tail} ({len(value)} in all)"
         return ", ".join(format_value(v) for v in value)
     return str(value)
 

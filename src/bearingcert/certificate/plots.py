@@ -429,8 +429,10 @@ def report_figures(certificate: Any) -> dict[str, tuple[Figure, str]]:
     cert = certificate
     f = cert.formation
     out: dict[str, tuple[Figure, str]] = {}
+    numbered = ("robots numbered by their spec ids" if f.n <= MAX_LABELLED_ROBOTS
+                else f"robots not numbered (more than {MAX_LABELLED_ROBOTS})")
     out["topology"] = (figure_topology(f), "Sensing graph on the target formation: leaders red "
-                       "stars, followers circles, robots numbered by their spec ids.")
+                       f"stars, followers circles, edges lines; {numbered}.")
     gains = cert.gains_posterior or cert.gains
     if gains:
         region = getattr(cert.gain_report, "region", None)
