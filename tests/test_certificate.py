@@ -47,10 +47,13 @@ def test_certify_square_is_certified(certified_square):
     # smallest edge length) and S0 from the initial positions, recomputed here
     f = c.formation
     S0 = _scale(f.initial)
-    sigma = float(np.min(np.linalg.norm(
+    grid_min = float(np.min(np.linalg.norm(
         c.trajectory.x[:, f.edges[:, 1]] - c.trajectory.x[:, f.edges[:, 0]], axis=-1)))
     g = c.gains_posterior
-    assert g["sigma"] == pytest.approx(sigma, rel=1e-9)
+    sigma = g["sigma"]
+    # the posterior sigma is the smallest edge length seen (output grid and finer checks)
+    assert sigma == c.trajectory_report["min_edge_length"]
+    assert grid_min * (1 - 1e-3) <= sigma <= grid_min * (1 + 1e-12)
     assert g["S0"] == pytest.approx(S0, rel=1e-12)
     # the rigorous bound is within 1% below the closed form
     assert LAMBDA_SQUARE * 0.99 <= g["lambda_min_used"] <= LAMBDA_SQUARE
