@@ -270,22 +270,22 @@ def test_cli_certify_error(tmp_path):
         "verdict"] == "empirical"
 
 
-def test_regenerate_writes_manifest(tmp_path, monkeypatch):
+def test_regenerate_writes_manifest(tmp_path):
     from bearingcert.cli import certify_cmds
-    from bearingcert.spec import loader
 
     spec = tmp_path / "specs" / "sq.yaml"
     spec.parent.mkdir()
     spec.write_text(yaml.safe_dump(make_spec(gains={"a": 20, "b": 2}, simulation={"horizon": 3})))
-    monkeypatch.setattr(loader, "shipped_formations", lambda: {"sq": spec})
-    monkeypatch.setattr("bearingcert.spec.shipped_formations", lambda: {"sq": spec})
-    code, certs = certify_cmds.regenerate_shipped_reports(tmp_path / "out", ("json",), quiet=True)
-    assert code == 0 and [c.verdict for c in certs] == ["certified"]
+    code, certs = certify_cmds.regenerate_shipped_reports(tmp_path / "out", ("json",), quiet=True,
+                                                          specs={"sq": spec})
+    assert code == 0 and [c["verdict"] for c in certs] == ["certified"]
     index = read_manifest(tmp_path / "out")
     (entry,) = index["reports"]
     assert entry["sha256"] == hashlib.sha256(spec.read_bytes()).hexdigest()
     assert entry["spec"] == "sq.yaml" and entry["directory"] == "square-diagonals"
-    assert index["bearingcert_version"] == certs[0].versions["bearingcert"]
+    assert index["bearingcert_version"] == certs[0]["versions"]["bearingcert"]
+    written = json.loads((tmp_path / "out" / "square-diagonals" / "certificate.json").read_text())
+    assert written["spec"]["sha256"] == entry["sha256"]
 
 
 def test_shipped_reports_are_current():

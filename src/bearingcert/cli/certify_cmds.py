@@ -119,9 +119,15 @@ def run_certify(
     return cert.exit_code, cert
 
 
-def regenerate_shipped_reports(out: Path, formats: tuple[str, ...], *, quiet: bool = False,
-                               ) -> tuple[int, list[Any]]:
+def regenerate_shipped_reports(
+    out: Path, formats: tuple[str, ...], *, quiet: bool = False,
+    specs: dict[str, Path] | None = None,
+) -> tuple[int, list[dict[str, Any]]]:
     """Certify every shipped formation into ``out`` and write ``out/index.json``.
+
+    Each spec is certified in a fresh ``python -m bearingcert certify`` process,
+    so its files are byte-identical to those of a single-spec run (solver
+    caches warmed by an earlier spec cannot change the last digits).
 
     Parameters
     ----------
@@ -131,27 +137,40 @@ def regenerate_shipped_reports(out: Path, formats: tuple[str, ...], *, quiet: bo
         Report formats to write.
     quiet : bool
         Suppress the progress lines.
+    specs : dict of str to pathlib.Path, optional
+        The specs by name; default the shipped formations.
 
     Returns
     -------
-    tuple of (int, list of Certificate)
-        The largest exit code and the certificates.
+    tuple of (int, list of dict)
+        The largest exit code and the certificates (as JSON data).
     """
+    import json
+    import subprocess
+
     from bearingcert import __version__
     from bearingcert.certificate.reports import REPORT_FILES, report_dirname, write_manifest
     from bearingcert.spec import shipped_formations
 
+    shipped = specs is None
+    specs = shipped_formations() if specs is None else specs
     worst, certs, entries = 0, [], []
-    for stem, path in shipped_formations().items():
-        code, cert = run_certify(stem, out, formats, quiet=quiet)
-        worst = max(worst, code)
-        if cert is None:
+    for stem, path in specs.items():
+        target = stem if shipped else str(path)  # shipped ones by name, as a user would
+        cmd = [sys.executable, "-m", "bearingcert", "certify", target, "--out", str(out),
+               "--format", ",".join(formats), "--json"] + (["--quiet"] if quiet else [])
+        proc = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
+        worst = max(worst, proc.returncode)
+        if not proc.stdout.strip():
+            print(f"bearingcert: error: {stem}: no certificate (exit {proc.returncode})",
+                  file=sys.stderr)
             continue
+        cert = json.loads(proc.stdout)
         certs.append(cert)
         entries.append({
-            "name": cert.name, "spec": path.name, "sha256": cert.spec["sha256"],
-            "verdict": cert.verdict, "exit_code": cert.exit_code,
-            "directory": report_dirname(cert.name),
+            "name": cert["name"], "spec": path.name, "sha256": cert["spec"]["sha256"],
+            "verdict": cert["verdict"], "exit_code": cert["exit_code"],
+            "directory": report_dirname(cert["name"]),
             "files": [REPORT_FILES[f] for f in formats],
         })
     write_manifest(out, entries, __version__)
@@ -208,10 +227,10 @@ def register(app: typer.Typer) -> None:
                 fail("--all uses each spec's own settings: no --horizon/--regularization", 2)
             code, certs = regenerate_shipped_reports(out, formats, quiet=quiet)
             if json_:
-                emit_json([c.to_dict() for c in certs])
+                emit_json(certs)
             else:
                 for c in certs:
-                    print(f"{c.name}: {c.verdict.upper()} — {c.headline}")
+                    print(f"{c['name']}: {c['verdict'].upper()} — {c['reasons'][0]}")
             raise typer.Exit(code)
         worst, certs = 0, []
         try:
