@@ -153,7 +153,10 @@ def smallest_eigenpairs(
         shifted = (Ap - sigma * sps.identity(N, format="csr")).tocsc()
         OPinv = _splu_inverse(shifted)
         ncv = min(N - 1, max(2 * k + 2, 8))
-        vals, vp = spla.eigsh(Ap, k=k, sigma=sigma, which="LM", OPinv=OPinv, tol=0, ncv=ncv)
+        # a fixed, seeded start vector makes the result reproducible run to run
+        v0 = np.random.default_rng(0).standard_normal(N)
+        vals, vp = spla.eigsh(Ap, k=k, sigma=sigma, which="LM", OPinv=OPinv, tol=0, ncv=ncv,
+                              v0=v0)
         if ordering is None:
             vecs = vp
         else:
@@ -163,6 +166,7 @@ def smallest_eigenpairs(
         vals, vecs = vals[order], vecs[:, order]
         pre = "nested-dissection pre-ordering, " if ordering is not None else ""
         method = (f"sparse shift-invert eigsh (ARPACK, ncv = {ncv}, tol = machine precision, "
+                  "seeded start vector, "
                   f"sigma = {sigma:.3g}, SuperLU with "
                   f"{pre}MMD ordering), N = {N}, nnz = {A.nnz}")
     res = np.linalg.norm(A @ vecs - vecs * vals[None, :], axis=0)
