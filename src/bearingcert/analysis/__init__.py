@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from bearingcert.analysis.assumptions import TrajectoryReport, analyze_trajectory
 from bearingcert.analysis.gains import (
     AdmissibleRegion,
     GainDesign,
@@ -33,6 +34,8 @@ from bearingcert.analysis.rigidity import (
 from bearingcert.analysis.verified import LowerBound, lower_bound_lambda_min
 
 __all__ = [
+    "TrajectoryReport",
+    "analyze_trajectory",
     "AdmissibleRegion",
     "BoundCheck",
     "GainDesign",

@@ -1,0 +1,287 @@
+"""Simulation results: the :class:`Trajectory` and the solver's :class:`SolverStats`."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bearingcert.datatypes import FloatArray, IntArray
+from bearingcert.errors import SpecFileError
+from bearingcert.jsonutil import to_jsonable
+
+__all__ = ["SolverStats", "Trajectory"]
+
+_FORMAT = "bearingcert-trajectory-1"
+
+
+@dataclass(frozen=True)
+class SolverStats:
+    """What the integrator reported, and the settings it ran with.
+
+    Attributes
+    ----------
+    integrator : str
+        ``cvodes``, ``idas``, ``rk``, ``collocation`` or ``scipy-<METHOD>``.
+    steps : int
+        Accepted steps.
+    rejected_steps : int or None
+        Error-test failures (steps rejected and retried); None when the
+        method does not report them.
+    rhs_evaluations : int or None
+        Right-hand-side evaluations.
+    jacobian_evaluations : int or None
+        Jacobian evaluations.
+    min_step : float or None
+        Smallest step size known (see ``min_step_source``).
+    min_step_source : str
+        How ``min_step`` was obtained.
+    wall_time_s : float
+        Wall time spent inside the integrator calls (not construction).
+    build_time_s : float
+        Wall time of building the right-hand side and the integrator.
+    rtol, atol : float
+        Tolerances (for fixed-step methods: not used, reported as given).
+    regularization : float
+        ``eps`` of the compensation term.
+    law : str
+        ``compensated`` or ``plain``.
+    status : str
+        ``success`` or the reason of the failure.
+    horizon : float
+        The simulated horizon requested.
+    nonlinear_failures : int or None
+        Nonlinear-solver convergence failures (CVODES/IDAS).
+    max_steps : int
+        The step limit.
+    messages : str
+        Text the solver printed (captured), if any.
+    """
+
+    integrator: str
+    steps: int
+    rejected_steps: int | None
+    rhs_evaluations: int | None
+    jacobian_evaluations: int | None
+    min_step: float | None
+    min_step_source: str
+    wall_time_s: float
+    build_time_s: float
+    rtol: float
+    atol: float
+    regularization: float
+    law: str
+    status: str
+    horizon: float
+    nonlinear_failures: int | None = None
+    max_steps: int = 0
+    messages: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the statistics as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return to_jsonable(dataclasses.asdict(self))
+
+
+_ARRAYS = (
+    "t", "x", "targets", "errors", "error_norm", "scale", "min_edge_length", "edge_lengths",
+    "xi_norm", "control", "step_times", "step_scale", "step_min_edge_length", "edges",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A simulated closed-loop trajectory on an output grid.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Output times.
+    x : ndarray, shape (T, n, p)
+        Positions (internal order: leaders first; see ``ids``).
+    targets : ndarray, shape (T, n, p)
+        Targets ``x*(t)`` (moving with the leaders when they move).
+    errors : ndarray, shape (T, n)
+        ``||e_i(t)|| = ||x_i(t) - x*_i(t)||`` per robot.
+    error_norm : ndarray, shape (T,)
+        Stacked 2-norm ``||e(t)|| = sqrt(sum_i ||e_i||^2)`` (``V = ||e||^2 / 2``).
+    scale : ndarray, shape (T,)
+        Formation scale ``S(t)``.
+    min_edge_length : ndarray, shape (T,)
+        Smallest ``||y_k(t)||`` over the edges.
+    edge_lengths : ndarray, shape (T, m)
+        ``||y_k(t)||``.
+    xi_norm : ndarray, shape (T, m)
+        Bearing errors ``||xi_k(t)|| = ||z_k(t) - z*_k||``.
+    control : ndarray, shape (T, n)
+        Control effort ``||u_i(t)||`` (zero for leaders).
+    step_times : ndarray, shape (K,)
+        Times at which ``S`` and the edge lengths were also checked: the
+        integrator's own steps, or a dense-output grid (``step_source`` says which).
+    step_scale : ndarray, shape (K,)
+        ``S`` at ``step_times``.
+    step_min_edge_length : ndarray, shape (K,)
+        Smallest edge length at ``step_times``.
+    step_source : str
+        What ``step_times`` are.
+    stats : SolverStats
+        Solver statistics and settings.
+    ids : tuple
+        Spec ids in internal order.
+    n_leaders : int
+        Number of leaders (rows ``0 .. n_leaders-1``).
+    edges : ndarray, shape (m, 2)
+        Edges (internal indices, tail -> head).
+    formation_name : str
+        The formation's name.
+    sha256 : str
+        The spec's hash.
+    moving_leaders : bool
+        True when the leaders move.
+    target_method : str
+        How ``targets`` were obtained.
+    """
+
+    t: FloatArray
+    x: FloatArray
+    targets: FloatArray
+    errors: FloatArray
+    error_norm: FloatArray
+    scale: FloatArray
+    min_edge_length: FloatArray
+    edge_lengths: FloatArray
+    xi_norm: FloatArray
+    control: FloatArray
+    step_times: FloatArray
+    step_scale: FloatArray
+    step_min_edge_length: FloatArray
+    step_source: str
+    stats: SolverStats
+    ids: tuple[Any, ...]
+    n_leaders: int
+    edges: IntArray
+    formation_name: str
+    sha256: str
+    moving_leaders: bool
+    target_method: str
+
+    @property
+    def n(self) -> int:
+        """Number of robots."""
+        return int(self.x.shape[1])
+
+    @property
+    def dimension(self) -> int:
+        """The dimension p."""
+        return int(self.x.shape[2])
+
+    @property
+    def final_error(self) -> float:
+        """``||e(T)||`` at the last output time."""
+        return float(self.error_norm[-1])
+
+    def to_dict(self, arrays: bool = False) -> dict[str, Any]:
+        """Return a JSON-ready summary (and optionally the arrays).
+
+        Parameters
+        ----------
+        arrays : bool
+            Include the time series.
+
+        Returns
+        -------
+        dict
+        """
+        out: dict[str, Any] = {
+            "formation": self.formation_name,
+            "sha256": self.sha256,
+            "ids": list(self.ids),
+            "points": int(self.t.size),
+            "horizon": float(self.t[-1]),
+            "final_error": self.final_error,
+            "min_edge_length": float(np.min(self.min_edge_length)),
+            "max_scale": float(np.max(self.scale)),
+            "step_source": self.step_source,
+            "target_method": self.target_method,
+            "stats": self.stats.to_dict(),
+        }
+        if arrays:
+            out.update({name: getattr(self, name) for name in _ARRAYS})
+        return to_jsonable(out)
+
+    def save(self, path: str | Path) -> Path:
+        """Save to a compressed ``.npz`` file (no pickled objects).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file; ``.npz`` is appended by NumPy if missing.
+
+        Returns
+        -------
+        pathlib.Path
+            The path written.
+        """
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        meta = {
+            "format": _FORMAT,
+            "stats": dataclasses.asdict(self.stats),
+            "ids": list(self.ids),
+            "n_leaders": self.n_leaders,
+            "formation_name": self.formation_name,
+            "sha256": self.sha256,
+            "moving_leaders": self.moving_leaders,
+            "target_method": self.target_method,
+            "step_source": self.step_source,
+        }
+        arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAYS}
+        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trajectory:
+        """Load a trajectory saved by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The ``.npz`` file.
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        SpecFileError
+            If the file is missing or not a saved trajectory.
+        """
+        try:
+            with np.load(Path(path), allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {name: np.array(data[name]) for name in _ARRAYS}
+        except (OSError, KeyError, ValueError) as exc:
+            raise SpecFileError(f"not a bearingcert trajectory file ({exc})", file=str(path)) from None
+        if meta.get("format") != _FORMAT:
+            raise SpecFileError(f"unknown trajectory format {meta.get('format')!r}", file=str(path))
+        return cls(
+            stats=SolverStats(**meta["stats"]),
+            ids=tuple(meta["ids"]),
+            n_leaders=int(meta["n_leaders"]),
+            formation_name=meta["formation_name"],
+            sha256=meta["sha256"],
+            moving_leaders=bool(meta["moving_leaders"]),
+            target_method=meta["target_method"],
+            step_source=meta["step_source"],
+            **arrays,
+        )
