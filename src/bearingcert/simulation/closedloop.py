@@ -40,6 +40,7 @@ __all__ = [
     "ClosedLoop",
     "build_closed_loop",
     "sympy_to_backend",
+    "compile_expression",
     "CASADI_OPS",
     "NUMPY_OPS",
     "target_bearings",
@@ -169,6 +170,92 @@ def sympy_to_backend(
         return func(*[walk(a) for a in node.args])
 
     return walk(sp.sympify(expr))
+
+
+def compile_expression(
+    expr: sp.Expr,
+    symbols: tuple[sp.Symbol, ...],
+    ops: Mapping[Any, Callable[..., Any]] = NUMPY_OPS,
+) -> Callable[..., Any]:
+    """Walk a sympy tree once and return a Python function of the symbols' values.
+
+    The result evaluates the same operations as :func:`sympy_to_backend`,
+    without touching sympy again (for right-hand sides called many times).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    symbols : tuple of sympy.Symbol
+        The arguments of the returned function, in order.
+    ops : mapping
+        The backend's functions (:data:`NUMPY_OPS` or :data:`CASADI_OPS`).
+
+    Returns
+    -------
+    callable
+        ``fn(*values)``.
+
+    Examples
+    --------
+    >>> x, t = sp.symbols("x t")
+    >>> fn = compile_expression(sp.sin(x) / (t + 1), (x, t))
+    >>> float(fn(np.pi / 2, 1.0))
+    0.5
+    """
+    index = {sym: k for k, sym in enumerate(symbols)}
+    memo: dict[sp.Basic, Callable[[tuple], Any]] = {}
+
+    def build(node: sp.Basic) -> Callable[[tuple], Any]:
+        if node in memo:
+            return memo[node]
+        if node.is_Symbol:
+            if node not in index:
+                raise ExpressionError(f"symbol '{node}' has no value here")
+            k = index[node]
+            fn: Callable[[tuple], Any] = lambda env: env[k]  # noqa: E731
+        elif not node.free_symbols:
+            value = sympy_to_backend(node, {}, ops)
+            fn = lambda env: value  # noqa: E731
+        elif isinstance(node, (sp.Add, sp.Mul)):
+            parts = [build(a) for a in node.args]
+            if isinstance(node, sp.Add):
+                def fn(env: tuple) -> Any:
+                    out = parts[0](env)
+                    for part in parts[1:]:
+                        out = out + part(env)
+                    return out
+            else:
+                def fn(env: tuple) -> Any:
+                    out = parts[0](env)
+                    for part in parts[1:]:
+                        out = out * part(env)
+                    return out
+        elif isinstance(node, sp.Pow) and node.args[1].is_Integer:
+            base, k = build(node.args[0]), int(node.args[1])
+            power = ops["pow"]
+            fn = (lambda env: 1.0 / base(env)) if k == -1 else (lambda env: power(base(env), k))
+        elif isinstance(node, sp.Pow) and node.args[1] == sp.Rational(1, 2):
+            base, root = build(node.args[0]), ops["sqrt"]
+            fn = lambda env: root(base(env))  # noqa: E731
+        elif isinstance(node, sp.Pow):
+            base, expo, power = build(node.args[0]), build(node.args[1]), ops["pow"]
+            if node.args[0] == sp.E:
+                exp_ = ops[sp.exp]
+                fn = lambda env: exp_(expo(env))  # noqa: E731
+            else:
+                fn = lambda env: power(base(env), expo(env))  # noqa: E731
+        else:
+            func = ops.get(type(node))
+            if func is None:
+                raise ExpressionError(f"'{type(node).__name__}' cannot be converted for simulation")
+            args = [build(a) for a in node.args]
+            fn = lambda env: func(*[a(env) for a in args])  # noqa: E731
+        memo[node] = fn
+        return fn
+
+    root_fn = build(sp.sympify(expr))
+    return lambda *values: root_fn(values)
 
 
 def target_bearings(formation: Formation) -> FloatArray:

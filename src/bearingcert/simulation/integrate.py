@@ -105,6 +105,10 @@ class SimulationSettings:
     steps_per_interval : int
         Fixed-step methods: steps per output interval; variable-step
         methods: the refinement of the dense check grid.
+    newton : str
+        CVODES/IDAS linear algebra: ``direct`` (sparse factorisation of the
+        exact Jacobian) or ``gmres`` (Jacobian-free Newton-Krylov with exact
+        AD Jacobian-vector products, no preconditioner).
     """
 
     integrator: str
@@ -116,6 +120,7 @@ class SimulationSettings:
     regularization: float
     max_steps: int
     steps_per_interval: int
+    newton: str = "direct"
 
 
 def resolve_settings(
@@ -131,6 +136,7 @@ def resolve_settings(
     max_steps: int | None = None,
     step_size: float | None = None,
     check_refine: int = 10,
+    newton: str = "direct",
 ) -> SimulationSettings:
     """Merge keyword overrides with ``formation.simulation`` and check them.
 
@@ -160,6 +166,8 @@ def resolve_settings(
         steps per output interval.
     check_refine : int
         Refinement of the check grid for CVODES/IDAS (dense output).
+    newton : {"direct", "gmres"}
+        Linear algebra of CVODES/IDAS (see :class:`SimulationSettings`).
 
     Returns
     -------
@@ -217,7 +225,9 @@ def resolve_settings(
         raise SpecError(
             f"the fixed-step method would take {per * (pts - 1)} steps, more than "
             f"max_steps = {steps_cap}", field="simulation.max_steps")
-    return SimulationSettings(integ, law_, T, pts, rt, at, eps, steps_cap, per)
+    if newton not in ("direct", "gmres"):
+        raise SpecError(f"unknown Newton scheme {newton!r} (use direct or gmres)")
+    return SimulationSettings(integ, law_, T, pts, rt, at, eps, steps_cap, per, newton)
 
 
 @contextlib.contextmanager
@@ -237,7 +247,7 @@ def _captured_output() -> Iterator[list[str]]:
         os.dup2(tmp.fileno(), 2)
         py_out = io.StringIO()
         try:
-            with contextlib.redirect_stdout(py_out):
+            with contextlib.redirect_stdout(py_out), contextlib.redirect_stderr(py_out):
                 yield box
         finally:
             libc.fflush(None)
@@ -392,7 +402,10 @@ def assemble_trajectory(
 
 def _plugin_options(s: SimulationSettings) -> dict[str, Any]:
     if s.integrator in ("cvodes", "idas"):
-        return {"abstol": s.atol, "reltol": s.rtol, "max_num_steps": s.max_steps}
+        opts = {"abstol": s.atol, "reltol": s.rtol, "max_num_steps": s.max_steps}
+        if s.newton == "gmres":
+            opts.update(newton_scheme="gmres", use_preconditioner=False)
+        return opts
     if s.integrator == "rk":
         return {"number_of_finite_elements": 1}
     return {"number_of_finite_elements": 1, "collocation_scheme": "radau",
@@ -470,6 +483,7 @@ def simulate(
     max_steps: int | None = None,
     step_size: float | None = None,
     check_refine: int = 10,
+    newton: str = "direct",
     chunks: int = 1,
     progress: Callable[[float, float], None] | None = None,
     loop: ClosedLoop | None = None,
@@ -500,6 +514,9 @@ def simulate(
         Step of the fixed-step methods.
     check_refine : int
         Dense check grid refinement for CVODES/IDAS (per output interval).
+    newton : {"direct", "gmres"}
+        CVODES/IDAS linear algebra: sparse direct factorisation of the exact
+        Jacobian (default) or Jacobian-free GMRES with exact AD products.
     chunks : int
         Number of pieces the run is split into (progress reporting).
     progress : callable, optional
@@ -532,7 +549,7 @@ def simulate(
     s = resolve_settings(
         formation, integrator=integrator, law=law, horizon=horizon, points=points, rtol=rtol,
         atol=atol, regularization=regularization, max_steps=max_steps, step_size=step_size,
-        check_refine=check_refine)
+        check_refine=check_refine, newton=newton)
     check_initial_positions(formation)
     if loop is None:
         loop = build_closed_loop(formation, law=s.law, regularization=s.regularization)
@@ -567,8 +584,9 @@ def simulate(
                 build_time_s=loop.build_time_s + runner.build_time, rtol=s.rtol, atol=s.atol,
                 regularization=s.regularization, law=s.law, status=status, horizon=s.horizon,
                 nonlinear_failures=None, max_steps=s.max_steps, messages="".join(messages)[-2000:])
+        name = s.integrator if s.newton == "direct" else f"{s.integrator}-{s.newton}"
         return SolverStats(
-            integrator=s.integrator, steps=tot["steps"], rejected_steps=tot["rej"],
+            integrator=name, steps=tot["steps"], rejected_steps=tot["rej"],
             rhs_evaluations=tot["rhs"], jacobian_evaluations=tot["jac"],
             min_step=None if math.isinf(hmin) else hmin,
             min_step_source=f"smallest of the first and last step sizes {s.integrator.upper()} "
@@ -618,7 +636,7 @@ def simulate(
             tot["steps"] += int(st.get("nsteps", 0))
             tot["rej"] += int(st.get("netfails", 0))
             tot["rhs"] += int(st.get("nfevals", 0))
-            tot["jac"] += int(st.get("n_call_jacF", 0))
+            tot["jac"] += int(st.get("n_call_jacF", 0)) + int(st.get("n_call_jtimesF", 0))
             tot["ncf"] += int(st.get("nncfails", 0))
             for key in ("hinused", "hlast"):
                 h = float(st.get(key, math.nan))

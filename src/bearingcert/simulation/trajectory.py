@@ -26,7 +26,8 @@ class SolverStats:
     Attributes
     ----------
     integrator : str
-        ``cvodes``, ``idas``, ``rk``, ``collocation`` or ``scipy-<METHOD>``.
+        ``cvodes``, ``idas`` (``-gmres`` appended for the Newton-Krylov
+        variant), ``rk``, ``collocation`` or ``scipy-<METHOD>``.
     steps : int
         Accepted steps.
     rejected_steps : int or None
@@ -35,7 +36,8 @@ class SolverStats:
     rhs_evaluations : int or None
         Right-hand-side evaluations.
     jacobian_evaluations : int or None
-        Jacobian evaluations.
+        Jacobian evaluations (for ``cvodes-gmres``/``idas-gmres``: Jacobian-vector
+        products).
     min_step : float or None
         Smallest step size known (see ``min_step_source``).
     min_step_source : str

@@ -1,0 +1,212 @@
+"""``bearingcert simulate``: integrate the closed loop and check the assumptions along it."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Annotated, Any
+
+import typer
+
+from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
+from bearingcert.errors import IntegrationError
+
+__all__ = ["register", "simulation_summary", "summary_exit_code"]
+
+
+def simulation_summary(traj: Any, report: Any) -> dict[str, Any]:
+    """The JSON document of ``bearingcert simulate --json``.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory.
+    report : TrajectoryReport
+        Its analysis.
+
+    Returns
+    -------
+    dict
+    """
+    st = traj.stats
+    return {
+        "formation": traj.formation_name,
+        "final_error": report.final_error,
+        "max_error_after_transient": report.max_error_after_transient,
+        "empirical_rate": report.empirical_rate,
+        "settling_time": report.settling_time,
+        "converged": report.converged,
+        "bounded": report.bounded,
+        "moving_leaders": report.moving_leaders,
+        "max_sq_error_last_half": report.max_sq_error_last_half,
+        "assumption1_holds": report.assumption1_holds,
+        "assumption1_method": report.assumption1_method,
+        "assumption2_holds": report.assumption2_holds,
+        "assumption2_first_violation": report.assumption2_first_violation,
+        "assumption4_holds": report.assumption4_holds,
+        "min_edge_length": report.min_edge_length,
+        "max_scale": report.max_scale,
+        "S0": report.S0,
+        "sigma": report.sigma,
+        "sigma_source": report.sigma_source,
+        "integrator": st.integrator,
+        "steps": st.steps,
+        "rejected_steps": st.rejected_steps,
+        "rhs_evaluations": st.rhs_evaluations,
+        "jacobian_evaluations": st.jacobian_evaluations,
+        "min_step": st.min_step,
+        "wall_time_s": st.wall_time_s,
+        "rtol": st.rtol,
+        "atol": st.atol,
+        "horizon": st.horizon,
+        "law": st.law,
+        "regularization": st.regularization,
+        "status": st.status,
+        "step_source": traj.step_source,
+        "per_robot_final_error": {str(i): float(e) for i, e in zip(traj.ids, traj.errors[-1])},
+    }
+
+
+def summary_exit_code(report: Any) -> int:
+    """Exit code of ``simulate``: 0 holds, 1 fails, 3 inconclusive.
+
+    Parameters
+    ----------
+    report : TrajectoryReport
+        The analysis.
+
+    Returns
+    -------
+    int
+        1 when an assumption fails or the run neither converged (fixed
+        leaders) nor stayed bounded (moving leaders); 3 when Assumption 1 is
+        inconclusive and nothing failed; else 0.
+    """
+    ok = report.bounded if report.moving_leaders else report.converged
+    if not ok or not report.assumption2_holds or not report.assumption4_holds:
+        return 1
+    if report.assumption1_holds is False:
+        return 1
+    if report.assumption1_holds is None:
+        return 3
+    return 0
+
+
+class _Progress:
+    """A rich progress bar on stderr that appears only after one second."""
+
+    def __init__(self) -> None:
+        self.start = time.perf_counter()
+        self.bar: Any = None
+        self.task: Any = None
+
+    def __call__(self, t: float, horizon: float) -> None:
+        if self.bar is None:
+            if time.perf_counter() - self.start < 1.0:
+                return
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            from bearingcert.cli.common import err_console
+
+            self.bar = Progress(TextColumn("simulating"), BarColumn(),
+                                TextColumn("t = {task.completed:.3g} / {task.total:.3g}"),
+                                TimeElapsedColumn(), console=err_console(), transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task("sim", total=horizon)
+        self.bar.update(self.task, completed=t)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``simulate`` to ``app``.
+
+    Parameters
+    ----------
+    app : typer.Typer
+        The application.
+    """
+
+    @app.command()
+    @handle_errors
+    def simulate(
+        spec: Annotated[str, typer.Argument(help=SPEC_HELP)] = "paper-case1",
+        horizon: Annotated[float | None, typer.Option(help="Final time.")] = None,
+        integrator: Annotated[str | None, typer.Option(
+            help="cvodes (default), idas, rk or collocation.")] = None,
+        law: Annotated[str | None, typer.Option(help="compensated (default) or plain (b = 0).")]
+        = None,
+        points: Annotated[int | None, typer.Option(help="Output grid points.")] = None,
+        rtol: Annotated[float | None, typer.Option(help="Relative tolerance.")] = None,
+        atol: Annotated[float | None, typer.Option(help="Absolute tolerance.")] = None,
+        regularization: Annotated[float | None, typer.Option(
+            help="eps of xi/(||xi||^2+eps); 0 is the paper's exact law.")] = None,
+        max_steps: Annotated[int | None, typer.Option(help="Step limit.")] = None,
+        newton: Annotated[str, typer.Option(
+            help="CVODES/IDAS linear algebra: direct or gmres.")] = "direct",
+        out: Annotated[str | None, typer.Option(help="Save the trajectory (.npz).")] = None,
+        json_: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,
+    ) -> None:
+        """Simulate the closed loop; exit 0 converged with assumptions holding, 1 not,
+        2 bad input, 3 integration failure or inconclusive check."""
+        from bearingcert.analysis.assumptions import analyze_trajectory
+        from bearingcert.simulation import simulate as run
+        from bearingcert.spec import load_formation
+
+        f = load_formation(spec)
+        progress = _Progress()
+        try:
+            traj = run(f, horizon=horizon, integrator=integrator, law=law, points=points,
+                       rtol=rtol, atol=atol, regularization=regularization,
+                       max_steps=max_steps, newton=newton, chunks=20, progress=progress)
+        except IntegrationError as err:
+            progress.close()
+            partial = getattr(err, "partial", None)
+            if out and partial is not None:
+                partial.save(out)
+            if json_:
+                emit_json({"formation": f.name, "status": err.reason, "failure_time": err.time,
+                           "integrator": integrator or f.simulation.integrator,
+                           "regularization": f.simulation.regularization
+                           if regularization is None else regularization})
+            raise
+        progress.close()
+        report = analyze_trajectory(traj, f)
+        if out:
+            traj.save(out)
+        summary = simulation_summary(traj, report)
+        code = summary_exit_code(report)
+        if json_:
+            emit_json(summary)
+        else:
+            _print_summary(summary)
+        raise typer.Exit(code)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _print_summary(s: dict[str, Any]) -> None:
+    lines = [
+        f"{s['formation']}: {s['integrator']} over [0, {_fmt(s['horizon'])}], law {s['law']}, "
+        f"eps = {_fmt(s['regularization'])}: {s['status']}",
+        f"  steps {s['steps']}, rhs {s['rhs_evaluations']}, jacobian "
+        f"{s['jacobian_evaluations']}, integrator time {s['wall_time_s']:.3g} s",
+        f"  ||e||: final {_fmt(s['final_error'])}, max after transient "
+        f"{_fmt(s['max_error_after_transient'])}, rate {_fmt(s['empirical_rate'])}, settling "
+        f"{_fmt(s['settling_time'])}; "
+        + (f"bounded: {s['bounded']}" if s["moving_leaders"] else f"converged: {s['converged']}"),
+        f"  Assumption 1: {_fmt(s['assumption1_holds'])} ({s['assumption1_method']})",
+        f"  Assumption 2: {s['assumption2_holds']} (max S = {_fmt(s['max_scale'])}, "
+        f"S0 = {_fmt(s['S0'])})",
+        f"  Assumption 4: {s['assumption4_holds']} (min edge length "
+        f"{_fmt(s['min_edge_length'])}, sigma = {_fmt(s['sigma'])}, {s['sigma_source']})",
+    ]
+    sys.stdout.write("\n".join(lines) + "\n")

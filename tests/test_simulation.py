@@ -1,0 +1,368 @@
+"""Closed-loop simulation: right-hand side, integrators, failures, trajectories, CLI."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+import sympy as sp
+from scipy.integrate import solve_ivp
+from scipy.optimize import fsolve
+from typer.testing import CliRunner
+
+from bearingcert.cli.app import app
+from bearingcert.errors import IntegrationError, SpecError
+from bearingcert.simulation import Trajectory, build_closed_loop, simulate
+from bearingcert.simulation.closedloop import (
+    CASADI_OPS,
+    NUMPY_OPS,
+    compile_expression,
+    sympy_to_backend,
+)
+from bearingcert.simulation.scipy_backend import jacobian_sparsity, numpy_rhs, simulate_scipy
+from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
+from bearingcert.spec.expressions import TIME, parse_expression, position_symbols
+from conftest import make_spec
+
+THREE_D = {
+    "name": "tetra-3d",
+    "dimension": 3,
+    "robots": [
+        {"id": 1, "role": "leader", "target": [0, 0, 0]},
+        {"id": 2, "role": "leader", "target": [2, 0, 0]},
+        {"id": 3, "role": "follower", "target": [1, 2, 0], "initial": [1.5, 2.5, 0.4]},
+        {"id": 4, "role": "follower", "target": [1, 1, 2], "initial": [0.5, 1.3, 2.6]},
+    ],
+    "edges": [[1, 2], [1, 3], [2, 3], [1, 4], [2, 4], [3, 4]],
+    "dynamics": {"default": ["0.3*sin(i*x1)/(t+1)", "0.3*cos(x2)/(t+1)", "0.3*sin(x3)/(t+1)"]},
+    "bound": "1/(t+1)",
+    "gains": {"a": 5, "b": 1},
+}
+
+
+def _three_d():
+    shipped = shipped_formations()
+    if "bipyramid-3d" in shipped:
+        return load_formation("bipyramid-3d")
+    return formation_from_dict(THREE_D)
+
+
+def _loop_rhs(formation, t, x, law="compensated", eps=1e-6):
+    """Law (3) written per robot and per neighbour, from the paper's formula."""
+    n, p, nl = formation.n, formation.dimension, formation.n_leaders
+    X = x.reshape(n, p)
+    a, b = formation.gains
+    if law == "plain":
+        b = 0.0
+    psit = float(formation.bound.subs(TIME, t))
+    nbrs = {i: [] for i in range(n)}
+    for i, j in formation.edges:
+        nbrs[i].append(j)
+        nbrs[j].append(i)
+    out = np.zeros((n, p))
+    xs = position_symbols(p)
+    for i in range(nl, n):
+        u = np.zeros(p)
+        for j in nbrs[i]:
+            z = (X[j] - X[i]) / np.linalg.norm(X[j] - X[i])
+            zs = formation.targets[j] - formation.targets[i]
+            xi = z - zs / np.linalg.norm(zs)
+            u += a * xi + b * xi / (xi @ xi + eps) * psit**2
+        subs = {TIME: t, **{xs[k]: X[i, k] for k in range(p)}}
+        psi = [float(e.subs(subs)) for e in formation.dynamics[i - nl]]
+        out[i] = u + psi
+    if formation.leader_velocity is not None:
+        out[:nl] = [float(v.subs(TIME, t)) for v in formation.leader_velocity]
+    return out.ravel()
+
+
+@pytest.mark.parametrize("name", ["paper-case1", "paper-case2", "3d"])
+def test_rhs_matches_per_robot_formula(name):
+    f = _three_d() if name == "3d" else load_formation(name)
+    loop = build_closed_loop(f)
+    fn = numpy_rhs(f)
+    rng = np.random.default_rng(3)
+    for t in (0.0, 0.7, 4.0):
+        x = f.initial.ravel() + rng.normal(0, 0.2, f.n * f.dimension)
+        ref = _loop_rhs(f, t, x)
+        assert np.allclose(np.asarray(loop.rhs(t, x)).ravel(), ref, rtol=1e-12, atol=1e-12)
+        assert np.allclose(fn(t, x), ref, rtol=1e-12, atol=1e-12)
+
+
+def test_rhs_plain_and_exact_law():
+    f = load_formation("paper-case1")
+    x = f.initial.ravel()
+    plain = build_closed_loop(f, law="plain")
+    assert plain.b == 0.0
+    assert np.allclose(np.asarray(plain.rhs(0.5, x)).ravel(), _loop_rhs(f, 0.5, x, law="plain"))
+    exact = build_closed_loop(f, regularization=0.0)
+    assert np.allclose(np.asarray(exact.rhs(0.5, x)).ravel(), _loop_rhs(f, 0.5, x, eps=0.0))
+    # at the target every xi is 0, and the exact law's Psi(0) = 0: only psi remains
+    dx = np.asarray(exact.rhs(0.5, f.targets.ravel())).ravel().reshape(f.n, 2)
+    psi = [[float(e.subs({TIME: 0.5, sp.Symbol("x1", real=True): f.targets[i + 2, 0],
+                          sp.Symbol("x2", real=True): f.targets[i + 2, 1]})) for e in d]
+           for i, d in enumerate(f.dynamics)]
+    assert np.isfinite(dx).all()
+    assert np.allclose(dx[2:], psi, atol=1e-12)
+
+
+def test_sympy_to_backend_node_types():
+    t, x1, x2 = TIME, *position_symbols(2)
+    text = ("abs(x1) - min(x1, x2, 0.5) + max(x2, 1/3) + atan2(x2, x1) + sign(x1 - 0.2)"
+            " + sqrt(x2**2 + 1) + exp(-t) + log(t + 2) + pi*e + tanh(x1) + x1**(-2) + x2**1.5")
+    expr = parse_expression(text, (t, x1, x2))
+    pts = [(0.3, 0.7, 1.2), (-1.1, 0.4, 0.0), (2.0, 3.0, 5.5)]
+    for a_, b_, c_ in pts:
+        ref = float(expr.subs({x1: a_, x2: b_, t: c_}).evalf(30))
+        num = float(sympy_to_backend(expr, {x1: a_, x2: b_, t: c_}, NUMPY_OPS))
+        cas = float(sympy_to_backend(expr, {x1: a_, x2: b_, t: c_}, CASADI_OPS))
+        comp = float(compile_expression(expr, (x1, x2, t))(a_, b_, c_))
+        assert num == pytest.approx(ref, rel=1e-12)
+        assert cas == pytest.approx(ref, rel=1e-12)
+        assert comp == pytest.approx(ref, rel=1e-12)
+
+
+def test_sympy_to_backend_error():
+    from bearingcert.errors import ExpressionError
+
+    x = sp.Symbol("x")
+    with pytest.raises(ExpressionError, match="cannot be converted"):
+        sympy_to_backend(sp.gamma(x), {x: 1.0}, NUMPY_OPS)
+    with pytest.raises(ExpressionError, match="no value"):
+        sympy_to_backend(x + 1, {}, NUMPY_OPS)
+
+
+def test_vectorised_psi_matches_each_follower():
+    spec = make_spec(dynamics={"default": ["0.5*sin(i*x1)/(t+1)", "cos(i*x2)"],
+                               4: ["x1*x2", "t"]}, bound="2")
+    f = formation_from_dict(spec)
+    loop = build_closed_loop(f)
+    x = f.initial.ravel() + 0.1
+    psi = np.asarray(loop.psi(0.3, x))
+    xs = position_symbols(2)
+    X = x.reshape(f.n, 2)
+    for pos, exprs in enumerate(f.dynamics):
+        i = f.n_leaders + pos
+        ref = [float(e.subs({TIME: 0.3, xs[0]: X[i, 0], xs[1]: X[i, 1]})) for e in exprs]
+        assert np.allclose(psi[:, pos], ref, rtol=1e-13)
+
+
+def test_construction_scales_to_n1000():
+    f = load_formation("grid-1000") if "grid-1000" in shipped_formations() else None
+    if f is None:
+        pytest.skip("grid-1000 not shipped")
+    start = time.perf_counter()
+    loop = build_closed_loop(f)
+    elapsed = time.perf_counter() - start
+    assert elapsed < 5.0
+    x = f.initial.ravel()
+    assert np.allclose(np.asarray(loop.rhs(0.2, x)).ravel(), numpy_rhs(f)(0.2, x), atol=1e-12)
+    pattern = jacobian_sparsity(f)
+    assert pattern.nnz <= 4 * (f.n + 2 * f.m)
+
+
+def test_jacobian_sparsity_contains_casadi_pattern():
+    import casadi as ca
+
+    f = load_formation("paper-case2")
+    loop = build_closed_loop(f)
+    jac = ca.jacobian(loop.ode, loop.x).sparsity()
+    rows, cols = jac.get_triplet()
+    pattern = jacobian_sparsity(f).toarray()
+    assert pattern[np.asarray(rows), np.asarray(cols)].all()
+
+
+@pytest.mark.parametrize("name", ["paper-case1", "paper-case2", "3d"])
+def test_casadi_agrees_with_scipy(name):
+    f = _three_d() if name == "3d" else load_formation(name)
+    a = simulate(f, horizon=5, points=51)
+    b = simulate_scipy(f, "LSODA", horizon=5, points=51)
+    assert a.stats.status == "success" and a.stats.steps > 0
+    assert np.abs(a.x[-1] - b.x[-1]).max() < 1e-4
+    assert abs(a.final_error - b.final_error) < 1e-4
+
+
+def test_one_follower_two_leaders_plain_lemma2():
+    spec = {
+        "name": "triangle", "dimension": 2,
+        "robots": [{"id": 1, "role": "leader", "target": [0, 0]},
+                   {"id": 2, "role": "leader", "target": [2, 0]},
+                   {"id": 3, "role": "follower", "target": [1, 1], "initial": [3, 2.5]}],
+        "edges": [[1, 3], [2, 3], [1, 2]],
+        "gains": {"a": 2, "b": 0},
+    }
+    f = formation_from_dict(spec)
+    traj = simulate(f, horizon=8, points=161, rtol=1e-9, atol=1e-11)
+    # Lemma 2 (psi = 0, b = 0): ||e|| never increases
+    assert np.all(np.diff(traj.error_norm) <= 1e-8)
+
+    def rhs(_t, y):
+        u = np.zeros(2)
+        for leader, target in (((0.0, 0.0), (0.0, 0.0)), ((2.0, 0.0), (2.0, 0.0))):
+            d = np.asarray(leader) - y
+            ds = np.asarray(target) - np.array([1.0, 1.0])
+            u += 2 * (d / np.linalg.norm(d) - ds / np.linalg.norm(ds))
+        return u
+
+    ref = solve_ivp(rhs, (0, 8), [3.0, 2.5], method="DOP853", rtol=1e-12, atol=1e-12,
+                    t_eval=traj.t)
+    assert np.abs(ref.y.T - traj.x[:, 2, :]).max() < 1e-6
+
+
+def test_moving_leaders_constant_velocity_offset():
+    v = np.array([0.2, 0.1])
+    spec = {
+        "name": "moving-triangle", "dimension": 2,
+        "robots": [{"id": 1, "role": "leader", "target": [0, 0]},
+                   {"id": 2, "role": "leader", "target": [2, 0]},
+                   {"id": 3, "role": "follower", "target": [1, 1], "initial": [1.4, 1.3]}],
+        "edges": [[1, 3], [2, 3], [1, 2]],
+        "leaders": {"velocity": ["0.2", "0.1"]},
+        "gains": {"a": 3, "b": 0},
+    }
+    f = formation_from_dict(spec)
+    traj = simulate(f, horizon=30, points=301)
+    # the leaders and the targets move with v exactly
+    assert np.allclose(traj.x[-1, :2], f.targets[:2] + 30 * v, atol=1e-6)
+    assert np.allclose(traj.targets[-1], f.targets + 30 * v, atol=1e-12)
+    # steady state in the moving frame: a * sum_j (z_3j - z*_3j) = v, solved independently
+    leaders = f.targets[:2]
+    zstar = [(leaders[k] - f.targets[2]) / np.linalg.norm(leaders[k] - f.targets[2])
+             for k in range(2)]
+
+    def residual(e):
+        pos = f.targets[2] + e
+        u = sum(3 * ((leaders[k] - pos) / np.linalg.norm(leaders[k] - pos) - zstar[k])
+                for k in range(2))
+        return u - v
+
+    offset = fsolve(residual, np.zeros(2), xtol=1e-13)
+    assert np.linalg.norm(offset) > 0.01  # the plain law lags: a true offset
+    assert np.allclose(traj.x[-1, 2] - traj.targets[-1, 2], offset, atol=1e-5)
+
+
+def test_eps_zero_is_integration_error():
+    f = load_formation("paper-case1")
+    start = time.perf_counter()
+    with pytest.raises(IntegrationError, match="too much work") as info:
+        simulate(f, regularization=0.0, max_steps=5000)
+    assert time.perf_counter() - start < 10.0
+    err = info.value
+    assert err.time is not None and 0.0 < err.time < 1.0
+    assert err.partial is not None and err.partial.stats.status == err.reason
+    assert err.partial.t[0] == 0.0
+
+
+def test_singular_dynamics_fail_with_time():
+    # a drift that blows up at t = 0.5 (not integrable); the plain law cannot hold it
+    spec = make_spec(dynamics={"default": ["1/(t - 0.5)**2", "0"]}, bound="1/(t - 0.5)**2")
+    f = formation_from_dict(spec)
+    with pytest.raises(IntegrationError) as info:
+        simulate(f, horizon=1.0, points=11, max_steps=20000, law="plain")
+    assert info.value.time is not None
+    assert 0.45 <= info.value.time <= 0.5 + 1e-6
+    partial = info.value.partial
+    assert partial.t[-1] == pytest.approx(0.4) and np.isfinite(partial.x).all()
+
+
+def test_idas_rk_collocation_agree_with_cvodes(square):
+    ref = simulate(square, horizon=2, points=21, law="plain", rtol=1e-10, atol=1e-12)
+    for integ, kwargs in (("idas", {}), ("rk", {"step_size": 1e-3}),
+                          ("collocation", {"step_size": 1e-2})):
+        other = simulate(square, horizon=2, points=21, law="plain", integrator=integ,
+                         rtol=1e-10, atol=1e-12, **kwargs)
+        assert np.abs(other.x - ref.x).max() < 1e-6, integ
+        assert other.stats.integrator == integ
+    rk = simulate(square, horizon=2, points=21, law="plain", integrator="rk", step_size=1e-2)
+    assert rk.stats.steps == 200 and rk.stats.rhs_evaluations == 800
+    assert rk.step_times.size == 201
+
+
+def test_chunks_and_stats(square):
+    one = simulate(square, horizon=4, points=41)
+    many = simulate(square, horizon=4, points=41, chunks=4)
+    assert np.abs(one.x - many.x).max() < 1e-5
+    for tr in (one, many):
+        st = tr.stats
+        assert st.steps > 0 and st.rhs_evaluations >= st.steps
+        assert st.jacobian_evaluations > 0 and st.wall_time_s > 0
+        assert st.min_step is not None and 0 < st.min_step <= 4
+    assert many.step_times.size == one.step_times.size == 401
+
+
+def test_simulate_error(square_dict):
+    f = formation_from_dict(square_dict)
+    with pytest.raises(SpecError, match="integrator"):
+        simulate(f, integrator="euler")
+    with pytest.raises(SpecError, match="horizon"):
+        simulate(f, horizon=-1)
+    with pytest.raises(SpecError, match="max_steps"):
+        simulate(f, integrator="rk", step_size=1e-6, max_steps=1000)
+    bad = make_spec(square_dict)
+    bad["robots"][2]["initial"] = [1, 0]  # on top of leader 2, its neighbour
+    with pytest.raises(SpecError, match="same position") as info:
+        simulate(formation_from_dict(bad))
+    assert info.value.field == "robots[2].initial"
+
+
+def test_trajectory_save_load(tmp_path, square):
+    traj = simulate(square, horizon=2, points=21)
+    path = traj.save(tmp_path / "traj")
+    assert path.suffix == ".npz"
+    back = Trajectory.load(path)
+    for name in ("t", "x", "targets", "errors", "error_norm", "scale", "edge_lengths",
+                 "xi_norm", "control", "step_times", "step_scale"):
+        assert np.array_equal(getattr(back, name), getattr(traj, name))
+    assert back.stats == traj.stats and back.ids == traj.ids
+    assert back.to_dict()["final_error"] == traj.final_error
+
+
+def test_trajectory_load_error(tmp_path):
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, x=np.zeros(3))
+    with pytest.raises(SpecError, match="not a bearingcert trajectory"):
+        Trajectory.load(bad)
+
+
+def test_trajectory_derived_series(square):
+    traj = simulate(square, horizon=1, points=11)
+    x = traj.x
+    e = np.linalg.norm(x - square.targets, axis=-1)
+    assert np.allclose(traj.errors, e)
+    assert np.allclose(traj.error_norm, np.sqrt((e**2).sum(axis=1)))
+    c = x - x.mean(axis=1, keepdims=True)
+    assert np.allclose(traj.scale, np.sqrt((c**2).sum(axis=(1, 2)) / 4))
+    loop = build_closed_loop(square)
+    u0 = np.asarray(loop.control(0.0, x[0].ravel()))
+    assert np.allclose(traj.control[0], np.linalg.norm(u0, axis=0))
+    assert np.all(traj.control[:, :2] == 0)
+
+
+def test_cli_simulate_json(tmp_path):
+    runner = CliRunner()
+    out = tmp_path / "t.npz"
+    res = runner.invoke(app, ["simulate", "paper-case1", "--horizon", "10", "--json",
+                              "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    for key in ("final_error", "max_error_after_transient", "empirical_rate",
+                "assumption1_holds", "assumption1_method", "assumption2_holds",
+                "assumption4_holds", "min_edge_length", "max_scale", "S0", "sigma",
+                "integrator", "steps", "rhs_evaluations", "jacobian_evaluations",
+                "wall_time_s", "regularization", "status"):
+        assert key in data
+    assert data["final_error"] < 1e-3 and data["status"] == "success"
+    back = Trajectory.load(out)
+    assert back.final_error == pytest.approx(data["final_error"], rel=1e-12)
+
+
+def test_cli_simulate_exit_codes():
+    runner = CliRunner()
+    res = runner.invoke(app, ["simulate", "paper-case1", "--regularization", "0",
+                              "--max-steps", "3000", "--json"])
+    assert res.exit_code == 3
+    assert "too much work" in json.loads(res.stdout)["status"]
+    assert runner.invoke(app, ["simulate", "paper-case1", "--law", "bogus"]).exit_code == 2
+    assert runner.invoke(app, ["simulate", "no-such-spec"]).exit_code == 2
