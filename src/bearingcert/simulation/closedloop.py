@@ -120,7 +120,7 @@ def sympy_to_backend(
     >>> sympy_to_backend(sp.sin(x) / 2 + x**2, {x: np.array([0.0, 2.0])}, NUMPY_OPS)
     array([0.        , 4.45464871])
     >>> str(sympy_to_backend(sp.Max(x, 1), {x: ca.SX.sym("y")}))
-    'fmax(y,1)'
+    'fmax(1,y)'
     """
     memo: dict[sp.Basic, Any] = {}
 

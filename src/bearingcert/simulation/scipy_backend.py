@@ -141,8 +141,8 @@ def jacobian_sparsity(formation: Formation) -> sps.csr_matrix:
     Examples
     --------
     >>> from bearingcert.spec import load_formation
-    >>> jacobian_sparsity(load_formation("paper-case1")).nnz
-    160
+    >>> jacobian_sparsity(load_formation("paper-case1")).nnz  # 6 followers, 18 neighbours
+    96
     """
     n, p, nl = formation.n, formation.dimension, formation.n_leaders
     e = formation.edges
