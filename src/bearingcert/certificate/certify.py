@@ -777,10 +777,10 @@ def certify(
 
     # 4. trajectory analysis -----------------------------------------------------
     trep = None
-    analyzer = None
     if traj is not None:
+        from bearingcert.analysis.assumptions import analyze_trajectory
+
         say("assumptions 1, 2, 4 along the trajectory")
-        analyze_trajectory, analyzer = _trajectory_analyzer()
         t0 = time.perf_counter()
         trep = analyze_trajectory(traj, formation)
         timings["assumptions_s"] = time.perf_counter() - t0
@@ -864,7 +864,8 @@ def certify(
 
     all_settings = {"certify": settings.to_dict(), "simulation": sim_settings,
                     "rigidity": {"rigorous": True},
-                    "trajectory_analysis": analyzer if traj is not None else None}
+                    "trajectory_analysis": "bearingcert.analysis.assumptions.analyze_trajectory"
+                    if traj is not None else None}
     return Certificate(
         name=formation.name,
         verdict=verdict,
@@ -887,88 +888,6 @@ def certify(
         gain_report=gain_post_obj if gain_post_obj is not None else gain_obj,
         series=series,
     )
-
-
-def _trajectory_analyzer() -> tuple[Callable[[Any, Formation], Any], str]:
-    """Issue 3's ``analyze_trajectory`` where it is, else this module's own analysis."""
-    import importlib
-
-    for name in ("bearingcert.simulation", "bearingcert.analysis.assumptions",
-                 "bearingcert.simulation.assumptions"):
-        try:
-            module = importlib.import_module(name)
-        except ImportError:
-            continue
-        fn = getattr(module, "analyze_trajectory", None)
-        if callable(fn):
-            return fn, f"{name}.analyze_trajectory"
-    return _analyze_trajectory, "bearingcert.certificate.certify._analyze_trajectory"
-
-
-#: Relative slack of the S(t) <= S0 test (rounding of the scale itself).
-_SCALE_RTOL = 1e-9
-
-
-def _analyze_trajectory(traj: Any, formation: Formation) -> dict[str, Any]:
-    """Assumptions 1, 2, 4 and convergence figures along a trajectory.
-
-    Used only when issue 3's ``analyze_trajectory`` is not installed.
-    Assumption 1 by :func:`bearingcert.analysis.intervals.verify_psi_bound`
-    on the per-follower bounding boxes of the trajectory over ``[0, T]``,
-    Assumption 2 on the output grid and the fine check grid
-    (``step_times``), Assumption 4 likewise.
-    """
-    from bearingcert.analysis.intervals import verify_psi_bound
-
-    t = np.asarray(traj.t, dtype=float)
-    e = np.asarray(traj.error_norm, dtype=float)
-    nl = formation.n_leaders
-    x = np.asarray(traj.x, dtype=float)[:, nl:, :]
-    boxes = np.stack([x.min(axis=0), x.max(axis=0)], axis=-1)
-    a1 = verify_psi_bound(formation.dynamics, formation.bound, boxes, (0.0, float(t[-1])))
-    scale = np.concatenate([np.asarray(traj.scale, float),
-                            np.asarray(getattr(traj, "step_scale", traj.scale), float)])
-    times = np.concatenate([t, np.asarray(getattr(traj, "step_times", t), float)])
-    S0 = float(traj.scale[0])
-    over = scale > S0 * (1 + _SCALE_RTOL)
-    dmin_all = np.concatenate([np.asarray(traj.min_edge_length, float), np.asarray(
-        getattr(traj, "step_min_edge_length", traj.min_edge_length), float)])
-    dmin = float(dmin_all.min())
-    spec_sigma = formation.spec.sigma
-    if spec_sigma == "auto":
-        sigma, a4 = dmin, bool(dmin > 0)
-    else:
-        sigma = float(spec_sigma[0] if isinstance(spec_sigma, list) else spec_sigma)
-        a4 = bool(dmin > sigma)
-    final = float(e[-1])
-    rate = None
-    decay = np.flatnonzero(e <= max(10 * final, 1e-300))
-    stop = int(decay[0]) if decay.size else e.size
-    if stop >= 3 and np.all(e[:stop] > 0):
-        slope = np.polyfit(t[:stop], np.log(e[:stop]), 1)[0]
-        rate = float(-2 * slope)  # ||e|| ~ exp(-rate t / 2), as in Theorem 1's envelope
-    half = t >= 0.5 * t[-1]
-    return {
-        "implementation": "bearingcert.certificate (issue 3's analyze_trajectory not installed)",
-        "final_error": final,
-        "max_error_after_transient": float(e[half].max()),
-        "empirical_rate": rate,
-        "empirical_rate_method": "least-squares fit of log ||e|| until ||e|| <= 10 ||e(T)||; "
-                                 "rate in ||e|| ~ exp(-rate t / 2)",
-        "assumption1_holds": a1.holds,
-        "assumption1_method": f"{a1.method} on the trajectory's bounding box per follower, "
-                              f"t in [0, {t[-1]:g}]",
-        "assumption1_worst": a1.worst,
-        "assumption2_holds": not bool(over.any()),
-        "assumption2_first_violation": float(times[over].min()) if over.any() else None,
-        "assumption2_method": f"output grid and fine check grid, relative slack {_SCALE_RTOL:g}",
-        "assumption4_holds": a4,
-        "min_edge_length": dmin,
-        "max_scale": float(scale.max()),
-        "S0": S0,
-        "sigma": sigma,
-        "sigma_source": "posterior (smallest edge length)" if spec_sigma == "auto" else "given",
-    }
 
 
 def _trajectory_checks(formation: Formation, trep: Any, gains: Mapping[str, Any] | None,
