@@ -5,7 +5,8 @@
 # four base corners. B_ff is nonsingular (unique), the framework is
 # infinitesimally bearing rigid; all targets are rational, so the rigorous bound
 # is exact. Fixed leaders; psi_i like the paper's (24) in three coordinates.
-# Small enough to simulate in a second or two.
+# Small enough to simulate in a second or two. The gains satisfy condition (8),
+# so this is the shipped 3-D example of a certified formation.
 name: bipyramid-3d
 description: Square bipyramid in 3-D, two fixed leaders, 4 followers.
 notes: >-
@@ -35,10 +36,10 @@ edges:
   - [6, 4]
 dynamics:
   default: ["0.5*sin(i*x1)/(t+1)", "0.5*sin(i*x2)/(t+1)", "0.5*sin(i*x3)/(t+1)"]
-bound: "sqrt(3)/(2*(t+1))"
+bound: "1/(t+1)"                   # ||psi_i|| <= sqrt(3)/2/(t+1) < 1/(t+1): a margin for the proof
 leaders:
   velocity: null
-gains: {a: 10, b: 2}
+gains: {a: 12, b: 2}               # a*b = 24 > kappa1 ~ 21.1: Theorem 1 applies
 gain_limits: {a: [1, 50], b: [0.5, 4]}
 sigma: auto
 simulation: {horizon: 20, rtol: 1.0e-6, atol: 1.0e-8, regularization: 1.0e-6}
