@@ -23,7 +23,7 @@ from bearingcert.analysis.gains import (
 from bearingcert.cli.app import app
 from bearingcert.errors import SolverError, SpecError
 from bearingcert.spec import formation_from_dict, load_formation
-from tests.conftest import make_spec
+from conftest import make_spec
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)
 
