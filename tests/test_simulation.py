@@ -366,3 +366,20 @@ def test_cli_simulate_exit_codes():
     assert "too much work" in json.loads(res.stdout)["status"]
     assert runner.invoke(app, ["simulate", "paper-case1", "--law", "bogus"]).exit_code == 2
     assert runner.invoke(app, ["simulate", "no-such-spec"]).exit_code == 2
+
+
+def test_large_formation_state_ordering_matches_natural_order(monkeypatch):
+    """Nested-dissection state order + csparse gives the same trajectory as CasADi's default."""
+    import bearingcert.simulation.integrate as integrate
+    from bearingcert.design.generators import generate_spec
+    from bearingcert.spec import formation_from_dict
+
+    f = formation_from_dict(generate_spec("grid", 225, seed=3))
+    assert 2 * f.n >= integrate.ORDERING_MIN_STATES
+    ordered = simulate(f, horizon=0.5, points=11)
+    assert "nested-dissection" in ordered.stats.linear_solver
+    monkeypatch.setattr(integrate, "ORDERING_MIN_STATES", 10**9)
+    natural = simulate(f, horizon=0.5, points=11)
+    assert natural.stats.linear_solver.startswith("qr")
+    np.testing.assert_allclose(ordered.x, natural.x, atol=1e-4)
+    assert ordered.error_norm[-1] < ordered.error_norm[0]

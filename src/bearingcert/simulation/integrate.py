@@ -39,7 +39,8 @@ import casadi as ca
 import numpy as np
 
 from bearingcert.analysis.graph import edge_lengths, formation_scale
-from bearingcert.datatypes import FloatArray, Integrator, Law
+from bearingcert.analysis.laplacian import nested_dissection_order
+from bearingcert.datatypes import FloatArray, IntArray, Integrator, Law
 from bearingcert.errors import IntegrationError, SpecError
 from bearingcert.simulation.closedloop import (
     NUMPY_OPS,
@@ -418,8 +419,28 @@ class _Runner:
     def __init__(self, loop: ClosedLoop, s: SimulationSettings, dt: float) -> None:
         self.loop, self.s, self.dt = loop, s, dt
         tau, t0 = ca.SX.sym("tau"), ca.SX.sym("t0")
-        self.dae = {"t": tau, "x": loop.x, "p": t0,
-                    "ode": ca.substitute(loop.ode, loop.t, t0 + tau)}
+        ode = ca.substitute(loop.ode, loop.t, t0 + tau)
+        self.perm = _state_ordering(loop, s)
+        if self.perm is None:
+            x = loop.x
+        else:
+            # integrate the states in nested-dissection order: less fill in the sparse
+            # LU factors of the Newton matrix (x = xs[inverse], xs = x[perm])
+            self.inverse = np.argsort(self.perm)
+            x = ca.SX.sym("xs", loop.n_states)
+            ode = ca.substitute(ode, loop.x, x[self.inverse.tolist()])[self.perm.tolist()]
+        self.dae = {"t": tau, "x": x, "p": t0, "ode": ode}
+        self.options = _plugin_options(s)
+        if s.integrator in ("rk", "collocation"):
+            self.linear_solver = ""
+        elif s.newton != "direct":
+            self.linear_solver = f"{s.newton} (Jacobian-free Newton-Krylov, no preconditioner)"
+        elif self.perm is None:
+            self.linear_solver = "qr (CasADi's default sparse QR)"
+        else:
+            self.options["linear_solver"] = "csparse"
+            self.linear_solver = (f"csparse LU, states in geometric nested-dissection order "
+                                  f"(leaf {ORDERING_LEAF})")
         self.cache: dict[int, Any] = {}
         self.build_time = 0.0
 
@@ -429,7 +450,7 @@ class _Runner:
             start = time.perf_counter()
             grid = (self.dt * np.arange(1, k + 1)).tolist()
             self.cache[k] = ca.integrator(f"closed_loop_{k}", self.s.integrator, self.dae,
-                                          0.0, grid, _plugin_options(self.s))
+                                          0.0, grid, self.options)
             self.build_time += time.perf_counter() - start
         return self.cache[k]
 
@@ -440,14 +461,35 @@ class _Runner:
         with _captured_output() as box:
             start = time.perf_counter()
             try:
-                out = F(x0=x0, p=t0)
+                out = F(x0=x0 if self.perm is None else np.asarray(x0)[self.perm], p=t0)
             except RuntimeError as exc:
                 failure = exc
             elapsed = time.perf_counter() - start
         text = box[0] if box else ""
         if failure is not None:
             raise _RunFailure(f"{failure}\n{text}") from None
-        return np.array(out["xf"]), F.stats(), elapsed, text
+        xf = np.array(out["xf"])
+        return (xf if self.perm is None else xf[self.inverse]), F.stats(), elapsed, text
+
+
+#: Smallest state dimension at which the direct solvers integrate in nested-dissection order.
+ORDERING_MIN_STATES = 400
+#: Leaf size of that ordering (measured on grid-1000: leaf 8 halves the csparse LU time).
+ORDERING_LEAF = 8
+
+
+def _state_ordering(loop: ClosedLoop, s: SimulationSettings) -> IntArray | None:
+    """A fill-reducing state permutation for CVODES/IDAS with a direct solver, or None."""
+    if s.integrator not in ("cvodes", "idas") or s.newton != "direct":
+        return None
+    if loop.n_states < ORDERING_MIN_STATES:
+        return None
+    f = loop.formation
+    p = f.dimension
+    robots = nested_dissection_order(f.targets, f.edges, leaf=ORDERING_LEAF)
+    perm = (robots[:, None] * p + np.arange(p)[None, :]).ravel()
+    extra = np.arange(p * f.n, loop.n_states)  # states beyond the positions keep their place
+    return np.concatenate([perm, extra]).astype(np.int64)
 
 
 class _RunFailure(RuntimeError):
@@ -594,7 +636,8 @@ def simulate(
             wall_time_s=tot["wall"], build_time_s=loop.build_time_s + runner.build_time,
             rtol=s.rtol, atol=s.atol, regularization=s.regularization, law=s.law,
             status=status, horizon=s.horizon, nonlinear_failures=tot["ncf"],
-            max_steps=s.max_steps, messages="".join(messages)[-2000:])
+            max_steps=s.max_steps, messages="".join(messages)[-2000:],
+            linear_solver=runner.linear_solver)
 
     def partial(status: str, extra: tuple | None = None) -> Trajectory:
         ts, xs = list(out_t), list(out_x)

@@ -62,6 +62,8 @@ class SolverStats:
         The step limit.
     messages : str
         Text the solver printed (captured), if any.
+    linear_solver : str
+        The Newton linear solver of CVODES/IDAS (empty for fixed-step methods).
     """
 
     integrator: str
@@ -82,6 +84,7 @@ class SolverStats:
     nonlinear_failures: int | None = None
     max_steps: int = 0
     messages: str = ""
+    linear_solver: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """Return the statistics as JSON-ready data.
