@@ -30,6 +30,43 @@ from bearingcert.spec import (
     spec_json_schema,
 )
 
+#: Public names re-exported lazily from the analysis, simulation, certificate and
+#: design layers (importing them pulls in cvxpy, CasADi or matplotlib, so the
+#: command line and ``import bearingcert`` stay fast).
+_LAZY = {
+    "analyze_rigidity": "bearingcert.analysis.rigidity",
+    "RigidityReport": "bearingcert.analysis.rigidity",
+    "rigidity_from_graph": "bearingcert.analysis.rigidity",
+    "analyze_gains": "bearingcert.analysis.gains",
+    "GainReport": "bearingcert.analysis.gains",
+    "analyze_trajectory": "bearingcert.analysis.assumptions",
+    "simulate": "bearingcert.simulation.integrate",
+    "Trajectory": "bearingcert.simulation.trajectory",
+    "certify": "bearingcert.certificate.certify",
+    "Certificate": "bearingcert.certificate.certify",
+    "write_report": "bearingcert.certificate.reports",
+    "design_topology": "bearingcert.design.topology",
+    "generate_spec": "bearingcert.design.generators",
+}
+
+
+def __getattr__(name: str):
+    """Import the lazily re-exported names on first use (PEP 562)."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'bearingcert' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """List the module's names, the lazy ones included."""
+    return sorted(set(globals()) | set(_LAZY))
+
+
 try:
     __version__ = version("bearingcert")
 except PackageNotFoundError:  # pragma: no cover - source tree without install
@@ -53,4 +90,5 @@ __all__ = [
     "parse_expression",
     "shipped_formations",
     "spec_json_schema",
+    *_LAZY,
 ]
