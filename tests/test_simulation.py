@@ -22,31 +22,12 @@ from bearingcert.simulation.closedloop import (
     sympy_to_backend,
 )
 from bearingcert.simulation.scipy_backend import jacobian_sparsity, numpy_rhs, simulate_scipy
-from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
+from bearingcert.spec import formation_from_dict, load_formation
 from bearingcert.spec.expressions import TIME, parse_expression, position_symbols
 from conftest import make_spec
 
-THREE_D = {
-    "name": "tetra-3d",
-    "dimension": 3,
-    "robots": [
-        {"id": 1, "role": "leader", "target": [0, 0, 0]},
-        {"id": 2, "role": "leader", "target": [2, 0, 0]},
-        {"id": 3, "role": "follower", "target": [1, 2, 0], "initial": [1.5, 2.5, 0.4]},
-        {"id": 4, "role": "follower", "target": [1, 1, 2], "initial": [0.5, 1.3, 2.6]},
-    ],
-    "edges": [[1, 2], [1, 3], [2, 3], [1, 4], [2, 4], [3, 4]],
-    "dynamics": {"default": ["0.3*sin(i*x1)/(t+1)", "0.3*cos(x2)/(t+1)", "0.3*sin(x3)/(t+1)"]},
-    "bound": "1/(t+1)",
-    "gains": {"a": 5, "b": 1},
-}
-
-
 def _three_d():
-    shipped = shipped_formations()
-    if "bipyramid-3d" in shipped:
-        return load_formation("bipyramid-3d")
-    return formation_from_dict(THREE_D)
+    return load_formation("bipyramid-3d")
 
 
 def _loop_rhs(formation, t, x, law="compensated", eps=1e-6):
@@ -150,9 +131,7 @@ def test_vectorised_psi_matches_each_follower():
 
 
 def test_construction_scales_to_n1000():
-    f = load_formation("grid-1000") if "grid-1000" in shipped_formations() else None
-    if f is None:
-        pytest.skip("grid-1000 not shipped")
+    f = load_formation("grid-1000")
     start = time.perf_counter()
     loop = build_closed_loop(f)
     elapsed = time.perf_counter() - start
