@@ -344,11 +344,21 @@ def test_cli_gains_inconclusive(tmp_path, square_dict, monkeypatch):
     assert json.loads(res.stdout)["recommended"]["status"] == "inconclusive (user_limit)"
 
 
-def test_is_dpp_and_reused():
+def test_is_dpp_and_reused(monkeypatch, square):
     for effort in (False, True):
-        probs = gains_mod._problems(effort)
+        probs = gains_mod._Problems(effort)
         assert all(p.is_dcp(dpp=True) for p in probs.problems.values())
-        assert gains_mod._problems(effort) is probs  # sweeps reuse the compiled problems
+    built = []
+    real = gains_mod._Problems
+
+    def counting(effort):
+        built.append(effort)
+        return real(effort)
+
+    monkeypatch.setattr(gains_mod, "_Problems", counting)
+    report = analyze_gains(square, objective="pareto", lambda_min=LAMBDA_SQUARE)
+    assert len(report.to_dict()["recommended"]["pareto"]) > 2
+    assert len(built) == 1  # the whole sweep reuses one set of compiled problems
 
 
 def test_effort_limit_from_spec(square_dict):
@@ -364,3 +374,14 @@ def test_effort_limit_from_spec(square_dict):
     data["simulation"]["regularization"] = 0.0
     r0 = analyze_gains(formation_from_dict(data), lambda_min=LAMBDA_SQUARE)
     assert r0.region.empty and "eps = 0" in r0.region.reason and r0.exit_code == 1
+
+
+def test_recommended_gains_do_not_depend_on_earlier_solves(square):
+    """Reports must be reproducible: a design is the same whatever ran before it."""
+    first = analyze_gains(square, objective="min-gain", lambda_min=1 - 1 / np.sqrt(2))
+    for objective in ("max-rate", "pareto", "min-gain"):
+        analyze_gains(square, objective=objective, lambda_min=1 - 1 / np.sqrt(2))
+    again = analyze_gains(square, objective="min-gain", lambda_min=1 - 1 / np.sqrt(2))
+    keys = ("a", "b", "status", "rate")
+    assert [first.to_dict()["recommended"][k] for k in keys] == \
+        [again.to_dict()["recommended"][k] for k in keys]

@@ -530,7 +530,7 @@ class GainDesign:
 
 
 class _Problems:
-    """The parameterised cvxpy problems (built once per effort-limit structure)."""
+    """The parameterised cvxpy problems of one design (re-used across a sweep)."""
 
     def __init__(self, effort: bool) -> None:
         import cvxpy as cp
@@ -581,21 +581,11 @@ class _Problems:
         except cp.error.SolverError as exc:
             raise SolverError(f"solver error ({exc})", _SOLVER) from None
         if prob.status != cp.OPTIMAL:
-            _CACHE.pop(self.effort, None)  # never reuse a problem after a failed solve
             raise SolverError(str(prob.status), _SOLVER)
         # interior-point output sits within the solver tolerance of the limits: clip into them
         a = min(max(float(self.a.value), self.a_lo.value), self.a_hi.value)
         b = min(max(float(self.b.value), self.b_lo.value), self.b_hi.value)
         return a, b, float(prob.solver_stats.solve_time or 0.0)
-
-
-_CACHE: dict[bool, _Problems] = {}
-
-
-def _problems(effort: bool) -> _Problems:
-    if effort not in _CACHE:
-        _CACHE[effort] = _Problems(effort)
-    return _CACHE[effort]
 
 
 def design_gains(
@@ -683,7 +673,10 @@ def design_gains(
     opts = dict(solver_options or {})
     # custom solver settings get their own problems: cvxpy may keep a solver's settings
     # with the compiled problem, and they must not leak into later default solves
-    probs = _Problems(region.has_effort_limit) if opts else _problems(region.has_effort_limit)
+    # fresh problems per design: a sweep reuses them (DPP), but a problem compiled in an
+    # earlier call would give the first solve slightly different data (results would
+    # then depend on what ran before in the process; reports must be reproducible)
+    probs = _Problems(region.has_effort_limit)
     probs.set(region, c1, c2, rate_floor)
 
     def finish(a: float, b: float) -> tuple[float, float, float, float]:
