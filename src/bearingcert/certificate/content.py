@@ -83,6 +83,8 @@ def format_value(value: Any) -> str:
     ('0.292893', 'n/a', '1, 2')
     >>> format_value(1.5e-7), format_value(True)
     ('1.5e-07', 'yes')
+    >>> format_value(["S(t) <= S0 holds.", "sigma is a priori."])
+    'S(t) <= S0 holds. sigma is a priori.'
     >>> format_value(list(range(1, 101)))
     '1, 2, 3, 4, 5, 6, 7, 8, 9, 10, …, 98, 99, 100 (100 in all)'
 
@@ -105,7 +107,10 @@ def format_value(value: Any) -> str:
             head = ", ".join(format_value(v) for v in value[:10])
             tail = ", ".join(format_value(v) for v in value[-3:])
             return f"{head}, …, {tail} ({len(value)} in all)"
-        return ", ".join(format_value(v) for v in value)
+        items = [format_value(v) for v in value]
+        if items and all(isinstance(v, str) and v.rstrip().endswith(".") for v in value):
+            return " ".join(items)  # a list of sentences reads as a paragraph
+        return ", ".join(items)
     return str(value)
 
 
