@@ -299,3 +299,10 @@ def test_shipped_formations_all_valid():
     for name, path in shipped_formations().items():
         f = load_formation(name)
         assert f.name == name, f"{path}: name field must match the file name"
+
+
+def test_default_formation_is_named_like_the_shipped_one():
+    # `bearingcert certify` with no SPEC must produce the same bytes as the shipped report
+    default, named = load_formation(), load_formation("paper-case1")
+    assert default.source == named.source == "paper-case1"
+    assert default.sha256 == named.sha256

@@ -256,7 +256,7 @@ def load_formation(spec: str | Path | None = None) -> Formation:
     (8, 15, 2, 2)
     """
     path = resolve_spec_path(spec)
-    source = str(spec) if spec is not None else path.name
+    source = str(spec) if spec is not None else DEFAULT_FORMATION
     fmt = SPEC_SUFFIXES.get(path.suffix.lower())
     if fmt is None:
         raise SpecFileError(
