@@ -6,7 +6,6 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +22,7 @@ from bearingcert.spec import (
     parse_expression,
     shipped_formations,
 )
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.spec.expressions import TIME, position_symbols
 
 from conftest import SQUARE, make_spec
 

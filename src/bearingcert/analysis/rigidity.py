@@ -17,7 +17,6 @@ and the bearings iff ``lambda_min(B_ff) > 0``):
 
 from __future__ import annotations
 
-import math
 import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
