@@ -903,7 +903,8 @@ def _trajectory_checks(formation: Formation, trep: Any, gains: Mapping[str, Any]
     smax = _num(_get(trep, "max_scale"))
     out.append(_check_assumption(
         "assumption2", "Assumption 2: S(t) <= S0",
-        _get(trep, "assumption2_holds"), "simulated (output grid and integrator steps)",
+        _get(trep, "assumption2_holds"),
+        str(_get(trep, "assumption2_method", "simulated (output grid)")),
         f"max S(t) = {_fmt(smax)} <= S0 = {_fmt(s0)}.",
         f"S(t) reaches {_fmt(smax)} > S0 = {_fmt(s0)}"
         + (f" (first at t = {_fmt(_get(trep, 'assumption2_first_violation'))})."
@@ -918,7 +919,8 @@ def _trajectory_checks(formation: Formation, trep: Any, gains: Mapping[str, Any]
         ok_msg = f"min ||y_k(t)|| = {_fmt(dmin)} > sigma = {_fmt(sigma)}."
     out.append(_check_assumption(
         "assumption4", "Assumption 4: ||y_k(t)|| > sigma",
-        _get(trep, "assumption4_holds"), "simulated (output grid)",
+        _get(trep, "assumption4_holds"),
+        "simulated: output grid and the dense check grid (as for Assumption 2)",
         ok_msg, f"min ||y_k(t)|| = {_fmt(dmin)} is not above sigma = {_fmt(sigma)}.",
         {"min_edge_length": dmin, "sigma": sigma, "sigma_auto": sigma_auto}))
     return out
