@@ -16,10 +16,14 @@ import time
 
 import numpy as np
 
-from bearingcert.analysis.laplacian import bearing_laplacian, follower_block, follower_ordering
-from bearingcert.analysis.rigidity import smallest_eigenpairs
-from bearingcert.analysis.verified import lower_bound_lambda_min
 from bearingcert.design.generators import delaunay_layout
+from bearingcert.rigidity import smallest_eigenpairs
+from bearingcert.rigidity.laplacian import (
+    bearing_laplacian,
+    follower_block,
+    follower_ordering,
+)
+from bearingcert.rigidity.verified import lower_bound_lambda_min
 
 __all__ = ["run", "main"]
 

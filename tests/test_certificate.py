@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_spec
 
 from bearingcert.certificate import (
     Certificate,
@@ -17,8 +18,6 @@ from bearingcert.certificate import (
 )
 from bearingcert.certificate.certify import strip_timings
 from bearingcert.spec import formation_from_dict, load_formation
-
-from conftest import make_spec
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)  # lambda_min(B_ff) of the square with both diagonals
 
@@ -130,7 +129,7 @@ def test_certify_integrator_failure_is_inconclusive():
 
 def test_certify_broken_promise_is_failed_loudly(monkeypatch):
     """Conditions hold but the simulation exceeds the envelope: 'failed', loudly."""
-    import bearingcert.analysis.gains as gains
+    import bearingcert.gains.conditions as gains
 
     monkeypatch.setattr(gains, "envelope", lambda t, e0, rate: 1e-9 * e0 * np.ones_like(t))
     c = certify(formation_from_dict(make_spec(gains={"a": 20, "b": 2})))

@@ -1,4 +1,4 @@
-"""Gain certification and design (bearingcert.analysis.gains, ``bearingcert gains``)."""
+"""Gain certification and design (bearingcert.gains.analyze, ``bearingcert gains``)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,12 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_spec
 from typer.testing import CliRunner
 
-from bearingcert.analysis import gains as gains_mod
-from bearingcert.analysis.gains import (
+from bearingcert.cli.app import app
+from bearingcert.errors import SolverError, SpecError
+from bearingcert.gains import (
     DEFAULT_GAIN_LIMITS,
     admissible_region,
     analyze_gains,
@@ -20,10 +22,9 @@ from bearingcert.analysis.gains import (
     kappa_threshold,
     ultimate_bound_radius,
 )
-from bearingcert.cli.app import app
-from bearingcert.errors import SolverError, SpecError
+from bearingcert.gains import design as gains_mod
+from bearingcert.gains import analyze as analyze_mod
 from bearingcert.spec import formation_from_dict, load_formation
-from conftest import make_spec
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)
 
@@ -337,7 +338,7 @@ def test_cli_gains_inconclusive(tmp_path, square_dict, monkeypatch):
     def failing(*args, **kwargs):
         raise SolverError("user_limit")
 
-    monkeypatch.setattr(gains_mod, "design_gains", failing)
+    monkeypatch.setattr(analyze_mod, "design_gains", failing)
     good = _write(tmp_path, make_spec(square_dict, gains={"a": 20, "b": 2}))
     res = runner.invoke(app, ["gains", good, "--json"])
     assert res.exit_code == 3

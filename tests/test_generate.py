@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from bearingcert.analysis.rigidity import analyze_rigidity, rigidity_from_graph
 from bearingcert.cli.app import app
 from bearingcert.design.generators import (
     delaunay_layout,
@@ -18,6 +17,7 @@ from bearingcert.design.generators import (
     grid_layout,
     make_layout,
 )
+from bearingcert.rigidity import analyze_rigidity, rigidity_from_graph
 from bearingcert.spec import formation_from_dict, load_formation
 
 runner = CliRunner()

@@ -1,4 +1,4 @@
-"""Interval enclosures, Assumption 1 checks and sup norms (bearingcert.analysis.intervals)."""
+"""Interval enclosures, Assumption 1 checks and sup norms (bearingcert.symbolic.intervals)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from bearingcert.analysis.intervals import (
+from bearingcert.errors import ExpressionError
+from bearingcert.spec import load_formation
+from bearingcert.spec.expressions import TIME as t
+from bearingcert.spec.expressions import parse_expression, position_symbols
+from bearingcert.symbolic.intervals import (
     INTERVAL_METHOD,
     SAMPLING_METHOD,
     IntervalUnsupported,
@@ -18,10 +22,6 @@ from bearingcert.analysis.intervals import (
     sup_norm,
     verify_psi_bound,
 )
-from bearingcert.errors import ExpressionError
-from bearingcert.spec import load_formation
-from bearingcert.spec.expressions import TIME as t
-from bearingcert.spec.expressions import parse_expression, position_symbols
 
 X1, X2 = position_symbols(2)
 WIDE = np.array([[[-20.0, 20.0], [-20.0, 20.0]]])

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sps
 
-from bearingcert.analysis.laplacian import (
+from bearingcert.design.generators import delaunay_layout
+from bearingcert.rigidity.laplacian import (
     bearing_laplacian,
     bearing_rigidity_matrix,
     follower_block,
@@ -17,7 +18,6 @@ from bearingcert.analysis.laplacian import (
     partition_laplacian,
     projection_blocks,
 )
-from bearingcert.design.generators import delaunay_layout
 
 
 def naive_laplacian(x: np.ndarray, edges: np.ndarray) -> np.ndarray:

@@ -16,19 +16,13 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from bearingcert.certificate import (
-    atomic_write,
-    certify,
-    read_manifest,
-    render_html,
-    render_pdf,
-    write_report,
-)
-from bearingcert.certificate import reports as reports_mod
-from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
-
 from conftest import make_spec
+
+from bearingcert.certificate import certify
+from bearingcert.fileio import atomic_write
+from bearingcert.reports import read_manifest, render_html, render_pdf, write_report
+from bearingcert.reports import writer as reports_mod
+from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
 
 REPO = Path(__file__).resolve().parents[1]
 SECTIONS = ["verdict", "spec", "topology", "rigidity", "gains", "trajectories", "errors",

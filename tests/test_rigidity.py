@@ -7,11 +7,13 @@ import json
 import networkx as nx
 import numpy as np
 import pytest
+from conftest import make_spec
 from typer.testing import CliRunner
 
-from bearingcert.analysis.graph import bearings
-from bearingcert.analysis.laplacian import bearing_laplacian, follower_block
-from bearingcert.analysis.rigidity import (
+from bearingcert.cli.app import app
+from bearingcert.design.generators import delaunay_layout, grid_layout
+from bearingcert.errors import NumericalApproximationWarning, SpecError
+from bearingcert.rigidity import (
     analyze_rigidity,
     analyze_targets,
     lambda_min,
@@ -19,12 +21,9 @@ from bearingcert.analysis.rigidity import (
     rigidity_rank,
     smallest_eigenpairs,
 )
-from bearingcert.cli.app import app
-from bearingcert.design.generators import delaunay_layout, grid_layout
-from bearingcert.errors import NumericalApproximationWarning, SpecError
+from bearingcert.rigidity.graph import bearings
+from bearingcert.rigidity.laplacian import bearing_laplacian, follower_block
 from bearingcert.spec import formation_from_dict, load_formation
-
-from conftest import make_spec
 
 REQUIRED_KEYS = {"name", "n", "m", "dimension", "leaders", "followers", "lambda_min",
                  "lambda_min_lower_bound", "method", "unique", "infinitesimally_bearing_rigid",

@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import make_spec
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 from typer.testing import CliRunner
@@ -15,16 +16,20 @@ from typer.testing import CliRunner
 from bearingcert.cli.app import app
 from bearingcert.errors import IntegrationError, SpecError
 from bearingcert.simulation import Trajectory, build_closed_loop, simulate
-from bearingcert.simulation.closedloop import (
+from bearingcert.simulation.scipy_backend import (
+    jacobian_sparsity,
+    numpy_rhs,
+    simulate_scipy,
+)
+from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.spec.expressions import TIME, parse_expression, position_symbols
+from bearingcert.symbolic.backends import (
     CASADI_OPS,
     NUMPY_OPS,
     compile_expression,
     sympy_to_backend,
 )
-from bearingcert.simulation.scipy_backend import jacobian_sparsity, numpy_rhs, simulate_scipy
-from bearingcert.spec import formation_from_dict, load_formation
-from bearingcert.spec.expressions import TIME, parse_expression, position_symbols
-from conftest import make_spec
+
 
 def _three_d():
     return load_formation("bipyramid-3d")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 import yaml
+from conftest import SQUARE, make_spec
 from typer.testing import CliRunner
 
 from bearingcert.cli.app import app
@@ -23,8 +24,6 @@ from bearingcert.spec import (
     shipped_formations,
 )
 from bearingcert.spec.expressions import TIME, position_symbols
-
-from conftest import SQUARE, make_spec
 
 ISSUE_EXAMPLE = """\
 name: paper-case1

@@ -9,7 +9,6 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from bearingcert.analysis.laplacian import formation_follower_block
 from bearingcert.cli.app import app
 from bearingcert.design.topology import (
     candidate_pairs,
@@ -18,6 +17,7 @@ from bearingcert.design.topology import (
     exhaustive_topology,
 )
 from bearingcert.errors import SpecError
+from bearingcert.rigidity.laplacian import formation_follower_block
 from bearingcert.spec import load_formation
 
 

@@ -6,15 +6,15 @@ import math
 
 import numpy as np
 import pytest
+from conftest import make_spec
 
-from bearingcert.analysis.assumptions import (
+from bearingcert.checks.trajectory import (
     analyze_trajectory,
     convergence_metrics,
     psi_along_trajectory,
 )
 from bearingcert.simulation import simulate
 from bearingcert.spec import formation_from_dict, load_formation
-from conftest import make_spec
 
 
 def test_convergence_metrics_closed_form():

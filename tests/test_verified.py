@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from bearingcert.analysis.laplacian import formation_follower_block
-from bearingcert.analysis.verified import (
+from bearingcert.design.generators import delaunay_layout
+from bearingcert.rigidity.laplacian import formation_follower_block
+from bearingcert.rigidity.verified import (
     UNIT_ROUNDOFF,
     enclosure_error,
     exact_follower_block,
@@ -22,7 +23,6 @@ from bearingcert.analysis.verified import (
     lower_bound_lambda_min,
     target_enclosure,
 )
-from bearingcert.design.generators import delaunay_layout
 from bearingcert.spec import load_formation
 
 LAM_SQUARE = 1 - 1 / np.sqrt(2)
@@ -137,7 +137,7 @@ def test_lower_bound_not_positive(square):
 def test_verified_float_medium_size():
     """Verified bound on a 2-D Delaunay formation with p n_f = 996 (checked against dense eigvalsh)."""
     lay = delaunay_layout(500, 2, seed=11)
-    from bearingcert.analysis.laplacian import bearing_laplacian, follower_block
+    from bearingcert.rigidity.laplacian import bearing_laplacian, follower_block
 
     Bff = follower_block(bearing_laplacian(lay.positions, lay.edges, sparse=True), 2, 2)
     lam = float(np.linalg.eigvalsh(Bff.toarray())[0])

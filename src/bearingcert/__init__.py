@@ -1,8 +1,11 @@
 """bearingcert: design and certify bearing-only formation controllers.
 
-The data flow: a spec (:mod:`bearingcert.spec`) is analysed
-(:mod:`bearingcert.analysis`: rigidity, gains, assumptions), simulated
-(:mod:`bearingcert.simulation`) and certified (:mod:`bearingcert.certificate`).
+The data flow: a spec (:mod:`bearingcert.spec`) is analysed for rigidity
+(:mod:`bearingcert.rigidity`) and gains (:mod:`bearingcert.gains`), simulated
+under a control law (:mod:`bearingcert.dynamics`, :mod:`bearingcert.simulation`),
+checked along the trajectory (:mod:`bearingcert.checks`), certified
+(:mod:`bearingcert.certificate`) and reported (:mod:`bearingcert.reports`).
+See ``docs/architecture.md``.
 """
 
 from __future__ import annotations
@@ -34,17 +37,17 @@ from bearingcert.spec import (
 #: design layers (importing them pulls in cvxpy, CasADi or matplotlib, so the
 #: command line and ``import bearingcert`` stay fast).
 _LAZY = {
-    "analyze_rigidity": "bearingcert.analysis.rigidity",
-    "RigidityReport": "bearingcert.analysis.rigidity",
-    "rigidity_from_graph": "bearingcert.analysis.rigidity",
-    "analyze_gains": "bearingcert.analysis.gains",
-    "GainReport": "bearingcert.analysis.gains",
-    "analyze_trajectory": "bearingcert.analysis.assumptions",
+    "analyze_rigidity": "bearingcert.rigidity.analyze",
+    "RigidityReport": "bearingcert.rigidity.analyze",
+    "rigidity_from_graph": "bearingcert.rigidity.analyze",
+    "analyze_gains": "bearingcert.gains.analyze",
+    "GainReport": "bearingcert.gains.analyze",
+    "analyze_trajectory": "bearingcert.checks.trajectory",
     "simulate": "bearingcert.simulation.integrate",
     "Trajectory": "bearingcert.simulation.trajectory",
     "certify": "bearingcert.certificate.certify",
     "Certificate": "bearingcert.certificate.certify",
-    "write_report": "bearingcert.certificate.reports",
+    "write_report": "bearingcert.reports.writer",
     "design_topology": "bearingcert.design.topology",
     "generate_spec": "bearingcert.design.generators",
 }

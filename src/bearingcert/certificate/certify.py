@@ -48,7 +48,6 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from bearingcert.datatypes import FloatArray, Verdict
 from bearingcert.errors import (
     BearingCertError,
     InconclusiveError,
@@ -59,6 +58,7 @@ from bearingcert.errors import (
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.spec import Formation
 from bearingcert.spec.expressions import TIME
+from bearingcert.types import FloatArray, Verdict
 
 __all__ = [
     "CERTIFICATE_SCHEMA_VERSION",
@@ -705,8 +705,8 @@ def certify(
     """
     import time
 
-    from bearingcert.analysis.gains import analyze_gains
-    from bearingcert.analysis.rigidity import analyze_rigidity
+    from bearingcert.gains import analyze_gains
+    from bearingcert.rigidity import analyze_rigidity
     from bearingcert.simulation import simulate
 
     if settings is None:
@@ -777,7 +777,7 @@ def certify(
     # 4. trajectory analysis -----------------------------------------------------
     trep = None
     if traj is not None:
-        from bearingcert.analysis.assumptions import analyze_trajectory
+        from bearingcert.checks.trajectory import analyze_trajectory
 
         say("assumptions 1, 2, 4 along the trajectory")
         t0 = time.perf_counter()
@@ -863,7 +863,7 @@ def certify(
 
     all_settings = {"certify": settings.to_dict(), "simulation": sim_settings,
                     "rigidity": {"rigorous": True},
-                    "trajectory_analysis": "bearingcert.analysis.assumptions.analyze_trajectory"
+                    "trajectory_analysis": "bearingcert.checks.trajectory.analyze_trajectory"
                     if traj is not None else None}
     return Certificate(
         name=formation.name,
@@ -1031,9 +1031,9 @@ def _motion_and_promise(formation, traj, trep, gains, rig, checks, sim, settings
                     f"atol·sqrt(n p))")
         values: dict[str, Any] = {"rate": rate, "e0": e0}
         if rate is not None and rate > 0:
-            from bearingcert.analysis.gains import envelope
+            from bearingcert.gains import conditions
 
-            env = np.asarray(envelope(t, e0, rate), dtype=float)
+            env = np.asarray(conditions.envelope(t, e0, rate), dtype=float)
             series["envelope"] = env
             allowed = env + np.where(np.isfinite(floor), floor, 0.0) + tol
             excess = enorm - allowed

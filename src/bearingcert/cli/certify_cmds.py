@@ -43,7 +43,7 @@ def parse_formats(text: str) -> tuple[str, ...]:
     >>> parse_formats("json, html")
     ('json', 'html')
     """
-    from bearingcert.certificate.reports import REPORT_FILES
+    from bearingcert.reports.writer import REPORT_FILES
 
     formats = tuple(dict.fromkeys(f.strip().lower() for f in text.split(",") if f.strip()))
     bad = [f for f in formats if f not in REPORT_FILES]
@@ -96,7 +96,8 @@ def run_certify(
     tuple of (int, Certificate or None)
         The exit code and the certificate (None on bad input or an error).
     """
-    from bearingcert.certificate import certify, write_report
+    from bearingcert.certificate import certify
+    from bearingcert.reports import write_report
     from bearingcert.spec import load_formation
 
     label = spec or "paper-case1"
@@ -149,7 +150,7 @@ def regenerate_shipped_reports(
     import subprocess
 
     from bearingcert import __version__
-    from bearingcert.certificate.reports import REPORT_FILES, report_dirname, write_manifest
+    from bearingcert.reports.writer import REPORT_FILES, report_dirname, write_manifest
     from bearingcert.spec import shipped_formations
 
     shipped = specs is None

@@ -26,7 +26,7 @@ def render_gains(report) -> None:
     Parameters
     ----------
     report : GainReport
-        The report of :func:`bearingcert.analysis.gains.analyze_gains`.
+        The report of :func:`bearingcert.gains.analyze.analyze_gains`.
     """
     from rich.console import Console
     from rich.table import Table
@@ -97,7 +97,7 @@ def register(app: typer.Typer) -> None:
         empty, 2 bad input, 3 inconclusive (no proved lambda bound, or the
         solver did not return an optimal status).
         """
-        from bearingcert.analysis.gains import analyze_gains
+        from bearingcert.gains import analyze_gains
         from bearingcert.spec import load_formation
 
         report = analyze_gains(load_formation(spec), objective=objective, margin=margin)

@@ -25,7 +25,7 @@ def _fmt(v: object) -> str:
 
 
 def render_report(report) -> None:
-    """Print a readable summary of a :class:`~bearingcert.analysis.rigidity.RigidityReport`.
+    """Print a readable summary of a :class:`~bearingcert.rigidity.analyze.RigidityReport`.
 
     Parameters
     ----------
@@ -100,7 +100,7 @@ def register(app: typer.Typer) -> None:
         Exit 0 unique (rigorous bound > 0), 1 not unique (B_ff numerically
         singular), 2 bad input, 3 inconclusive.
         """
-        from bearingcert.analysis.rigidity import analyze_rigidity
+        from bearingcert.rigidity import analyze_rigidity
         from bearingcert.spec import load_formation
 
         formation = load_formation(spec)

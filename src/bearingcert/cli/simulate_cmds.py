@@ -151,7 +151,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Simulate the closed loop; exit 0 converged with assumptions holding, 1 not,
         2 bad input, 3 integration failure or inconclusive check."""
-        from bearingcert.analysis.assumptions import analyze_trajectory
+        from bearingcert.checks.trajectory import analyze_trajectory
         from bearingcert.simulation import simulate as run
         from bearingcert.spec import load_formation
 

@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 from scipy.spatial import Delaunay
 
-from bearingcert.datatypes import FloatArray, IntArray
+from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
     "KINDS",
@@ -349,7 +349,7 @@ def generate_spec(
 def generate_graph(
     kind: GeneratorKind, n: int, dimension: int = 2, *, seed: int = 0
 ) -> tuple[Any, dict[int, tuple[float, ...]], list[int]]:
-    """Generate ``(networkx.Graph, positions, leaders)`` for :func:`~bearingcert.analysis.rigidity.rigidity_from_graph`.
+    """Generate ``(networkx.Graph, positions, leaders)`` for :func:`~bearingcert.rigidity.analyze.rigidity_from_graph`.
 
     Parameters
     ----------

@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.analysis.laplacian import projection_blocks
-from bearingcert.datatypes import FloatArray, IntArray, RobotId
 from bearingcert.errors import SolverError, SpecError
+from bearingcert.rigidity.laplacian import projection_blocks
 from bearingcert.spec.formation import Formation
 from bearingcert.spec.loader import formation_from_dict
+from bearingcert.types import FloatArray, IntArray, RobotId
 
 __all__ = [
     "TopologyDesign",
@@ -237,7 +237,7 @@ def _formation_with_edges(formation: Formation, edges: list[tuple[RobotId, Robot
 
 
 def _kappa1(formation: Formation, lam: float) -> float:
-    from bearingcert.analysis.gains import analyze_gains
+    from bearingcert.gains import analyze_gains
 
     return analyze_gains(formation, lambda_min=lam, objective="min-gain").kappa1
 

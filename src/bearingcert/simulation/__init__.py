@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from bearingcert.analysis.assumptions import TrajectoryReport, analyze_trajectory
-from bearingcert.simulation.closedloop import ClosedLoop, build_closed_loop, sympy_to_backend
+from bearingcert.simulation.closedloop import ClosedLoop, build_closed_loop
 from bearingcert.simulation.integrate import INTEGRATORS, resolve_settings, simulate
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 
@@ -12,10 +11,7 @@ __all__ = [
     "INTEGRATORS",
     "SolverStats",
     "Trajectory",
-    "TrajectoryReport",
-    "analyze_trajectory",
     "build_closed_loop",
     "resolve_settings",
     "simulate",
-    "sympy_to_backend",
 ]

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,232 +29,24 @@ import numpy as np
 import scipy.sparse as sps
 import sympy as sp
 
-from bearingcert.analysis.graph import edge_lengths, incidence_matrix
-from bearingcert.datatypes import FloatArray, IntArray, Law
-from bearingcert.errors import ExpressionError, SpecError
-from bearingcert.spec.expressions import ROBOT_ID, TIME, parse_expression, position_symbols
+from bearingcert.errors import SpecError
+from bearingcert.rigidity.graph import edge_lengths, incidence_matrix
+from bearingcert.spec.expressions import (
+    ROBOT_ID,
+    TIME,
+    position_symbols,
+)
 from bearingcert.spec.formation import Formation
+from bearingcert.symbolic.backends import CASADI_OPS, sympy_to_backend
+from bearingcert.types import FloatArray, Law
 
 __all__ = [
     "ClosedLoop",
     "build_closed_loop",
-    "sympy_to_backend",
-    "compile_expression",
-    "CASADI_OPS",
-    "NUMPY_OPS",
     "target_bearings",
     "leader_displacement",
-    "follower_dynamics_groups",
     "check_initial_positions",
 ]
-
-
-def _fold(func: Callable[[Any, Any], Any]) -> Callable[..., Any]:
-    def folded(*args: Any) -> Any:
-        out = args[0]
-        for arg in args[1:]:
-            out = func(out, arg)
-        return out
-
-    return folded
-
-
-#: Elementary functions of the CasADi backend, by sympy class.
-CASADI_OPS: Mapping[Any, Callable[..., Any]] = {
-    sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan,
-    sp.asin: ca.asin, sp.acos: ca.acos, sp.atan: ca.atan, sp.atan2: ca.atan2,
-    sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.tanh: ca.tanh,
-    sp.exp: ca.exp, sp.log: ca.log, sp.Abs: ca.fabs, sp.sign: ca.sign,
-    sp.Min: _fold(ca.fmin), sp.Max: _fold(ca.fmax),
-    "sqrt": ca.sqrt, "pow": lambda base, k: base**k,
-}
-
-#: Elementary functions of the NumPy backend, by sympy class.
-NUMPY_OPS: Mapping[Any, Callable[..., Any]] = {
-    sp.sin: np.sin, sp.cos: np.cos, sp.tan: np.tan,
-    sp.asin: np.arcsin, sp.acos: np.arccos, sp.atan: np.arctan, sp.atan2: np.arctan2,
-    sp.sinh: np.sinh, sp.cosh: np.cosh, sp.tanh: np.tanh,
-    sp.exp: np.exp, sp.log: np.log, sp.Abs: np.abs, sp.sign: np.sign,
-    sp.Min: _fold(np.minimum), sp.Max: _fold(np.maximum),
-    "sqrt": np.sqrt, "pow": lambda base, k: np.power(np.asarray(base, dtype=float), k),
-}
-
-
-def sympy_to_backend(
-    expr: sp.Expr,
-    values: Mapping[sp.Symbol, Any],
-    ops: Mapping[Any, Callable[..., Any]] = CASADI_OPS,
-) -> Any:
-    """Convert a sympy expression by walking its expression tree.
-
-    Only the node types the spec parser can produce are accepted: numbers
-    (integers, rationals, floats, ``pi``, ``E``), symbols, ``Add``, ``Mul``,
-    ``Pow`` and the functions in ``ops``. Nothing is evaluated as text.
-
-    Parameters
-    ----------
-    expr : sympy.Expr
-        The expression.
-    values : mapping of sympy.Symbol to object
-        What each free symbol stands for: CasADi symbols or matrices, NumPy
-        arrays or floats. Operations are elementwise, so matrix values give
-        a vectorised result.
-    ops : mapping of sympy function class to callable
-        The backend's elementary functions (:data:`CASADI_OPS` or
-        :data:`NUMPY_OPS`).
-
-    Returns
-    -------
-    object
-        The converted expression (a float for a constant).
-
-    Raises
-    ------
-    ExpressionError
-        For a node type or a symbol without a value.
-
-    Examples
-    --------
-    >>> x = sp.Symbol("x")
-    >>> sympy_to_backend(sp.sin(x) / 2 + x**2, {x: np.array([0.0, 2.0])}, NUMPY_OPS)
-    array([0.        , 4.45464871])
-    >>> str(sympy_to_backend(sp.Max(x, 1), {x: ca.SX.sym("y")}))
-    'fmax(1,y)'
-    """
-    memo: dict[sp.Basic, Any] = {}
-
-    def walk(node: sp.Basic) -> Any:
-        if node in memo:
-            return memo[node]
-        out = convert(node)
-        memo[node] = out
-        return out
-
-    def convert(node: sp.Basic) -> Any:
-        if node.is_Number or isinstance(node, sp.NumberSymbol):
-            value = complex(node)
-            if value.imag != 0.0 or not math.isfinite(value.real):
-                raise ExpressionError(f"constant {node} is not a finite real number")
-            return value.real
-        if node.is_Symbol:
-            if node not in values:
-                raise ExpressionError(f"symbol '{node}' has no value here")
-            return values[node]
-        if isinstance(node, sp.Add):
-            args = [walk(a) for a in node.args]
-            out = args[0]
-            for arg in args[1:]:
-                out = out + arg
-            return out
-        if isinstance(node, sp.Mul):
-            args = [walk(a) for a in node.args]
-            out = args[0]
-            for arg in args[1:]:
-                out = out * arg
-            return out
-        if isinstance(node, sp.Pow):
-            base, expo = node.args
-            if base == sp.E:
-                return ops[sp.exp](walk(expo))
-            b = walk(base)
-            if expo == sp.Rational(1, 2):
-                return ops["sqrt"](b)
-            if expo.is_Integer:
-                k = int(expo)
-                return 1.0 / b if k == -1 else ops["pow"](b, k)
-            return ops["pow"](b, walk(expo))
-        func = ops.get(type(node))
-        if func is None:
-            raise ExpressionError(f"'{type(node).__name__}' cannot be converted for simulation")
-        return func(*[walk(a) for a in node.args])
-
-    return walk(sp.sympify(expr))
-
-
-def compile_expression(
-    expr: sp.Expr,
-    symbols: tuple[sp.Symbol, ...],
-    ops: Mapping[Any, Callable[..., Any]] = NUMPY_OPS,
-) -> Callable[..., Any]:
-    """Walk a sympy tree once and return a Python function of the symbols' values.
-
-    The result evaluates the same operations as :func:`sympy_to_backend`,
-    without touching sympy again (for right-hand sides called many times).
-
-    Parameters
-    ----------
-    expr : sympy.Expr
-        The expression.
-    symbols : tuple of sympy.Symbol
-        The arguments of the returned function, in order.
-    ops : mapping
-        The backend's functions (:data:`NUMPY_OPS` or :data:`CASADI_OPS`).
-
-    Returns
-    -------
-    callable
-        ``fn(*values)``.
-
-    Examples
-    --------
-    >>> x, t = sp.symbols("x t")
-    >>> fn = compile_expression(sp.sin(x) / (t + 1), (x, t))
-    >>> float(fn(np.pi / 2, 1.0))
-    0.5
-    """
-    index = {sym: k for k, sym in enumerate(symbols)}
-    memo: dict[sp.Basic, Callable[[tuple], Any]] = {}
-
-    def build(node: sp.Basic) -> Callable[[tuple], Any]:
-        if node in memo:
-            return memo[node]
-        if node.is_Symbol:
-            if node not in index:
-                raise ExpressionError(f"symbol '{node}' has no value here")
-            k = index[node]
-            fn: Callable[[tuple], Any] = lambda env: env[k]  # noqa: E731
-        elif not node.free_symbols:
-            value = sympy_to_backend(node, {}, ops)
-            fn = lambda env: value  # noqa: E731
-        elif isinstance(node, (sp.Add, sp.Mul)):
-            parts = [build(a) for a in node.args]
-            if isinstance(node, sp.Add):
-                def fn(env: tuple) -> Any:
-                    out = parts[0](env)
-                    for part in parts[1:]:
-                        out = out + part(env)
-                    return out
-            else:
-                def fn(env: tuple) -> Any:
-                    out = parts[0](env)
-                    for part in parts[1:]:
-                        out = out * part(env)
-                    return out
-        elif isinstance(node, sp.Pow) and node.args[1].is_Integer:
-            base, k = build(node.args[0]), int(node.args[1])
-            power = ops["pow"]
-            fn = (lambda env: 1.0 / base(env)) if k == -1 else (lambda env: power(base(env), k))
-        elif isinstance(node, sp.Pow) and node.args[1] == sp.Rational(1, 2):
-            base, root = build(node.args[0]), ops["sqrt"]
-            fn = lambda env: root(base(env))  # noqa: E731
-        elif isinstance(node, sp.Pow):
-            base, expo, power = build(node.args[0]), build(node.args[1]), ops["pow"]
-            if node.args[0] == sp.E:
-                exp_ = ops[sp.exp]
-                fn = lambda env: exp_(expo(env))  # noqa: E731
-            else:
-                fn = lambda env: power(base(env), expo(env))  # noqa: E731
-        else:
-            func = ops.get(type(node))
-            if func is None:
-                raise ExpressionError(f"'{type(node).__name__}' cannot be converted for simulation")
-            args = [build(a) for a in node.args]
-            fn = lambda env: func(*[a(env) for a in args])  # noqa: E731
-        memo[node] = fn
-        return fn
-
-    root_fn = build(sp.sympify(expr))
-    return lambda *values: root_fn(values)
 
 
 def target_bearings(formation: Formation) -> FloatArray:
@@ -317,61 +108,6 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
             return None
         out.append(sp.sympify(d))
     return tuple(out)
-
-
-def follower_dynamics_groups(
-    formation: Formation,
-) -> tuple[tuple[sp.Expr, ...] | None, IntArray, FloatArray, IntArray]:
-    """Split the followers into those on ``dynamics.default`` and those with overrides.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-
-    Returns
-    -------
-    default : tuple of sympy.Expr or None
-        The default ``psi`` with the robot id ``i`` still symbolic, or None.
-    default_followers : ndarray of int
-        Follower positions (0 .. n_f-1) that use the default.
-    default_ids : ndarray of float
-        The value of ``i`` for each of them (the integer id, or the
-        1-based position in the spec for named robots, as in the spec).
-    override_followers : ndarray of int
-        Follower positions with their own expressions (or no dynamics).
-
-    Examples
-    --------
-    >>> from bearingcert.spec import load_formation
-    >>> d, cols, ids, rest = follower_dynamics_groups(load_formation("paper-case1"))
-    >>> d[0], ids.tolist(), rest.tolist()
-    (sin(i*x1)/(2*(t + 1)), [3.0, 4.0, 5.0, 6.0, 7.0, 8.0], [])
-    """
-    spec = formation.spec
-    p = formation.dimension
-    dyn = dict(spec.dynamics or {})
-    default_text = dyn.pop("default", None)
-    override_keys = {str(k) for k in dyn}
-    follower_rows = [k for k, r in enumerate(spec.robots) if r.role == "follower"]
-    default = None
-    if default_text is not None:
-        syms = (TIME, ROBOT_ID, *position_symbols(p))
-        default = tuple(parse_expression(v, syms) for v in default_text)
-    cols, ids, rest = [], [], []
-    for pos, k in enumerate(follower_rows):
-        robot = spec.robots[k]
-        if default is not None and str(robot.id) not in override_keys:
-            cols.append(pos)
-            ids.append(float(robot.id) if isinstance(robot.id, int) else float(k + 1))
-        else:
-            rest.append(pos)
-    return (
-        default,
-        np.asarray(cols, dtype=np.int64),
-        np.asarray(ids, dtype=float),
-        np.asarray(rest, dtype=np.int64),
-    )
 
 
 def check_initial_positions(formation: Formation, initial: FloatArray | None = None) -> None:
@@ -465,7 +201,9 @@ def _psi_matrix(formation: Formation, t: Any, X: Any) -> Any:
     xs = position_symbols(p)
     if formation.psi_is_zero:
         return ca.SX.zeros(p, nf)
-    default, cols, ids, rest = follower_dynamics_groups(formation)
+    groups = formation.dynamics_groups
+    default, cols, ids, rest = (groups.default, groups.default_followers,
+                                 groups.default_ids, groups.override_followers)
     blocks: list[Any] = []
     if cols.size:
         Xd = X[:, (nl + cols).tolist()]

@@ -38,22 +38,21 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from bearingcert.analysis.graph import edge_lengths, formation_scale
-from bearingcert.analysis.laplacian import nested_dissection_order
-from bearingcert.datatypes import FloatArray, IntArray, Integrator, Law
 from bearingcert.errors import IntegrationError, SpecError
+from bearingcert.rigidity.graph import edge_lengths, formation_scale
+from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation.closedloop import (
-    NUMPY_OPS,
     ClosedLoop,
     build_closed_loop,
     check_initial_positions,
     leader_displacement,
-    sympy_to_backend,
     target_bearings,
 )
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.expressions import TIME
 from bearingcert.spec.formation import Formation
+from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
+from bearingcert.types import FloatArray, IntArray, Integrator, Law
 
 __all__ = [
     "INTEGRATORS",

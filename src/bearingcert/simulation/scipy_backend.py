@@ -20,20 +20,19 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.integrate import solve_ivp
 
-from bearingcert.analysis.graph import edge_lengths, formation_scale
-from bearingcert.datatypes import FloatArray, Law
 from bearingcert.errors import IntegrationError, SpecError
+from bearingcert.rigidity.graph import edge_lengths, formation_scale
 from bearingcert.simulation.closedloop import (
     build_closed_loop,
     check_initial_positions,
-    compile_expression,
-    follower_dynamics_groups,
     target_bearings,
 )
 from bearingcert.simulation.integrate import assemble_trajectory, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
+from bearingcert.symbolic.backends import compile_expression
+from bearingcert.types import FloatArray, Law
 
 __all__ = ["SCIPY_METHODS", "numpy_rhs", "jacobian_sparsity", "simulate_scipy"]
 
@@ -76,7 +75,8 @@ def numpy_rhs(
     tails, heads = formation.edges[:, 0], formation.edges[:, 1]
     zstar = target_bearings(formation)
     xs = position_symbols(p)
-    default, cols, ids, rest = follower_dynamics_groups(formation)
+    g = formation.dynamics_groups
+    default, cols, ids, rest = g.default, g.default_followers, g.default_ids, g.override_followers
     psi_zero = formation.psi_is_zero
     args = (TIME, ROBOT_ID, *xs)
     psi_default = [compile_expression(e, args) for e in default] if cols.size else []

@@ -10,9 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.datatypes import FloatArray, IntArray
 from bearingcert.errors import SpecFileError
 from bearingcert.jsonutil import to_jsonable
+from bearingcert.types import FloatArray, IntArray
 
 __all__ = ["SolverStats", "Trajectory"]
 

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from bearingcert.spec.expressions import parse_expression, parse_number, position_symbols
+from bearingcert.spec.expressions import (
+    parse_expression,
+    parse_number,
+    position_symbols,
+)
 from bearingcert.spec.formation import Formation, build_formation
 from bearingcert.spec.loader import (
     DEFAULT_FORMATION,

@@ -15,7 +15,6 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from bearingcert.datatypes import FloatArray, IntArray, RobotId
 from bearingcert.errors import ExpressionError, SpecError
 from bearingcert.spec.expressions import (
     ROBOT_ID,
@@ -25,8 +24,43 @@ from bearingcert.spec.expressions import (
     position_symbols,
 )
 from bearingcert.spec.model import FormationSpec, SimulationSpec
+from bearingcert.types import FloatArray, IntArray, RobotId
 
-__all__ = ["Formation", "build_formation"]
+__all__ = ["DynamicsGroups", "Formation", "build_formation"]
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicsGroups:
+    """The followers split into those on ``dynamics.default`` and those with overrides.
+
+    Computed once when the spec is resolved, so the simulation and the checks
+    can evaluate the shared default vectorised over robots (the robot id ``i``
+    as a row vector) without parsing the spec again.
+
+    Attributes
+    ----------
+    default : tuple of sympy.Expr or None
+        The default ``psi`` with the robot id ``i`` still symbolic, or None.
+    default_followers : ndarray of int
+        Follower positions (0 .. n_f-1) that use the default.
+    default_ids : ndarray of float
+        The value of ``i`` for each of them (the integer id, or the 1-based
+        position in the spec for named robots).
+    override_followers : ndarray of int
+        Follower positions with their own expressions (or no dynamics).
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> g = load_formation("paper-case1").dynamics_groups
+    >>> g.default[0], g.default_ids.tolist(), g.override_followers.tolist()
+    (sin(i*x1)/(2*(t + 1)), [3.0, 4.0, 5.0, 6.0, 7.0, 8.0], [])
+    """
+
+    default: tuple[sp.Expr, ...] | None
+    default_followers: IntArray
+    default_ids: FloatArray
+    override_followers: IntArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,6 +91,8 @@ class Formation:
         psitilde(t).
     leader_velocity : tuple of sympy.Expr or None
         v(t) of the moving leaders, or None for fixed leaders.
+    dynamics_groups : DynamicsGroups
+        The followers grouped by shared default dynamics (for vectorised evaluation).
     """
 
     spec: FormationSpec
@@ -70,6 +106,7 @@ class Formation:
     dynamics: tuple[tuple[sp.Expr, ...], ...]
     bound: sp.Expr
     leader_velocity: tuple[sp.Expr, ...] | None
+    dynamics_groups: DynamicsGroups
     _target_text: tuple[tuple[object, ...], ...] = field(repr=False)
 
     @property
@@ -277,14 +314,26 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
             )
         overrides[skey] = _vector(values, p, f"dynamics.{key}", field_symbols)
     dynamics = []
-    for k in followers:
+    cols, ids, rest = [], [], []
+    for pos, k in enumerate(followers):
         robot = spec.robots[k]
+        id_value = robot.id if isinstance(robot.id, int) else k + 1
+        if default_expr is not None and str(robot.id) not in overrides:
+            cols.append(pos)
+            ids.append(float(id_value))
+        else:
+            rest.append(pos)
         exprs = overrides.get(str(robot.id), default_expr)
         if exprs is None:
             dynamics.append(tuple(sp.Integer(0) for _ in range(p)))
             continue
-        id_value = robot.id if isinstance(robot.id, int) else k + 1
         dynamics.append(tuple(sp.sympify(e).subs(ROBOT_ID, id_value) for e in exprs))
+    groups = DynamicsGroups(
+        default=None if default_expr is None else tuple(default_expr),
+        default_followers=np.asarray(cols, dtype=np.int64),
+        default_ids=np.asarray(ids, dtype=float),
+        override_followers=np.asarray(rest, dtype=np.int64),
+    )
 
     try:
         bound = sp.Integer(0) if spec.bound is None else parse_expression(spec.bound, (TIME,))
@@ -307,5 +356,6 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
         dynamics=tuple(dynamics),
         bound=bound,
         leader_velocity=velocity,
+        dynamics_groups=groups,
         _target_text=tuple(target_text),
     )

@@ -22,8 +22,8 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from bearingcert.datatypes import FloatArray  # noqa: E402
 from bearingcert.spec import Formation  # noqa: E402
+from bearingcert.types import FloatArray  # noqa: E402
 
 __all__ = [
     "RC_PARAMS",

@@ -5,7 +5,7 @@ along it (and hold only for the simulated run, with the integrator's
 tolerances). Assumption 1 is checked twice: sampled at every output grid
 point along the trajectory, and over the region the trajectory visits
 (each follower's bounding box, for ``t`` in ``[0, horizon]``) by
-:func:`bearingcert.analysis.intervals.verify_psi_bound` (interval
+:func:`bearingcert.symbolic.intervals.verify_psi_bound` (interval
 arithmetic where it can, else dense sampling — its ``method`` says which).
 
 Definitions used by :func:`analyze_trajectory` (``||e||`` is the stacked
@@ -34,10 +34,11 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from bearingcert.datatypes import FloatArray
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
+from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
+from bearingcert.types import FloatArray
 
 __all__ = [
     "TrajectoryReport",
@@ -91,7 +92,7 @@ class TrajectoryReport:
     assumption1_grid_worst : float
         ``max(||psi_i|| - psitilde)`` over robots and grid points.
     assumption1_box : dict
-        The :class:`~bearingcert.analysis.intervals.BoundCheck` as data.
+        The :class:`~bearingcert.symbolic.intervals.BoundCheck` as data.
     assumption2_holds : bool
         ``S(t) <= S0 (1 + tol)`` at every grid point and check point.
     assumption2_first_violation : float or None
@@ -212,9 +213,6 @@ def psi_along_trajectory(formation: Formation, t: FloatArray, x: FloatArray) -> 
     >>> bool(np.isclose(v[0, 0], 0.5 * np.hypot(np.sin(3 * 15.9), np.sin(3 * 2.0))))
     True
     """
-    from bearingcert.simulation.closedloop import NUMPY_OPS, follower_dynamics_groups, \
-        sympy_to_backend
-
     t = np.asarray(t, dtype=float)
     nl, nf, p = formation.n_leaders, formation.n_followers, formation.dimension
     out = np.zeros((t.size, nf))
@@ -222,7 +220,8 @@ def psi_along_trajectory(formation: Formation, t: FloatArray, x: FloatArray) -> 
         return out
     xs = position_symbols(p)
     xf = np.asarray(x, dtype=float)[:, nl:, :]
-    default, cols, ids, rest = follower_dynamics_groups(formation)
+    g = formation.dynamics_groups
+    default, cols, ids, rest = g.default, g.default_followers, g.default_ids, g.override_followers
     tt = t[:, None]
     if cols.size:
         values: dict[sp.Symbol, Any] = {TIME: tt, ROBOT_ID: ids[None, :]}
@@ -354,7 +353,7 @@ def analyze_trajectory(
         (the integration error of ``S``), at least ``1e-12``.
     box_check : bool
         Also check Assumption 1 on the visited boxes with
-        :func:`~bearingcert.analysis.intervals.verify_psi_bound`. Without
+        :func:`~bearingcert.symbolic.intervals.verify_psi_bound`. Without
         it, ``assumption1_holds`` is None (only sampled along the trajectory).
 
     Returns
@@ -370,7 +369,7 @@ def analyze_trajectory(
     >>> rep.assumption1_holds, rep.assumption4_holds, rep.converged
     (True, True, True)
     """
-    from bearingcert.analysis.intervals import verify_psi_bound
+    from bearingcert.symbolic.intervals import verify_psi_bound
 
     t = np.asarray(traj.t, dtype=float)
     conv = convergence_metrics(t, traj.error_norm)
@@ -456,6 +455,4 @@ def analyze_trajectory(
 
 
 def _bound_values(formation: Formation, t: FloatArray) -> Any:
-    from bearingcert.simulation.closedloop import NUMPY_OPS, sympy_to_backend
-
     return sympy_to_backend(formation.bound, {TIME: t}, NUMPY_OPS)

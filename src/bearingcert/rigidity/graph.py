@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
-from bearingcert.datatypes import FloatArray, IntArray
+from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
     "incidence_matrix",

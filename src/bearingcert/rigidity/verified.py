@@ -43,9 +43,9 @@ import scipy.linalg as sla
 import scipy.sparse as sps
 import sympy as sp
 
-from bearingcert.analysis.intervals import compile_interval
-from bearingcert.analysis.laplacian import bearing_laplacian, follower_block
-from bearingcert.datatypes import FloatArray, IntArray
+from bearingcert.rigidity.laplacian import bearing_laplacian, follower_block
+from bearingcert.symbolic.intervals import compile_interval
+from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
     "EXACT_MAX",
@@ -160,7 +160,7 @@ def interval_of(expr: sp.Expr, prec: int = _IV_PREC) -> tuple[Fraction, Fraction
 
     Rational numbers are returned exactly (``lo == hi``); anything else is
     evaluated in :mod:`mpmath` interval arithmetic by the shared walker
-    :func:`bearingcert.analysis.intervals.compile_interval`.
+    :func:`bearingcert.symbolic.intervals.compile_interval`.
 
     Parameters
     ----------
@@ -515,7 +515,7 @@ def float_follower_block_error(
     target_error: FloatArray | None = None,
 ) -> float:
     """Bound ``||B_ff(x*) - fl(B_ff)||_2`` for the float block assembled by
-    :func:`bearingcert.analysis.laplacian.bearing_laplacian`.
+    :func:`bearingcert.rigidity.laplacian.bearing_laplacian`.
 
     Per edge: ``2 sqrt(p) (rho_i + rho_j) / ||y||`` for the targets' own error
     ``rho`` (distance of the float targets from the exact ones), ``2 u`` for

@@ -32,10 +32,10 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import FancyBboxPatch  # noqa: E402
 
 from bearingcert.certificate.certify import CERTIFICATE_SCHEMA_VERSION  # noqa: E402
-from bearingcert.certificate.content import Section, report_sections, source_date  # noqa: E402
-from bearingcert.certificate.plots import RC_PARAMS, figure_svg, report_figures  # noqa: E402
 from bearingcert.fileio import atomic_write  # noqa: E402
 from bearingcert.jsonutil import dumps  # noqa: E402
+from bearingcert.reports.content import Section, report_sections, source_date  # noqa: E402
+from bearingcert.reports.plots import RC_PARAMS, figure_svg, report_figures  # noqa: E402
 
 __all__ = [
     "FORMATS",
@@ -121,7 +121,7 @@ def render_html(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | No
     certificate : Certificate
         The certificate.
     figures : dict, optional
-        Figures from :func:`bearingcert.certificate.plots.report_figures`
+        Figures from :func:`bearingcert.reports.plots.report_figures`
         (computed when omitted).
 
     Returns
@@ -134,7 +134,7 @@ def render_html(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | No
 
     figures = _figures(certificate) if figures is None else figures
     sections = report_sections(certificate, tuple(figures))
-    template_dir = resources.files("bearingcert.certificate") / "templates"
+    template_dir = resources.files("bearingcert.reports") / "templates"
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(str(template_dir)),
         autoescape=jinja2.select_autoescape(["html", "j2"], default=True),
@@ -259,7 +259,7 @@ def render_pdf(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | Non
     certificate : Certificate
         The certificate.
     figures : dict, optional
-        Figures from :func:`bearingcert.certificate.plots.report_figures`.
+        Figures from :func:`bearingcert.reports.plots.report_figures`.
 
     Returns
     -------

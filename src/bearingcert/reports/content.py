@@ -55,7 +55,7 @@ class Section:
     tables : tuple of Table
         Tables, after the paragraphs.
     figures : tuple of str
-        Keys of figures (see :func:`bearingcert.certificate.plots.report_figures`).
+        Keys of figures (see :func:`bearingcert.reports.plots.report_figures`).
     """
 
     key: str

@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
-from bearingcert.analysis.graph import edge_vectors
-from bearingcert.datatypes import FloatArray, IntArray
+from bearingcert.rigidity.graph import edge_vectors
+from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
     "DENSE_MAX",
@@ -41,7 +41,7 @@ def projection_blocks(positions: FloatArray, edges: IntArray) -> FloatArray:
     """Return ``P_k = I_p - z_k z_k^T`` for every edge, computed from ``y_k``.
 
     Computed as ``I - y y^T / (y^T y)`` (no square root), the form whose
-    rounding errors :mod:`bearingcert.analysis.verified` bounds.
+    rounding errors :mod:`bearingcert.rigidity.verified` bounds.
 
     Parameters
     ----------

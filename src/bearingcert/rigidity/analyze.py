@@ -1,0 +1,386 @@
+"""Bearing rigidity of a leader-follower formation: uniqueness (Lemma 1) and rank test.
+
+The public entry point is :func:`analyze_rigidity` (a loaded
+:class:`~bearingcert.spec.Formation`); :func:`rigidity_from_graph` does the
+same for a :class:`networkx.Graph` with positions, and
+:func:`analyze_targets` for plain arrays.
+
+The verdict on uniqueness (Lemma 1: the targets are fixed by the leaders
+and the bearings iff ``lambda_min(B_ff) > 0``):
+
+* a proven lower bound ``> 0`` (:mod:`bearingcert.rigidity.verified`) -> unique;
+* a float ``lambda_min <= null_rtol * ||B_ff||`` (with ``||B_ff||`` bounded by
+  the largest absolute row sum) -> not unique (numerical, tolerance stated),
+  with the free followers and suggested edges;
+* anything else -> inconclusive."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from bearingcert.errors import NumericalApproximationWarning, SpecError
+from bearingcert.rigidity.eigen import (
+    NULL_RTOL,
+    null_space,
+    rigidity_rank,
+    smallest_eigenpairs,
+)
+from bearingcert.rigidity.laplacian import (
+    DENSE_MAX,
+    bearing_laplacian,
+    follower_block,
+    follower_ordering,
+    laplacian_row_bound,
+)
+from bearingcert.rigidity.suggestions import free_followers, suggest_edges
+from bearingcert.rigidity.verified import LowerBound, lower_bound_lambda_min
+from bearingcert.types import FloatArray, IntArray, RobotId
+
+__all__ = ['RigidityReport', 'analyze_targets', 'analyze_rigidity', 'rigidity_from_graph']
+
+
+@dataclass(frozen=True)
+class RigidityReport:
+    """Bearing-rigidity analysis of a formation.
+
+    Attributes
+    ----------
+    name : str
+        Formation name.
+    n, m, dimension : int
+        Robots, edges, p.
+    leaders, followers : list
+        Spec ids.
+    lambda_min : float
+        Float ``lambda_min(B_ff)``.
+    lambda_min_method : str
+        How it was computed.
+    lambda_min_residual : float
+        ``||B_ff v - lambda v||`` of the computed pair (an error estimate).
+    lambda_min_lower_bound : float or None
+        A proven lower bound, or None.
+    bound_method : str
+        How the bound was proven, or why there is none.
+    unique : bool or None
+        Lemma 1 verdict: True (proven), False (numerically singular), None (inconclusive).
+    unique_numerical : bool
+        The float verdict ``lambda_min > null_tolerance`` (not proven).
+    null_tolerance : float
+        ``NULL_RTOL * ||B_ff||``.
+    null_dimension : int
+        Number of eigenvalues of ``B_ff`` at or below the tolerance (computed only when singular).
+    infinitesimally_bearing_rigid : bool
+        ``rigidity_rank == expected_rank``.
+    rigidity_rank, expected_rank : int
+        Rank of ``R_B`` and ``p n - p - 1``.
+    rank_method : str
+        How the rank was computed.
+    free_followers : list of dict
+        Followers that can move (id, directions), when not unique.
+    suggested_edges : list of dict
+        Edges (spec ids) whose addition makes ``B_ff`` nonsingular, with the resulting ``lambda_min``.
+    suggestions_complete : bool
+        True when the suggested edges suffice.
+    bound : LowerBound or None
+        The full record of the rigorous bound attempt.
+    """
+
+    name: str
+    n: int
+    m: int
+    dimension: int
+    leaders: list[RobotId]
+    followers: list[RobotId]
+    lambda_min: float
+    lambda_min_method: str
+    lambda_min_residual: float
+    lambda_min_lower_bound: float | None
+    bound_method: str
+    unique: bool | None
+    unique_numerical: bool
+    null_tolerance: float
+    null_dimension: int
+    infinitesimally_bearing_rigid: bool
+    rigidity_rank: int
+    expected_rank: int
+    rank_method: str
+    free_followers: list[dict[str, Any]] = field(default_factory=list)
+    suggested_edges: list[dict[str, Any]] = field(default_factory=list)
+    suggestions_complete: bool = True
+    bound: LowerBound | None = None
+
+    @property
+    def status(self) -> str:
+        """``"unique"``, ``"not unique"`` or ``"inconclusive"``."""
+        return {True: "unique", False: "not unique", None: "inconclusive"}[self.unique]
+
+    @property
+    def exit_code(self) -> int:
+        """0 unique, 1 not unique, 3 inconclusive."""
+        return {True: 0, False: 1, None: 3}[self.unique]
+
+    @property
+    def method(self) -> str:
+        """The method behind the verdict, in one line."""
+        if self.unique is True:
+            return f"rigorous lower bound: {self.bound_method}"
+        if self.unique is False:
+            return (f"numerical: lambda_min = {self.lambda_min:.3g} <= tolerance "
+                    f"{self.null_tolerance:.3g} ({NULL_RTOL:g} x max row sum of B_ff); "
+                    f"{self.lambda_min_method}")
+        return (f"inconclusive: float lambda_min = {self.lambda_min:.6g} "
+                f"(residual {self.lambda_min_residual:.1e}; {self.lambda_min_method}) "
+                f"but no rigorous bound ({self.bound_method})")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the report as JSON-ready data (the keys of ``bearingcert rigidity --json``).
+
+        Returns
+        -------
+        dict
+        """
+        return {
+            "name": self.name, "n": self.n, "m": self.m, "dimension": self.dimension,
+            "leaders": list(self.leaders), "followers": list(self.followers),
+            "lambda_min": self.lambda_min,
+            "lambda_min_lower_bound": self.lambda_min_lower_bound,
+            "method": self.method, "unique": self.unique,
+            "infinitesimally_bearing_rigid": self.infinitesimally_bearing_rigid,
+            "free_followers": [dict(f) for f in self.free_followers],
+            "suggested_edges": [dict(s) for s in self.suggested_edges],
+            "status": self.status, "exit_code": self.exit_code,
+            "lambda_min_method": self.lambda_min_method,
+            "lambda_min_residual": self.lambda_min_residual,
+            "bound_method": self.bound_method,
+            "bound": None if self.bound is None else self.bound.to_dict(),
+            "unique_numerical": self.unique_numerical,
+            "null_tolerance": self.null_tolerance, "null_dimension": self.null_dimension,
+            "rigidity_rank": self.rigidity_rank, "expected_rank": self.expected_rank,
+            "rank_method": self.rank_method,
+            "suggestions_complete": self.suggestions_complete,
+        }
+
+
+def analyze_targets(
+    targets: FloatArray,
+    edges: IntArray,
+    n_leaders: int,
+    *,
+    ids: Iterable[RobotId] | None = None,
+    name: str = "formation",
+    targets_exact: Any = None,
+    rigorous: bool = True,
+    null_rtol: float = NULL_RTOL,
+    suggest: bool = True,
+) -> RigidityReport:
+    """Analyse plain arrays: targets (leaders first), edges, number of leaders.
+
+    Parameters
+    ----------
+    targets : ndarray, shape (n, p)
+        Target positions, leaders first.
+    edges : ndarray, shape (m, 2)
+        Edges as internal (tail, head) indices.
+    n_leaders : int
+        Number of leaders.
+    ids : iterable, optional
+        Ids reported for the robots (default ``0 .. n-1``).
+    name : str
+        Name reported.
+    targets_exact : sympy.Matrix, optional
+        Exact targets for the rigorous bound; the floats are exact data if omitted.
+    rigorous : bool
+        Attempt a rigorous lower bound (warns :class:`NumericalApproximationWarning`
+        when the size is beyond the verified method).
+    null_rtol : float
+        Relative singularity tolerance.
+    suggest : bool
+        Suggest edges when ``B_ff`` is singular.
+
+    Returns
+    -------
+    RigidityReport
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]])
+    >>> e = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
+    >>> r = analyze_targets(x, e, 2)
+    >>> r.unique, round(r.lambda_min, 6), r.exit_code
+    (True, 0.292893, 0)
+    """
+    x = np.asarray(targets, dtype=float)
+    n, p = x.shape
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    ids = tuple(range(n)) if ids is None else tuple(ids)
+    B = bearing_laplacian(x, edges, sparse=True)
+    Bff = follower_block(B, n_leaders, p)
+    N = Bff.shape[0]
+    norm = laplacian_row_bound(Bff)
+    tol = null_rtol * norm
+    ordering = follower_ordering(x, edges, n_leaders) if N > DENSE_MAX else None
+    eig = smallest_eigenpairs(Bff, 1, ordering=ordering)
+    lam = eig.value
+    bound: LowerBound | None = None
+    if rigorous and lam > tol:
+        bound = lower_bound_lambda_min(x, edges, n_leaders, lam, targets_exact=targets_exact,
+                                       B_ff=Bff)
+        if bound.method == "none":
+            warnings.warn(
+                f"{name}: no rigorous bound on lambda_min(B_ff) for p n_f = {N}; "
+                f"the float value {lam:.6g} is an estimate (residual {eig.residuals[0]:.1e})",
+                NumericalApproximationWarning, stacklevel=3,
+            )
+        bound_method = bound.description
+    elif not rigorous:
+        bound_method = "not attempted (rigorous=False)"
+    else:
+        bound_method = f"not attempted: float lambda_min {lam:.3g} <= tolerance {tol:.3g}"
+    lower = bound.value if bound is not None and bound.proven else None
+    if lower is not None and lower > 0:
+        unique: bool | None = True
+    elif lam <= tol:
+        unique = False
+    else:
+        unique = None
+    free: list[dict[str, Any]] = []
+    suggested: list[dict[str, Any]] = []
+    complete = True
+    null_dim = 0
+    if unique is False:
+        basis, _ = null_space(Bff, tol, ordering=ordering)
+        null_dim = basis.shape[1]
+        free = free_followers(basis, n_leaders, p, ids)
+        if suggest:
+            small = N <= DENSE_MAX
+            suggested, complete = suggest_edges(
+                x, edges, n_leaders, [f["index"] for f in free], ids, null_rtol,
+                max_candidates=40 if small else 8, max_added=12 if small else 3)
+    rank, rank_method = rigidity_rank(x, edges)
+    expected = p * n - p - 1
+    return RigidityReport(
+        name=name, n=n, m=int(edges.shape[0]), dimension=p,
+        leaders=list(ids[:n_leaders]), followers=list(ids[n_leaders:]),
+        lambda_min=lam, lambda_min_method=eig.method,
+        lambda_min_residual=float(eig.residuals[0]),
+        lambda_min_lower_bound=lower, bound_method=bound_method, unique=unique,
+        unique_numerical=bool(lam > tol), null_tolerance=tol, null_dimension=null_dim,
+        infinitesimally_bearing_rigid=rank == expected, rigidity_rank=rank,
+        expected_rank=expected, rank_method=rank_method, free_followers=free,
+        suggested_edges=suggested, suggestions_complete=complete, bound=bound,
+    )
+
+
+def analyze_rigidity(formation, *, rigorous: bool = True) -> RigidityReport:
+    """Analyse a formation: ``lambda_min(B_ff)``, a rigorous bound, uniqueness, rank test.
+
+    Parameters
+    ----------
+    formation : Formation
+        A loaded formation (:func:`bearingcert.load_formation`).
+    rigorous : bool
+        Prove a lower bound on ``lambda_min(B_ff)`` (exact or verified
+        floating point, by size); without it the verdict can only be
+        "not unique" or "inconclusive".
+
+    Returns
+    -------
+    RigidityReport
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> r = analyze_rigidity(load_formation("paper-case1"))
+    >>> r.unique, round(r.lambda_min, 3), r.lambda_min_lower_bound <= r.lambda_min
+    (True, 0.102, True)
+    """
+    return analyze_targets(
+        formation.targets, formation.edges, formation.n_leaders, ids=formation.ids,
+        name=formation.name, targets_exact=formation.targets_exact, rigorous=rigorous,
+    )
+
+
+def rigidity_from_graph(
+    graph,
+    positions: Mapping[Any, Any] | FloatArray,
+    leaders: Iterable[Any],
+    dimension: int | None = None,
+    rigorous: bool = True,
+) -> RigidityReport:
+    """Analyse a :class:`networkx.Graph` with target positions and a set of leaders.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        Undirected sensing graph; node labels are the reported ids.
+    positions : dict or ndarray
+        Node -> coordinates, or an ``(n, p)`` array in ``graph.nodes`` order.
+    leaders : iterable
+        Leader nodes.
+    dimension : int, optional
+        p; inferred from the positions when omitted.
+    rigorous : bool
+        As in :func:`analyze_rigidity`.
+
+    Returns
+    -------
+    RigidityReport
+
+    Raises
+    ------
+    SpecError
+        For unknown leaders, no follower, wrong coordinates, or an edge whose
+        ends share a position.
+
+    Examples
+    --------
+    >>> import networkx as nx
+    >>> G = nx.Graph([("a", "b"), ("b", "c"), ("c", "d"), ("d", "a"), ("a", "c"), ("b", "d")])
+    >>> pos = {"a": (0, 0), "b": (1, 0), "c": (1, 1), "d": (0, 1)}
+    >>> r = rigidity_from_graph(G, pos, ["a", "b"])
+    >>> r.leaders, r.followers, r.unique
+    (['a', 'b'], ['c', 'd'], True)
+    """
+    nodes = list(graph.nodes)
+    index = {v: k for k, v in enumerate(nodes)}
+    if isinstance(positions, Mapping):
+        missing = [v for v in nodes if v not in positions]
+        if missing:
+            raise SpecError(f"no position for node {missing[0]!r}", field="positions")
+        X = np.array([np.asarray(positions[v], dtype=float) for v in nodes])
+    else:
+        X = np.asarray(positions, dtype=float)
+        if X.shape[0] != len(nodes):
+            raise SpecError(f"{X.shape[0]} positions for {len(nodes)} nodes", field="positions")
+    if X.ndim != 2 or X.shape[1] not in (2, 3) or (dimension is not None and X.shape[1] != dimension):
+        raise SpecError(f"positions must be an (n, {dimension or '2 or 3'}) array, got shape {X.shape}",
+                        field="positions")
+    if not np.all(np.isfinite(X)):
+        raise SpecError("positions must be finite", field="positions")
+    lead = list(dict.fromkeys(leaders))
+    for v in lead:
+        if v not in index:
+            raise SpecError(f"unknown leader node {v!r}", field="leaders")
+    if not lead:
+        raise SpecError("no leader", field="leaders")
+    lset = set(lead)
+    order = lead + [v for v in nodes if v not in lset]
+    if len(order) == len(lead):
+        raise SpecError("no follower: every node is a leader", field="leaders")
+    new = {v: k for k, v in enumerate(order)}
+    targets = X[[index[v] for v in order]]
+    edges = np.array([(new[u], new[v]) for u, v in graph.edges() if u != v], dtype=np.int64).reshape(-1, 2)
+    if edges.size:
+        lengths = np.linalg.norm(targets[edges[:, 1]] - targets[edges[:, 0]], axis=1)
+        bad = np.flatnonzero(lengths <= 1e-12 * max(1.0, float(np.abs(targets).max())))
+        if bad.size:
+            u, v = order[edges[bad[0], 0]], order[edges[bad[0], 1]]
+            raise SpecError(f"nodes {u!r} and {v!r} share a position: bearing undefined",
+                            field="graph.edges")
+    name = str(graph.graph.get("name") or "graph")
+    return analyze_targets(targets, edges, len(lead), ids=order, name=name, rigorous=rigorous)

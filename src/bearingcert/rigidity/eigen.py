@@ -1,0 +1,274 @@
+"""Smallest eigenpairs of ``B_ff``, its null space, and the bearing-rigidity rank test.
+
+Float computations (dense ``eigh`` for small matrices, shift-invert ``eigsh``
+in a nested-dissection order for large ones); the rigorous bounds are in
+:mod:`bearingcert.rigidity.verified`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from bearingcert.rigidity.laplacian import (
+    DENSE_MAX,
+    bearing_laplacian,
+    bearing_rigidity_matrix,
+    laplacian_row_bound,
+    nested_dissection_order,
+)
+from bearingcert.types import FloatArray, IntArray
+
+__all__ = ['NULL_RTOL', 'RANK_SVD_MAX', 'EigenResult', 'smallest_eigenpairs', 'lambda_min', 'null_space', 'rigidity_rank']
+
+
+#: ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` counts as singular (not unique).
+NULL_RTOL = 1e-11
+
+
+#: Largest ``p n`` for which the rank of ``R_B`` is computed by a dense SVD.
+RANK_SVD_MAX = 600
+
+
+_SHIFT_RTOL = 1e-9  # shift-invert uses sigma = -_SHIFT_RTOL * ||A||
+
+
+MAX_NULL_VECTORS = 64
+
+
+@dataclass(frozen=True)
+class EigenResult:
+    """The smallest eigenpairs of a symmetric PSD matrix and how they were computed.
+
+    Attributes
+    ----------
+    values : ndarray, shape (k,)
+        Ascending eigenvalues.
+    vectors : ndarray, shape (N, k)
+        Orthonormal eigenvectors.
+    method : str
+        E.g. ``"dense eigh (LAPACK)"`` or ``"sparse shift-invert eigsh ..."``.
+    residuals : ndarray, shape (k,)
+        ``||A v - lambda v||`` per pair: some eigenvalue of ``A`` lies within it
+        (an error estimate for the smallest one, not a bound on it).
+    """
+
+    values: FloatArray
+    vectors: FloatArray
+    method: str
+    residuals: FloatArray
+
+    @property
+    def value(self) -> float:
+        """The smallest eigenvalue."""
+        return float(self.values[0])
+
+
+def _splu_inverse(A: sps.spmatrix) -> spla.LinearOperator:
+    lu = spla.splu(sps.csc_matrix(A), permc_spec="MMD_AT_PLUS_A",
+                   options={"SymmetricMode": True}, diag_pivot_thresh=0.0)
+    return spla.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
+
+
+def smallest_eigenpairs(
+    A: FloatArray | sps.spmatrix,
+    k: int = 1,
+    *,
+    dense_max: int = DENSE_MAX,
+    ordering: IntArray | None = None,
+) -> EigenResult:
+    """Compute the ``k`` smallest eigenpairs of a symmetric PSD matrix.
+
+    Dense LAPACK ``eigh`` when ``N <= dense_max`` (or when ``A`` is dense);
+    otherwise ARPACK ``eigsh`` in shift-invert mode about
+    ``sigma = -1e-9 ||A||`` (a negative shift keeps ``A - sigma I``
+    nonsingular even when ``A`` is singular), with a sparse LU
+    (SuperLU, minimum-degree ordering on ``A + A^T``).
+
+    Parameters
+    ----------
+    A : ndarray or scipy.sparse matrix, shape (N, N)
+        Symmetric positive semidefinite.
+    k : int
+        Number of pairs (clipped to ``N``).
+    dense_max : int
+        Size limit of the dense method for sparse input.
+    ordering : ndarray, optional
+        A symmetric permutation applied before the sparse factorisation
+        (e.g. :func:`~bearingcert.rigidity.laplacian.follower_ordering`).
+
+    Returns
+    -------
+    EigenResult
+
+    Examples
+    --------
+    >>> r = smallest_eigenpairs(np.diag([3.0, 1.0, 2.0]))
+    >>> float(r.value), r.method.split(" (")[0]
+    (1.0, 'dense eigh')
+    """
+    N = A.shape[0]
+    k = max(1, min(k, N))
+    dense = not sps.issparse(A) or N <= dense_max
+    if dense:
+        M = A.toarray() if sps.issparse(A) else np.asarray(A, dtype=float)
+        vals, vecs = sla.eigh(M, subset_by_index=[0, k - 1])
+        method = f"dense eigh (LAPACK syevr), N = {N}"
+    else:
+        A = sps.csr_matrix(A)
+        if k >= N - 1:
+            return smallest_eigenpairs(A.toarray(), k)
+        Ap = A if ordering is None else A[ordering][:, ordering].tocsr()
+        sigma = -_SHIFT_RTOL * laplacian_row_bound(A)
+        shifted = (Ap - sigma * sps.identity(N, format="csr")).tocsc()
+        OPinv = _splu_inverse(shifted)
+        ncv = min(N - 1, max(2 * k + 2, 8))
+        # a fixed, seeded start vector makes the result reproducible run to run
+        v0 = np.random.default_rng(0).standard_normal(N)
+        vals, vp = spla.eigsh(Ap, k=k, sigma=sigma, which="LM", OPinv=OPinv, tol=0, ncv=ncv,
+                              v0=v0)
+        if ordering is None:
+            vecs = vp
+        else:
+            vecs = np.empty_like(vp)
+            vecs[ordering] = vp
+        order = np.argsort(vals)
+        vals, vecs = vals[order], vecs[:, order]
+        pre = "nested-dissection pre-ordering, " if ordering is not None else ""
+        method = (f"sparse shift-invert eigsh (ARPACK, ncv = {ncv}, tol = machine precision, "
+                  "seeded start vector, "
+                  f"sigma = {sigma:.3g}, SuperLU with "
+                  f"{pre}MMD ordering), N = {N}, nnz = {A.nnz}")
+    res = np.linalg.norm(A @ vecs - vecs * vals[None, :], axis=0)
+    return EigenResult(np.asarray(vals, dtype=float), np.asarray(vecs), method, res)
+
+
+def lambda_min(
+    A: FloatArray | sps.spmatrix, *, dense_max: int = DENSE_MAX, ordering: IntArray | None = None
+) -> tuple[float, str]:
+    """Return ``lambda_min`` of a symmetric PSD matrix and the method used.
+
+    Parameters
+    ----------
+    A : ndarray or scipy.sparse matrix
+        Symmetric positive semidefinite, e.g. ``B_ff``.
+    dense_max : int
+        Dense ``eigh`` up to this size, sparse shift-invert beyond.
+    ordering : ndarray, optional
+        Symmetric pre-ordering for the sparse factorisation.
+
+    Returns
+    -------
+    value : float
+    method : str
+
+    Examples
+    --------
+    >>> lambda_min(np.array([[2.0, -1.0], [-1.0, 2.0]]))[0]
+    1.0
+    """
+    r = smallest_eigenpairs(A, 1, dense_max=dense_max, ordering=ordering)
+    return r.value, r.method
+
+
+def null_space(
+    A: FloatArray | sps.spmatrix,
+    tol: float,
+    *,
+    dense_max: int = DENSE_MAX,
+    ordering: IntArray | None = None,
+) -> tuple[FloatArray, str]:
+    """Eigenvectors of ``A`` with eigenvalue ``<= tol`` (a numerical null space).
+
+    Parameters
+    ----------
+    A : ndarray or scipy.sparse matrix
+        Symmetric positive semidefinite.
+    tol : float
+        Eigenvalue threshold.
+    dense_max : int
+        Dense up to this size.
+    ordering : ndarray, optional
+        Symmetric pre-ordering for the sparse factorisation.
+
+    Returns
+    -------
+    basis : ndarray, shape (N, d)
+        Orthonormal basis (``d`` may be 0); at most 64 columns for sparse input.
+    method : str
+
+    Examples
+    --------
+    >>> V, _ = null_space(np.diag([0.0, 1.0]), 1e-9)
+    >>> V.ravel().tolist()
+    [1.0, 0.0]
+    """
+    N = A.shape[0]
+    if not sps.issparse(A) or N <= dense_max:
+        M = A.toarray() if sps.issparse(A) else np.asarray(A, dtype=float)
+        vals, vecs = np.linalg.eigh(M)
+        return vecs[:, vals <= tol], f"dense eigh, eigenvalues <= {tol:.3g}"
+    k = 8
+    while True:
+        r = smallest_eigenpairs(A, k, dense_max=dense_max, ordering=ordering)
+        d = int(np.sum(r.values <= tol))
+        if d < k or k >= min(MAX_NULL_VECTORS, N - 2):
+            note = "" if d < k else f" (truncated at {k})"
+            return r.vectors[:, :d], f"{r.method}, eigenvalues <= {tol:.3g}{note}"
+        k = min(2 * k, MAX_NULL_VECTORS, N - 2)
+
+
+def rigidity_rank(positions: FloatArray, edges: IntArray, *, svd_max: int = RANK_SVD_MAX) -> tuple[int, str]:
+    """Numerical rank of the bearing rigidity matrix ``R_B``.
+
+    Dense SVD of ``R_B`` for ``p n <= svd_max`` (numpy's ``matrix_rank``
+    tolerance ``s_max max(rows, cols) eps``). Beyond, ``rank R_B = rank B`` (the
+    bearing Laplacian, ``B = H~^T blkdiag(P_k) H~`` while ``R_B = diag(1/||y_k||)
+    blkdiag(P_k) H~``): the ``p + 2`` smallest eigenvalues of ``B`` by shift-invert,
+    counting those ``<= NULL_RTOL ||B||`` as zero; if all ``p + 2`` are zero the
+    returned rank ``p n - p - 2`` is an upper bound.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Positions.
+    edges : ndarray, shape (m, 2)
+        Edges.
+    svd_max : int
+        Size limit of the dense SVD.
+
+    Returns
+    -------
+    rank : int
+    method : str
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [0., 1.]])
+    >>> rigidity_rank(x, np.array([[0, 1], [1, 2], [2, 0]]))[0]
+    3
+    """
+    x = np.asarray(positions, dtype=float)
+    n, p = x.shape
+    if p * n <= svd_max:
+        R = bearing_rigidity_matrix(x, edges)
+        if R.shape[0] == 0:
+            return 0, "no edges"
+        s = np.linalg.svd(R.toarray(), compute_uv=False)
+        tol = float(s.max()) * max(R.shape) * np.finfo(float).eps
+        return int(np.sum(s > tol)), f"dense SVD of R_B, tolerance {tol:.2e}"
+    # rank R_B = rank B (R_B = diag(1/||y_k||) blkdiag(P_k) H~ and B = H~^T blkdiag(P_k) H~):
+    # the unweighted B is better scaled than R_B^T R_B when edge lengths vary
+    L = bearing_laplacian(x, edges, sparse=True)
+    tol = NULL_RTOL * laplacian_row_bound(L)
+    k = p + 2
+    nodes = nested_dissection_order(x, edges)
+    r = smallest_eigenpairs(L, k, ordering=(nodes[:, None] * p + np.arange(p)).ravel())
+    zeros = int(np.sum(r.values <= tol))
+    note = " (upper bound: all computed eigenvalues are zero)" if zeros == k else ""
+    return p * n - zeros, (f"{k} smallest eigenvalues of B (rank B = rank R_B; {r.method}), "
+                           f"zero if <= {tol:.2e}{note}")

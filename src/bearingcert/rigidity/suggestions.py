@@ -1,0 +1,181 @@
+"""When the formation is not unique: which followers are free, which edges fix it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from bearingcert.rigidity.eigen import MAX_NULL_VECTORS, NULL_RTOL, smallest_eigenpairs
+from bearingcert.rigidity.laplacian import (
+    bearing_laplacian,
+    follower_block,
+    laplacian_row_bound,
+)
+from bearingcert.types import FloatArray, IntArray, RobotId
+
+__all__ = ['free_followers', 'suggest_edges']
+
+
+def free_followers(
+    basis: FloatArray, n_leaders: int, p: int, ids: tuple[RobotId, ...], *, tol: float = 1e-6
+) -> list[dict[str, Any]]:
+    """Map a null space of ``B_ff`` to the followers that can move and their directions.
+
+    Parameters
+    ----------
+    basis : ndarray, shape (p n_f, d)
+        Orthonormal null-space basis.
+    n_leaders : int
+        Number of leaders.
+    p : int
+        Dimension.
+    ids : tuple
+        Spec ids of all robots, leaders first.
+    tol : float
+        A follower is free when its block of the basis has a singular value above ``tol``.
+
+    Returns
+    -------
+    list of dict
+        ``{"id", "index", "directions", "dof"}`` per free follower; directions are
+        orthonormal p-vectors spanning its possible motions.
+
+    Examples
+    --------
+    >>> V = np.array([[0.0], [0.0], [1.0], [0.0]])
+    >>> free_followers(V, 1, 2, ("a", "b", "c"))[0]["id"]
+    'c'
+    """
+    d = basis.shape[1]
+    if d == 0:
+        return []
+    nf = basis.shape[0] // p
+    blocks = basis.reshape(nf, p, d)
+    out = []
+    for f in np.flatnonzero(np.linalg.norm(blocks, axis=(1, 2)) > tol):
+        U, s, _ = np.linalg.svd(blocks[f], full_matrices=False)
+        keep = s > tol
+        dirs = U[:, keep].T
+        dirs = dirs * np.where(dirs[np.arange(len(dirs)), np.argmax(np.abs(dirs), axis=1)] < 0, -1, 1)[:, None]
+        out.append({"id": ids[n_leaders + f], "index": int(n_leaders + f),
+                    "dof": int(keep.sum()), "directions": np.round(dirs, 12).tolist()})
+    return out
+
+
+def suggest_edges(
+    targets: FloatArray,
+    edges: IntArray,
+    n_leaders: int,
+    free: Iterable[int],
+    ids: tuple[RobotId, ...],
+    tol_rel: float = NULL_RTOL,
+    *,
+    neighbours: int = 4,
+    max_candidates: int = 40,
+    max_added: int = 12,
+) -> tuple[list[dict[str, Any]], bool]:
+    """Greedily add short non-edges at free followers until ``B_ff`` is nonsingular.
+
+    Candidates are each free follower's ``neighbours`` nearest robots (by target
+    distance) not already adjacent, shortest first (at most ``max_candidates``).
+    Each step adds the candidate that most reduces the null-space dimension of
+    ``B_ff``, ties broken by the largest smallest nonzero eigenvalue.
+
+    Parameters
+    ----------
+    targets : ndarray, shape (n, p)
+        Targets, leaders first.
+    edges : ndarray, shape (m, 2)
+        Current edges.
+    n_leaders : int
+        Number of leaders.
+    free : iterable of int
+        Internal indices of the free followers.
+    ids : tuple
+        Spec ids, leaders first.
+    tol_rel : float
+        Singular when ``lambda_min <= tol_rel * ||B_ff||``.
+    neighbours : int
+        Nearest robots considered per free follower.
+    max_candidates : int
+        Candidate limit.
+    max_added : int
+        Greedy step limit.
+
+    Returns
+    -------
+    suggested : list of dict
+        ``{"edge": [id_i, id_j], "length", "lambda_min", "null_dimension"}`` in the
+        order added; ``lambda_min`` and the remaining null-space dimension are
+        those of ``B_ff`` with this and all earlier suggestions.
+    complete : bool
+        True when the suggestions make ``B_ff`` nonsingular.
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.]])
+    >>> s, ok = suggest_edges(x, np.array([[0, 1], [1, 2]]), 2, [2], (1, 2, 3))
+    >>> s[0]["edge"], ok
+    ([1, 3], True)
+    """
+    x = np.asarray(targets, dtype=float)
+    n, p = x.shape
+    free = sorted(set(int(i) for i in free))
+    if not free:
+        return [], True
+    existing = {(min(a, b), max(a, b)) for a, b in np.asarray(edges).reshape(-1, 2).tolist()}
+    tree = cKDTree(x)
+    kq = min(n, neighbours + 1 + max((sum(1 for e in existing if i in e) for i in free), default=0))
+    dist, nbr = tree.query(x[free], k=kq)
+    cands: dict[tuple[int, int], float] = {}
+    for row, i in enumerate(free):
+        count = 0
+        for dj, j in zip(np.atleast_1d(dist[row]), np.atleast_1d(nbr[row])):
+            j = int(j)
+            pair = (min(i, j), max(i, j))
+            if j == i or pair in existing or dj <= 0:
+                continue
+            cands[pair] = float(dj)
+            count += 1
+            if count >= neighbours:
+                break
+    order = sorted(cands, key=lambda e: (cands[e], e))[:max_candidates]
+    current = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    B = bearing_laplacian(x, current, sparse=True)
+
+    def score(extra: np.ndarray, k: int) -> tuple[int, float, float]:
+        """(nullity, smallest nonzero eigenvalue, lambda_min) of B_ff with ``extra`` edges."""
+        Bff = follower_block(B + bearing_laplacian(x, extra, sparse=True), n_leaders, p)
+        tol = tol_rel * laplacian_row_bound(Bff)
+        vals = smallest_eigenpairs(Bff, k + 1).values
+        nullity = int(np.sum(vals <= tol))
+        nonzero = vals[vals > tol]
+        return nullity, float(nonzero[0]) if nonzero.size else 0.0, float(vals[0])
+
+    chosen: list[dict[str, Any]] = []
+    added = np.empty((0, 2), dtype=np.int64)
+    nullity = score(added, min(MAX_NULL_VECTORS, p * (n - n_leaders) - 1))[0]
+    for _ in range(max_added):
+        best = None
+        for e in order:
+            trial = np.vstack([added, np.array([e])])
+            sc = score(trial, nullity)
+            key = (-sc[0], sc[1])
+            if best is None or key > best[0]:
+                best = (key, e, sc)
+        if best is None:
+            break
+        _, e, (nullity, _, lam) = best
+        order.remove(e)
+        added = np.vstack([added, np.array([e])])
+        chosen.append({"edge": [ids[e[0]], ids[e[1]]], "length": cands[e], "lambda_min": lam,
+                       "null_dimension": nullity})
+        if nullity == 0:
+            return chosen, True
+        if not order:
+            break
+    return chosen, False
