@@ -14,7 +14,7 @@ from scipy.optimize import fsolve
 from typer.testing import CliRunner
 
 from bearingcert.cli.app import app
-from bearingcert.errors import IntegrationError, SpecError
+from bearingcert.errors import ArgumentError, IntegrationError, SpecError
 from bearingcert.simulation import Trajectory, build_closed_loop, simulate
 from bearingcert.simulation.scipy_backend import (
     jacobian_sparsity,
@@ -278,12 +278,14 @@ def test_chunks_and_stats(square):
 
 def test_simulate_error(square_dict):
     f = formation_from_dict(square_dict)
-    with pytest.raises(SpecError, match="integrator"):
+    with pytest.raises(ArgumentError, match="integrator"):
         simulate(f, integrator="euler")
-    with pytest.raises(SpecError, match="horizon"):
+    with pytest.raises(ArgumentError, match="horizon"):
         simulate(f, horizon=-1)
-    with pytest.raises(SpecError, match="max_steps"):
+    with pytest.raises(ArgumentError, match="max_steps"):
         simulate(f, integrator="rk", step_size=1e-6, max_steps=1000)
+    with pytest.raises(ArgumentError, match="did you mean 'horizon'"):
+        simulate(f, horizn=3)
     bad = make_spec(square_dict)
     bad["robots"][2]["initial"] = [1, 0]  # on top of leader 2, its neighbour
     with pytest.raises(SpecError, match="same position") as info:

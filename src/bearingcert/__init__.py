@@ -13,12 +13,12 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from bearingcert.errors import (
+    ArgumentError,
     BearingCertError,
     ExpressionError,
     InconclusiveError,
     IntegrationError,
     NumericalApproximationWarning,
-    RegularizationWarning,
     SolverError,
     SpecError,
     SpecFileError,
@@ -77,12 +77,12 @@ except PackageNotFoundError:  # pragma: no cover - source tree without install
 
 __all__ = [
     "__version__",
+    "ArgumentError",
     "BearingCertError",
     "ExpressionError",
     "InconclusiveError",
     "IntegrationError",
     "NumericalApproximationWarning",
-    "RegularizationWarning",
     "SolverError",
     "SpecError",
     "SpecFileError",

@@ -14,11 +14,11 @@ __all__ = [
     "SpecError",
     "ExpressionError",
     "SpecFileError",
+    "ArgumentError",
     "IntegrationError",
     "SolverError",
     "InconclusiveError",
     "NumericalApproximationWarning",
-    "RegularizationWarning",
     "exit_code_for",
 ]
 
@@ -88,6 +88,19 @@ class SpecFileError(SpecError):
     """A spec file cannot be read or is not YAML, TOML or JSON."""
 
 
+class ArgumentError(BearingCertError, ValueError):
+    """A function was called with a bad argument (not a spec field).
+
+    Unknown keyword overrides, arrays of the wrong shape, out-of-range
+    settings passed to the library: the message names the argument.
+
+    Examples
+    --------
+    >>> str(ArgumentError("unknown setting 'horizn' (did you mean 'horizon'?)"))
+    "unknown setting 'horizn' (did you mean 'horizon'?)"
+    """
+
+
 class IntegrationError(BearingCertError, RuntimeError):
     """The closed-loop integration failed.
 
@@ -97,11 +110,19 @@ class IntegrationError(BearingCertError, RuntimeError):
         What the integrator reported (too much work, NaN, collision...).
     time : float, optional
         The simulated time at which it happened.
+    partial : Trajectory, optional
+        The trajectory up to the failure, when it could be recovered.
+
+    Attributes
+    ----------
+    partial : Trajectory or None
+        The trajectory up to the failure, or None.
     """
 
-    def __init__(self, reason: str, time: float | None = None) -> None:
+    def __init__(self, reason: str, time: float | None = None, partial: object = None) -> None:
         self.reason = reason
         self.time = time
+        self.partial = partial
         super().__init__(self.__str__())
 
     def __str__(self) -> str:
@@ -134,10 +155,6 @@ class NumericalApproximationWarning(UserWarning):
     """A result is a floating-point approximation, not a rigorous bound."""
 
 
-class RegularizationWarning(UserWarning):
-    """The simulated law differs from the paper's because of regularisation."""
-
-
 def exit_code_for(err: BaseException) -> int:
     """Map an exception to the CLI exit code.
 
@@ -158,7 +175,7 @@ def exit_code_for(err: BaseException) -> int:
     >>> exit_code_for(IntegrationError("too much work", 1.0))
     3
     """
-    if isinstance(err, SpecError):
+    if isinstance(err, (SpecError, ArgumentError)):
         return 2
     if isinstance(err, (IntegrationError, SolverError, InconclusiveError)):
         return 3

@@ -1,8 +1,19 @@
-"""Type aliases shared across bearingcert (one module, as in PyRigi)."""
+"""Type aliases shared across bearingcert: every option string is a ``Literal`` here, once.
+
+The tuples of accepted values are derived with :func:`typing.get_args`, so a
+new option is added in exactly one place.
+
+Examples
+--------
+>>> INTEGRATORS
+('cvodes', 'idas', 'rk', 'collocation')
+>>> VERDICTS
+('certified', 'empirical', 'failed', 'inconclusive')
+"""
 
 from __future__ import annotations
 
-from typing import Literal, TypeAlias, Union
+from typing import Literal, TypeAlias, Union, get_args
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +23,7 @@ __all__ = [
     "Coordinate",
     "Role",
     "Integrator",
+    "Newton",
     "Law",
     "SigmaSetting",
     "Interval",
@@ -19,7 +31,17 @@ __all__ = [
     "IntArray",
     "Objective",
     "Verdict",
+    "CheckStatus",
+    "RigidityStatus",
     "OutputFormat",
+    "ROLES",
+    "INTEGRATORS",
+    "NEWTON_SCHEMES",
+    "OBJECTIVES",
+    "VERDICTS",
+    "CHECK_STATUSES",
+    "RIGIDITY_STATUSES",
+    "OUTPUT_FORMATS",
 ]
 
 #: A robot's id in a spec: an integer (as in the paper) or a name.
@@ -30,8 +52,11 @@ Coordinate: TypeAlias = Union[int, float, str]
 Role: TypeAlias = Literal["leader", "follower"]
 #: Integrators of the closed loop.
 Integrator: TypeAlias = Literal["cvodes", "idas", "rk", "collocation"]
-#: Control laws: the paper's compensated law (3) or the plain bearing law (b = 0).
-Law: TypeAlias = Literal["compensated", "plain"]
+#: Linear algebra of the implicit integrators' Newton iteration.
+Newton: TypeAlias = Literal["direct", "gmres"]
+#: A control law's registered name (see :mod:`bearingcert.dynamics.laws`; the
+#: registry is open, so any registered name is valid — these two are built in).
+Law: TypeAlias = str
 #: A closed interval ``(lo, hi)``.
 Interval: TypeAlias = tuple[float, float]
 #: Assumption 4's sigma: ``"auto"``, a number, or an interval.
@@ -40,8 +65,21 @@ SigmaSetting: TypeAlias = Union[Literal["auto"], float, Interval]
 Objective: TypeAlias = Literal["max-rate", "min-bound", "min-gain", "pareto"]
 #: Certificate verdicts.
 Verdict: TypeAlias = Literal["certified", "empirical", "failed", "inconclusive"]
+#: Outcome of one check of a certificate.
+CheckStatus: TypeAlias = Literal["pass", "fail", "inconclusive", "not-applicable"]
+#: Outcome of the uniqueness test (Lemma 1).
+RigidityStatus: TypeAlias = Literal["unique", "not unique", "inconclusive"]
 #: Report formats.
 OutputFormat: TypeAlias = Literal["html", "pdf", "json"]
+
+ROLES: tuple[str, ...] = get_args(Role)
+INTEGRATORS: tuple[str, ...] = get_args(Integrator)
+NEWTON_SCHEMES: tuple[str, ...] = get_args(Newton)
+OBJECTIVES: tuple[str, ...] = get_args(Objective)
+VERDICTS: tuple[str, ...] = get_args(Verdict)
+CHECK_STATUSES: tuple[str, ...] = get_args(CheckStatus)
+RIGIDITY_STATUSES: tuple[str, ...] = get_args(RigidityStatus)
+OUTPUT_FORMATS: tuple[str, ...] = get_args(OutputFormat)
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 IntArray: TypeAlias = npt.NDArray[np.int64]

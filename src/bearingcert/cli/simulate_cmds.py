@@ -9,6 +9,7 @@ from typing import Annotated, Any
 import typer
 
 from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
+from bearingcert.fileio import read_positions
 from bearingcert.errors import IntegrationError
 
 __all__ = ["register", "simulation_summary", "summary_exit_code"]
@@ -144,8 +145,11 @@ def register(app: typer.Typer) -> None:
         regularization: Annotated[float | None, typer.Option(
             help="eps of xi/(||xi||^2+eps); 0 is the paper's exact law.")] = None,
         max_steps: Annotated[int | None, typer.Option(help="Step limit.")] = None,
-        newton: Annotated[str, typer.Option(
-            help="CVODES/IDAS linear algebra: direct or gmres.")] = "direct",
+        newton: Annotated[str | None, typer.Option(
+            help="CVODES/IDAS linear algebra: direct or gmres.")] = None,
+        x0: Annotated[str | None, typer.Option(
+            "--x0", help="Initial positions replacing the spec's: a .json, .csv or .npy file "
+            "with n or n_f rows of p coordinates.")] = None,
         out: Annotated[str | None, typer.Option(help="Save the trajectory (.npz).")] = None,
         json_: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,
     ) -> None:
@@ -156,10 +160,11 @@ def register(app: typer.Typer) -> None:
         from bearingcert.spec import load_formation
 
         f = load_formation(spec)
+        start = None if x0 is None else read_positions(x0)
         progress = _Progress()
         try:
-            traj = run(f, horizon=horizon, integrator=integrator, law=law, points=points,
-                       rtol=rtol, atol=atol, regularization=regularization,
+            traj = run(f, x0=start, horizon=horizon, integrator=integrator, law=law,
+                       points=points, rtol=rtol, atol=atol, regularization=regularization,
                        max_steps=max_steps, newton=newton, chunks=20, progress=progress)
         except IntegrationError as err:
             progress.close()

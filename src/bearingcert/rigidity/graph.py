@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
+from bearingcert.tolerances import COINCIDENT_RTOL, COLLISION_RTOL
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
@@ -18,6 +19,8 @@ __all__ = [
     "bearings",
     "formation_scale",
     "edge_lengths",
+    "coincident_edges",
+    "collision_distance",
 ]
 
 
@@ -136,3 +139,64 @@ def formation_scale(positions: FloatArray) -> FloatArray | float:
     n = x.shape[-2]
     s = np.sqrt((centred**2).sum(axis=(-2, -1)) / n)
     return float(s) if np.ndim(s) == 0 else s
+
+
+def coincident_edges(positions: FloatArray, edges: IntArray) -> IntArray:
+    """Return the edges whose two ends coincide (bearing undefined).
+
+    The one definition of coincident points: closer than
+    ``COINCIDENT_RTOL * max(1, max |coordinate|)``
+    (:data:`bearingcert.tolerances.COINCIDENT_RTOL`).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Positions.
+    edges : ndarray, shape (m, 2)
+        Edges.
+
+    Returns
+    -------
+    ndarray of int
+        Indices of the coincident edges, in order.
+
+    Examples
+    --------
+    >>> coincident_edges(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.0]]), np.array([[0, 1], [1, 2]]))
+    array([1])
+    """
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if not edges.shape[0]:
+        return np.zeros(0, dtype=np.int64)
+    x = np.asarray(positions, dtype=float)
+    scale = max(1.0, float(np.abs(x).max()))
+    return np.flatnonzero(edge_lengths(x, edges) <= COINCIDENT_RTOL * scale)
+
+
+def collision_distance(targets: FloatArray, edges: IntArray) -> float:
+    """Edge length below which two neighbours have collided.
+
+    The one definition of a collision: ``COLLISION_RTOL`` times the shortest
+    target edge (:data:`bearingcert.tolerances.COLLISION_RTOL`).
+
+    Parameters
+    ----------
+    targets : ndarray, shape (n, p)
+        Target positions.
+    edges : ndarray, shape (m, 2)
+        Edges.
+
+    Returns
+    -------
+    float
+        0 for a graph without edges.
+
+    Examples
+    --------
+    >>> collision_distance(np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([[0, 1]]))
+    2e-06
+    """
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if not edges.shape[0]:
+        return 0.0
+    return COLLISION_RTOL * float(edge_lengths(targets, edges).min())

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from bearingcert.simulation.closedloop import ClosedLoop, build_closed_loop
-from bearingcert.simulation.integrate import INTEGRATORS, resolve_settings, simulate
+from bearingcert.simulation.integrate import Simulator, simulate
+from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 
 __all__ = [
     "ClosedLoop",
-    "INTEGRATORS",
+    "SimulationSettings",
+    "Simulator",
     "SolverStats",
     "Trajectory",
     "build_closed_loop",

@@ -29,8 +29,9 @@ import numpy as np
 import scipy.sparse as sps
 import sympy as sp
 
-from bearingcert.errors import SpecError
-from bearingcert.rigidity.graph import edge_lengths, incidence_matrix
+from bearingcert.dynamics.laws import ControlLaw, get_law
+from bearingcert.errors import ArgumentError, SpecError
+from bearingcert.rigidity.graph import coincident_edges, incidence_matrix
 from bearingcert.spec.expressions import (
     ROBOT_ID,
     TIME,
@@ -45,7 +46,7 @@ __all__ = [
     "build_closed_loop",
     "target_bearings",
     "leader_displacement",
-    "check_initial_positions",
+    "initial_state",
 ]
 
 
@@ -110,36 +111,65 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
     return tuple(out)
 
 
-def check_initial_positions(formation: Formation, initial: FloatArray | None = None) -> None:
-    """Refuse initial positions where two neighbours coincide (bearing undefined).
+def initial_state(formation: Formation, x0: FloatArray | None = None) -> FloatArray:
+    """Return the initial positions, from the spec or from ``x0``, checked.
 
     Parameters
     ----------
     formation : Formation
         The formation.
-    initial : ndarray, shape (n, p), optional
-        Initial positions; default ``formation.initial``.
+    x0 : array_like, shape (n, p) or (n_f, p), optional
+        Initial positions replacing the spec's: of every robot (the leaders'
+        rows must equal the spec's), or of the followers only. Default: the
+        spec's ``initial`` positions.
+
+    Returns
+    -------
+    ndarray, shape (n, p)
 
     Raises
     ------
+    ArgumentError
+        For a wrong shape, non-finite values, leaders moved away from the
+        spec's, or two neighbours at the same position.
     SpecError
-        Naming the robots and the field of the second robot's initial position.
+        When the spec's own initial positions put two neighbours together.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> f = load_formation("square")
+    >>> initial_state(f, f.targets[f.n_leaders:] + 0.1).shape
+    (4, 2)
     """
-    x0 = formation.initial if initial is None else np.asarray(initial, dtype=float)
-    if formation.m == 0:
-        return
-    lengths = edge_lengths(x0, formation.edges)
-    scale = max(1.0, float(np.abs(x0).max()))
-    bad = np.flatnonzero(lengths <= 1e-12 * scale)
+    n, p, nl = formation.n, formation.dimension, formation.n_leaders
+    if x0 is None:
+        x = formation.initial.copy()
+    else:
+        arr = np.asarray(x0, dtype=float)
+        if arr.shape == (n, p):
+            x = arr.copy()
+            if not np.array_equal(x[:nl], formation.initial[:nl]):
+                raise ArgumentError("x0: the leaders' rows differ from the spec's leader positions "
+                                    "(give the followers' rows only, shape (n_f, p))")
+        elif arr.shape == (n - nl, p):
+            x = formation.initial.copy()
+            x[nl:] = arr
+        else:
+            raise ArgumentError(f"x0 must have shape ({n}, {p}) or ({n - nl}, {p}), "
+                                f"got {arr.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ArgumentError("x0 must be finite (no NaN or infinity)")
+    bad = coincident_edges(x, formation.edges)
     if bad.size:
         i, j = formation.edges[int(bad[0])]
         ids = formation.ids
+        message = f"robots {ids[i]!r} and {ids[j]!r} start at the same position: bearing undefined"
+        if x0 is not None:
+            raise ArgumentError(f"x0: {message}")
         row = next(k for k, r in enumerate(formation.spec.robots) if r.id == ids[j])
-        raise SpecError(
-            f"robots {ids[i]!r} and {ids[j]!r} start at the same position: bearing undefined",
-            field=f"robots[{row}].initial",
-            file=formation.source,
-        )
+        raise SpecError(message, field=f"robots[{row}].initial", file=formation.source)
+    return x
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,9 +184,9 @@ class ClosedLoop:
     formation : Formation
         The formation.
     law : str
-        ``"compensated"`` (law (3)) or ``"plain"`` (b = 0).
+        The registered name of the control law (:mod:`bearingcert.dynamics.laws`).
     a, b : float
-        The gains used (``b = 0`` for the plain law).
+        The gains the law uses (``b = 0`` for a law without compensation).
     regularization : float
         ``eps`` in ``xi / (||xi||^2 + eps)``; 0 is the paper's exact law.
     t, x : casadi.SX
@@ -233,7 +263,7 @@ def _psi_matrix(formation: Formation, t: Any, X: Any) -> Any:
 def build_closed_loop(
     formation: Formation,
     *,
-    law: Law | None = None,
+    law: str | ControlLaw | None = None,
     regularization: float | None = None,
 ) -> ClosedLoop:
     """Build the closed loop (11) of a formation as CasADi functions.
@@ -242,9 +272,9 @@ def build_closed_loop(
     ----------
     formation : Formation
         The formation.
-    law : {"compensated", "plain"}, optional
-        The control law; default ``formation.simulation.law``. ``"plain"``
-        sets ``b = 0`` (the bearing-only law without compensation).
+    law : str or ControlLaw, optional
+        A registered control law (:mod:`bearingcert.dynamics.laws`); default
+        ``formation.simulation.law``.
     regularization : float, optional
         ``eps >= 0`` of the compensation term; default
         ``formation.simulation.regularization``.
@@ -255,7 +285,7 @@ def build_closed_loop(
 
     Raises
     ------
-    SpecError
+    ArgumentError
         For a negative regularisation or an unknown law.
     ExpressionError
         If an expression cannot be converted.
@@ -270,16 +300,12 @@ def build_closed_loop(
     """
     start = time.perf_counter()
     sim = formation.simulation
-    law = sim.law if law is None else law
-    if law not in ("compensated", "plain"):
-        raise SpecError(f"unknown law {law!r} (use 'compensated' or 'plain')", field="simulation.law")
+    control_law = get_law(sim.law if law is None else law)
     eps = float(sim.regularization if regularization is None else regularization)
     if not (eps >= 0.0 and math.isfinite(eps)):
-        raise SpecError(f"must be a finite number >= 0, got {eps}", field="simulation.regularization")
+        raise ArgumentError(f"regularization must be a finite number >= 0, got {eps}")
     n, p, nl = formation.n, formation.dimension, formation.n_leaders
-    a, b = formation.gains
-    if law == "plain":
-        b = 0.0
+    a, b = control_law.effective_gains(*formation.gains)
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", n * p)
     X = ca.reshape(x, p, n)  # column i is robot i
@@ -290,14 +316,7 @@ def build_closed_loop(
         Y = X[:, edges[:, 1].tolist()] - X[:, edges[:, 0].tolist()]
         length = ca.sqrt(ca.sum1(Y * Y))
         xi = Y / ca.repmat(length, p, 1) - ca.DM(target_bearings(formation).T)
-        term = a * xi
-        if b != 0.0:
-            nxi2 = ca.repmat(ca.sum1(xi * xi), p, 1)
-            if eps > 0.0:
-                comp = xi / (nxi2 + eps)
-            else:  # the paper's law: Psi(0) = 0
-                comp = ca.if_else(nxi2 > 0, xi / ca.if_else(nxi2 > 0, nxi2, 1), 0)
-            term = term + (b * bound_sx**2) * comp
+        term = control_law.casadi_term(xi, a=a, b=b, psitilde=bound_sx, eps=eps)
         minus_h = ca.DM(sps.csc_matrix(-incidence_matrix(edges, n)))
         U = ca.mtimes(term, minus_h)
     else:
@@ -316,7 +335,7 @@ def build_closed_loop(
     control = ca.horzcat(ca.SX.zeros(p, nl), Uf)
     return ClosedLoop(
         formation=formation,
-        law=law,
+        law=control_law.name,
         a=float(a),
         b=float(b),
         regularization=eps,

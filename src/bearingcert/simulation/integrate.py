@@ -32,40 +32,35 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from bearingcert.errors import IntegrationError, SpecError
-from bearingcert.rigidity.graph import edge_lengths, formation_scale
+from bearingcert.dynamics.laws import LAWS, ControlLaw, get_law
+from bearingcert.errors import ArgumentError, IntegrationError
+from bearingcert.rigidity.graph import collision_distance, edge_lengths, formation_scale
 from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation.closedloop import (
     ClosedLoop,
     build_closed_loop,
-    check_initial_positions,
+    initial_state,
     leader_displacement,
     target_bearings,
 )
+from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.expressions import TIME
 from bearingcert.spec.formation import Formation
 from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
-from bearingcert.types import FloatArray, IntArray, Integrator, Law
+from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
-    "INTEGRATORS",
-    "SimulationSettings",
-    "resolve_settings",
+    "Simulator",
     "simulate",
     "target_trajectory",
     "assemble_trajectory",
-    "collision_tolerance",
 ]
-
-#: Integrators accepted by :func:`simulate`.
-INTEGRATORS: tuple[str, ...] = ("cvodes", "idas", "rk", "collocation")
 
 _REASONS = {
     "TOO_MUCH_WORK": "too much work: the step limit (max_steps = {max_steps} per output "
@@ -80,154 +75,6 @@ _REASONS = {
     "RES_FAIL": "the residual failed",
     "REP_RES_ERR": "the residual failed repeatedly",
 }
-
-
-@dataclass(frozen=True)
-class SimulationSettings:
-    """Resolved settings of a simulation run.
-
-    Attributes
-    ----------
-    integrator : str
-        ``cvodes``, ``idas``, ``rk`` or ``collocation``.
-    law : str
-        ``compensated`` or ``plain``.
-    horizon : float
-        Final time.
-    points : int
-        Output grid points (including t = 0).
-    rtol, atol : float
-        Tolerances of the variable-step methods.
-    regularization : float
-        ``eps`` of the compensation term.
-    max_steps : int
-        Step limit.
-    steps_per_interval : int
-        Fixed-step methods: steps per output interval; variable-step
-        methods: the refinement of the dense check grid.
-    newton : str
-        CVODES/IDAS linear algebra: ``direct`` (sparse factorisation of the
-        exact Jacobian) or ``gmres`` (Jacobian-free Newton-Krylov with exact
-        AD Jacobian-vector products, no preconditioner).
-    """
-
-    integrator: str
-    law: str
-    horizon: float
-    points: int
-    rtol: float
-    atol: float
-    regularization: float
-    max_steps: int
-    steps_per_interval: int
-    newton: str = "direct"
-
-
-def resolve_settings(
-    formation: Formation,
-    *,
-    integrator: Integrator | None = None,
-    law: Law | None = None,
-    horizon: float | None = None,
-    points: int | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    regularization: float | None = None,
-    max_steps: int | None = None,
-    step_size: float | None = None,
-    check_refine: int = 10,
-    newton: str = "direct",
-) -> SimulationSettings:
-    """Merge keyword overrides with ``formation.simulation`` and check them.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-    integrator : str, optional
-        Override of ``simulation.integrator``.
-    law : str, optional
-        Override of ``simulation.law``.
-    horizon : float, optional
-        Override of ``simulation.horizon``.
-    points : int, optional
-        Override of ``simulation.points``.
-    rtol : float, optional
-        Override of ``simulation.rtol``.
-    atol : float, optional
-        Override of ``simulation.atol``.
-    regularization : float, optional
-        Override of ``simulation.regularization``.
-    max_steps : int, optional
-        Override of ``simulation.max_steps``.
-    step_size : float, optional
-        Step of the fixed-step methods (rounded down so that each output
-        interval has a whole number of steps); default ``check_refine``
-        steps per output interval.
-    check_refine : int
-        Refinement of the check grid for CVODES/IDAS (dense output).
-    newton : {"direct", "gmres"}
-        Linear algebra of CVODES/IDAS (see :class:`SimulationSettings`).
-
-    Returns
-    -------
-    SimulationSettings
-
-    Raises
-    ------
-    SpecError
-        For an out-of-range value, naming the setting.
-
-    Examples
-    --------
-    >>> from bearingcert.spec import load_formation
-    >>> s = resolve_settings(load_formation("paper-case1"), horizon=10, points=101)
-    >>> s.integrator, s.horizon, s.points, s.regularization
-    ('cvodes', 10.0, 101, 1e-06)
-    """
-    sim = formation.simulation
-    integ = sim.integrator if integrator is None else integrator
-    if integ not in INTEGRATORS:
-        raise SpecError(f"unknown integrator {integ!r} (use {', '.join(INTEGRATORS)})",
-                        field="simulation.integrator")
-    law_ = sim.law if law is None else law
-    if law_ not in ("compensated", "plain"):
-        raise SpecError(f"unknown law {law_!r} (use compensated or plain)", field="simulation.law")
-
-    def positive(value: Any, default: float, name: str) -> float:
-        v = float(default if value is None else value)
-        if not (math.isfinite(v) and v > 0):
-            raise SpecError(f"must be a finite number > 0, got {value}", field=f"simulation.{name}")
-        return v
-
-    T = positive(horizon, sim.horizon, "horizon")
-    rt = positive(rtol, sim.rtol, "rtol")
-    at = positive(atol, sim.atol, "atol")
-    eps = float(sim.regularization if regularization is None else regularization)
-    if not (math.isfinite(eps) and eps >= 0):
-        raise SpecError(f"must be a finite number >= 0, got {regularization}",
-                        field="simulation.regularization")
-    pts = int(sim.points if points is None else points)
-    if pts < 2:
-        raise SpecError(f"must be at least 2, got {points}", field="simulation.points")
-    steps_cap = int(sim.max_steps if max_steps is None else max_steps)
-    if steps_cap < 1:
-        raise SpecError(f"must be at least 1, got {max_steps}", field="simulation.max_steps")
-    if int(check_refine) < 1:
-        raise SpecError(f"check_refine must be at least 1, got {check_refine}")
-    per = int(check_refine)
-    if integ in ("rk", "collocation") and step_size is not None:
-        h = float(step_size)
-        if not (math.isfinite(h) and h > 0):
-            raise SpecError(f"step size must be > 0, got {step_size}")
-        per = max(1, math.ceil(T / (pts - 1) / h - 1e-9))
-    if integ in ("rk", "collocation") and per * (pts - 1) > steps_cap:
-        raise SpecError(
-            f"the fixed-step method would take {per * (pts - 1)} steps, more than "
-            f"max_steps = {steps_cap}", field="simulation.max_steps")
-    if newton not in ("direct", "gmres"):
-        raise SpecError(f"unknown Newton scheme {newton!r} (use direct or gmres)")
-    return SimulationSettings(integ, law_, T, pts, rt, at, eps, steps_cap, per, newton)
 
 
 @contextlib.contextmanager
@@ -257,24 +104,6 @@ def _captured_output() -> Iterator[list[str]]:
             os.close(saved[1])
             tmp.seek(0)
             box.append(tmp.read().decode(errors="replace") + py_out.getvalue())
-
-
-def collision_tolerance(formation: Formation) -> float:
-    """Edge length below which two neighbours are taken to have collided.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-
-    Returns
-    -------
-    float
-        ``1e-9`` times the shortest target edge length.
-    """
-    if formation.m == 0:
-        return 0.0
-    return 1e-9 * float(edge_lengths(formation.targets, formation.edges).min())
 
 
 def target_trajectory(
@@ -511,23 +340,109 @@ def _failure_reason(text: str, s: SimulationSettings) -> tuple[str, float | None
     return reason, t_fail
 
 
+class Simulator:
+    """A closed loop built once, integrated from any number of initial positions.
+
+    Building the CasADi closed loop and its integrators is the expensive part
+    of a short simulation; a :class:`Simulator` does it once, so a campaign
+    of many starts reuses every CasADi function (one integrator object per
+    chunk length, cached).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    settings : SimulationSettings, optional
+        Replaces the spec's ``simulation`` section.
+    law : str or ControlLaw, optional
+        A registered control law; default ``settings.law``.
+    **overrides
+        Any field of :class:`~bearingcert.simulation.settings.SimulationSettings`
+        (``horizon``, ``rtol``, ``regularization`` ...); keywords win over
+        ``settings``. An unknown keyword is an ``ArgumentError``.
+
+    Attributes
+    ----------
+    formation : Formation
+    settings : SimulationSettings
+        The resolved settings.
+    law : ControlLaw
+        The control law simulated.
+    loop : ClosedLoop
+        The CasADi closed loop.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> f = load_formation("square")
+    >>> sim = Simulator(f, horizon=5, points=51)
+    >>> a = sim.run()
+    >>> b = sim.run(f.targets[f.n_leaders:] + 0.05)
+    >>> bool(b.error_norm[0] < a.error_norm[0]), sim.runs
+    (True, 2)
+    """
+
+    def __init__(self, formation: Formation, settings: SimulationSettings | None = None, *,
+                 law: str | ControlLaw | None = None, **overrides: Any) -> None:
+        control_law = None
+        if law is not None:
+            control_law = get_law(law)
+            if LAWS.get(control_law.name) is not control_law:
+                raise ArgumentError(f"law {control_law.name!r} is not registered "
+                                    "(bearingcert.dynamics.laws.register_law)")
+            overrides["law"] = control_law.name
+        self.formation = formation
+        self.settings = resolve_settings(formation, settings, **overrides)
+        self.law = control_law or get_law(self.settings.law)
+        self.loop = build_closed_loop(formation, law=self.law,
+                                      regularization=self.settings.regularization)
+        s = self.settings
+        self._n_int = s.points - 1
+        self._per = s.steps_per_interval
+        self._dt = s.horizon / (self._n_int * self._per)
+        self._runner = _Runner(self.loop, s, self._dt)
+        self.runs = 0
+
+    def run(self, x0: FloatArray | None = None, *, chunks: int = 1,
+            progress: Callable[[float, float], None] | None = None) -> Trajectory:
+        """Integrate from ``x0`` (default: the spec's initial positions).
+
+        Parameters
+        ----------
+        x0 : array_like, shape (n, p) or (n_f, p), optional
+            Initial positions (see :func:`~bearingcert.simulation.closedloop.initial_state`).
+        chunks : int
+            Number of pieces the run is split into (progress reporting).
+        progress : callable, optional
+            Called as ``progress(t_reached, horizon)`` after every chunk.
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        IntegrationError
+            When the integrator gives up, the state becomes NaN, or two
+            neighbours collide; ``err.partial`` holds the trajectory up to the
+            failure (or None).
+        ArgumentError
+            For a bad ``x0``.
+        """
+        x_init = initial_state(self.formation, x0)
+        self.runs += 1
+        return _integrate(self, x_init, chunks, progress)
+
+
 def simulate(
     formation: Formation,
     *,
-    integrator: Integrator | None = None,
-    law: Law | None = None,
-    horizon: float | None = None,
-    points: int | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    regularization: float | None = None,
-    max_steps: int | None = None,
-    step_size: float | None = None,
-    check_refine: int = 10,
-    newton: str = "direct",
+    x0: FloatArray | None = None,
+    law: str | ControlLaw | None = None,
+    settings: SimulationSettings | None = None,
     chunks: int = 1,
     progress: Callable[[float, float], None] | None = None,
-    loop: ClosedLoop | None = None,
+    **overrides: Any,
 ) -> Trajectory:
     """Integrate the closed loop (11) of a formation.
 
@@ -535,35 +450,20 @@ def simulate(
     ----------
     formation : Formation
         The formation.
-    integrator : {"cvodes", "idas", "rk", "collocation"}, optional
-        Default ``simulation.integrator`` (CVODES, BDF with the exact Jacobian).
-    law : {"compensated", "plain"}, optional
-        Default ``simulation.law``.
-    horizon : float, optional
-        Final time; default ``simulation.horizon``.
-    points : int, optional
-        Output grid points; default ``simulation.points``.
-    rtol : float, optional
-        Relative tolerance; default ``simulation.rtol``.
-    atol : float, optional
-        Absolute tolerance; default ``simulation.atol``.
-    regularization : float, optional
-        ``eps``; default ``simulation.regularization``. 0 is the paper's law.
-    max_steps : int, optional
-        Step limit; default ``simulation.max_steps``.
-    step_size : float, optional
-        Step of the fixed-step methods.
-    check_refine : int
-        Dense check grid refinement for CVODES/IDAS (per output interval).
-    newton : {"direct", "gmres"}
-        CVODES/IDAS linear algebra: sparse direct factorisation of the exact
-        Jacobian (default) or Jacobian-free GMRES with exact AD products.
+    x0 : array_like, shape (n, p) or (n_f, p), optional
+        Initial positions replacing the spec's (all robots, or the followers).
+    law : str or ControlLaw, optional
+        A registered control law; default ``simulation.law``.
+    settings : SimulationSettings, optional
+        Replaces the spec's ``simulation`` section.
     chunks : int
         Number of pieces the run is split into (progress reporting).
     progress : callable, optional
         Called as ``progress(t_reached, horizon)`` after every chunk.
-    loop : ClosedLoop, optional
-        A prebuilt closed loop (must match ``law`` and ``regularization``).
+    **overrides
+        Any simulation setting (``horizon``, ``points``, ``rtol``, ``atol``,
+        ``regularization``, ``integrator``, ``max_steps``, ``newton``,
+        ``check_refine``, ``step_size``); keywords win over ``settings``.
 
     Returns
     -------
@@ -575,8 +475,14 @@ def simulate(
         When the integrator gives up, the state becomes NaN, or two
         neighbours collide; ``err.partial`` holds the trajectory up to the
         failure (or None).
+    ArgumentError
+        For an unknown or out-of-range setting, or a bad ``x0``.
     SpecError
-        For bad settings or coincident initial neighbours.
+        For coincident initial neighbours in the spec.
+
+    See Also
+    --------
+    Simulator : build once, run from many starts.
 
     Examples
     --------
@@ -587,29 +493,25 @@ def simulate(
     >>> bool(traj.final_error < 1e-3)
     True
     """
-    s = resolve_settings(
-        formation, integrator=integrator, law=law, horizon=horizon, points=points, rtol=rtol,
-        atol=atol, regularization=regularization, max_steps=max_steps, step_size=step_size,
-        check_refine=check_refine, newton=newton)
-    check_initial_positions(formation)
-    if loop is None:
-        loop = build_closed_loop(formation, law=s.law, regularization=s.regularization)
-    elif loop.law != s.law or loop.regularization != s.regularization:
-        raise SpecError("the prebuilt closed loop does not match the law or regularisation")
+    sim = Simulator(formation, settings, law=law, **overrides)
+    return sim.run(x0, chunks=chunks, progress=progress)
+
+
+def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
+               progress: Callable[[float, float], None] | None) -> Trajectory:
+    formation, s, loop, runner = sim.formation, sim.settings, sim.loop, sim._runner
     n, p = formation.n, formation.dimension
-    n_int, r = s.points - 1, s.steps_per_interval
+    n_int, r, dt = sim._n_int, sim._per, sim._dt
     t_out = np.linspace(0.0, s.horizon, s.points)
-    dt = s.horizon / (n_int * r)
     chunks = max(1, min(int(chunks), n_int))
     q = math.ceil(n_int / chunks)
-    runner = _Runner(loop, s, dt)
     fixed = s.integrator in ("rk", "collocation")
-    collide = collision_tolerance(formation)
+    collide = collision_distance(formation.targets, formation.edges)
 
-    x0 = formation.initial.ravel().astype(float)
-    out_x = [formation.initial.copy()]
+    x0 = x_init.ravel().astype(float)
+    out_x = [x_init.copy()]
     out_t = [0.0]
-    sc0, me0 = _step_summary(formation.initial[None], formation.edges)
+    sc0, me0 = _step_summary(x_init[None], formation.edges)
     fine_t, fine_s, fine_e = [np.zeros(1)], [sc0], [me0]
     tot = {"steps": 0, "rej": 0, "rhs": 0, "jac": 0, "ncf": 0, "wall": 0.0}
     hmin = math.inf
@@ -657,9 +559,7 @@ def simulate(
         return pos, times, scale, mind
 
     def fail(reason: str, t_fail: float | None, extra: tuple | None = None) -> IntegrationError:
-        err = IntegrationError(reason, t_fail)
-        err.partial = partial(reason, extra)
-        return err
+        return IntegrationError(reason, t_fail, partial(reason, extra))
 
     for c0 in range(0, n_int, q):
         nq = min(q, n_int - c0)
@@ -710,6 +610,7 @@ def simulate(
             raise fail(f"too much work: {tot['steps']} steps exceed the step limit "
                        f"max_steps = {s.max_steps}", float(t_out[c0 + nq]))
     return _finish(loop, out_t, out_x, fine_t, fine_s, fine_e, fixed, s, stats("success"))
+
 
 
 def _recover(runner: _Runner, x0: FloatArray, c0: int, t_fail: float | None,

@@ -20,19 +20,21 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.integrate import solve_ivp
 
-from bearingcert.errors import IntegrationError, SpecError
+from bearingcert.dynamics.laws import ControlLaw, get_law
+from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.rigidity.graph import edge_lengths, formation_scale
 from bearingcert.simulation.closedloop import (
     build_closed_loop,
-    check_initial_positions,
+    initial_state,
     target_bearings,
 )
-from bearingcert.simulation.integrate import assemble_trajectory, resolve_settings
+from bearingcert.simulation.integrate import assemble_trajectory
+from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
 from bearingcert.symbolic.backends import compile_expression
-from bearingcert.types import FloatArray, Law
+from bearingcert.types import FloatArray
 
 __all__ = ["SCIPY_METHODS", "numpy_rhs", "jacobian_sparsity", "simulate_scipy"]
 
@@ -41,7 +43,7 @@ SCIPY_METHODS: tuple[str, ...] = ("LSODA", "BDF", "Radau", "RK45", "DOP853")
 
 
 def numpy_rhs(
-    formation: Formation, *, law: Law = "compensated", regularization: float = 1e-6
+    formation: Formation, *, law: str | ControlLaw = "compensated", regularization: float = 1e-6
 ) -> Callable[[float, FloatArray], FloatArray]:
     """Return ``f(t, x)`` of the closed loop (11) in NumPy.
 
@@ -49,8 +51,8 @@ def numpy_rhs(
     ----------
     formation : Formation
         The formation.
-    law : {"compensated", "plain"}
-        ``plain`` sets ``b = 0``.
+    law : str or ControlLaw
+        A registered control law (its NumPy term is used).
     regularization : float
         ``eps`` in ``xi / (||xi||^2 + eps)``; 0 is the exact law.
 
@@ -68,9 +70,8 @@ def numpy_rhs(
     ((16,), [0.0, 0.0, 0.0, 0.0])
     """
     n, p, nl = formation.n, formation.dimension, formation.n_leaders
-    a, b = formation.gains
-    if law == "plain":
-        b = 0.0
+    control_law = get_law(law)
+    a, b = control_law.effective_gains(*formation.gains)
     eps = float(regularization)
     tails, heads = formation.edges[:, 0], formation.edges[:, 1]
     zstar = target_bearings(formation)
@@ -93,14 +94,7 @@ def numpy_rhs(
         X = x.reshape(n, p)
         y = X[heads] - X[tails]
         xi = y / np.linalg.norm(y, axis=1, keepdims=True) - zstar
-        term = a * xi
-        if b != 0.0:
-            n2 = (xi * xi).sum(axis=1, keepdims=True)
-            if eps > 0:
-                comp = xi / (n2 + eps)
-            else:
-                comp = np.divide(xi, n2, out=np.zeros_like(xi), where=n2 > 0)
-            term = term + b * psitilde(t) ** 2 * comp
+        term = control_law.numpy_term(xi, a=a, b=b, psitilde=psitilde(t), eps=eps)
         U = np.zeros((n, p))
         np.add.at(U, tails, term)
         np.add.at(U, heads, -term)
@@ -161,13 +155,10 @@ def simulate_scipy(
     formation: Formation,
     method: str = "LSODA",
     *,
-    law: Law | None = None,
-    horizon: float | None = None,
-    points: int | None = None,
-    rtol: float | None = None,
-    atol: float | None = None,
-    regularization: float | None = None,
-    max_steps: int | None = None,
+    x0: FloatArray | None = None,
+    law: str | ControlLaw | None = None,
+    settings: SimulationSettings | None = None,
+    **overrides: Any,
 ) -> Trajectory:
     """Integrate the closed loop with ``scipy.integrate.solve_ivp``.
 
@@ -178,21 +169,17 @@ def simulate_scipy(
     method : str
         A ``solve_ivp`` method (:data:`SCIPY_METHODS`); BDF and Radau get
         the Jacobian's sparsity pattern (LSODA's interface has no use for it).
-    law : {"compensated", "plain"}, optional
-        Default ``simulation.law``.
-    horizon : float, optional
-        Default ``simulation.horizon``.
-    points : int, optional
-        Output grid points; default ``simulation.points``.
-    rtol : float, optional
-        Default ``simulation.rtol``.
-    atol : float, optional
-        Default ``simulation.atol``.
-    regularization : float, optional
-        Default ``simulation.regularization``.
-    max_steps : int, optional
-        Step limit, enforced by counting right-hand-side calls
-        (``20 max_steps`` at most); default ``simulation.max_steps``.
+    x0 : array_like, shape (n, p) or (n_f, p), optional
+        Initial positions replacing the spec's.
+    law : str or ControlLaw, optional
+        A registered control law; default ``simulation.law``.
+    settings : SimulationSettings, optional
+        Replaces the spec's ``simulation`` section.
+    **overrides
+        Simulation settings as in :func:`bearingcert.simulation.simulate`
+        (``horizon``, ``points``, ``rtol``, ``atol``, ``regularization``,
+        ``max_steps``: the step limit is enforced by counting right-hand-side
+        calls, ``20 max_steps`` at most).
 
     Returns
     -------
@@ -215,12 +202,13 @@ def simulate_scipy(
     ('scipy-LSODA', (21, 8, 2))
     """
     if method not in SCIPY_METHODS:
-        raise SpecError(f"unknown solve_ivp method {method!r} (use {', '.join(SCIPY_METHODS)})")
-    s = resolve_settings(formation, law=law, horizon=horizon, points=points, rtol=rtol,
-                         atol=atol, regularization=regularization, max_steps=max_steps)
-    check_initial_positions(formation)
+        raise ArgumentError(f"unknown solve_ivp method {method!r} (use {', '.join(SCIPY_METHODS)})")
+    if law is not None:
+        overrides["law"] = get_law(law).name
+    s = resolve_settings(formation, settings, **overrides)
+    x_init = initial_state(formation, x0)
     build = time.perf_counter()
-    f = numpy_rhs(formation, law=s.law, regularization=s.regularization)  # type: ignore[arg-type]
+    f = numpy_rhs(formation, law=s.law, regularization=s.regularization)
     loop = build_closed_loop(formation, law=s.law, regularization=s.regularization)
     calls = {"n": 0}
     budget = 20 * s.max_steps
@@ -241,7 +229,7 @@ def simulate_scipy(
     start = time.perf_counter()
     try:
         with np.errstate(all="ignore"):
-            sol = solve_ivp(counted, (0.0, s.horizon), formation.initial.ravel().astype(float),
+            sol = solve_ivp(counted, (0.0, s.horizon), x_init.ravel().astype(float),
                             method=method, rtol=s.rtol, atol=s.atol, dense_output=True, **kwargs)
     except _Budget as exc:
         raise IntegrationError(f"too much work: more than {budget} right-hand-side "

@@ -22,6 +22,9 @@ from pydantic import (
     field_validator,
 )
 
+from bearingcert.errors import ArgumentError
+from bearingcert.types import Integrator, Newton
+
 __all__ = [
     "RobotSpec",
     "LeadersSpec",
@@ -114,8 +117,33 @@ class GainLimitsSpec(_Model):
     _ordered = field_validator("a", "b")(_check_interval)
 
 
+def _registered_law(value: Any) -> str:
+    from bearingcert.dynamics.laws import get_law
+
+    if not isinstance(value, str):
+        raise ValueError(f"must be the name of a control law, not {type(value).__name__}")
+    try:
+        return get_law(value).name
+    except ArgumentError as err:
+        raise ValueError(str(err)) from None
+
+
+#: A registered control law's name (:mod:`bearingcert.dynamics.laws`).
+LawName = Annotated[
+    str,
+    PlainValidator(_registered_law),
+    WithJsonSchema({"type": "string", "description": "A registered control law: "
+                    "'compensated' (law (3)), 'plain', or one registered by a plug-in."}),
+]
+
+
 class SimulationSpec(_Model):
-    """Settings of the closed-loop simulation."""
+    """Settings of the closed-loop simulation: the one settings object.
+
+    The spec's ``simulation`` section; the library's and the command line's
+    overrides update it (:func:`bearingcert.simulation.resolve_settings`), so
+    every setting is declared, defaulted and validated here only.
+    """
 
     horizon: PositiveFloat = 30.0
     rtol: PositiveFloat = 1.0e-6
@@ -126,11 +154,33 @@ class SimulationSpec(_Model):
     points: Annotated[int, Field(ge=2, le=1_000_000)] = Field(
         default=301, description="Number of output grid points."
     )
-    integrator: Literal["cvodes", "idas", "rk", "collocation"] = "cvodes"
-    law: Literal["compensated", "plain"] = "compensated"
+    integrator: Integrator = "cvodes"
+    law: LawName = "compensated"
     max_steps: Annotated[int, Field(ge=10)] = Field(
         default=100_000, description="Step limit of the variable-step integrators."
     )
+    newton: Newton = Field(
+        default="direct", description="Newton linear algebra of CVODES/IDAS: sparse direct "
+        "factorisation of the exact Jacobian, or Jacobian-free GMRES."
+    )
+    check_refine: Annotated[int, Field(ge=1, le=1000)] = Field(
+        default=10, description="Dense-output check grid: this many points per output interval."
+    )
+    step_size: PositiveFloat | None = Field(
+        default=None, description="Step of the fixed-step methods (rk, collocation); default "
+        "check_refine steps per output interval."
+    )
+    floor_tolerance: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = Field(
+        default=1.0e-3, description="Largest regularisation floor, relative to ||e(0)||, for "
+        "which the simulated (regularised) law can corroborate a proof about law (3)."
+    )
+
+    @property
+    def steps_per_interval(self) -> int:
+        """Fixed-step methods: steps per output interval; others: check-grid refinement."""
+        if self.integrator in ("rk", "collocation") and self.step_size is not None:
+            return max(1, math.ceil(self.horizon / (self.points - 1) / self.step_size - 1e-9))
+        return int(self.check_refine)
 
 
 class FormationSpec(_Model):

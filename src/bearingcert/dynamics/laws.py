@@ -1,0 +1,303 @@
+"""Control laws: one object per law, one registry, one file to add a law.
+
+A :class:`ControlLaw` says what each follower applies along each of its
+sensing edges, as a function of the bearing error ``xi_ij = z_ij - z*_ij``,
+the gains ``a, b``, the bound ``psitilde(t)`` and the regularisation
+``eps``; the scatter to the robots (the tail of edge ``(i, j)`` gets
+``+term``, the head ``-term``, leaders nothing) is common to every law and
+lives in the closed loop. A law carries both back ends — the CasADi term the
+simulator integrates and the NumPy term of the SciPy cross-check — and says
+whether the paper's analysis (conditions (8)/(18), the invariant-ball
+certificates) covers it.
+
+Built in:
+
+``compensated``
+    Law (3): ``a xi + b psitilde(t)^2 xi / ||xi||^2``, simulated as
+    ``a xi + b psitilde^2 xi / (||xi||^2 + eps)`` (``eps = 0`` is the exact law,
+    with ``Psi(0) = 0``). Covered by the certificates.
+``plain``
+    The bearing-only law without compensation, ``a xi`` (``b = 0``). Not
+    covered by the certificates (the disturbance is not compensated).
+
+A new law is a subclass registered with :func:`register_law`; the spec's
+``simulation.law`` and every ``law=`` argument accept any registered name.
+
+Examples
+--------
+>>> sorted(LAWS)
+['compensated', 'plain']
+>>> get_law("plain").certifiable
+False
+>>> xi = np.array([[0.1, 0.0]])
+>>> get_law("compensated").numpy_term(xi, a=1.0, b=1.0, psitilde=1.0, eps=0.0)
+array([[10.1,  0. ]])
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Any, ClassVar
+
+import casadi as ca
+import numpy as np
+
+from bearingcert.errors import ArgumentError
+from bearingcert.types import FloatArray
+
+__all__ = [
+    "ControlLaw",
+    "CompensatedLaw",
+    "PlainLaw",
+    "LAWS",
+    "register_law",
+    "get_law",
+    "law_names",
+]
+
+
+class ControlLaw:
+    """A control law of the form ``u_i = sum_{j in N_i} term(xi_ij)``.
+
+    Subclasses set :attr:`name`, :attr:`title`, :attr:`certifiable` and
+    implement the hooks ``_casadi_term(xi, a, b, psitilde, eps)`` and
+    ``_numpy_term(xi, a, b, psitilde, eps)`` (the same formula in both back
+    ends; a test holds them against each other), optionally ``_describe(eps)``.
+
+    Attributes
+    ----------
+    name : str
+        The registered name (``simulation.law`` in a spec).
+    title : str
+        One line for reports.
+    certifiable : bool
+        True when the paper's gain conditions and the invariant-ball
+        certificates of :mod:`bearingcert.gains` apply to this law.
+    uses_b : bool
+        False when the law ignores the gain ``b`` (reported as ``b = 0``).
+    """
+
+    name: ClassVar[str] = ""
+    title: ClassVar[str] = ""
+    certifiable: ClassVar[bool] = False
+    uses_b: ClassVar[bool] = True
+
+    def effective_gains(self, a: float, b: float) -> tuple[float, float]:
+        """The gains the law actually uses.
+
+        Parameters
+        ----------
+        a, b : float
+            The spec's gains.
+
+        Returns
+        -------
+        tuple of float
+            ``(a, b)``, with ``b = 0`` for a law that ignores it.
+        """
+        return (float(a), float(b) if self.uses_b else 0.0)
+
+    def casadi_term(self, xi: Any, *, a: float, b: float, psitilde: Any, eps: float) -> Any:
+        """The per-edge term as a CasADi expression.
+
+        Parameters
+        ----------
+        xi : casadi.SX, shape (p, m)
+            Bearing errors, one column per edge.
+        a, b : float
+            The effective gains.
+        psitilde : casadi.SX
+            ``psitilde(t)`` (scalar).
+        eps : float
+            The regularisation.
+
+        Returns
+        -------
+        casadi.SX, shape (p, m)
+        """
+        return self._casadi_term(xi, a, b, psitilde, eps)
+
+    def numpy_term(self, xi: FloatArray, *, a: float, b: float, psitilde: float,
+                   eps: float) -> FloatArray:
+        """The per-edge term in NumPy (the SciPy cross-check).
+
+        Parameters
+        ----------
+        xi : ndarray, shape (m, p)
+            Bearing errors, one row per edge.
+        a, b : float
+            The effective gains.
+        psitilde : float
+            ``psitilde(t)``.
+        eps : float
+            The regularisation.
+
+        Returns
+        -------
+        ndarray, shape (m, p)
+        """
+        return self._numpy_term(xi, a, b, psitilde, eps)
+
+    def describe(self, eps: float) -> str:
+        """What is simulated, in words (for reports).
+
+        Parameters
+        ----------
+        eps : float
+            The regularisation.
+
+        Returns
+        -------
+        str
+        """
+        return self._describe(eps)
+
+    # the hooks a law implements (positional: xi, a, b, psitilde, eps) ---------------
+    def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
+        raise NotImplementedError(f"{type(self).__name__} must implement _casadi_term")
+
+    def _numpy_term(self, xi: FloatArray, a: float, b: float, psitilde: float,
+                    eps: float) -> FloatArray:
+        raise NotImplementedError(f"{type(self).__name__} must implement _numpy_term")
+
+    def _describe(self, eps: float) -> str:
+        return self.title
+
+    def __repr__(self) -> str:
+        return f"<ControlLaw {self.name!r}>"
+
+
+class CompensatedLaw(ControlLaw):
+    """Law (3) of the paper, ``a xi + b psitilde^2 xi / ||xi||^2``, regularised by ``eps``."""
+
+    name = "compensated"
+    title = "law (3): a xi + b psitilde(t)^2 xi / ||xi||^2"
+    certifiable = True
+
+    def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
+        term = a * xi
+        if b == 0.0:
+            return term
+        p = xi.shape[0]
+        n2 = ca.repmat(ca.sum1(xi * xi), p, 1)
+        if eps > 0.0:
+            comp = xi / (n2 + eps)
+        else:  # the paper's law: Psi(0) = 0
+            comp = ca.if_else(n2 > 0, xi / ca.if_else(n2 > 0, n2, 1), 0)
+        return term + (b * psitilde**2) * comp
+
+    def _numpy_term(self, xi: FloatArray, a: float, b: float, psitilde: float,
+                    eps: float) -> FloatArray:
+        term = a * xi
+        if b == 0.0:
+            return term
+        n2 = (xi * xi).sum(axis=1, keepdims=True)
+        if eps > 0:
+            comp = xi / (n2 + eps)
+        else:
+            comp = np.divide(xi, n2, out=np.zeros_like(xi), where=n2 > 0)
+        return term + b * psitilde**2 * comp
+
+    def _describe(self, eps: float) -> str:
+        if eps > 0:
+            return (f"law (3) regularised: a xi + b psitilde(t)^2 xi / (||xi||^2 + eps), "
+                    f"eps = {eps:g}")
+        return "law (3) exactly: a xi + b psitilde(t)^2 xi / ||xi||^2 (Psi(0) = 0)"
+
+
+class PlainLaw(ControlLaw):
+    """The bearing-only law without compensation, ``a xi`` (``b = 0``)."""
+
+    name = "plain"
+    title = "plain bearing law: a xi (no compensation, b = 0)"
+    certifiable = False
+    uses_b = False
+
+    def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
+        return a * xi
+
+    def _numpy_term(self, xi: FloatArray, a: float, b: float, psitilde: float,
+                    eps: float) -> FloatArray:
+        return a * xi
+
+
+#: The registry: name -> law object.
+LAWS: dict[str, ControlLaw] = {}
+
+
+def register_law(law: ControlLaw, *, replace: bool = False) -> ControlLaw:
+    """Add a control law to the registry.
+
+    Parameters
+    ----------
+    law : ControlLaw
+        An instance of a :class:`ControlLaw` subclass with a non-empty ``name``.
+    replace : bool
+        Allow replacing a registered law of the same name.
+
+    Returns
+    -------
+    ControlLaw
+        ``law`` (so the call can decorate an instantiation).
+
+    Raises
+    ------
+    ArgumentError
+        For a law without a name, or a name already taken.
+    """
+    if not isinstance(law, ControlLaw) or not law.name:
+        raise ArgumentError("a law must be a ControlLaw instance with a name")
+    if law.name in LAWS and not replace:
+        raise ArgumentError(f"a law named {law.name!r} is already registered")
+    LAWS[law.name] = law
+    return law
+
+
+def law_names() -> tuple[str, ...]:
+    """The registered laws' names.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(LAWS)
+
+
+def get_law(law: str | ControlLaw) -> ControlLaw:
+    """Look a law up by name (a law object is returned as it is).
+
+    Parameters
+    ----------
+    law : str or ControlLaw
+        A registered name or a law.
+
+    Returns
+    -------
+    ControlLaw
+
+    Raises
+    ------
+    ArgumentError
+        For an unknown name (with the nearest registered names).
+
+    Examples
+    --------
+    >>> get_law("compensated").name
+    'compensated'
+    >>> get_law("compensatd")
+    Traceback (most recent call last):
+    ...
+    bearingcert.errors.ArgumentError: unknown law 'compensatd' (did you mean 'compensated'?; registered: compensated, plain)
+    """
+    if isinstance(law, ControlLaw):
+        return law
+    found = LAWS.get(str(law))
+    if found is None:
+        near = difflib.get_close_matches(str(law), LAWS, n=1)
+        hint = f"did you mean {near[0]!r}?; " if near else ""
+        raise ArgumentError(f"unknown law {law!r} ({hint}registered: {', '.join(LAWS)})")
+    return found
+
+
+register_law(CompensatedLaw())
+register_law(PlainLaw())

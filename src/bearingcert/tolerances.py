@@ -1,0 +1,54 @@
+"""The named numerical thresholds of bearingcert, each defined once, with why.
+
+None of these can turn an unproven claim into a certified one: the proofs
+(:mod:`bearingcert.rigidity.verified`, :mod:`bearingcert.gains.apriori`,
+:mod:`bearingcert.symbolic.alltime`) use exact or outward-rounded arithmetic
+and no tolerance. These thresholds classify *numerical evidence* (a
+simulation, a float eigenvalue) and refuse degenerate input.
+
+Examples
+--------
+>>> COINCIDENT_RTOL < COLLISION_RTOL
+True
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "COINCIDENT_RTOL",
+    "COLLISION_RTOL",
+    "NULL_RTOL",
+    "DIVERGENCE_FACTOR",
+    "CONVERGENCE_RTOL",
+    "ENVELOPE_SAFETY",
+    "FLOOR_TOLERANCE",
+]
+
+#: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
+#: same point: a bearing between them is undefined (bad input in a spec, an ``x0``
+#: or a graph). Relative to the coordinates' magnitude, a few hundred ulps.
+COINCIDENT_RTOL = 1e-12
+
+#: Two neighbours closer than ``COLLISION_RTOL`` times the shortest target edge
+#: have collided: the integration stops there and the run is a failure.
+COLLISION_RTOL = 1e-6
+
+#: A float ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` is numerically singular
+#: (only evidence: uniqueness is decided by a proof either way).
+NULL_RTOL = 1e-11
+
+#: A simulation has diverged when ``||e||`` exceeds this factor times ``max(||e(0)||, 1)``.
+DIVERGENCE_FACTOR = 10.0
+
+#: Fixed leaders have converged (in simulation) when ``||e(T)|| <= CONVERGENCE_RTOL ||e(0)||``
+#: plus the regularisation floor allowance.
+CONVERGENCE_RTOL = 1e-3
+
+#: Factor on the integrator's tolerances (``rtol ||e|| + atol sqrt(n p)``) allowed
+#: when the simulation is compared with a proven envelope (corroboration only).
+ENVELOPE_SAFETY = 10.0
+
+#: Default largest regularisation floor, relative to ``||e(0)||``, for which a
+#: simulation of the regularised law can corroborate a proof about law (3);
+#: above it the verdict is inconclusive (spec: ``simulation.floor_tolerance``).
+FLOOR_TOLERANCE = 1e-3
