@@ -32,6 +32,7 @@ def simulation_summary(traj: Any, report: Any) -> dict[str, Any]:
     st = traj.stats
     return {
         "formation": traj.formation_name,
+        "initial_error": float(traj.error_norm[0]),
         "final_error": report.final_error,
         "max_error_after_transient": report.max_error_after_transient,
         "empirical_rate": report.empirical_rate,
