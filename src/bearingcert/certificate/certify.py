@@ -1,7 +1,7 @@
 """The certificate: rigidity, gains, simulation and assumption checks, one verdict.
 
 :func:`certify` runs every analysis of bearingcert on one formation and
-decides one verdict (issue 5):
+decides one verdict:
 
 ``certified``
     ``B_ff`` is nonsingular by a rigorous bound; the applicable gain
@@ -202,9 +202,10 @@ class Certificate:
     spec : dict
         Summary of the spec (source, sha256, n, m, leaders, gains...).
     rigidity, gains, gains_posterior, simulation, trajectory_report : dict or None
-        The sections of issues 2-4 (``to_dict()`` of their results); None
-        when that step could not run. ``gains_posterior`` is the gain analysis
-        re-run with the trajectory's smallest edge length as sigma.
+        The rigidity, gain, simulation and trajectory analyses (``to_dict()``
+        of their results); None when that step could not run.
+        ``gains_posterior`` is the gain analysis re-run with the trajectory's
+        smallest edge length as sigma.
     promise : dict
         The comparison of the simulation with the theorem's promise,
         including the regularisation floor used.
@@ -580,7 +581,7 @@ def _check_assumption(key: str, title: str, holds: Any, method: str, message_ok:
 
 
 def decide_verdict(checks: tuple[Check, ...] | list[Check]) -> Verdict:
-    """Decide the verdict from the checks (issue 5, section 1).
+    """Decide the verdict from the checks.
 
     ``failed`` when a failure-class check (uniqueness, integration,
     convergence or boundedness, promise) failed; else ``inconclusive`` when

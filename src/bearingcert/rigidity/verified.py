@@ -379,7 +379,7 @@ def is_positive_definite_exact(
 
     The rational matrix is scaled to integers, exactly by the common
     denominator when it has at most 512 bits, otherwise by rounding to the
-    grid ``2^-128`` with the rounding error (``<= N 2^-129`` in 2-norm) added
+    grid ``2^-64`` with the rounding error (``<= N 2^-65`` in 2-norm) added
     to the shift (so a True answer is still a proof; False then means "not
     proven"). Then an exact LDL^T (Bareiss elimination) checks that every
     leading principal minor is positive.
