@@ -302,3 +302,109 @@ def test_shipped_reports_are_current():
         for name in entry["files"]:
             assert (folder / name).stat().st_size > 0
         assert load_formation(path).name == cert["name"]
+
+
+# -------------------------------------------- one process, many specs; the user's matplotlib
+
+_REPORT_NAMES = ("certificate.json", "report.html", "report.pdf")
+
+_USER_SESSION = r"""
+import json, sys
+import matplotlib
+# a user's session: own settings, own backend (MPLBACKEND=svg), set before bearingcert comes in
+matplotlib.rcParams.update({"lines.linewidth": 4.0, "font.size": 17.0, "axes.grid": False,
+                            "svg.hashsalt": "users-salt", "path.simplify": False})
+backend = matplotlib.get_backend()
+before = dict(matplotlib.rcParams)
+import bearingcert.reports
+after_import = dict(matplotlib.rcParams)
+from bearingcert.certificate import certify
+from bearingcert.reports import write_report
+from bearingcert.spec import load_formation
+write_report(certify(load_formation(sys.argv[1])), sys.argv[2])
+after = dict(matplotlib.rcParams)
+print(json.dumps({
+    "backend": [backend, matplotlib.get_backend()],
+    "changed_by_import": sorted(k for k in before if before[k] != after_import[k]),
+    "changed_by_report": sorted(k for k in before if before[k] != after[k]),
+    "pyplot": "matplotlib.pyplot" in sys.modules}))
+"""
+
+
+@pytest.fixture(scope="module")
+def small_specs(tmp_path_factory):
+    """Two small formations (2-D square, 3-D bipyramid) with a short horizon, as spec files."""
+    folder = tmp_path_factory.mktemp("specs")
+    bipyramid = yaml.safe_load((REPO / "formations" / "bipyramid-3d.yaml").read_text())
+    bipyramid["simulation"]["horizon"] = 2
+    specs = {"square-diagonals": make_spec(gains={"a": 20, "b": 2}, simulation={"horizon": 2}),
+             "bipyramid-3d": bipyramid}
+    paths = {}
+    for name, data in specs.items():
+        paths[name] = folder / f"{name}.yaml"
+        paths[name].write_text(yaml.safe_dump(data))
+    return paths
+
+
+def _read_reports(folder: Path) -> dict[str, bytes]:
+    return {name: (folder / name).read_bytes() for name in _REPORT_NAMES}
+
+
+@pytest.fixture(scope="module")
+def fresh_runs(small_specs, tmp_path_factory):
+    """Each spec certified alone in a fresh ``bearingcert certify`` process (run side by side),
+    and the square once more from a user's session with its own backend and rcParams."""
+    root = tmp_path_factory.mktemp("fresh")
+    env = {k: v for k, v in os.environ.items() if k not in ("SOURCE_DATE_EPOCH", "MPLBACKEND")}
+    procs = {name: subprocess.Popen(
+        [sys.executable, "-m", "bearingcert", "certify", str(path), "--out", str(root / "cli"),
+         "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        cwd=root) for name, path in small_specs.items()}
+    procs["user"] = subprocess.Popen(
+        [sys.executable, "-c", _USER_SESSION, str(small_specs["square-diagonals"]),
+         str(root / "user")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**env, "MPLBACKEND": "svg"}, cwd=root)
+    results = {}
+    for name, proc in procs.items():
+        out, err = proc.communicate(timeout=300)
+        results[name] = (proc.returncode, out, err)
+    for name, (code, _, err) in results.items():
+        assert code == 0, f"{name}: exit {code}\n{err}"
+    return {"reports": {name: _read_reports(root / "cli" / name) for name in small_specs},
+            "user": json.loads(results["user"][1]),
+            "user_reports": _read_reports(root / "user" / "square-diagonals")}
+
+
+def test_certify_in_one_process_matches_fresh_runs(small_specs, fresh_runs, tmp_path,
+                                                   monkeypatch):
+    """``certify --all`` runs every spec in one process: no state leaks from one spec (or from
+    the tests that ran before in this process) into the next one's files, in either order."""
+    from bearingcert.cli.certify_cmds import regenerate_shipped_reports, run_certify
+
+    monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
+    square, bipyramid = small_specs["square-diagonals"], small_specs["bipyramid-3d"]
+    code, certs = regenerate_shipped_reports(tmp_path / "all", ("html", "pdf", "json"),
+                                             quiet=True, specs={"a": square, "b": bipyramid})
+    assert code == 0 and [c["name"] for c in certs] == ["square-diagonals", "bipyramid-3d"]
+    assert [e["spec"] for e in read_manifest(tmp_path / "all")["reports"]] == [
+        "bipyramid-3d.yaml", "square-diagonals.yaml"]
+    code, _ = run_certify(str(square), tmp_path / "again", ("html", "pdf", "json"), quiet=True)
+    assert code == 0
+    runs = {"square-diagonals first": (tmp_path / "all", "square-diagonals"),
+            "bipyramid-3d after square-diagonals": (tmp_path / "all", "bipyramid-3d"),
+            "square-diagonals after bipyramid-3d": (tmp_path / "again", "square-diagonals")}
+    for label, (out, name) in runs.items():
+        got = _read_reports(out / name)
+        for file, data in fresh_runs["reports"][name].items():
+            assert got[file] == data, f"{label}: {file} differs from a fresh single-spec run"
+
+
+def test_reports_leave_the_users_matplotlib_alone(fresh_runs):
+    """Importing bearingcert.reports and writing a report selects no backend, changes no
+    rcParams, imports no pyplot; and the user's settings do not change the report."""
+    user = fresh_runs["user"]
+    assert user["backend"] == ["svg", "svg"]
+    assert user["changed_by_import"] == [] and user["changed_by_report"] == []
+    assert user["pyplot"] is False
+    for file, data in fresh_runs["reports"]["square-diagonals"].items():
+        assert fresh_runs["user_reports"][file] == data, file

@@ -126,9 +126,12 @@ def regenerate_shipped_reports(
 ) -> tuple[int, list[dict[str, Any]]]:
     """Certify every shipped formation into ``out`` and write ``out/index.json``.
 
-    Each spec is certified in a fresh ``python -m bearingcert certify`` process,
-    so its files are byte-identical to those of a single-spec run (solver
-    caches warmed by an earlier spec cannot change the last digits).
+    All specs are certified in this process, one after the other; each spec's
+    files are byte-identical to those of a single-spec run, because nothing a
+    certification computes depends on what ran before it in the process (the
+    sparse eigensolver starts from a seeded vector, the gain design builds
+    fresh cvxpy problems, figures are bare matplotlib Figures with fixed SVG
+    hash salts; ``tests/test_reports.py`` checks this in both orders).
 
     Parameters
     ----------
@@ -147,9 +150,9 @@ def regenerate_shipped_reports(
         The largest exit code and the certificates (as JSON data).
     """
     import json
-    import subprocess
 
     from bearingcert import __version__
+    from bearingcert.jsonutil import dumps
     from bearingcert.reports.writer import REPORT_FILES, report_dirname, write_manifest
     from bearingcert.spec import shipped_formations
 
@@ -158,20 +161,18 @@ def regenerate_shipped_reports(
     worst, certs, entries = 0, [], []
     for stem, path in specs.items():
         target = stem if shipped else str(path)  # shipped ones by name, as a user would
-        cmd = [sys.executable, "-m", "bearingcert", "certify", target, "--out", str(out),
-               "--format", ",".join(formats), "--json"] + (["--quiet"] if quiet else [])
-        proc = subprocess.run(cmd, stdout=subprocess.PIPE, text=True)
-        worst = max(worst, proc.returncode)
-        if not proc.stdout.strip():
-            print(f"bearingcert: error: {stem}: no certificate (exit {proc.returncode})",
-                  file=sys.stderr)
+        code, cert = run_certify(target, out, formats, quiet=quiet)
+        worst = max(worst, code)
+        if cert is None:
+            print(f"bearingcert: error: {stem}: no certificate (exit {code})", file=sys.stderr)
             continue
-        cert = json.loads(proc.stdout)
-        certs.append(cert)
+        data = json.loads(dumps(cert.to_dict()))
+        del cert  # one certificate (trajectory, figures) in memory at a time
+        certs.append(data)
         entries.append({
-            "name": cert["name"], "spec": path.name, "sha256": cert["spec"]["sha256"],
-            "verdict": cert["verdict"], "exit_code": cert["exit_code"],
-            "directory": report_dirname(cert["name"]),
+            "name": data["name"], "spec": path.name, "sha256": data["spec"]["sha256"],
+            "verdict": data["verdict"], "exit_code": data["exit_code"],
+            "directory": report_dirname(data["name"]),
             "files": [REPORT_FILES[f] for f in formats],
         })
     write_manifest(out, entries, __version__)
@@ -226,7 +227,10 @@ def register(app: typer.Typer) -> None:
                 fail("--all certifies every shipped formation: give no SPEC with it", 2)
             if horizon is not None or regularization is not None:
                 fail("--all uses each spec's own settings: no --horizon/--regularization", 2)
-            code, certs = regenerate_shipped_reports(out, formats, quiet=quiet)
+            try:
+                code, certs = regenerate_shipped_reports(out, formats, quiet=quiet)
+            except KeyboardInterrupt:
+                fail("interrupted", 130)
             if json_:
                 emit_json(certs)
             else:

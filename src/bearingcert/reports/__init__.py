@@ -22,6 +22,7 @@ from bearingcert.reports.plots import (
     plot_text,
     plotted_followers,
     report_figures,
+    report_style,
 )
 from bearingcert.reports.writer import (
     FORMATS,
@@ -44,6 +45,7 @@ __all__ = [
     "format_value",
     "source_date",
     "RC_PARAMS",
+    "report_style",
     "MAX_PLOTTED_ROBOTS",
     "MAX_LABELLED_ROBOTS",
     "figure_topology",

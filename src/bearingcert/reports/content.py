@@ -1,7 +1,7 @@
 """The report's content, once, as plain sections (rendered to HTML and to PDF).
 
 :func:`report_sections` turns a :class:`~bearingcert.certificate.certify.Certificate`
-into an ordered list of :class:`Section` objects (issue 5, section 2 order):
+into an ordered list of :class:`Section` objects, in the report's order:
 verdict, spec summary, topology, rigidity, gains, trajectories, errors,
 assumptions 2 and 4, integrator, reproducibility. Both renderers walk the
 same list, so the HTML and the PDF say the same thing.
@@ -176,8 +176,8 @@ def _gains_table(prior: Mapping[str, Any] | None, post: Mapping[str, Any] | None
     flat = [dict(_flatten(d or {})) for _, d in columns]
     rows = tuple((k, *(f.get(k, "n/a") for f in flat)) for k in keys)
     return Table(("quantity", *(c for c, _ in columns)), rows,
-                 "Gain analysis (issue 4): kappa1 = 2 n^2 S0 / (m sigma lambda), "
-                 "kappa2 = 4 n^2 S0 / (m sigma lambda).")
+                 "Gain analysis (conditions (8) and (18)): "
+                 "kappa1 = 2 n^2 S0 / (m sigma lambda), kappa2 = 4 n^2 S0 / (m sigma lambda).")
 
 
 def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Section]:
@@ -228,7 +228,8 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
     paras = [chk.message] if chk is not None else []
     if rig:
         tables.append(_kv_table(rig, skip=("free_followers", "suggested_edges"),
-                                caption="Rigidity analysis (issue 2)."))
+                                caption="Rigidity analysis: lambda_min of B_ff and its "
+                                "bound, uniqueness (Lemma 1), bearing rigidity rank."))
         if rig.get("free_followers"):
             tables.append(_records_table(rig["free_followers"], "Free followers (null space of "
                                          "B_ff mapped to robots and directions)."))
@@ -262,7 +263,7 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
             paras.append(f"{chk.title}: {chk.status} — {chk.message}")
     paras += list(c.notes)
     err_keys = [k for k in tr if "error" in k or "rate" in k or "settling" in k]
-    tables = [_kv_table(tr, err_keys, "Convergence figures of the trajectory (issue 3).")] \
+    tables = [_kv_table(tr, err_keys, "Convergence figures of the trajectory.")] \
         if err_keys else []
     prom = d["promise"]
     if prom.get("values"):
@@ -280,7 +281,8 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
     tables = [Table(("assumption", "status", "finding", "method"), tuple(rows))]
     if tr:
         tables.append(_kv_table(tr, skip=tuple(err_keys),
-                                caption="Trajectory analysis (issue 3)."))
+                                caption="Trajectory analysis: Assumptions 1, 2 and 4 "
+                                "checked along the simulated trajectory."))
     secs.append(Section("assumptions", "Assumptions along the trajectory", (), tuple(tables),
                         tuple(k for k in ("assumptions",) if k in have)))
 

@@ -5,28 +5,36 @@ Each ``figure_*`` function returns a :class:`matplotlib.figure.Figure`;
 no date, text kept as text) for inlining in HTML, and the PDF report saves
 the same figures to its pages. Spec-supplied text (robot ids) is escaped for
 mathtext; the SVG writer escapes it for XML.
+
+Importing this module or drawing a report never selects a matplotlib backend
+and never changes the user's ``rcParams``: figures are bare
+:class:`~matplotlib.figure.Figure` objects rendered by their own canvases
+(SVG here, PDF in :mod:`bearingcert.reports.writer`), and the report's
+settings (matplotlib's defaults and :data:`RC_PARAMS`) apply only inside
+:func:`report_style`.
 """
 
 from __future__ import annotations
 
 import io
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import matplotlib
+import matplotlib.style
+import numpy as np
+from matplotlib.backends.backend_svg import FigureCanvasSVG
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg", force=False)
-
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from bearingcert.spec import Formation  # noqa: E402
-from bearingcert.types import FloatArray  # noqa: E402
+from bearingcert.spec import Formation
+from bearingcert.types import FloatArray
 
 __all__ = [
     "RC_PARAMS",
+    "report_style",
     "MAX_PLOTTED_ROBOTS",
     "MAX_LABELLED_ROBOTS",
     "figure_topology",
@@ -59,6 +67,33 @@ MAX_LABELLED_ROBOTS = 60
 _MAX_POINTS = 400
 _LEADER = "#d62728"
 _FOLLOWER = "#1f77b4"
+
+
+@contextmanager
+def report_style(extra: Mapping[str, Any] | None = None) -> Iterator[None]:
+    """Matplotlib's default settings updated by :data:`RC_PARAMS`, for this block only.
+
+    The report does not depend on the user's ``rcParams`` or ``matplotlibrc``
+    (the same spec gives the same bytes in any session), and the user's
+    settings and backend are restored on exit (``backend`` is never touched).
+
+    Parameters
+    ----------
+    extra : dict, optional
+        Further settings on top (e.g. ``svg.hashsalt``).
+
+    Yields
+    ------
+    None
+
+    Examples
+    --------
+    >>> with report_style({"font.size": 7}):
+    ...     matplotlib.rcParams["font.size"], matplotlib.rcParams["svg.fonttype"]
+    (7.0, 'none')
+    """
+    with matplotlib.style.context(["default", {**RC_PARAMS, **(extra or {})}]):
+        yield
 
 
 def plot_text(text: object) -> str:
@@ -152,7 +187,7 @@ def figure_topology(formation: Formation) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    with matplotlib.rc_context(RC_PARAMS):
+    with report_style():
         pos = formation.targets
         p = formation.dimension
         nl = formation.n_leaders
@@ -196,7 +231,8 @@ def figure_gain_region(
     Parameters
     ----------
     gains : dict
-        The gain analysis (``to_dict()`` of issue 4's report): ``kappa1``,
+        The gain analysis (``to_dict()`` of the
+        :class:`~bearingcert.gains.analyze.GainReport`): ``kappa1``,
         ``kappa2``, ``recommended``...
     region : AdmissibleRegion or None
         The admissible region (``contains``, ``boundary``, ``a_limits``, ``b_limits``).
@@ -226,7 +262,7 @@ def figure_gain_region(
         b_vals.extend(float(v) for v in region.b_limits)
     a_lo, a_hi = min(a_vals) / 4, max(a_vals) * 4
     b_lo, b_hi = min(b_vals) / 4, max(b_vals) * 4
-    with matplotlib.rc_context(RC_PARAMS):
+    with report_style():
         fig, ax = _new_figure(6.0, 4.4)
         aa = np.geomspace(a_lo, a_hi, 240)
         if region is not None and not bool(region.empty):
@@ -292,7 +328,7 @@ def figure_trajectories(formation: Formation, trajectory: Any) -> Figure:
     p = formation.dimension
     nl = formation.n_leaders
     shown = plotted_followers(nl, formation.n)
-    with matplotlib.rc_context(RC_PARAMS):
+    with report_style():
         fig, ax = _new_figure(6.0, 4.6, projection3d=p == 3)
         final_targets = tg[-1]
         seg = _edge_segments(final_targets, formation.edges)
@@ -343,7 +379,7 @@ def figure_errors(
     idx = _time_index(t.size)
     shown = plotted_followers(formation.n_leaders, formation.n)
     tiny = 1e-300
-    with matplotlib.rc_context(RC_PARAMS):
+    with report_style():
         fig, ax = _new_figure(6.0, 4.2)
         for j, k in enumerate(shown):
             label = (f"||e_{plot_text(formation.ids[k])}(t)||" if shown.size <= 8
@@ -392,7 +428,7 @@ def figure_assumptions(trajectory: Any, S0: float | None, sigma: float | None) -
     """
     t = np.asarray(trajectory.t, dtype=float)
     idx = _time_index(t.size)
-    with matplotlib.rc_context(RC_PARAMS):
+    with report_style():
         fig = Figure(figsize=(6.0, 4.6), layout="constrained")
         ax1, ax2 = fig.subplots(2, 1, sharex=True)
         ax1.plot(t[idx], np.asarray(trajectory.scale)[idx], color=_FOLLOWER, label="S(t)")
@@ -482,8 +518,8 @@ def figure_svg(fig: Figure, salt: str) -> str:
     True
     """
     buf = io.StringIO()
-    with matplotlib.rc_context({**RC_PARAMS, "svg.hashsalt": f"bearingcert-{salt}"}):
-        fig.savefig(buf, format="svg", metadata={"Date": None})
+    with report_style({"svg.hashsalt": f"bearingcert-{salt}"}):
+        FigureCanvasSVG(fig).print_figure(buf, format="svg", metadata={"Date": None})
     text = buf.getvalue()
     start = text.find("<svg")
     return text[start:].strip()

@@ -3,7 +3,8 @@
 * HTML: one self-contained file rendered from the package's jinja2 template
   with autoescaping; figures inline as SVG; CSS inline; no external resource.
 * PDF: matplotlib's PdfPages (pip only): text pages and figure pages with the
-  same content as the HTML.
+  same content as the HTML. Bare Figures rendered by the PDF canvas: no
+  matplotlib backend is selected and the user's ``rcParams`` are left alone.
 * JSON: ``certificate.json``, the certificate without wall-clock timings.
 
 The same spec and version give byte-identical JSON and HTML: no dates unless
@@ -23,19 +24,15 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+from matplotlib.backends.backend_pdf import PdfPages
+from matplotlib.figure import Figure
+from matplotlib.patches import FancyBboxPatch
 
-matplotlib.use("Agg", force=False)
-
-from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import FancyBboxPatch  # noqa: E402
-
-from bearingcert.certificate.certify import CERTIFICATE_SCHEMA_VERSION  # noqa: E402
-from bearingcert.fileio import atomic_write  # noqa: E402
-from bearingcert.jsonutil import dumps  # noqa: E402
-from bearingcert.reports.content import Section, report_sections, source_date  # noqa: E402
-from bearingcert.reports.plots import RC_PARAMS, figure_svg, report_figures  # noqa: E402
+from bearingcert.certificate.certify import CERTIFICATE_SCHEMA_VERSION
+from bearingcert.fileio import atomic_write
+from bearingcert.jsonutil import dumps
+from bearingcert.reports.content import Section, report_sections, source_date
+from bearingcert.reports.plots import figure_svg, report_figures, report_style
 
 __all__ = [
     "FORMATS",
@@ -275,7 +272,7 @@ def render_pdf(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | Non
                 "Creator": f"bearingcert {certificate.versions.get('bearingcert', '?')}",
                 "CreationDate": date, "ModDate": date}
     buf = io.BytesIO()
-    with matplotlib.rc_context(RC_PARAMS), PdfPages(buf, metadata=metadata) as pdf:
+    with report_style(), PdfPages(buf, metadata=metadata) as pdf:
         pages = _TextPages(pdf)
         pages.line(f"bearingcert report: {certificate.name}", "title")
         if certificate.spec.get("description"):
