@@ -7,6 +7,7 @@ import json
 import networkx as nx
 import numpy as np
 import pytest
+import sympy as sp
 from conftest import make_spec
 from typer.testing import CliRunner
 
@@ -208,3 +209,135 @@ def test_cli_rigidity_default_and_bad_input(tmp_path):
     bad.write_text("name: x\n")
     res = runner.invoke(app, ["rigidity", str(bad)])
     assert res.exit_code == 2 and "bad.yaml" in res.stderr
+
+
+# ------------------------------------------- uniqueness proven both ways (issue 9)
+
+
+def _off_line_spec(h: str) -> dict:
+    """Follower 3 at height h over the midpoint of leaders (0, 0) and (2, 0), one edge to each:
+    lambda_min(B_ff) = 2 h^2 / (1 + h^2) exactly."""
+    return make_spec(robots=[
+        {"id": 1, "role": "leader", "target": [0, 0]},
+        {"id": 2, "role": "leader", "target": [2, 0]},
+        {"id": 3, "role": "follower", "target": [1, h], "initial": [1.5, 0.5]},
+    ], edges=[[1, 3], [2, 3]], name=f"off-line-{h}")
+
+
+def test_is_unique_follower_1e6_off_leader_line():
+    """lambda = 2e-12 is below the numerical tolerance 1e-11 ||B_ff||, yet B_ff is provably
+    nonsingular: the exact LDL^T is attempted whatever the float value, and proves it."""
+    f = formation_from_dict(_off_line_spec("1e-6"))
+    r = analyze_rigidity(f)
+    exact = 2e-12 / (1 + 1e-12)
+    assert not r.unique_numerical and r.lambda_min < r.null_tolerance  # the old rule: NOT UNIQUE
+    assert r.unique is True and r.status == "unique" and r.exit_code == 0
+    assert r.bound.method == "exact" and r.method.startswith("rigorous lower bound: exact")
+    assert 0.99 * exact <= r.lambda_min_lower_bound < exact
+    assert r.free_followers == [] and r.suggested_edges == []
+
+
+def test_is_unique_1e6_cli(tmp_path):
+    path = tmp_path / "off.json"
+    path.write_text(json.dumps(_off_line_spec("1e-6")))
+    res = runner.invoke(app, ["rigidity", str(path), "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["status"] == "unique" and d["lambda_min_lower_bound"] > 1.9e-12
+
+
+def test_is_unique_below_float_resolution():
+    """h = 1e-9: lambda = 2e-18 is below the float eigenvalue's rounding level, so no float
+    estimate is usable; the exact rank proves B_ff nonsingular and an exact search bounds it."""
+    r = analyze_rigidity(formation_from_dict(_off_line_spec("1e-9")))
+    exact = 2e-18 / (1 + 1e-18)
+    assert r.unique is True and r.exit_code == 0
+    assert r.singularity.method == "exact-rank" and r.singularity.singular is False
+    assert exact / 2 <= r.lambda_min_lower_bound < exact
+    assert "exact search after the exact rank" in r.bound_method
+
+
+def test_is_not_unique_cycle_exact_null_vector():
+    """The shipped cycle: rank 5 < 8 over QQ(sqrt 3), null vectors verified exactly."""
+    f = load_formation("cycle")
+    r = analyze_rigidity(f)
+    assert r.unique is False and r.exit_code == 1 and r.status == "not unique"
+    s = r.singularity
+    assert s.method == "exact-rank" and s.singular is True and s.settings["field"] == "QQ<sqrt(3)>"
+    assert r.null_dimension == 3 and r.null_dimension_exact
+    assert r.method.startswith("exact null vector: exact: B_ff has rank 5 < 8 over QQ<sqrt(3)>")
+    # independent exact check: sympy's own rank of the exact B_ff, and the float basis is null
+    T, nl = f.targets_exact, f.n_leaders
+    Bex = sp.zeros(8, 8)
+    for t, h in f.edges:
+        y = T[h, :] - T[t, :]
+        P = sp.eye(2) - y.T * y / (y * y.T)[0]
+        for i, j, sgn in ((t, t, 1), (h, h, 1), (t, h, -1), (h, t, -1)):
+            if i >= nl and j >= nl:
+                Bex[2 * (i - nl):2 * (i - nl) + 2, 2 * (j - nl):2 * (j - nl) + 2] += sgn * P
+    assert sp.simplify(Bex).rank(simplify=True) == 5
+    Bff = follower_block(bearing_laplacian(f.targets, f.edges, sparse=False), 2, 2)
+    assert np.abs(Bff @ s.vectors).max() < 1e-14 and s.vectors.shape == (8, 3)
+
+
+def _square_plus_dangling():
+    """The square with diagonals (unique) plus follower 5 with a single edge to leader 1."""
+    x = np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.], [3., 2.]])
+    e = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3], [0, 4]])
+    return x, e
+
+
+def test_is_not_unique_structural_null_vector_beyond_exact_limit():
+    """Beyond the exact limit: a follower with one edge slides along it; e_5 (x) y is verified
+    exactly by the sparse rational product."""
+    x, e = _square_plus_dangling()
+    r = analyze_targets(x, e, 2, ids=(1, 2, 3, 4, 5), exact_null_max=0)
+    assert r.unique is False and r.exit_code == 1
+    assert r.singularity.method == "exact-vector" and not r.null_dimension_exact
+    assert "structural (follower 5: a single edge)" in r.method
+    assert [ff["id"] for ff in r.free_followers] == [5]
+
+
+def test_is_not_unique_rounded_float_vector_beyond_exact_limit():
+    """Beyond the exact limit, rational targets: the float null vector of the 4-cycle, in reduced
+    form and rounded to rationals, satisfies B_ff v = 0 exactly."""
+    x = np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]])
+    r = analyze_targets(x, np.array([[0, 1], [1, 2], [2, 3], [3, 0]]), 2, exact_null_max=0)
+    assert r.unique is False and r.singularity.method == "exact-vector"
+    assert "1 rounded from the float null basis" in r.method
+    assert r.singularity.dimension == 1
+
+
+def test_is_not_unique_only_float_evidence_is_inconclusive(monkeypatch):
+    """The cycle beyond the exact limit: irrational targets, no structural null vector: B_ff is
+    numerically singular, but nothing is proven either way -> inconclusive (exit 3)."""
+    from bearingcert.rigidity import singular
+
+    monkeypatch.setattr(singular, "EXACT_NULL_MAX", 0)
+    r = analyze_rigidity(load_formation("cycle"))
+    assert r.unique is None and r.status == "inconclusive" and r.exit_code == 3
+    assert not r.unique_numerical and r.lambda_min_lower_bound is None
+    assert "no exact null vector" in r.method and "targets are irrational" in r.method
+    assert r.free_followers and r.null_dimension == 3 and not r.null_dimension_exact  # evidence
+    res = runner.invoke(app, ["rigidity", "cycle"])
+    assert res.exit_code == 3 and "INCONCLUSIVE" in res.stdout
+
+
+def test_is_not_unique_transcendental_targets_inconclusive():
+    """Targets that are not algebraic (exp(1)) give no exact field: a singular-looking B_ff stays
+    inconclusive even for a small formation."""
+    data = make_spec(robots=[
+        {"id": 1, "role": "leader", "target": [0, 0]},
+        {"id": 2, "role": "leader", "target": [1, 0]},
+        {"id": 3, "role": "follower", "target": [2, "exp(1)"], "initial": [2, 3]},
+        {"id": 4, "role": "follower", "target": [0, 1], "initial": [0, 2]},
+    ], edges=[[1, 2], [2, 3], [3, 4], [4, 1]])
+    r = analyze_rigidity(formation_from_dict(data))
+    assert r.unique is None and r.exit_code == 3
+    assert "not algebraic" in r.singularity_method
+
+
+def test_is_not_unique_requires_rigorous(square):
+    """rigorous=False proves nothing: a singular formation is inconclusive, with float evidence."""
+    r = analyze_rigidity(load_formation("cycle"), rigorous=False)
+    assert r.unique is None and r.singularity is None and r.free_followers

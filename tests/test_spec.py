@@ -219,6 +219,23 @@ BAD_SPECS = {
     "bad role": (make_spec(robots=_robots(r0={"id": 1, "role": "boss", "target": [0, 0]})),
                  "robots[0].role", "'leader' or 'follower'"),
     "leader dynamics": (make_spec(dynamics={1: ["0", "0"]}), "dynamics.1", "is a leader"),
+    # claims the initial state refutes (issue 9, item 3): exit 2, no tolerance
+    "fixed leader off its target": (
+        make_spec(robots=_robots(r0={"id": 1, "role": "leader", "target": [0, 0],
+                                     "initial": [0, 0.1]})),
+        "robots[0].initial", "a fixed leader must start at its target"),
+    "moving leader off its target": (
+        make_spec(robots=_robots(r1={"id": 2, "role": "leader", "target": [1, 0],
+                                     "initial": ["sqrt(2)", 0]}),
+                  leaders={"velocity": ["0.1", "0"]}),
+        "robots[1].initial", "a moving leader must start at its target"),
+    "S0 below S(0)": (make_spec(S0=0.9), "S0", "S0 = 0.9 is below S(0) = 0.929382"),
+    "S0 interval below S(0)": (make_spec(S0=[0.5, 0.92]), "S0",
+                               "its upper end 0.92, the worst case a certificate uses"),
+    "sigma above an initial edge": (make_spec(sigma=1.1), "sigma",
+                                    "is above the initial length 1 of edge 1-2"),
+    "sigma interval above an initial edge": (make_spec(sigma=[1.05, 2.0]), "sigma",
+                                             "its lower end 1.05, the worst case"),
 }
 
 
@@ -304,3 +321,68 @@ def test_default_formation_is_named_like_the_shipped_one():
     default, named = load_formation(), load_formation("paper-case1")
     assert default.source == named.source == "paper-case1"
     assert default.sha256 == named.sha256
+
+
+# ------------------------------------------------- claims refuted at t = 0
+
+
+def _square_625(**changes):
+    """Square whose followers start at height 3/4: S(0) = sqrt(1 + 9/16) / 2 = 5/8 exactly,
+    shortest initial edge 3/4 (edges 2-3 and 4-1)."""
+    robots = _robots(r2={"id": 3, "role": "follower", "target": [1, 1], "initial": [1, 0.75]},
+                     r3={"id": 4, "role": "follower", "target": [0, 1], "initial": [0, "3/4"]})
+    return make_spec(robots=robots, **changes)
+
+
+def test_s0_claim_exact_boundary():
+    """S0 = S(0) = 5/8 passes (no claim is refuted at equality); one ulp below is refused:
+    the comparison is exact, with no slack either way."""
+    below = math.nextafter(0.625, 0.0)
+    f = formation_from_dict(_square_625(S0=0.625))
+    assert f.spec.S0 == 0.625
+    formation_from_dict(_square_625(S0=[0.1, 0.625]))  # the upper end is the claim
+    with pytest.raises(SpecError) as info:
+        formation_from_dict(_square_625(S0=below))
+    assert info.value.field == "S0" and "S(0) = 0.625" in info.value.message
+    with pytest.raises(SpecError, match="upper end"):
+        formation_from_dict(_square_625(S0=[0.1, below]))
+
+
+def test_sigma_claim_exact_boundary():
+    """sigma equal to the shortest initial edge (3/4) passes; one ulp above is refused."""
+    above = math.nextafter(0.75, 1.0)
+    formation_from_dict(_square_625(sigma=0.75))
+    formation_from_dict(_square_625(sigma=[0.75, 5.0]))  # the lower end is the claim
+    with pytest.raises(SpecError) as info:
+        formation_from_dict(_square_625(sigma=above))
+    err = info.value
+    assert err.field == "sigma" and "edge 2-3 (edges[1])" in err.message
+    assert "Assumption 4" in err.message and "0.75" in err.message
+
+
+def test_claims_with_irrational_initial_positions():
+    """sqrt(2) coordinates are enclosed by interval arithmetic: refused only when definitely false."""
+    robots = _robots(r2={"id": 3, "role": "follower", "target": [1, 1],
+                         "initial": ["sqrt(2)", "sqrt(2)"]})
+    x = np.array([[0, 0], [1, 0], [math.sqrt(2), math.sqrt(2)], [-0.2, 1.3]])
+    s0 = float(np.sqrt(((x - x.mean(axis=0)) ** 2).sum() / 4))
+    formation_from_dict(make_spec(robots=robots, S0=s0 * (1 + 1e-14)))
+    with pytest.raises(SpecError, match="below S"):
+        formation_from_dict(make_spec(robots=robots, S0=s0 * (1 - 1e-14)))
+
+
+def test_leader_initial_equal_to_target_in_another_form():
+    """A leader's initial equal to its target (written differently) is accepted, also when moving."""
+    robots = _robots(r0={"id": 1, "role": "leader", "target": ["sqrt(2)", 0],
+                         "initial": ["2/sqrt(2)", 0.0]},
+                     r1={"id": 2, "role": "leader", "target": [1, 0], "initial": ["2/2", "0"]})
+    f = formation_from_dict(make_spec(robots=robots))
+    np.testing.assert_array_equal(f.initial[:2], f.targets[:2])
+    formation_from_dict(make_spec(robots=robots, leaders={"velocity": ["0.1", "0"]}))
+
+
+def test_leader_message_names_the_numbers():
+    data, _, _ = BAD_SPECS["fixed leader off its target"]
+    with pytest.raises(SpecError) as info:
+        formation_from_dict(data)
+    assert "initial [0, 0.1] but target [0, 0] (coordinate 2 differs)" in info.value.message

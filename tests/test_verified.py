@@ -149,3 +149,50 @@ def test_verified_float_medium_size():
 def test_lower_bound_method_error(square):
     with pytest.raises(ValueError):
         lower_bound_lambda_min(square.targets, square.edges, 2, 0.1, method="magic")
+
+
+# ------------------------------------------------ exact proofs of singularity
+
+
+def test_exact_null_space_matches_sympy_rank():
+    """Exact rank of B_ff over QQ agrees with sympy's rank on random rational frameworks."""
+    from bearingcert.rigidity.singular import exact_follower_matrix, exact_null_space
+
+    rng = np.random.default_rng(3)
+    for trial in range(4):
+        x = rng.integers(-5, 6, size=(6, 2)).astype(float)
+        x[:, 0] += np.arange(6) * 11  # distinct points
+        pairs = [(i, j) for i in range(6) for j in range(i + 1, 6)]
+        pick = rng.choice(len(pairs), size=5 + trial, replace=False)
+        e = np.array([pairs[k] for k in pick])
+        proof = exact_null_space(x, e, 2)
+        M, field = exact_follower_matrix(x, e, 2)
+        rank = M.to_Matrix().rank()
+        assert field == "QQ" and proof.dimension == 8 - rank
+        assert proof.singular is (rank < 8)
+
+
+def test_verify_null_vector_is_exact():
+    """A vector off the null space by 1e-15 (far below float resolution of B_ff) is rejected."""
+    from bearingcert.rigidity.singular import rational_targets, verify_null_vector
+
+    x = np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]])
+    e = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+    rat = rational_targets(x)
+    one, zero, tiny = Fraction(1), Fraction(0), Fraction(1, 10**15)
+    assert verify_null_vector(rat, e, 2, {0: [zero, one], 1: [zero, one]})
+    assert not verify_null_vector(rat, e, 2, {0: [zero, one], 1: [tiny, one]})
+    assert not verify_null_vector(rat, e, 2, {})
+
+
+def test_structural_null_vectors_3d_and_isolated():
+    """3-D: a follower without edges gives p = 3 vectors; collinear edges one vector."""
+    from bearingcert.rigidity.singular import prove_singular, structural_null_vectors
+
+    x = np.array([[0., 0., 0.], [1., 0., 0.], [2., 0., 0.], [5., 5., 5.]])
+    e = np.array([[0, 2], [1, 2], [0, 1]])
+    rat = [[Fraction(v) for v in row] for row in x]
+    found = structural_null_vectors(rat, e, 2)
+    assert [(i, why) for i, _, why in found] == [(2, "all 2 edges collinear")] + [(3, "no edges")] * 3
+    proof = prove_singular(x, e, 2, exact_max=0)
+    assert proof.singular and proof.dimension == 4

@@ -46,10 +46,8 @@ def render_report(report) -> None:
     t.add_row("lambda_min(B_ff)", f"{_fmt(report.lambda_min)}  ({report.lambda_min_method}; "
               f"residual {report.lambda_min_residual:.1e})")
     t.add_row("lower bound", f"{_fmt(report.lambda_min_lower_bound)}  ({report.bound_method})")
-    why = {True: f"lambda_min(B_ff) >= {_fmt(report.lambda_min_lower_bound)} > 0, proven",
-           False: f"lambda_min(B_ff) <= tolerance {report.null_tolerance:.3g} (numerical)",
-           None: "no rigorous bound and not numerically singular"}[report.unique]
-    t.add_row("verdict", f"{report.status}: {why}")
+    t.add_row("verdict", f"{report.status}: {report.reason}")
+    t.add_row("proof", report.method)
     rigid = "yes" if report.infinitesimally_bearing_rigid else "no"
     t.add_row("inf. bearing rigid", f"{rigid}: rank R_B = {report.rigidity_rank}, "
               f"pn - p - 1 = {report.expected_rank} ({report.rank_method})")
@@ -97,8 +95,8 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Bearing rigidity: is the formation fixed by its leaders and bearings (Lemma 1)?
 
-        Exit 0 unique (rigorous bound > 0), 1 not unique (B_ff numerically
-        singular), 2 bad input, 3 inconclusive.
+        Exit 0 unique (rigorous bound > 0), 1 not unique (an exactly verified
+        null vector of B_ff), 2 bad input, 3 inconclusive (neither proven).
         """
         from bearingcert.rigidity import analyze_rigidity
         from bearingcert.spec import load_formation

@@ -1,4 +1,4 @@
-"""Rigidity: the bearing Laplacian, ``lambda_min(B_ff)`` with proven bounds, uniqueness (Lemma 1)."""
+"""Rigidity: the bearing Laplacian, ``lambda_min(B_ff)`` with proven bounds, uniqueness (Lemma 1) proven either way."""
 
 from __future__ import annotations
 
@@ -36,6 +36,13 @@ from bearingcert.rigidity.laplacian import (
     nested_dissection_order,
     partition_laplacian,
     projection_blocks,
+)
+from bearingcert.rigidity.singular import (
+    EXACT_NULL_MAX,
+    SingularityProof,
+    exact_null_space,
+    prove_singular,
+    verify_null_vector,
 )
 from bearingcert.rigidity.suggestions import (
     free_followers,
@@ -96,6 +103,11 @@ __all__ = [
     "is_positive_definite_verified",
     "float_follower_block_error",
     "lower_bound_lambda_min",
+    "EXACT_NULL_MAX",
+    "SingularityProof",
+    "exact_null_space",
+    "prove_singular",
+    "verify_null_vector",
     "free_followers",
     "suggest_edges",
     "RigidityReport",

@@ -6,13 +6,21 @@ same for a :class:`networkx.Graph` with positions, and
 :func:`analyze_targets` for plain arrays.
 
 The verdict on uniqueness (Lemma 1: the targets are fixed by the leaders
-and the bearings iff ``lambda_min(B_ff) > 0``):
+and the bearings iff ``lambda_min(B_ff) > 0``) is a proof either way:
 
-* a proven lower bound ``> 0`` (:mod:`bearingcert.rigidity.verified`) -> unique;
-* a float ``lambda_min <= null_rtol * ||B_ff||`` (with ``||B_ff||`` bounded by
-  the largest absolute row sum) -> not unique (numerical, tolerance stated),
-  with the free followers and suggested edges;
-* anything else -> inconclusive."""
+* unique: a proven lower bound ``> 0`` (:mod:`bearingcert.rigidity.verified`:
+  exact LDL^T for ``p n_f <= EXACT_MAX``, Rump's verified Cholesky test up to
+  ``VERIFIED_MAX``), attempted whenever the float ``lambda_min`` is positive,
+  however small; or, for small formations, the exact rank of ``B_ff``
+  (:mod:`bearingcert.rigidity.singular`) followed by an exact bound search;
+* not unique: a null vector with ``B_ff v = 0`` verified exactly — the exact
+  null space over ``QQ`` or the targets' algebraic field (``p n_f <=
+  EXACT_NULL_MAX``), or, beyond, structural or rounded float null vectors
+  verified in rational arithmetic (rational targets);
+* inconclusive: neither proof succeeded. A float ``lambda_min <= null_rtol
+  ||B_ff||`` (``||B_ff||`` bounded by the largest absolute row sum) is then
+  reported as numerical evidence (``unique_numerical``, free followers and
+  suggested edges), never as the verdict."""
 
 from __future__ import annotations
 
@@ -36,6 +44,11 @@ from bearingcert.rigidity.laplacian import (
     follower_block,
     follower_ordering,
     laplacian_row_bound,
+)
+from bearingcert.rigidity.singular import (
+    SingularityProof,
+    exact_bound_search,
+    prove_singular,
 )
 from bearingcert.rigidity.suggestions import free_followers, suggest_edges
 from bearingcert.rigidity.verified import LowerBound, lower_bound_lambda_min
@@ -67,13 +80,20 @@ class RigidityReport:
     bound_method : str
         How the bound was proven, or why there is none.
     unique : bool or None
-        Lemma 1 verdict: True (proven), False (numerically singular), None (inconclusive).
+        Lemma 1 verdict: True (nonsingular, proven), False (singular, proven by an
+        exactly verified null vector), None (inconclusive: neither proven).
     unique_numerical : bool
         The float verdict ``lambda_min > null_tolerance`` (not proven).
     null_tolerance : float
         ``NULL_RTOL * ||B_ff||``.
     null_dimension : int
-        Number of eigenvalues of ``B_ff`` at or below the tolerance (computed only when singular).
+        The nullity of ``B_ff``: exact when ``null_dimension_exact``; otherwise
+        the number of float eigenvalues at or below the tolerance (computed
+        only when ``B_ff`` is numerically singular).
+    null_dimension_exact : bool
+        True when ``null_dimension`` was computed in exact arithmetic.
+    singularity : SingularityProof or None
+        The attempt to decide the null space exactly (None when not attempted).
     infinitesimally_bearing_rigid : bool
         ``rigidity_rank == expected_rank``.
     rigidity_rank, expected_rank : int
@@ -81,7 +101,9 @@ class RigidityReport:
     rank_method : str
         How the rank was computed.
     free_followers : list of dict
-        Followers that can move (id, directions), when not unique.
+        Followers that can move (id, directions): from the exact null space
+        when it was computed (``null_dimension_exact``), otherwise from the
+        float one (numerical evidence) when ``B_ff`` is numerically singular.
     suggested_edges : list of dict
         Edges (spec ids) whose addition makes ``B_ff`` nonsingular, with the resulting ``lambda_min``.
     suggestions_complete : bool
@@ -113,6 +135,8 @@ class RigidityReport:
     suggested_edges: list[dict[str, Any]] = field(default_factory=list)
     suggestions_complete: bool = True
     bound: LowerBound | None = None
+    null_dimension_exact: bool = False
+    singularity: SingularityProof | None = None
 
     @property
     def status(self) -> str:
@@ -125,17 +149,39 @@ class RigidityReport:
         return {True: 0, False: 1, None: 3}[self.unique]
 
     @property
+    def singularity_method(self) -> str:
+        """How singularity was proven, or why it was not."""
+        if self.singularity is None:
+            return "not attempted"
+        return self.singularity.description
+
+    @property
     def method(self) -> str:
-        """The method behind the verdict, in one line."""
+        """The proof behind the verdict, in one line (which proof, or why none)."""
         if self.unique is True:
             return f"rigorous lower bound: {self.bound_method}"
         if self.unique is False:
-            return (f"numerical: lambda_min = {self.lambda_min:.3g} <= tolerance "
-                    f"{self.null_tolerance:.3g} ({NULL_RTOL:g} x max row sum of B_ff); "
-                    f"{self.lambda_min_method}")
-        return (f"inconclusive: float lambda_min = {self.lambda_min:.6g} "
-                f"(residual {self.lambda_min_residual:.1e}; {self.lambda_min_method}) "
-                f"but no rigorous bound ({self.bound_method})")
+            return f"exact null vector: {self.singularity_method}"
+        numerical = ("numerically singular" if not self.unique_numerical
+                     else "numerically nonsingular")
+        return (f"inconclusive: float lambda_min = {self.lambda_min:.6g} ({numerical}: "
+                f"tolerance {self.null_tolerance:.3g}; residual {self.lambda_min_residual:.1e}; "
+                f"{self.lambda_min_method}), but no rigorous bound ({self.bound_method}) and "
+                f"no exact null vector ({self.singularity_method})")
+
+    @property
+    def reason(self) -> str:
+        """The verdict with its proof, in one sentence (for summaries)."""
+        if self.unique is True:
+            return f"lambda_min(B_ff) >= {self.lambda_min_lower_bound:.6g} > 0, proven"
+        if self.unique is False:
+            dim = (f"nullity {self.null_dimension}" if self.null_dimension_exact
+                   else f"nullity >= {self.singularity.dimension}")
+            return f"B_ff is singular ({dim}), proven by exactly verified null vectors"
+        if not self.unique_numerical:
+            return (f"numerically singular (lambda_min <= {self.null_tolerance:.3g}) "
+                    "but no exactly verified null vector, and no rigorous lower bound")
+        return "no rigorous lower bound and no exactly verified null vector"
 
     def to_dict(self) -> dict[str, Any]:
         """Return the report as JSON-ready data (the keys of ``bearingcert rigidity --json``).
@@ -163,6 +209,9 @@ class RigidityReport:
             "rigidity_rank": self.rigidity_rank, "expected_rank": self.expected_rank,
             "rank_method": self.rank_method,
             "suggestions_complete": self.suggestions_complete,
+            "null_dimension_exact": self.null_dimension_exact,
+            "singularity_method": self.singularity_method,
+            "singularity": None if self.singularity is None else self.singularity.to_dict(),
         }
 
 
@@ -177,8 +226,16 @@ def analyze_targets(
     rigorous: bool = True,
     null_rtol: float = NULL_RTOL,
     suggest: bool = True,
+    exact_max: int | None = None,
+    verified_max: int | None = None,
+    exact_null_max: int | None = None,
 ) -> RigidityReport:
     """Analyse plain arrays: targets (leaders first), edges, number of leaders.
+
+    The verdict is proven either way or is inconclusive (module docstring):
+    a rigorous lower bound is attempted whenever the float ``lambda_min`` is
+    positive; when it fails, the null space is decided exactly (small
+    formations) or candidate null vectors are verified exactly (larger ones).
 
     Parameters
     ----------
@@ -193,14 +250,23 @@ def analyze_targets(
     name : str
         Name reported.
     targets_exact : sympy.Matrix, optional
-        Exact targets for the rigorous bound; the floats are exact data if omitted.
+        Exact targets for the proofs; the floats are exact data if omitted.
     rigorous : bool
-        Attempt a rigorous lower bound (warns :class:`NumericalApproximationWarning`
-        when the size is beyond the verified method).
+        Attempt the proofs. Without them the verdict is inconclusive (the
+        float evidence is still reported). Warns
+        :class:`NumericalApproximationWarning` when the size is beyond the
+        verified method.
     null_rtol : float
-        Relative singularity tolerance.
+        Relative tolerance of the *numerical* singularity test (evidence only).
     suggest : bool
-        Suggest edges when ``B_ff`` is singular.
+        Suggest edges when ``B_ff`` is (numerically) singular.
+    exact_max, verified_max : int, optional
+        Size limits ``p n_f`` of the exact and verified lower bounds (default
+        :data:`~bearingcert.rigidity.verified.EXACT_MAX`,
+        :data:`~bearingcert.rigidity.verified.VERIFIED_MAX`).
+    exact_null_max : int, optional
+        Size limit of the exact null space (default
+        :data:`~bearingcert.rigidity.singular.EXACT_NULL_MAX`).
 
     Returns
     -------
@@ -213,7 +279,16 @@ def analyze_targets(
     >>> r = analyze_targets(x, e, 2)
     >>> r.unique, round(r.lambda_min, 6), r.exit_code
     (True, 0.292893, 0)
+    >>> r = analyze_targets(x, e[:4], 2)   # the 4-cycle: follower pair slides up
+    >>> r.status, r.null_dimension, r.method.split(":")[0]
+    ('not unique', 1, 'exact null vector')
     """
+    from bearingcert.rigidity import singular as _singular
+    from bearingcert.rigidity import verified as _verified
+
+    exact_max = _verified.EXACT_MAX if exact_max is None else int(exact_max)
+    verified_max = _verified.VERIFIED_MAX if verified_max is None else int(verified_max)
+    exact_null_max = _singular.EXACT_NULL_MAX if exact_null_max is None else int(exact_null_max)
     x = np.asarray(targets, dtype=float)
     n, p = x.shape
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
@@ -226,25 +301,43 @@ def analyze_targets(
     ordering = follower_ordering(x, edges, n_leaders) if N > DENSE_MAX else None
     eig = smallest_eigenpairs(Bff, 1, ordering=ordering)
     lam = eig.value
+    numerically_singular = not lam > tol
+    basis: FloatArray | None = None
     bound: LowerBound | None = None
-    if rigorous and lam > tol:
-        bound = lower_bound_lambda_min(x, edges, n_leaders, lam, targets_exact=targets_exact,
-                                       B_ff=Bff)
-        if bound.method == "none":
-            warnings.warn(
-                f"{name}: no rigorous bound on lambda_min(B_ff) for p n_f = {N}; "
-                f"the float value {lam:.6g} is an estimate (residual {eig.residuals[0]:.1e})",
-                NumericalApproximationWarning, stacklevel=3,
-            )
-        bound_method = bound.description
-    elif not rigorous:
+    proof: SingularityProof | None = None
+    if not rigorous:
         bound_method = "not attempted (rigorous=False)"
     else:
-        bound_method = f"not attempted: float lambda_min {lam:.3g} <= tolerance {tol:.3g}"
+        # 1. nonsingular? a rigorous lower bound, however small the float value
+        if lam > 0:
+            bound = lower_bound_lambda_min(x, edges, n_leaders, lam, targets_exact=targets_exact,
+                                           B_ff=Bff, exact_max=exact_max,
+                                           verified_max=verified_max)
+            bound_method = bound.description
+            if bound.method == "none":
+                warnings.warn(
+                    f"{name}: no rigorous bound on lambda_min(B_ff) for p n_f = {N}; "
+                    f"the float value {lam:.6g} is an estimate (residual {eig.residuals[0]:.1e})",
+                    NumericalApproximationWarning, stacklevel=3,
+                )
+        else:
+            bound_method = f"not attempted: float lambda_min = {lam:.3g} is not positive"
+        # 2. not proven: decide the null space exactly (small) or verify null vectors
+        if bound is None or not bound.proven:
+            if numerically_singular:
+                basis, _ = null_space(Bff, tol, ordering=ordering)
+            if N <= exact_null_max or basis is not None:
+                proof = prove_singular(x, edges, n_leaders, targets_exact=targets_exact,
+                                       float_basis=basis, exact_max=exact_null_max, ids=ids)
+            if proof is not None and proof.singular is False:
+                # the exact rank proved nonsingularity: the exact LDL^T (same size) bounds it
+                bound = exact_bound_search(x, edges, n_leaders, norm, lam,
+                                           targets_exact=targets_exact)
+                bound_method = bound.description
     lower = bound.value if bound is not None and bound.proven else None
     if lower is not None and lower > 0:
         unique: bool | None = True
-    elif lam <= tol:
+    elif proof is not None and proof.singular is True:
         unique = False
     else:
         unique = None
@@ -252,11 +345,19 @@ def analyze_targets(
     suggested: list[dict[str, Any]] = []
     complete = True
     null_dim = 0
-    if unique is False:
+    null_exact = False
+    if proof is not None and proof.singular is not None and proof.dimension_exact:
+        null_dim, null_exact = int(proof.dimension), True
+    if (unique is False or (unique is None and numerically_singular)) and basis is None:
         basis, _ = null_space(Bff, tol, ordering=ordering)
-        null_dim = basis.shape[1]
-        free = free_followers(basis, n_leaders, p, ids)
-        if suggest:
+    if unique is False or (unique is None and numerically_singular):
+        if unique is False and proof.dimension_exact:
+            vecs = proof.vectors
+        else:
+            vecs = basis
+            null_dim = basis.shape[1]
+        free = free_followers(vecs, n_leaders, p, ids)
+        if suggest and free:
             small = N <= DENSE_MAX
             suggested, complete = suggest_edges(
                 x, edges, n_leaders, [f["index"] for f in free], ids, null_rtol,
@@ -269,10 +370,11 @@ def analyze_targets(
         lambda_min=lam, lambda_min_method=eig.method,
         lambda_min_residual=float(eig.residuals[0]),
         lambda_min_lower_bound=lower, bound_method=bound_method, unique=unique,
-        unique_numerical=bool(lam > tol), null_tolerance=tol, null_dimension=null_dim,
+        unique_numerical=not numerically_singular, null_tolerance=tol, null_dimension=null_dim,
         infinitesimally_bearing_rigid=rank == expected, rigidity_rank=rank,
         expected_rank=expected, rank_method=rank_method, free_followers=free,
         suggested_edges=suggested, suggestions_complete=complete, bound=bound,
+        null_dimension_exact=null_exact, singularity=proof,
     )
 
 

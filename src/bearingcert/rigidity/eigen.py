@@ -26,7 +26,9 @@ from bearingcert.types import FloatArray, IntArray
 __all__ = ['NULL_RTOL', 'RANK_SVD_MAX', 'EigenResult', 'smallest_eigenpairs', 'lambda_min', 'null_space', 'rigidity_rank']
 
 
-#: ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` counts as singular (not unique).
+#: ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` is *numerically* singular: evidence
+#: only (which vectors to try, which followers look free); the verdict "not unique"
+#: needs an exactly verified null vector (:mod:`bearingcert.rigidity.singular`).
 NULL_RTOL = 1e-11
 
 

@@ -9,7 +9,9 @@ orientation ``i -> j``.
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import dataclass, field
+from fractions import Fraction
 from functools import cached_property
 
 import numpy as np
@@ -26,7 +28,7 @@ from bearingcert.spec.expressions import (
 from bearingcert.spec.model import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId
 
-__all__ = ["DynamicsGroups", "Formation", "build_formation"]
+__all__ = ["DynamicsGroups", "Formation", "build_formation", "check_initial_claims"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,6 +205,166 @@ def _canonical_sha(spec: FormationSpec) -> str:
     return hashlib.sha256(spec.model_dump_json().encode()).hexdigest()
 
 
+def _enclosure(value: object) -> tuple[Fraction, Fraction]:
+    """A rational enclosure ``[lo, hi]`` of a spec coordinate, exact when it is rational.
+
+    Numbers are taken as written (a float by its shortest decimal, as the
+    expression parser does); expressions are parsed and, when irrational,
+    enclosed by outward-rounded interval arithmetic (200 bits).
+    """
+    if isinstance(value, bool):  # pragma: no cover - rejected by the model
+        raise SpecError("a coordinate must be a number")
+    if isinstance(value, int):
+        q = Fraction(value)
+        return q, q
+    if isinstance(value, float):
+        q = Fraction(repr(value))
+        return q, q
+    expr, _ = parse_number(value)
+    if expr.is_Rational:
+        q = Fraction(int(expr.p), int(expr.q))
+        return q, q
+    from bearingcert.rigidity.verified import interval_of
+
+    return interval_of(expr)
+
+
+def _square(iv: tuple[Fraction, Fraction]) -> tuple[Fraction, Fraction]:
+    lo, hi = iv
+    if lo >= 0:
+        return lo * lo, hi * hi
+    if hi <= 0:
+        return hi * hi, lo * lo
+    return Fraction(0), max(lo * lo, hi * hi)
+
+
+def _claimed(value: float | list[float], end: int) -> tuple[Fraction, str]:
+    """The value a certificate uses from a number or an interval, exactly as written."""
+    if isinstance(value, list):
+        return Fraction(repr(float(value[end]))), f"[{value[0]:g}, {value[1]:g}]"
+    return Fraction(repr(float(value))), f"{value:g}"
+
+
+def check_initial_claims(spec: FormationSpec) -> None:
+    """Refuse a spec whose initial state contradicts what it claims.
+
+    Three claims are checked against ``x(0)``, each decided exactly (rational
+    arithmetic on the numbers as written; irrational expressions enclosed by
+    outward-rounded interval arithmetic), so a spec is refused only when the
+    claim is *definitely* false:
+
+    * every leader starts at its target (``robots[k].initial``): a fixed
+      leader never moves, and moving leaders carry their targets with them
+      (``x*_i(0)`` is the target), so a leader off its target has an error
+      ``e_i != 0`` for ever;
+    * ``S0`` is not below ``S(0) = ||x(0) - 1 (x) xbar(0)|| / sqrt(n)``
+      (Assumption 2, ``S(t) <= S0``, at ``t = 0``). For an interval
+      ``[lo, hi]`` the value checked is the upper end ``hi``: the interval
+      says that ``S0`` is known only to lie in it, and the gain analysis and
+      the certificate use its worst case ``hi``; a lower end below ``S(0)`` is
+      therefore not a false claim;
+    * ``sigma`` is not above the shortest initial edge ``min_k ||y_k(0)||``
+      over all edges (Assumption 4, ``||y_k(t)|| > sigma``, at ``t = 0``). For
+      an interval the value checked is its lower end, the worst case used.
+      Equality is accepted: the proofs need only ``||y_k|| >= sigma``.
+
+    No tolerance is applied in either direction: the comparisons are exact,
+    so a claim equal to ``S(0)`` (or to the edge length) passes and one that
+    is false by any amount is refused.
+
+    Parameters
+    ----------
+    spec : FormationSpec
+        A spec whose ids and edges have been checked.
+
+    Raises
+    ------
+    SpecError
+        With the field (``robots[k].initial``, ``S0`` or ``sigma``), the
+        reason and the numbers.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> spec = load_formation("square").spec
+    >>> check_initial_claims(spec)
+    >>> check_initial_claims(spec.model_copy(update={"S0": 0.5}))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    bearingcert.errors.SpecError: S0: S0 = 0.5 is below S(0) = 0.929382, ...
+    """
+    p = spec.dimension
+    moving = spec.leaders.velocity is not None
+    index = {str(r.id): k for k, r in enumerate(spec.robots)}
+    boxes: list[list[tuple[Fraction, Fraction]]] = []
+    for k, robot in enumerate(spec.robots):
+        target = [_enclosure(v) for v in robot.target]
+        if robot.initial is None:
+            boxes.append(target)
+            continue
+        start = [_enclosure(v) for v in robot.initial]
+        if robot.role == "leader":
+            for a in range(p):
+                (ilo, ihi), (tlo, thi) = start[a], target[a]
+                if ihi < tlo or thi < ilo:  # disjoint enclosures: definitely different
+                    if moving:
+                        kind, why = "moving", ("the targets move with the leaders (x*_i(0) is "
+                                               "the target and dx*_i/dt = v = dx_i/dt), so its "
+                                               "error x_i - x*_i never changes")
+                    else:
+                        kind, why = "fixed", "it never moves, so its error x_i - x*_i never vanishes"
+                    raise SpecError(
+                        f"a {kind} leader must start at its target: robot {robot.id!r} has "
+                        f"initial {list(robot.initial)} but target {list(robot.target)} "
+                        f"(coordinate {a + 1} differs); {why}. Omit 'initial' for leaders.",
+                        field=f"robots[{k}].initial")
+        boxes.append(start)
+    n = len(boxes)
+    if spec.S0 is not None:
+        claim, text = _claimed(spec.S0, 1)
+        # n S(0)^2 = sum_i ||x_i - xbar||^2, enclosed: mean, centred coordinates, squares
+        q_lo = Fraction(0)
+        q_hi = Fraction(0)
+        for a in range(p):
+            mlo = sum(b[a][0] for b in boxes) / n
+            mhi = sum(b[a][1] for b in boxes) / n
+            for b in boxes:
+                lo, hi = _square((b[a][0] - mhi, b[a][1] - mlo))
+                q_lo += lo
+                q_hi += hi
+        # no slack: q_lo is a rigorous lower bound on n S(0)^2 and the claim is exact,
+        # so the refusal means S0 < S(0) for certain; S0 = S(0) passes
+        if claim * claim * n < q_lo:
+            s0 = math.sqrt(float((q_lo + q_hi) / 2) / n)
+            which = ("" if not isinstance(spec.S0, list) else
+                     f" (its upper end {float(claim):g}, the worst case a certificate uses)")
+            raise SpecError(
+                f"S0 = {text}{which} is below S(0) = {s0:.6g}, the scale "
+                "||x(0) - 1 (x) xbar(0)|| / sqrt(n) of the initial positions: Assumption 2 "
+                "(S(t) <= S0 for all t) is false at t = 0. Omit S0 to use S(0), or give a "
+                "value at least S(0).", field="S0")
+    if spec.sigma != "auto" and spec.edges:
+        claim, text = _claimed(spec.sigma, 0)
+        worst = None
+        for e, (u, v) in enumerate(spec.edges):
+            bu, bv = boxes[index[str(u)]], boxes[index[str(v)]]
+            hi = sum(_square((bv[a][0] - bu[a][1], bv[a][1] - bu[a][0]))[1] for a in range(p))
+            if worst is None or hi < worst[0]:
+                worst = (hi, e)
+        hi, e = worst
+        # no slack: hi bounds ||y_k(0)||^2 from above, so the refusal means
+        # ||y_k(0)|| < sigma for certain; equality passes (the proofs need only >=)
+        if hi < claim * claim:
+            u, v = spec.edges[e]
+            which = ("" if not isinstance(spec.sigma, list) else
+                     f" (its lower end {float(claim):g}, the worst case a certificate uses)")
+            raise SpecError(
+                f"sigma = {text}{which} is above the initial length {math.sqrt(float(hi)):.6g} "
+                f"of edge {u!r}-{v!r} (edges[{e}]): Assumption 4 (||y_k(t)|| > sigma for every "
+                "edge and all t) is false at t = 0. Use 'auto' or a value at most the "
+                "shortest initial edge.", field="sigma")
+
+
 def build_formation(
     spec: FormationSpec, source: str = "<string>", sha256: str | None = None
 ) -> Formation:
@@ -225,8 +387,10 @@ def build_formation(
     ------
     SpecError
         For duplicate ids, bad edges, wrong vector lengths, a missing role,
-        coincident targets on an edge, or a bad expression; the message names
-        the field.
+        coincident targets on an edge, a bad expression, or a claim that the
+        initial state refutes (a leader off its target, ``S0 < S(0)``, ``sigma``
+        above an initial edge length: :func:`check_initial_claims`); the
+        message names the field.
     """
     try:
         return _build(spec, source, sha256 or _canonical_sha(spec))
@@ -295,6 +459,7 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
                 f"robots {u!r} and {v!r} have the same target: bearing undefined",
                 field=f"edges[{e}]",
             )
+    check_initial_claims(spec)
 
     xs = position_symbols(p)
     field_symbols = (TIME, ROBOT_ID, *xs)
