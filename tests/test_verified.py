@@ -196,3 +196,16 @@ def test_structural_null_vectors_3d_and_isolated():
     assert [(i, why) for i, _, why in found] == [(2, "all 2 edges collinear")] + [(3, "no edges")] * 3
     proof = prove_singular(x, e, 2, exact_max=0)
     assert proof.singular and proof.dimension == 4
+
+
+def test_verified_below_resolution_not_attempted():
+    """A float estimate below Rump's shift cannot be proven: no Cholesky is attempted."""
+    x = np.array([[0., 0.], [2., 0.], [1., 1e-9]])
+    e = np.array([[0, 2], [1, 2]])
+    lb = lower_bound_lambda_min(x, e, 2, 1e-17, method="verified")
+    assert not lb.proven and "not attempted" in lb.description and lb.settings["resolution"] > 1e-17
+    # at 1e-6 off the line (lambda = 2e-12, far above the resolution) it proves the bound
+    x[2, 1] = 1e-6
+    lb = lower_bound_lambda_min(x, e, 2, 2e-12 / (1 + 1e-12), method="verified",
+                                factors=(0.99, 0.9))
+    assert lb.proven and 1.9e-12 < lb.value < 2e-12

@@ -685,6 +685,19 @@ def lower_bound_lambda_min(
     ) else _target_radius_float(x, mid, radius)
     data_err = float_follower_block_error(x, edges, n_leaders, rho)
     A = B_ff.toarray() if sps.issparse(B_ff) else np.asarray(B_ff, dtype=float)
+    # Rump's test cannot resolve an eigenvalue below its own shift c (plus the data
+    # error): skip the dense Cholesky factorisations when the float estimate is
+    # there (a float lambda_min near zero). Declining to attempt is always sound.
+    diag = np.diag(A)
+    g = gamma(N + 1)
+    resolution = (g / (1 - g) * float(diag.sum()) + UNIT_ROUNDOFF * float(diag.max(initial=0.0))
+                  + data_err)
+    if lam <= resolution:
+        return LowerBound(None, False, "verified",
+                          f"verified Cholesky test not attempted: float lambda_min {lam:.3g} is "
+                          f"below its resolution {resolution:.2e} (Rump's shift for N = {N} plus "
+                          "the data error bound)", lam, None,
+                          {"data_error": data_err, "resolution": resolution})
     last: dict[str, Any] = {}
     for f in factors:
         delta = float(f * lam)
