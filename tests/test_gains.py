@@ -81,7 +81,10 @@ def test_square_satisfied_with_large_gains(square_dict):
     # a b = 20 lies between kappa1 (about 16.9) and kappa2 = 2 kappa1
     assert r.kappa1 < 20 < r.kappa2
     assert r.satisfied and r.theorem1["satisfied"] and not r.theorem2["satisfied"]
-    assert r.verdict == "satisfied" and r.exit_code == 0
+    # the verdict is the a-priori proof (issue 9): kappa_S(||e(0)||) ~ 21.6 > a b = 20 here,
+    # so the paper's condition (hypotheses not proven) is met but the start is not certified
+    assert r.apriori.sharpened.radius < r.apriori.e0_norm < r.apriori.sharpened.radius * 1.1
+    assert r.verdict == "not certified" and r.exit_code == 1
     rate = r.theorem1["rate"]
     assert rate == pytest.approx(convergence_rate(10, 2, 4, 6, r.S0, 1.0, LAMBDA_SQUARE))
     e0 = r.theorem1["e0"]
@@ -324,10 +327,13 @@ def test_cli_gains_exit_codes(tmp_path, square_dict):
     assert res.exit_code == 0, res.output
     d = json.loads(res.stdout)
     assert d["recommended"]["objective"] == "min-gain" and d["recommended"]["status"] == "optimal"
-    k = d["kappa1"] * 1.1
+    # min-gain: a = b = sqrt(threshold); the region is the a-priori one (issue 9):
+    # a b >= kappa_S(||e(0)||) (1 + margin), no longer the paper's kappa1
+    k = d["region"]["threshold"]
+    assert d["region"]["kappa"] == pytest.approx(d["apriori"]["kappa"], rel=1e-12)
     assert d["recommended"]["a"] == pytest.approx(math.sqrt(k), rel=1e-5)
     res = runner.invoke(app, ["gains", good])
-    assert res.exit_code == 0 and "Verdict: satisfied" in res.stdout
+    assert res.exit_code == 0 and "Verdict: certified" in res.stdout
     res = runner.invoke(app, ["gains", good, "--objective", "fastest"])
     assert res.exit_code == 2
     res = runner.invoke(app, ["gains", good, "--margin", "-1"])

@@ -34,6 +34,7 @@ __all__ = [
     "CheckStatus",
     "RigidityStatus",
     "OutputFormat",
+    "AprioriCondition",
     "ROLES",
     "INTEGRATORS",
     "NEWTON_SCHEMES",
@@ -42,6 +43,7 @@ __all__ = [
     "CHECK_STATUSES",
     "RIGIDITY_STATUSES",
     "OUTPUT_FORMATS",
+    "APRIORI_CONDITIONS",
 ]
 
 #: A robot's id in a spec: an integer (as in the paper) or a name.
@@ -71,6 +73,8 @@ CheckStatus: TypeAlias = Literal["pass", "fail", "inconclusive", "not-applicable
 RigidityStatus: TypeAlias = Literal["unique", "not unique", "inconclusive"]
 #: Report formats.
 OutputFormat: TypeAlias = Literal["html", "pdf", "json"]
+#: The a-priori (invariant-ball) conditions: the paper's corrected (m_f, Sbar(r)) or the sharpened.
+AprioriCondition: TypeAlias = Literal["paper", "sharpened"]
 
 ROLES: tuple[str, ...] = get_args(Role)
 INTEGRATORS: tuple[str, ...] = get_args(Integrator)
@@ -80,6 +84,7 @@ VERDICTS: tuple[str, ...] = get_args(Verdict)
 CHECK_STATUSES: tuple[str, ...] = get_args(CheckStatus)
 RIGIDITY_STATUSES: tuple[str, ...] = get_args(RigidityStatus)
 OUTPUT_FORMATS: tuple[str, ...] = get_args(OutputFormat)
+APRIORI_CONDITIONS: tuple[str, ...] = get_args(AprioriCondition)
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 IntArray: TypeAlias = npt.NDArray[np.int64]

@@ -36,9 +36,14 @@ def render_gains(report) -> None:
     kind = "moving leaders: Theorem 2, condition (18)" if report.moving_leaders \
         else "fixed leaders: Theorem 1, condition (8)"
     console.print(f"[bold]{report.name}[/bold] — n = {report.n}, m = {report.m}; {kind}")
+    console.print(f"  lambda = {_num(report.lambda_min_used, 6)}: {report.lambda_method}")
+    ap = report.apriori
+    if ap is not None:
+        _render_apriori(console, ap)
+    console.print("  The paper's conditions as published (evaluated with the sigma and S0 below; "
+                  "hypotheses not proven):")
     console.print(f"  S0 = {_num(report.S0, 6)} ({report.S0_source}); sigma = "
                   f"{_num(report.sigma, 6)} ({report.sigma_source})")
-    console.print(f"  lambda = {_num(report.lambda_min_used, 6)}: {report.lambda_method}")
     table = Table(show_header=True, header_style="bold")
     for col in ("", "kappa", "a·b", "margin a·b/kappa", "condition", "applies"):
         table.add_column(col)
@@ -49,15 +54,16 @@ def render_gains(report) -> None:
     console.print(table)
     rate = report.theorem1["rate"]
     if rate is not None and rate > 0:
-        console.print(f"  Theorem 1 rate atilde = {_num(rate)}: ||e(t)|| <= "
+        console.print(f"  Paper's Theorem 1 rate atilde = {_num(rate)}: ||e(t)|| <= "
                       f"{_num(report.theorem1['e0'])} exp(-{_num(rate)} t / 2)")
     else:
-        console.print(f"  Theorem 1 rate atilde = {_num(rate)} (no guaranteed decay)")
+        console.print(f"  Paper's Theorem 1 rate atilde = {_num(rate)} (no guaranteed decay)")
     if report.moving_leaders:
         console.print(f"  Theorem 2: vtilde = {_num(t2['vtilde'], 6)} ({t2['vtilde_method']}); "
                       f"ultimate bound radius {_num(t2['bound_radius'])}")
     region = report.region
-    console.print(f"  Admissible region (a·b >= kappa·(1 + {report.margin:g}), limits: "
+    console.print(f"  Admissible region (gains that certify the start a priori: a·b >= "
+                  f"kappa_S(||e(0)||)·(1 + {report.margin:g}), limits: "
                   f"{region.limits_source}): {region.reason}")
     rec = report.recommended
     if rec.a is not None:
@@ -67,8 +73,42 @@ def render_gains(report) -> None:
     else:
         console.print(f"  Recommended ({rec.objective}): none — {rec.status}")
     for note in report.notes:
-        console.print(f"  note: {note}")
+        if not note.startswith("Verdict: "):  # the a-priori reason, printed above
+            console.print(f"  note: {note}")
     console.print(f"Verdict: {report.verdict}")
+
+
+def _render_apriori(console, ap) -> None:
+    """The a-priori certificate: certified radii, the start, Assumption 1, vtilde."""
+    th = "Theorem 2 (moving leaders)" if ap.theorem == 2 else "Theorem 1 (fixed leaders)"
+    console.print(f"  [bold]A priori[/bold] (invariant ball, {th}; covers {ap.law}):")
+    console.print(f"    certified radius r* = {_num(ap.sharpened.radius, 6)} (sharpened), "
+                  f"{_num(ap.paper.radius, 6)} (corrected paper); ||e(0)|| = "
+                  f"{_num(ap.e0_norm, 6)}, n_f = {ap.data.n_followers}, m_f = {ap.data.m_f}")
+    for rad in (ap.sharpened, ap.paper):
+        if not rad.verified:
+            console.print(f"    {rad.condition}: {rad.reason}")
+    at = ap.at_start
+    if ap.certified_by:
+        console.print(f"    start certified by the {ap.certified_by} condition: at r = "
+                      f"{_num(at.r, 6)}, a·b = {_num(at.ab)} > kappa = {_num(at.kappa)}; sigma = "
+                      f"{_num(at.sigma)}, Y = {_num(at.Y)}, Sbar = {_num(at.Sbar)}, rate "
+                      f"{_num(at.rate)}")
+        env = ap.envelope_dict() or {}
+        if ap.theorem == 1:
+            console.print(f"    ||e(t)|| <= {_num(ap.e0_upper)} exp(-{_num(at.rate)} t / 2)")
+        else:
+            console.print(f"    ||e(t)||^2 <= e0^2 exp(-rate t) + (2c/rate)(1 - exp(-rate t)), "
+                          f"c = {_num(env.get('c'))}; set radius {_num(at.set_radius)}")
+    else:
+        console.print(f"    start NOT certified: {ap.reason}")
+    if ap.vtilde is not None:
+        console.print(f"    vtilde on [0, inf): {ap.vtilde.reason}")
+    a1 = ap.assumption1
+    if a1 is not None:
+        state = {True: "proven", False: "REFUTED", None: "not proven"}[a1.holds]
+        console.print(f"    Assumption 1 for all t >= 0 on the ball (r = {_num(a1.radius, 6)}): "
+                      f"{state} — {a1.reason}")
 
 
 def register(app: typer.Typer) -> None:
@@ -90,12 +130,13 @@ def register(app: typer.Typer) -> None:
             "--margin", help="Relative margin: a·b >= kappa·(1 + margin).")] = 0.1,
         json_: Annotated[bool, typer.Option("--json", help="Print one JSON document.")] = False,
     ) -> None:
-        """Check the spec's gains against conditions (8)/(18) and recommend gains.
+        """Certify the spec's start and gains a priori, quote conditions (8)/(18), recommend gains.
 
-        Exit 0 when the gains meet the applicable theorem (Theorem 1 fixed
-        leaders, Theorem 2 moving), 1 when not or the admissible region is
-        empty, 2 bad input, 3 inconclusive (no proved lambda bound, or the
-        solver did not return an optimal status).
+        Exit 0 when the a-priori certificate covers the start (a condition
+        proved at r = ||e(0)||, Assumption 1 and vtilde proved for all t),
+        1 when it does not, 2 bad input, 3 inconclusive (no proved lambda
+        bound, Assumption 1 or vtilde undecided, or the solver did not return
+        an optimal status).
         """
         from bearingcert.gains import analyze_gains
         from bearingcert.spec import load_formation

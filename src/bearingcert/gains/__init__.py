@@ -1,7 +1,22 @@
-"""Gains: conditions (8) and (18), the admissible region and recommended gains."""
+"""Gains: the a-priori (invariant-ball) certificate, conditions (8) and (18), the admissible
+region and recommended gains."""
 
 from __future__ import annotations
 
+from bearingcert.gains.apriori import (
+    AprioriCertificate,
+    BallEdgeData,
+    CertifiedRadius,
+    ConditionAtRadius,
+    apriori_certificate,
+    ball_edge_data,
+    certified_radius,
+    check_condition,
+    kappa_apriori,
+    minimal_ball_radius,
+    rate_apriori,
+    set_radius,
+)
 from bearingcert.gains.analyze import (
     GainReport,
     analyze_gains,
@@ -24,6 +39,18 @@ from bearingcert.gains.region import (
 )
 
 __all__ = [
+    "AprioriCertificate",
+    "BallEdgeData",
+    "CertifiedRadius",
+    "ConditionAtRadius",
+    "apriori_certificate",
+    "ball_edge_data",
+    "certified_radius",
+    "check_condition",
+    "kappa_apriori",
+    "minimal_ball_radius",
+    "rate_apriori",
+    "set_radius",
     "kappa_threshold",
     "convergence_rate",
     "envelope",

@@ -1,5 +1,13 @@
-"""Gain certification and design: conditions (8) and (18) of the paper.
+"""Gain certification and design: the a-priori certificate and the paper's conditions (8), (18).
 
+The verdict is the a-priori (invariant-ball) certificate of
+:mod:`bearingcert.gains.apriori`: the spec's start is certified when the
+sharpened (or the corrected paper) condition is proved at ``r = ||e(0)||``,
+Assumption 1 is proved on that ball for every ``t >= 0`` and, for moving
+leaders, ``vtilde`` on ``[0, inf)``. The admissible region and the
+recommended gains are those that certify the start the same way.
+
+The paper's conditions are reported as published (the audit quotes them).
 Theorem 1 (fixed leaders) needs ``a b > kappa_1 = 2 n^2 S_0 / (m sigma
 lambda)`` and then ``||e(t)|| <= ||e(0)|| exp(-atilde t / 2)`` with
 ``atilde = a lambda / (2 n S_0) - n / (b m sigma)``; Theorem 2 (moving
@@ -14,9 +22,10 @@ sqrt(kappa (1 + margin))``); the design objectives are small cvxpy
 problems solved by Clarabel, parameterised (DPP) so a sweep reuses one
 compiled problem.
 
-Assumptions 2 (``S(t) <= S_0``) and 4 (``||y_k(t)|| > sigma``) are
-properties of the trajectory: the verdicts here hold *given* them, and the
-simulation must check them (``sigma: auto`` is an a-priori value)."""
+In the paper's conditions, Assumptions 2 (``S(t) <= S_0``) and 4
+(``||y_k(t)|| > sigma``) are properties of the trajectory: those sections
+hold *given* them, which they do not prove (``sigma: auto`` is an a-priori
+value); the a-priori certificate bounds both by ``||e||`` instead."""
 
 from __future__ import annotations
 
@@ -28,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from bearingcert.errors import SolverError, SpecError
+from bearingcert.gains.apriori import AprioriCertificate, apriori_certificate, check_condition
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
 from bearingcert.gains.region import (
@@ -39,6 +49,10 @@ from bearingcert.rigidity.graph import edge_lengths, formation_scale
 from bearingcert.types import Objective
 
 __all__ = ['GainReport', 'analyze_gains']
+
+# Relative shrink of Theorem 2's cap on b (rho(||e(0)||) <= ||e(0)||), computed in floats, so
+# that designed gains on the cap still pass the exact check.
+_B_MAX_SHRINK = 1e-9
 
 
 @dataclass(frozen=True)
@@ -80,11 +94,14 @@ class GainReport:
     vtilde : dict
         The bound on the leaders' speed and how it was obtained.
     region : AdmissibleRegion
-        The region for the applicable theorem.
+        The gains that certify the start a priori (sharpened condition at
+        ``r = ||e(0)||``; Theorem 2's for moving leaders).
     recommended : GainDesign
-        The design.
+        The design in that region (Theorem 2's rate and set radius for moving leaders).
     notes : list of str
-        Caveats (assumptions to check along the trajectory).
+        Caveats.
+    apriori : AprioriCertificate or None
+        The a-priori (invariant-ball) certificate of the spec's start and gains.
     """
 
     name: str
@@ -113,6 +130,7 @@ class GainReport:
     recommended: GainDesign
     margin: float
     notes: list[str] = field(default_factory=list)
+    apriori: AprioriCertificate | None = None
 
     @property
     def ab(self) -> float:
@@ -126,26 +144,50 @@ class GainReport:
 
     @property
     def satisfied(self) -> bool:
-        """True when the spec's gains meet the applicable theorem's condition."""
+        """True when the spec's gains meet the paper's condition of the applicable theorem.
+
+        The paper's condition evaluated with the ``sigma`` and ``S0`` used; its
+        hypotheses are not proven (this is not the verdict: see :attr:`verdict`).
+        """
         th = self.theorem2 if self.moving_leaders else self.theorem1
         return bool(th["satisfied"])
 
     @property
+    def certified(self) -> bool:
+        """True when the a-priori certificate covers the spec's start (see :attr:`verdict`)."""
+        return self.verdict == "certified"
+
+    @property
     def verdict(self) -> str:
-        """``"satisfied"``, ``"not satisfied"`` or ``"inconclusive"`` (with the reason)."""
-        if not self.satisfied or self.region.empty:
-            return "not satisfied"
+        """``"certified"``, ``"not certified"`` or ``"inconclusive (...)"``: the a-priori proof.
+
+        ``certified``: a condition is proved at ``r = ||e(0)||`` with a proven
+        ``lambda``, Assumption 1 is proved on the ball for all ``t`` (and
+        ``vtilde`` on ``[0, inf)``), and the design did not fail.
+        """
+        ap = self.apriori
         if not self.lambda_rigorous:
             return "inconclusive (lambda_min is a float, not a proved bound)"
-        if not self.recommended.optimal:
+        if ap is None:
+            return "inconclusive (no a-priori certificate computed)"
+        if ap.certified_by is None:
+            vt = ap.vtilde
+            if ap.theorem == 2 and vt is not None and not vt.proven:
+                return "inconclusive (vtilde on [0, inf) not proven)"
+            return "not certified"
+        if ap.assumption1_all_time is False:
+            return "not certified"
+        if ap.assumption1_all_time is None:
+            return "inconclusive (Assumption 1 for all t >= 0 not proven)"
+        if not self.region.empty and not self.recommended.optimal:
             return f"inconclusive (design: {self.recommended.status})"
-        return "satisfied"
+        return "certified"
 
     @property
     def exit_code(self) -> int:
-        """0 satisfied, 1 not satisfied or region empty, 3 inconclusive."""
+        """0 certified, 1 not certified, 3 inconclusive."""
         v = self.verdict
-        return 0 if v == "satisfied" else (1 if v == "not satisfied" else 3)
+        return 0 if v == "certified" else (1 if v == "not certified" else 3)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the report as JSON-ready data.
@@ -170,7 +212,8 @@ class GainReport:
             "vtilde": dict(self.vtilde),
             "region": self.region.to_dict(),
             "recommended": self.recommended.to_dict(),
-            "verdict": self.verdict, "satisfied": self.satisfied,
+            "verdict": self.verdict, "satisfied": self.satisfied, "certified": self.certified,
+            "apriori": None if self.apriori is None else self.apriori.to_dict(),
             "notes": list(self.notes),
         }
 
@@ -247,9 +290,17 @@ def analyze_gains(
     S0_source: str | None = None,
     solver_options: dict[str, Any] | None = None,
 ) -> GainReport:
-    """Certify a formation's gains against Theorems 1 and 2 and recommend gains.
+    """Certify a formation's start and gains a priori, quote the paper's conditions, recommend gains.
 
-    ``S_0`` comes from the initial positions (or ``spec.S0``; an interval
+    The verdict is the a-priori certificate
+    (:func:`bearingcert.gains.apriori.apriori_certificate`, with ``lambda``
+    the rigorous lower bound); the admissible region and the recommended
+    gains are those that certify the spec's start (sharpened condition at
+    ``r = ||e(0)||``; for moving leaders Theorem 2's condition, and ``b``
+    small enough for its set to fit in that ball). ``sigma``/``S0``
+    overrides only change the paper's sections.
+
+    For the paper's conditions: ``S_0`` comes from the initial positions (or ``spec.S0``; an interval
     gives its upper end, the worst case), ``sigma`` from ``spec.sigma`` (a
     number; an interval gives its lower end; ``auto`` the a-priori minimum
     edge length over the target and the initial configuration), and
@@ -300,6 +351,8 @@ def analyze_gains(
     >>> r = analyze_gains(load_formation("paper-case1"), lambda_min=0.1, sigma=3.0)
     >>> r.satisfied, round(r.kappa1, 1)
     (False, 246.6)
+    >>> round(r.apriori.sharpened.radius, 3), r.verdict
+    (1.203, 'not certified')
     """
     if objective not in OBJECTIVES:
         raise SpecError(f"unknown objective {objective!r} (choose from {', '.join(OBJECTIVES)})",
@@ -336,16 +389,26 @@ def analyze_gains(
     c2 = n / (m * sigma_used)
     rate = rate_at(a, b, c1, c2) if lam > 0 else -math.inf
     e0 = float(np.linalg.norm(formation.initial - formation.targets))
+    used = (f"sigma = {sigma_used:.6g} ({sigma_src}), S0 = {S0_used:.6g} ({S0_src}), "
+            f"m = {m} (all edges), lambda = {lam:.6g}")
     th1 = {"satisfied": bool(a * b > k1), "margin": (a * b / k1) if math.isfinite(k1) else 0.0,
            "kappa": k1, "rate": rate, "e0": e0, "applicable": theorem == 1,
            "envelope": "||e(t)|| <= e0 exp(-rate t / 2)" if rate > 0 else None,
-           "rigorous": lam_rigorous}
-    bound_coeff = 2.0 * m * sigma_used * vt / math.sqrt(n)
+           "rigorous": lam_rigorous,
+           "method": (f"the paper's condition (8) evaluated with {used}; hypotheses "
+                      "(Assumptions 1, 2, 4 for all t) not proven")}
+    bound_coeff_paper = 2.0 * m * sigma_used * vt / math.sqrt(n)
     th2 = {"satisfied": bool(a * b > k2), "margin": (a * b / k2) if math.isfinite(k2) else 0.0,
-           "kappa": k2, "bound_radius": bound_coeff * b, "vtilde": vt,
+           "kappa": k2, "bound_radius": bound_coeff_paper * b, "vtilde": vt,
            "vtilde_method": vtilde["method"], "applicable": theorem == 2,
-           "rigorous": lam_rigorous and bool(vtilde.get("rigorous"))}
+           "rigorous": lam_rigorous and bool(vtilde.get("rigorous")),
+           "method": (f"the paper's condition (18) evaluated with {used}, vtilde over "
+                      f"[0, {horizon:g}]; hypotheses (Assumptions 1, 2, 4 and ||v|| <= vtilde "
+                      "for all t) not proven")}
 
+    # the a-priori certificate: the verdict, the region and the design
+    apriori = apriori_certificate(formation, lambda_min=lam, lambda_rigorous=lam_rigorous,
+                                  lambda_method=lam_method)
     limits = spec.gain_limits
     a_lim = tuple(limits.a) if limits is not None and limits.a is not None else DEFAULT_GAIN_LIMITS["a"]
     b_lim = tuple(limits.b) if limits is not None and limits.b is not None else DEFAULT_GAIN_LIMITS["b"]
@@ -356,37 +419,106 @@ def analyze_gains(
                 f"b in {list(DEFAULT_GAIN_LIMITS['b'])}")
     max_degree, psi_max = 0, 0.0
     notes = [
-        "Assumption 2 (S(t) <= S0) and Assumption 4 (||y_k(t)|| > sigma) are properties of the "
-        "trajectory: the verdicts hold given them; a simulation must check them.",
+        f"Verdict: the a-priori certificate (invariant ball, {apriori.law}). {apriori.reason}.",
+        "The admissible region and the recommended gains are those that certify the start a "
+        "priori: the sharpened condition at r = ||e(0)||"
+        + (" with Theorem 2's set inside that ball." if theorem == 2 else "."),
+        "theorem1/theorem2 (kappa1, kappa2) are the paper's conditions as published, evaluated "
+        "with the sigma and S0 above; their hypotheses (Assumptions 2 and 4 along the "
+        "trajectory) are not proven.",
     ]
     if spec.u_max is not None:
+        from bearingcert.symbolic.alltime import sup_norm_all_time
+
         deg = np.bincount(formation.edges.ravel(), minlength=n)[formation.n_leaders:]
         max_degree = int(deg.max()) if deg.size else 0
         if formation.bound != 0:
-            psi_max, prec = sup_norm([formation.bound], (0.0, horizon))
-            notes.append(f"control-effort limit uses psitilde_max = {psi_max:.6g} "
-                         f"(sup over [0, {horizon:g}], {prec.method}) and eps = "
-                         f"{spec.simulation.regularization:g}")
+            prec = sup_norm_all_time([formation.bound])
+            if prec.proven:
+                psi_max = prec.value
+                notes.append(f"control-effort limit uses psitilde_max = {psi_max:.6g} "
+                             f"(sup over [0, inf), {prec.method}) and eps = "
+                             f"{spec.simulation.regularization:g}")
+            else:
+                psi_max, hrec = sup_norm([formation.bound], (0.0, horizon))
+                notes.append(f"control-effort limit uses psitilde_max = {psi_max:.6g} over "
+                             f"[0, {horizon:g}] only ({hrec.method}; not proven for all t: "
+                             f"{prec.reason}) and eps = {spec.simulation.regularization:g}")
+
+    start = apriori.at_start_sharpened
+    data = apriori.data
+    r0 = apriori.e0_upper
+    sig0 = data.sigma_lower(r0)
+    infeasible = None
+    b_max = None
+    b_max_src = ""
+    if not lam > 0:
+        k_region = math.inf
+    elif not sig0 > 0:
+        k_region = math.inf
+        infeasible = (f"the start is too far for the invariant ball: ||e(0)|| = "
+                      f"{apriori.e0_norm:.6g} >= min ||y*_k||/c_k = {data.r_sigma:.6g}, so no "
+                      f"gains can certify it")
+    else:
+        at_e0 = check_condition(data, r0, 1.0, 1.0, lam, condition="sharpened",
+                                theorem=theorem)
+        k_region = at_e0.kappa  # proven upper bound of kappa_S at r = ||e(0)||
+        if theorem == 2:
+            vrec_all = apriori.vtilde
+            if vrec_all is None or not vrec_all.proven:
+                k_region = math.inf
+                infeasible = ("vtilde on [0, inf) is not proven ("
+                              + (vrec_all.reason if vrec_all else "no velocity")
+                              + "), so no gains can certify the start")
+            elif vrec_all.value > 0:
+                # rho(r) = 2 b m_f sigma vtilde / sqrt(n_f) <= r at r = ||e(0)||
+                b_max = r0 * math.sqrt(data.n_followers) / (
+                    2 * data.m_f * float(sig0) * vrec_all.value) * (1 - _B_MAX_SHRINK)
+                b_max_src = ("Theorem 2's set must fit in the ball of radius "
+                             f"||e(0)|| = {apriori.e0_norm:.4g}")
+    if math.isfinite(k_region):
+        Yh = data.Y_upper(r0)
+        d1 = float(lam / Yh)
+        d2 = data.n_followers / (data.m_f * float(sig0)) * (1.5 if theorem == 2 else 1.0)
+        vt_all = apriori.vtilde.value if theorem == 2 else 0.0
+        bound_coeff = (2.0 * data.m_f * float(sig0) * vt_all / math.sqrt(data.n_followers)
+                       if theorem == 2 else 0.0)
+    else:
+        d1 = d2 = bound_coeff = 0.0
     region = admissible_region(
-        k1 if theorem == 1 else k2, margin, a_lim, b_lim, u_max=spec.u_max,
+        k_region, margin, a_lim, b_lim, u_max=spec.u_max,
         max_degree=max_degree, psitilde_max=psi_max,
-        regularization=spec.simulation.regularization, limits_source=lsrc)
+        regularization=spec.simulation.regularization, limits_source=lsrc,
+        b_max=b_max, b_max_source=b_max_src, infeasible_reason=infeasible)
     try:
-        design = design_gains(region, objective, rate_coeffs=(c1, c2), bound_coeff=bound_coeff,
+        design = design_gains(region, objective, rate_coeffs=(d1, d2), bound_coeff=bound_coeff,
                               rate_floor=rate_floor, solver_options=solver_options)
     except SolverError as err:
         design = GainDesign(None, None, objective, err.solver, f"inconclusive ({err.status})",
                             settings={"error": str(err)})
+    if design.a is not None and design.b is not None:
+        chk = check_condition(data, start.r, design.a, design.b, lam, condition="sharpened",
+                              theorem=theorem,
+                              vtilde=apriori.vtilde.value if theorem == 2 else 0.0)
+        design = GainDesign(design.a, design.b, design.objective, design.solver, design.status,
+                            design.rate, design.bound_radius, design.pareto,
+                            {**design.settings, "quantities": (
+                                "Theorem 2 (a priori): rate atilde - n_f/(2 b m_f sigma) and set "
+                                "radius 2 b m_f sigma vtilde / sqrt(n_f)" if theorem == 2 else
+                                "Theorem 1 (a priori): rate a lambda / Y - n_f / (b m_f sigma)"),
+                             "at_radius": r0,
+                             "certifies_start": chk.holds, "check": chk.reason})
     if theorem == 2:
-        notes.append("Theorem 2's radius and vtilde are over the simulation horizon "
-                     f"[0, {horizon:g}] only.")
+        notes.append("theorem2's radius and vtilde are over the simulation horizon "
+                     f"[0, {horizon:g}] only; the a-priori certificate uses vtilde on [0, inf).")
     if sigma_src.startswith("a priori"):
-        notes.append("sigma is the a-priori minimum edge length: the simulation must confirm "
-                     "that no edge gets shorter.")
+        notes.append("theorem1/theorem2: sigma is the minimum edge length over the target and "
+                     "initial configurations, not a proven bound along the trajectory.")
     return GainReport(
         name=formation.name, n=n, m=m, moving_leaders=formation.moving_leaders, a=a, b=b,
         S0=S0_used, S0_source=S0_src, S0_interval=S0_int, sigma=sigma_used,
         sigma_source=sigma_src, sigma_interval=sigma_int, lambda_min_used=lam,
         lambda_min_float=lam_float, lambda_method=lam_method, lambda_rigorous=lam_rigorous,
         kappa1=k1, kappa2=k2, kappa_range=kappa_range, theorem1=th1, theorem2=th2,
-        vtilde=vtilde, region=region, recommended=design, margin=float(margin), notes=notes)
+        vtilde=vtilde, region=region, recommended=design, margin=float(margin), notes=notes,
+        apriori=apriori)

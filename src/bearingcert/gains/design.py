@@ -149,8 +149,12 @@ def design_gains(
 ) -> GainDesign:
     """Choose gains in the admissible region by a convex objective (cvxpy + Clarabel).
 
-    With ``rate = c1 a - c2 / b`` (``c1 = lambda / (2 n S0)``, ``c2 = n /
-    (m sigma)``) and the ultimate-bound radius ``bound_coeff * b``:
+    With ``rate = c1 a - c2 / b`` and the ultimate-bound radius
+    ``bound_coeff * b``. :func:`bearingcert.gains.analyze.analyze_gains`
+    passes the a-priori (sharpened) quantities at ``r = ||e(0)||``: ``c1 =
+    lambda / Y(r)``, ``c2 = n_f / (m_f sigma(r))`` for fixed leaders; for
+    moving leaders Theorem 2's rate ``c2 = 3 n_f / (2 m_f sigma(r))`` and set
+    radius ``bound_coeff = 2 m_f sigma(r) vtilde / sqrt(n_f)``:
 
     * ``max-rate`` — maximise ``rate`` (concave: ``c1 a - c2 inv_pos(b)``);
     * ``min-bound`` — minimise ``b`` (the radius is proportional to ``b``)
@@ -290,7 +294,7 @@ def rate_at(a: float, b: float, c1: float, c2: float) -> float:
     a, b : float
         Gains.
     c1, c2 : float
-        ``lambda / (2 n S0)`` and ``n / (m sigma)``.
+        The rate's coefficients (see :func:`design_gains`).
 
     Returns
     -------

@@ -53,6 +53,9 @@ class AdmissibleRegion:
         ``psitilde_max^2 / (2 sqrt(eps))`` (``inf`` for ``eps = 0``).
     max_product : float
         Largest ``a b`` in the limits (and effort limit); ``-inf`` if none is feasible.
+    b_max : float or None
+        An upper bound on ``b`` from the certificate (Theorem 2's set must fit
+        in the ball), already applied to ``b_limits`` when it lies inside them.
     """
 
     kappa: float
@@ -65,6 +68,7 @@ class AdmissibleRegion:
     effort_coeff: float = 0.0
     regularization: float | None = None
     max_product: float = field(default=math.nan)
+    b_max: float | None = None
     _reason: str = field(default="", repr=False)
 
     @property
@@ -118,6 +122,8 @@ class AdmissibleRegion:
         ok = ((a >= self.a_limits[0] * lo) & (a <= self.a_limits[1] * hi)
               & (b >= self.b_limits[0] * lo) & (b <= self.b_limits[1] * hi)
               & (a * b >= self.threshold * lo))
+        if self.b_max is not None:
+            ok &= b <= self.b_max * hi
         if self.has_effort_limit:
             with np.errstate(invalid="ignore"):
                 load = 2 * a + np.where(b > 0, self.effort_coeff * b, 0.0)
@@ -178,6 +184,7 @@ class AdmissibleRegion:
             "limits_source": self.limits_source, "u_max": self.u_max,
             "max_degree": self.max_degree, "effort_coeff": self.effort_coeff,
             "regularization": self.regularization, "max_product": self.max_product,
+            "b_max": self.b_max,
         }
 
 
@@ -221,6 +228,9 @@ def admissible_region(
     psitilde_max: float = 0.0,
     regularization: float | None = None,
     limits_source: str = "spec",
+    b_max: float | None = None,
+    b_max_source: str = "",
+    infeasible_reason: str | None = None,
 ) -> AdmissibleRegion:
     """Build the admissible region and explain whether it is empty.
 
@@ -243,6 +253,12 @@ def admissible_region(
         compensation term is unbounded.
     limits_source : str
         Where the limits came from (stated in the report).
+    b_max : float, optional
+        An extra upper bound on ``b`` (Theorem 2: the set must fit in the ball).
+    b_max_source : str
+        Why ``b_max`` applies (stated in the reason).
+    infeasible_reason : str, optional
+        The reason stated when ``kappa`` is infinite (default: Assumption 3 fails).
 
     Returns
     -------
@@ -260,6 +276,11 @@ def admissible_region(
     if not (0 < a_lim[0] <= a_lim[1] and 0 < b_lim[0] <= b_lim[1]):
         raise ValueError(f"gain limits must be positive intervals, got a {a_lim}, b {b_lim}")
     threshold = kappa * (1 + margin)
+    capped = ""
+    if b_max is not None and b_max < b_lim[1] and b_max >= b_lim[0]:
+        b_lim = (b_lim[0], float(b_max))
+        capped = f"; b <= {_fmt(b_max)} ({b_max_source or 'certificate'})"
+        limits_source = limits_source + capped
     has_effort = u_max is not None and max_degree > 0
     coeff = 0.0
     if has_effort and psitilde_max > 0:
@@ -268,12 +289,17 @@ def admissible_region(
     rhs = u_max / max_degree if has_effort else math.inf
     fields = dict(kappa=kappa, margin=float(margin), a_limits=a_lim, b_limits=b_lim,
                   limits_source=limits_source, u_max=u_max,
-                  max_degree=int(max_degree), effort_coeff=coeff, regularization=regularization)
+                  max_degree=int(max_degree), effort_coeff=coeff, regularization=regularization,
+                  b_max=None if b_max is None else float(b_max))
     need = f"needs a·b >= {_fmt(threshold)}"
     if not math.isfinite(kappa):
-        return AdmissibleRegion(**fields, max_product=-math.inf, _reason=(
+        return AdmissibleRegion(**fields, max_product=-math.inf, _reason=infeasible_reason or (
             "lambda_min(B_ff) <= 0: the target formation is not unique (Assumption 3 "
             "fails), so no gains meet the condition"))
+    if b_max is not None and b_max < b_lim[0]:
+        return AdmissibleRegion(**fields, max_product=-math.inf, _reason=(
+            f"{b_max_source or 'the certificate'} needs b <= {_fmt(b_max)}, but the limits "
+            f"require b >= {_fmt(b_lim[0])}"))
     if has_effort and math.isinf(coeff):
         return AdmissibleRegion(**fields, max_product=-math.inf, _reason=(
             f"u_max = {_fmt(u_max)} with regularization eps = 0: the compensation term "
@@ -281,6 +307,8 @@ def admissible_region(
             f"limit, but b >= {_fmt(b_lim[0])} is required"))
     best = _max_product(a_lim, b_lim, coeff, rhs)
     box = f"a <= {_fmt(a_lim[1])} and b <= {_fmt(b_lim[1])}"
+    if capped:
+        box += f" ({b_max_source})"
     if best == -math.inf:
         reason = (f"the control-effort limit excludes every gain in the limits: "
                   f"{max_degree}·(2·{_fmt(a_lim[0])} + {_fmt(coeff)}·{_fmt(b_lim[0])}) > "
