@@ -1,4 +1,5 @@
-"""The certificate: each verdict reached by a constructed spec, checked against closed forms."""
+"""The certificate: each verdict reached by a constructed spec, and every way the old
+semantics printed 'certified' for a system no proof covers, as a regression test."""
 
 from __future__ import annotations
 
@@ -9,28 +10,23 @@ import numpy as np
 import pytest
 from conftest import make_spec
 
-from bearingcert.certificate import (
-    Certificate,
-    Check,
-    certify,
-    decide_verdict,
-    regularization_floor,
-)
-from bearingcert.certificate.certify import strip_timings
+from bearingcert.certificate import Certificate, Check, certify, decide_verdict, strip_timings
+from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.spec import formation_from_dict, load_formation
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)  # lambda_min(B_ff) of the square with both diagonals
 
 
-def _scale(x: np.ndarray) -> float:
-    """S = ||x - 1 (x) xbar|| / sqrt(n), computed independently of the package."""
-    return float(np.sqrt(((x - x.mean(axis=0)) ** 2).sum() / x.shape[0]))
+def _square(**changes):
+    """The shipped square (certified): a = 20, b = 2, psi of norm <= 0.05 sqrt(2)/(t+1)."""
+    base = load_formation("square").spec.model_dump(exclude_none=True)
+    base.update(changes)
+    return formation_from_dict(base)
 
 
 @pytest.fixture(scope="module")
 def certified_square() -> Certificate:
-    """The square with both diagonals and a b = 40, well above kappa1 ~ 17."""
-    return certify(formation_from_dict(make_spec(gains={"a": 20, "b": 2})))
+    return certify(load_formation("square"))
 
 
 @pytest.fixture(scope="module")
@@ -41,76 +37,64 @@ def case1() -> Certificate:
 def test_certify_square_is_certified(certified_square):
     c = certified_square
     assert c.verdict == "certified" and c.exit_code == 0
-    assert all(ch.status == "pass" for ch in c.checks), [ch.to_dict() for ch in c.checks]
-    # kappa1 = 2 n^2 S0 / (m sigma lambda) with the posterior sigma (the trajectory's
-    # smallest edge length) and S0 from the initial positions, recomputed here
-    f = c.formation
-    S0 = _scale(f.initial)
-    grid_min = float(np.min(np.linalg.norm(
-        c.trajectory.x[:, f.edges[:, 1]] - c.trajectory.x[:, f.edges[:, 0]], axis=-1)))
-    g = c.gains_posterior
-    sigma = g["sigma"]
-    # the posterior sigma is the smallest edge length seen (output grid and finer checks)
-    assert sigma == c.trajectory_report["min_edge_length"]
-    assert grid_min * (1 - 1e-3) <= sigma <= grid_min * (1 + 1e-12)
-    assert g["S0"] == pytest.approx(S0, rel=1e-12)
-    # the rigorous bound is within 1% below the closed form
-    assert LAMBDA_SQUARE * 0.99 <= g["lambda_min_used"] <= LAMBDA_SQUARE
-    kappa1 = 2 * 16 * S0 / (6 * sigma * g["lambda_min_used"])
-    assert g["kappa1"] == pytest.approx(kappa1, rel=1e-12)
-    assert 40 > 2 * kappa1  # "well above"
-    rate = 20 * g["lambda_min_used"] / (2 * 4 * S0) - 4 / (2 * 6 * sigma)
-    assert g["theorem1"]["rate"] == pytest.approx(rate, rel=1e-12)
-    # the simulated errors lie under Theorem 1's envelope (psi = 0 here: no floor)
-    e = c.trajectory.error_norm
-    env = e[0] * np.exp(-rate * c.trajectory.t / 2)
-    assert np.all(e <= env * (1 + 1e-6) + 1e-6)
-    assert c.promise["status"] == "pass"
-    assert c.headline.startswith("Certified by Theorem 1")
+    proof = [ch for ch in c.checks if ch.role == "proof"]
+    assert proof and all(ch.status == "pass" for ch in proof), [ch.to_dict() for ch in proof]
+    assert c.check("corroboration").status == "pass"
+    # the ball's closed form: e0 = ||(0.3, 0.4), (-0.2, 0.3)||, beta = a lam / (2 (sqrt2 + r))
+    ball = c.proof.ball
+    e0 = math.sqrt(0.38)
+    assert ball.e0_norm == pytest.approx(e0, rel=1e-14)
+    assert ball.radius == pytest.approx(1 / math.sqrt(2), rel=1e-12)
+    lam = c.rigidity.lambda_min_lower_bound
+    assert LAMBDA_SQUARE * 0.99 <= lam <= LAMBDA_SQUARE
+    assert ball.beta == pytest.approx(20 * lam / (2 * (math.sqrt(2) + e0)), rel=1e-9)
+    # the simulated error lies under the proven bound, recomputed here in closed form
+    t = c.trajectory.t
+    d = math.sqrt(2) * 0.1 / (t + 1)
+    h = np.diff(t)
+    bound = [e0]
+    for k in range(1, t.size):
+        decay = math.exp(-ball.beta * h[k - 1])
+        bound.append(decay * bound[-1] + d[k - 1] * (1 - decay) / ball.beta)
+    assert np.all(c.trajectory.error_norm <= np.array(bound) * (1 + 1e-9))
+    assert c.headline.startswith("Certified: proven to converge")
+    ap = c.to_dict()["apriori"]
+    assert ap["certified_by"] == "compensation-free invariant ball"
+    assert ap["assumption1_all_time"] is True and ap["e0_norm"] == pytest.approx(e0)
 
 
 def test_certify_paper_case1_is_empirical(case1):
     c = case1
     assert c.verdict == "empirical" and c.exit_code == 1
-    cond = c.check("condition")
-    assert cond.status == "fail"
-    g = c.gains_posterior
-    f = c.formation
-    S0 = _scale(f.initial)
-    assert S0 == pytest.approx(8.67, abs=0.01)  # THEORY.md
-    assert g["ab"] == 20
-    kappa1 = 2 * 8**2 * S0 / (15 * g["sigma"] * g["lambda_min_used"])
-    assert g["kappa1"] == pytest.approx(kappa1, rel=1e-12)
-    # even the most generous sigma = 3 needs a b > 242 (THEORY.md)
-    assert 2 * 64 * S0 / (15 * 3 * g["lambda_min_used"]) == pytest.approx(242, rel=0.01)
+    assert c.check("ball").status == "fail"
     assert c.check("convergence").status == "pass"
     assert c.trajectory.error_norm[-1] < 1e-3 * c.trajectory.error_norm[0]
-    assert "Not certified by Theorem 1" in c.headline and "converged empirically" in c.headline
-    assert c.promise["status"] == "not-applicable"
-    # the eps > 0 floor is stated
-    assert c.notes and "eps = 1e-06" in c.notes[0]
+    assert "converged empirically" in c.headline and c.headline.startswith("Not certified")
+    # the paper's own condition, as published: a b = 20 against kappa1 ~ 242 (sigma = 3)
+    paper = c.check("paper_condition")
+    assert paper.role == "evidence" and paper.status == "fail"
+    S0 = float(np.sqrt(((c.formation.initial - c.formation.initial.mean(0)) ** 2).sum() / 8))
+    assert S0 == pytest.approx(8.67, abs=0.01)  # THEORY.md
+    kappa1 = 2 * 64 * S0 / (15 * 3 * c.gains.lambda_min_used)
+    assert paper.values["kappa1"] == pytest.approx(kappa1, rel=1e-12)
+    assert kappa1 == pytest.approx(242.2, rel=1e-3)
+    assert c.check("corroboration").status == "not-applicable"
 
 
 def test_certify_paper_case2_is_empirical():
-    c = certify(load_formation("paper-case2"))
+    c = certify(load_formation("paper-case2"), horizon=20)
     assert c.verdict == "empirical"
-    g = c.gains_posterior
-    assert g["ab"] == 15
-    kappa2 = 4 * 6**2 * _scale(c.formation.initial) / (11 * g["sigma"] * g["lambda_min_used"])
-    assert g["kappa2"] == pytest.approx(kappa2, rel=1e-12)
-    assert g["kappa2"] > 342  # THEORY.md: at least 342 on the reconstruction
     assert c.check("boundedness").status == "pass"
-    assert "Theorem 2" in c.headline
+    assert c.check("leader_speed").status == "pass"
+    vt = c.proof.vtilde  # sup over [0, inf) >= the largest speed within the horizon
+    assert vt.proven and vt.lower <= vt.value and vt.value >= 0.140014 * (1 - 1e-6)
 
 
 def test_certify_cycle_is_failed():
-    c = certify(formation_from_dict(make_spec(name="cycle", edges=[[1, 2], [2, 3], [3, 4], [4, 1]],
-                                              simulation={"horizon": 2})))
+    c = certify(load_formation("cycle"), horizon=2)
     assert c.verdict == "failed" and c.exit_code == 1
     assert c.check("uniqueness").status == "fail"
-    assert c.rigidity["unique"] is False
-    # followers 3 and 4 can move together vertically: both are free
-    assert {r["id"] for r in c.rigidity["free_followers"]} == {3, 4}
+    assert c.rigidity.status == "not unique"
     assert c.headline.startswith("Failed: B_ff is singular")
 
 
@@ -122,33 +106,140 @@ def test_certify_integrator_failure_is_inconclusive():
     assert check.status == "inconclusive"
     assert "too much work" in check.message and "max_steps = 100" in check.message
     assert c.check("uniqueness").status == "pass"  # the rest still ran
-    assert c.check("convergence").status == "inconclusive"
-    assert c.simulation["settings"]["regularization"] == 0.0
+    assert c.simulation.settings.regularization == 0.0
     assert c.headline.startswith("Inconclusive: the integrator stopped")
 
 
-def test_certify_broken_promise_is_failed_loudly(monkeypatch):
-    """Conditions hold but the simulation exceeds the envelope: 'failed', loudly."""
-    import bearingcert.gains.conditions as gains
+def test_certify_broken_proof_is_failed_loudly(monkeypatch):
+    """A proof holds but the simulation leaves its bound: 'failed', loudly."""
+    import bearingcert.certificate.promise as promise
 
-    monkeypatch.setattr(gains, "envelope", lambda t, e0, rate: 1e-9 * e0 * np.ones_like(t))
-    c = certify(formation_from_dict(make_spec(gains={"a": 20, "b": 2})))
+    monkeypatch.setattr(promise, "ball_envelope",
+                        lambda t, e0, beta, d: 1e-9 * e0 * np.ones_like(t))
+    c = certify(load_formation("square"))
     assert c.verdict == "failed"
-    assert c.check("promise").status == "fail"
+    assert c.check("corroboration").status == "fail"
     assert c.headline.startswith("FAILED LOUDLY")
+
+
+# --------------------------------------------------------------------------- regressions
+# Each of these printed 'certified' (exit 0) before the proof decided the verdict.
+
+
+def test_is_not_certified_psi_breaks_bound_after_horizon():
+    """psi = (0.001 exp(t), 0) respects psitilde = 1 up to t = 6.9 and breaks it after."""
+    f = _square(dynamics={"default": ["0.001*exp(t)", "0"]}, bound="1",
+                simulation={"horizon": 5})
+    c = certify(f)
+    assert c.verdict != "certified"
+    a1 = c.check("assumption1_all_time")
+    assert a1.status == "fail" and a1.values["counterexample"]["t"] > 5
+
+
+def test_is_not_certified_leader_speed_unbounded_after_horizon():
+    f = _square(leaders={"velocity": ["0.001*exp(t)", "0"]}, simulation={"horizon": 5})
+    c = certify(f)
+    assert c.verdict != "certified"
+    assert c.check("leader_speed").status != "pass"
+
+
+def test_is_not_certified_swapped_start_dips_between_samples():
+    """Followers that start swapped pass within 2.7e-4 of each other between samples."""
+    robots = [dict(r) for r in load_formation("square").spec.model_dump()["robots"]]
+    robots[2]["initial"], robots[3]["initial"] = [-0.3, 2], [2.3, 2]
+    c = certify(_square(robots=robots, simulation={"horizon": 5, "points": 11}))
+    assert c.verdict != "certified"
+    assert c.check("ball").status == "fail" and "too far" in c.check("ball").message
+
+
+def test_is_not_certified_by_loose_settings():
+    """points, rtol and eps cannot turn an unproven start into a certified one."""
+    robots = [dict(r) for r in load_formation("square").spec.model_dump()["robots"]]
+    robots[2]["initial"] = [1.45, 1.5]  # ||e(0)|| beyond the ball's geometric limit
+    f = _square(robots=robots)
+    for settings in ({"points": 2}, {"rtol": 0.02}, {"rtol": 0.5}, {"regularization": 0.3}):
+        c = certify(f, **settings)
+        assert c.verdict != "certified", settings
+        assert c.check("ball").status == "fail"
+
+
+def test_loose_rtol_cannot_corroborate():
+    c = certify(load_formation("square"), rtol=0.5)
+    assert c.check("corroboration").status == "inconclusive"
+    assert c.verdict == "inconclusive"
+
+
+def test_large_eps_is_covered_by_the_proof():
+    """The compensation-free proof covers the regularised law for every eps: eps = 0.3
+    stays under the proven bound (no floor allowance is made, none is needed)."""
+    c = certify(load_formation("square"), regularization=0.3)
+    assert c.check("corroboration").status == "pass"
+    assert c.verdict == "certified"
+    assert "eps = 0.3" in c.check("law").message
+
+
+def test_is_not_certified_gains_outside_limits():
+    c = certify(_square(gains={"a": 60, "b": 2}))
+    assert c.verdict != "certified"
+    assert c.check("gain_limits").status == "fail" and "a = 60" in c.check("gain_limits").message
+
+
+def test_is_not_certified_input_bound_above_u_max():
+    c = certify(_square(u_max=1.0))
+    assert c.verdict != "certified"
+    chk = c.check("input_bound")
+    # deg 3, 2 a + b psitilde^2 / (2 sqrt(eps)) = 40 + 2 * 0.01 / 0.002 = 50
+    assert chk.status == "fail" and chk.values["bound"] == pytest.approx(150.0)
+
+
+def test_is_not_certified_by_leader_edges():
+    """Fifteen leader-leader edges (xi = 0 for ever) must not turn a case certified."""
+    spec = load_formation("paper-case1").spec.model_dump(exclude_none=True)
+    extra = [{"id": 100 + k, "role": "leader", "target": [20 + 3 * k, -5 - k * k]}
+             for k in range(5)]
+    spec["robots"] = spec["robots"][:2] + extra + spec["robots"][2:]
+    leaders = [1, 2] + [100 + k for k in range(5)]
+    pairs = [[u, v] for i, u in enumerate(leaders) for v in leaders[i + 1:] if {u, v} != {1, 2}]
+    spec["edges"] = spec["edges"] + pairs[:15]
+    spec["simulation"] = {"horizon": 10}
+    c = certify(formation_from_dict(spec))
+    assert c.verdict == "empirical" and c.proof.ball.m_f == 14
+
+
+def test_fixed_leader_off_target_is_bad_input():
+    robots = [dict(r) for r in load_formation("square").spec.model_dump()["robots"]]
+    robots[0]["initial"] = [0.1, 0]
+    with pytest.raises(SpecError, match="leader must start at its target"):
+        _square(robots=robots)
+
+
+def test_user_S0_below_S0_is_bad_input():
+    with pytest.raises(SpecError, match="S0"):
+        _square(S0=0.5)
+
+
+def test_certify_error():
+    with pytest.raises(ArgumentError, match="did you mean 'horizon'"):
+        certify(load_formation("square"), horizn=3)
+
+
+# --------------------------------------------------------------------------- the result
 
 
 def test_certificate_to_dict_is_json(certified_square):
     data = json.loads(json.dumps(certified_square.to_dict()))
     assert data["verdict"] == "certified" and data["reasons"]
-    for key in ("lambda_min", "lambda_min_lower_bound", "unique", "free_followers"):
+    for key in ("e0_norm", "radius_paper", "radius_sharpened", "certified_by",
+                "assumption1_all_time", "sigma", "Y", "Sbar", "rate", "method"):
+        assert key in data["apriori"]
+    for key in ("lambda_min", "lambda_min_lower_bound", "unique"):
         assert key in data["rigidity"]
-    for key in ("kappa1", "kappa2", "S0", "sigma", "sigma_source", "theorem1", "recommended"):
+    for key in ("kappa1", "kappa2", "S0", "sigma", "theorem1", "recommended"):
         assert key in data["gains"]
     for key in ("steps", "rhs_evaluations", "wall_time_s", "regularization", "status"):
         assert key in data["simulation"]["stats"]
     for check in data["checks"]:
-        assert check["method"] and check["tolerance"]
+        assert check["method"] and check["tolerance"] and check["role"]
     quiet = certified_square.to_dict(timings=False)
     assert "wall_time_s" not in quiet["simulation"]["stats"] and "timings" not in quiet
 
@@ -158,42 +249,23 @@ def test_strip_timings():
     assert strip_timings(data) == {"a": [{"b": 2}], "c": 3}
 
 
-def test_regularization_floor():
-    t = np.linspace(0, 1, 3)
-    psi = 1 / (t + 1)
-    f = regularization_floor(t, psi, a=2.0, b=3.0, eps=0.5, lambda_min=0.25, d_max=4.0,
-                             n_followers=9)
-    expected = 3 * psi * 4.0 / ((2.0 + 3.0 * psi**2 / 0.5) * 0.25)
-    np.testing.assert_allclose(f, expected, rtol=1e-14)
-    exact = regularization_floor(t, psi, a=2.0, b=3.0, eps=0.0, lambda_min=0.25, d_max=4.0,
-                                 n_followers=9)
-    assert np.all(exact == 0)
-    plain = regularization_floor(t, psi, a=2.0, b=0.0, eps=0.0, lambda_min=0.25, d_max=4.0,
-                                 n_followers=9)
-    np.testing.assert_allclose(plain, 3 * psi * 4.0 / (2.0 * 0.25), rtol=1e-14)
-
-
-def test_regularization_floor_error():
-    f = regularization_floor(np.zeros(2), np.ones(2), a=1.0, b=1.0, eps=1.0, lambda_min=0.0,
-                             d_max=1.0, n_followers=1)
-    assert np.all(np.isinf(f))
-
-
 def _checks(**status: str) -> list[Check]:
-    keys = ("uniqueness", "integration", "condition", "assumption1", "assumption2",
-            "assumption4", "convergence", "promise")
-    return [Check(k, k, status.get(k, "pass"), f"{k}.", "m") for k in keys]
+    roles = {"uniqueness": "proof", "ball": "proof", "assumption1_all_time": "proof",
+             "integration": "corroboration", "corroboration": "corroboration",
+             "convergence": "motion", "assumption2": "evidence", "paper_condition": "evidence"}
+    return [Check(k, k, status.get(k, "pass"), f"{k}.", "m", role=r) for k, r in roles.items()]
 
 
 def test_decide_verdict():
     assert decide_verdict(_checks()) == "certified"
-    assert decide_verdict(_checks(condition="fail")) == "empirical"
-    assert decide_verdict(_checks(assumption2="fail", promise="not-applicable")) == "empirical"
-    assert decide_verdict(_checks(convergence="fail", condition="fail")) == "failed"
+    assert decide_verdict(_checks(ball="fail")) == "empirical"
+    assert decide_verdict(_checks(ball="fail", convergence="fail")) == "failed"
     assert decide_verdict(_checks(uniqueness="fail")) == "failed"
-    assert decide_verdict(_checks(promise="fail")) == "failed"
+    assert decide_verdict(_checks(corroboration="fail")) == "failed"
+    assert decide_verdict(_checks(corroboration="inconclusive")) == "inconclusive"
     assert decide_verdict(_checks(integration="inconclusive")) == "inconclusive"
-    # only the bound's rigour is missing: inconclusive, not empirical
     assert decide_verdict(_checks(uniqueness="inconclusive")) == "inconclusive"
-    # a definite failure of a condition outweighs an unverified bound
-    assert decide_verdict(_checks(uniqueness="inconclusive", condition="fail")) == "empirical"
+    # evidence never decides: a failing sampled check or paper condition leaves 'certified'
+    assert decide_verdict(_checks(assumption2="fail", paper_condition="fail")) == "certified"
+    # an undecided part of the proof with a converging run is empirical, not certified
+    assert decide_verdict(_checks(assumption1_all_time="inconclusive")) == "empirical"

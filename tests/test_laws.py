@@ -87,8 +87,9 @@ def test_unregistered_law_object_error(square):
 
 def test_plain_law_ignores_b(square):
     plain = get_law("plain")
-    assert plain.effective_gains(10, 3) == (10.0, 0.0) and not plain.certifiable
-    assert get_law("compensated").certifiable
+    assert plain.effective_gains(10, 3) == (10.0, 0.0) and not plain.paper_conditions
+    assert plain.certifiable and get_law("compensated").paper_conditions
+    assert not SaturatedLaw().certifiable  # a new law is not covered unless it says so
 
 
 def test_simulate_x0_followers_and_all_robots(square):

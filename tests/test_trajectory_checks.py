@@ -106,16 +106,18 @@ def test_assumption2_with_spec_s0(square_dict):
 
 
 def test_assumption4_violation(square_dict):
-    # follower 4 starts 0.05 from leader 1, its neighbour: ||y|| <= 0.05 < sigma = 0.5
+    # the followers start swapped (every edge > 0.5 at t = 0, so sigma = 0.5 is not refuted
+    # by the spec) and pass close to each other on the way: ||y_34|| dips below sigma
     spec = make_spec(square_dict, sigma=0.5)
-    spec["robots"][3]["initial"] = [0.03, 0.04]
+    spec["robots"][2]["initial"] = [-0.3, 2]
+    spec["robots"][3]["initial"] = [2.3, 2]
     f = formation_from_dict(spec)
     traj = simulate(f, horizon=3, points=31)
     rep = analyze_trajectory(traj, f)
     assert not rep.assumption4_holds
     assert rep.sigma == 0.5 and rep.sigma_source == "spec sigma"
-    assert rep.min_edge_length <= 0.05 + 1e-12
-    assert set(rep.min_edge) == {1, 4}
+    assert rep.min_edge_length < 0.5
+    assert set(rep.min_edge) == {3, 4}
 
 
 def test_assumption4_sigma_interval_and_auto(square_dict):

@@ -21,7 +21,7 @@ __all__ = [
     "DIVERGENCE_FACTOR",
     "CONVERGENCE_RTOL",
     "ENVELOPE_SAFETY",
-    "FLOOR_TOLERANCE",
+    "CORROBORATION_MAX_RTOL",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -48,7 +48,7 @@ CONVERGENCE_RTOL = 1e-3
 #: when the simulation is compared with a proven envelope (corroboration only).
 ENVELOPE_SAFETY = 10.0
 
-#: Default largest regularisation floor, relative to ``||e(0)||``, for which a
-#: simulation of the regularised law can corroborate a proof about law (3);
-#: above it the verdict is inconclusive (spec: ``simulation.floor_tolerance``).
-FLOOR_TOLERANCE = 1e-3
+#: Loosest integrator ``rtol`` for which a simulation can corroborate a proof: with a
+#: looser one the allowed error, ``ENVELOPE_SAFETY rtol ||e||``, would be too wide for the
+#: comparison to mean anything, and the corroboration is inconclusive.
+CORROBORATION_MAX_RTOL = 1e-3

@@ -1,10 +1,10 @@
 """The certificate: one verdict with its evidence, decided on typed results.
 
-:func:`certify` runs rigidity, gains, the simulation and the trajectory
-checks on a formation and returns a :class:`Certificate` with one verdict —
-``certified``, ``empirical``, ``failed`` or ``inconclusive`` — and every
-check's method, tolerance and settings. The reports are written by
-:mod:`bearingcert.reports`.
+:func:`certify` runs rigidity, the a-priori proof, the paper's conditions,
+the simulation and the trajectory checks on a formation and returns a
+:class:`Certificate` with one verdict — ``certified``, ``empirical``,
+``failed`` or ``inconclusive`` — and every check's role, method, tolerance and
+settings. The reports are written by :mod:`bearingcert.reports`.
 """
 
 from __future__ import annotations
@@ -12,19 +12,28 @@ from __future__ import annotations
 from bearingcert.certificate.certify import (
     Certificate,
     CertifySettings,
-    Check,
+    SimulationRecord,
     certify,
-    decide_verdict,
     environment_versions,
-    regularization_floor,
+    spec_summary,
+    strip_timings,
 )
+from bearingcert.certificate.checks import Check
+from bearingcert.certificate.promise import Corroboration
+from bearingcert.certificate.proof import ProofReport, prove_start
+from bearingcert.certificate.verdict import decide_verdict
 
 __all__ = [
     "Certificate",
     "CertifySettings",
     "Check",
+    "Corroboration",
+    "ProofReport",
+    "SimulationRecord",
     "certify",
     "decide_verdict",
     "environment_versions",
-    "regularization_floor",
+    "prove_start",
+    "spec_summary",
+    "strip_timings",
 ]

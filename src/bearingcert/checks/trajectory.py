@@ -349,8 +349,10 @@ def analyze_trajectory(
     formation : Formation
         The formation it was simulated from.
     scale_rtol : float, optional
-        Relative tolerance of ``S(t) <= S0``; default ``10 * rtol`` of the run
-        (the integration error of ``S``), at least ``1e-12``.
+        Relative slack of ``S(t) <= S0``; default 0: the comparison is exact on
+        the sampled values (a slack scaled by the integrator's ``rtol`` would
+        let a loose tolerance pass a false ``S0``). Everything here is
+        evidence along one sampled trajectory, never a proof.
     box_check : bool
         Also check Assumption 1 on the visited boxes with
         :func:`~bearingcert.symbolic.intervals.verify_psi_bound`. Without
@@ -399,7 +401,7 @@ def analyze_trajectory(
 
     # Assumption 2
     S0, S0_source = _s0(formation, traj)
-    tol = max(1e-12, 10.0 * float(traj.stats.rtol)) if scale_rtol is None else float(scale_rtol)
+    tol = 0.0 if scale_rtol is None else float(scale_rtol)
     times = np.concatenate([t, np.asarray(traj.step_times, dtype=float)])
     scales = np.concatenate([np.asarray(traj.scale), np.asarray(traj.step_scale)])
     over = scales > S0 * (1.0 + tol)

@@ -7,8 +7,8 @@ the gains ``a, b``, the bound ``psitilde(t)`` and the regularisation
 ``+term``, the head ``-term``, leaders nothing) is common to every law and
 lives in the closed loop. A law carries both back ends — the CasADi term the
 simulator integrates and the NumPy term of the SciPy cross-check — and says
-whether the paper's analysis (conditions (8)/(18), the invariant-ball
-certificates) covers it.
+whether the invariant-ball certificate covers it and whether the paper's
+conditions (8)/(18) are about it.
 
 Built in:
 
@@ -17,8 +17,8 @@ Built in:
     ``a xi + b psitilde^2 xi / (||xi||^2 + eps)`` (``eps = 0`` is the exact law,
     with ``Psi(0) = 0``). Covered by the certificates.
 ``plain``
-    The bearing-only law without compensation, ``a xi`` (``b = 0``). Not
-    covered by the certificates (the disturbance is not compensated).
+    The bearing-only law without compensation, ``a xi`` (``b = 0``). Covered
+    by the compensation-free certificate; the paper's conditions are not about it.
 
 A new law is a subclass registered with :func:`register_law`; the spec's
 ``simulation.law`` and every ``law=`` argument accept any registered name.
@@ -27,7 +27,7 @@ Examples
 --------
 >>> sorted(LAWS)
 ['compensated', 'plain']
->>> get_law("plain").certifiable
+>>> get_law("plain").paper_conditions
 False
 >>> xi = np.array([[0.1, 0.0]])
 >>> get_law("compensated").numpy_term(xi, a=1.0, b=1.0, psitilde=1.0, eps=0.0)
@@ -71,8 +71,12 @@ class ControlLaw:
     title : str
         One line for reports.
     certifiable : bool
-        True when the paper's gain conditions and the invariant-ball
-        certificates of :mod:`bearingcert.gains` apply to this law.
+        True when the compensation-free invariant-ball certificate
+        (:mod:`bearingcert.gains.ball`) covers the law: its term is
+        ``a xi + phi xi`` with ``phi >= 0``.
+    paper_conditions : bool
+        True when the paper's conditions (8)/(18) and their corrected forms
+        are about this law (law (3)).
     uses_b : bool
         False when the law ignores the gain ``b`` (reported as ``b = 0``).
     """
@@ -80,6 +84,7 @@ class ControlLaw:
     name: ClassVar[str] = ""
     title: ClassVar[str] = ""
     certifiable: ClassVar[bool] = False
+    paper_conditions: ClassVar[bool] = False
     uses_b: ClassVar[bool] = True
 
     def effective_gains(self, a: float, b: float) -> tuple[float, float]:
@@ -173,6 +178,7 @@ class CompensatedLaw(ControlLaw):
     name = "compensated"
     title = "law (3): a xi + b psitilde(t)^2 xi / ||xi||^2"
     certifiable = True
+    paper_conditions = True
 
     def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
         term = a * xi
@@ -210,7 +216,7 @@ class PlainLaw(ControlLaw):
 
     name = "plain"
     title = "plain bearing law: a xi (no compensation, b = 0)"
-    certifiable = False
+    certifiable = True
     uses_b = False
 
     def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:

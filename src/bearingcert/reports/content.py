@@ -166,8 +166,8 @@ def _flatten(data: Any, prefix: str = "") -> list[tuple[str, str]]:
     return [(prefix, format_value(data))]
 
 
-def _gains_table(prior: Mapping[str, Any] | None, post: Mapping[str, Any] | None) -> Table:
-    columns = [("a priori sigma", prior)] + ([("posterior sigma", post)] if post else [])
+def _gains_table(prior: Mapping[str, Any] | None) -> Table:
+    columns = [("a priori sigma", prior)]
     keys = []
     for _, d in columns:
         for k, _v in _flatten(d or {}):
@@ -239,12 +239,37 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
     secs.append(Section("rigidity", "Rigidity (Lemma 1, Assumption 3)", tuple(paras),
                         tuple(tables)))
 
+    # the proof ------------------------------------------------------------------
+    ap = d["apriori"]
+    rows = tuple((ch.title, ch.status, ch.message, ch.method) for ch in c.checks
+                 if ch.role == "proof" and ch.key != "uniqueness")
+    paras = []
+    if ap.get("certified_by"):
+        paras.append(f"Proven for all t >= 0 by the {ap['certified_by']}: ||e(0)|| = "
+                     f"{format_value(ap['e0_norm'])} < {format_value(ap['radius_ball'])} "
+                     f"(geometric limit), decay rate {format_value(ap['rate'])}.")
+    else:
+        paras.append("No proof covers this start: the first failing part is listed below.")
+    if c.entry_time is not None:
+        paras.append(f"The simulated state enters the certified ball at t = "
+                     f"{format_value(c.entry_time)}; from then on convergence is proven, if the "
+                     "simulation is accurate.")
+    tables = [Table(("part of the proof", "status", "finding", "method"), rows,
+                    "The a-priori proof (compensation-free invariant ball), all t >= 0.")]
+    radii = {k: ap.get(k) for k in ("e0_norm", "radius_ball", "r_min", "r", "rate", "sigma", "Y",
+                                     "Sbar", "psitilde_sup", "vtilde", "radius_paper",
+                                     "radius_sharpened")}
+    tables.append(_kv_table(radii, caption="A-priori figures. radius_paper / radius_sharpened: "
+                            "the paper-style radii, which assume no bearing error is ever "
+                            "exactly 0 (not used as a proof)."))
+    secs.append(Section("proof", "The proof (all t >= 0)", tuple(paras), tuple(tables)))
+
     # gains --------------------------------------------------------------------
-    chk = c.check("condition")
+    chk = c.check("paper_condition")
     paras = [chk.message] if chk is not None else []
-    tables = [_gains_table(d["gains"], d["gains_posterior"])] if d["gains"] else []
-    secs.append(Section("gains", "Gains (conditions (8) and (18))", tuple(paras), tuple(tables),
-                        tuple(k for k in ("gains",) if k in have)))
+    tables = [_gains_table(d["gains"])] if d["gains"] else []
+    secs.append(Section("gains", "Gains: the paper's conditions (8) and (18), as published",
+                        tuple(paras), tuple(tables), tuple(k for k in ("gains",) if k in have)))
 
     # trajectories ---------------------------------------------------------------
     sim = d["simulation"] or {}
@@ -257,7 +282,7 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
     # errors -------------------------------------------------------------------
     tr = d["trajectory"] or {}
     paras = []
-    for key in ("convergence", "boundedness", "promise"):
+    for key in ("corroboration", "convergence", "boundedness"):
         chk = c.check(key)
         if chk is not None:
             paras.append(f"{chk.title}: {chk.status} — {chk.message}")
@@ -265,10 +290,10 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
     err_keys = [k for k in tr if "error" in k or "rate" in k or "settling" in k]
     tables = [_kv_table(tr, err_keys, "Convergence figures of the trajectory.")] \
         if err_keys else []
-    prom = d["promise"]
-    if prom.get("values"):
-        tables.append(_kv_table(prom["values"], caption="Comparison with the theorem's promise "
-                                f"({prom.get('method', '')}; {prom.get('tolerance', '')})."))
+    corr = d["corroboration"]
+    if corr:
+        tables.append(_kv_table(corr, caption="The simulation against the proven bound "
+                                "(corroboration, not proof)."))
     secs.append(Section("errors", "Formation errors", tuple(paras), tuple(tables),
                         tuple(k for k in ("errors",) if k in have)))
 
@@ -283,7 +308,9 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
         tables.append(_kv_table(tr, skip=tuple(err_keys),
                                 caption="Trajectory analysis: Assumptions 1, 2 and 4 "
                                 "checked along the simulated trajectory."))
-    secs.append(Section("assumptions", "Assumptions along the trajectory", (), tuple(tables),
+    secs.append(Section("assumptions", "Assumptions along the trajectory (evidence, sampled)",
+                        ("Sampled along one simulated trajectory up to the horizon: evidence "
+                         "shown beside the proof, never a part of it.",), tuple(tables),
                         tuple(k for k in ("assumptions",) if k in have)))
 
     # integrator -----------------------------------------------------------------
@@ -294,9 +321,11 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
     if sim.get("settings"):
         tables.append(_kv_table(sim["settings"], caption="Simulation settings."))
     eps = (sim.get("settings") or {}).get("regularization")
-    paras = [f"Regularisation eps = {format_value(eps)} in xi / (||xi||^2 + eps) psitilde(t)^2"
-             + (" (the paper's exact law)." if eps == 0 else
-                "; the simulated law differs from (3) for ||xi|| near sqrt(eps).")]
+    paras = [f"Simulated: {sim.get('law')}."]
+    paras.append(f"Regularisation eps = {format_value(eps)}"
+                 + (" (the paper's exact law)." if eps == 0 else
+                    "; the simulated law differs from (3) for ||xi|| near sqrt(eps), and the "
+                    "compensation-free proof covers it all the same."))
     paras.append("Wall-clock times are left out of the report files so that the same spec "
                  "and version give identical bytes; `bearingcert certify --json` prints them.")
     secs.append(Section("integrator", "Integrator and regularisation", tuple(paras),

@@ -365,8 +365,9 @@ def figure_errors(
     trajectory : Trajectory
         The trajectory (``t``, ``errors`` (T, n), ``error_norm`` (T,)).
     series : dict, optional
-        ``envelope`` (Theorem 1), ``bound_radius`` (Theorem 2) and ``floor``
-        (the regularisation floor), each of shape (T,), from the certificate.
+        ``bound`` (the invariant ball's bound on ``||e(t)||``, shape (T,)) and
+        ``proven`` (a one-element flag: the proof covers the start), from the
+        certificate.
 
     Returns
     -------
@@ -386,16 +387,12 @@ def figure_errors(
                      else ("followers ||e_i(t)||" if j == 0 else None))
             ax.plot(t[idx], np.maximum(errs[idx, k], tiny), lw=0.8, alpha=0.8, label=label)
         ax.plot(t[idx], np.maximum(total[idx], tiny), color="k", lw=1.8, label="||e(t)||")
-        if "envelope" in series:
-            ax.plot(t[idx], series["envelope"][idx], "--", color=_LEADER, lw=1.5,
-                    label="Theorem 1: ||e(0)|| exp(-atilde t/2)")
-        if "bound_radius" in series:
-            ax.plot(t[idx], series["bound_radius"][idx], "--", color=_LEADER, lw=1.5,
-                    label="Theorem 2: ultimate bound radius")
-        floor = series.get("floor")
-        if floor is not None and np.all(np.isfinite(floor)) and np.any(floor > 0):
-            ax.plot(t[idx], np.maximum(floor[idx], tiny), ":", color="0.35", lw=1.3,
-                    label="regularisation floor (estimate)")
+        bound = series.get("bound")
+        if bound is not None:
+            proven = bool(series.get("proven", np.zeros(1))[0])
+            ax.plot(t[idx], np.maximum(bound[idx], tiny), "--", color=_LEADER, lw=1.5,
+                    label="proven bound (invariant ball)" if proven else
+                    "ball bound (NOT guaranteed: the proof does not cover this start)")
         positive = total[total > 0]
         lo = max(float(positive.min()) / 10 if positive.size else 1e-12, 1e-14)
         hi_vals = [float(np.nanmax(total))]
@@ -469,9 +466,9 @@ def report_figures(certificate: Any) -> dict[str, tuple[Figure, str]]:
                 else f"robots not numbered (more than {MAX_LABELLED_ROBOTS})")
     out["topology"] = (figure_topology(f), "Sensing graph on the target formation: leaders red "
                        f"stars, followers circles, edges lines; {numbered}.")
-    gains = cert.gains_posterior or cert.gains
+    gains = cert.gains.to_dict() if cert.gains is not None else None
     if gains:
-        region = getattr(cert.gain_report, "region", None)
+        region = getattr(cert.gains, "region", None)
         fig = figure_gain_region(gains, region, f.gains, f.moving_leaders)
         if fig is not None:
             out["gains"] = (fig, "The (a, b) plane (log scales): the kappa hyperbolas, the "
@@ -485,9 +482,9 @@ def report_figures(certificate: Any) -> dict[str, tuple[Figure, str]]:
                                "(hollow: start, filled: end), leaders red; dashed: the target "
                                "formation at the final time.")
         out["errors"] = (figure_errors(f, traj, cert.series), partial + "Formation errors on a log axis "
-                         "with the theorem's envelope (fixed leaders) or ultimate bound (moving "
-                         "leaders) and the estimated regularisation floor.")
-        tr = cert.trajectory_report or {}
+                         "with the invariant ball's bound (proven when the proof covers the "
+                         "start, else drawn for reference and labelled so).")
+        tr = cert.trajectory_report.to_dict() if cert.trajectory_report is not None else {}
         sigma = (gains or {}).get("sigma")
         out["assumptions"] = (figure_assumptions(traj, _finite(tr.get("S0")), _finite(sigma)),
                               partial + "Assumption 2 (scale) and Assumption 4 (edge lengths) along the "

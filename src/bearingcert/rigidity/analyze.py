@@ -38,6 +38,7 @@ from bearingcert.rigidity.eigen import (
     rigidity_rank,
     smallest_eigenpairs,
 )
+from bearingcert.rigidity.graph import coincident_edges
 from bearingcert.rigidity.laplacian import (
     DENSE_MAX,
     bearing_laplacian,
@@ -478,8 +479,7 @@ def rigidity_from_graph(
     targets = X[[index[v] for v in order]]
     edges = np.array([(new[u], new[v]) for u, v in graph.edges() if u != v], dtype=np.int64).reshape(-1, 2)
     if edges.size:
-        lengths = np.linalg.norm(targets[edges[:, 1]] - targets[edges[:, 0]], axis=1)
-        bad = np.flatnonzero(lengths <= 1e-12 * max(1.0, float(np.abs(targets).max())))
+        bad = coincident_edges(targets, edges)
         if bad.size:
             u, v = order[edges[bad[0], 0]], order[edges[bad[0], 1]]
             raise SpecError(f"nodes {u!r} and {v!r} share a position: bearing undefined",

@@ -18,6 +18,7 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.errors import ExpressionError, SpecError
+from bearingcert.rigidity.graph import coincident_edges
 from bearingcert.spec.expressions import (
     ROBOT_ID,
     TIME,
@@ -449,9 +450,7 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
         first[pair] = e
         edges[e] = (position[seen[str(u)]], position[seen[str(v)]])
     if len(spec.edges):
-        lengths = np.linalg.norm(targets[edges[:, 1]] - targets[edges[:, 0]], axis=1)
-        scale = max(1.0, float(np.abs(targets).max()))
-        bad = np.flatnonzero(lengths <= 1e-12 * scale)
+        bad = coincident_edges(targets, edges)
         if bad.size:
             e = int(bad[0])
             u, v = spec.edges[e]

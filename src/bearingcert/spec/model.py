@@ -170,10 +170,6 @@ class SimulationSpec(_Model):
         default=None, description="Step of the fixed-step methods (rk, collocation); default "
         "check_refine steps per output interval."
     )
-    floor_tolerance: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = Field(
-        default=1.0e-3, description="Largest regularisation floor, relative to ||e(0)||, for "
-        "which the simulated (regularised) law can corroborate a proof about law (3)."
-    )
 
     @property
     def steps_per_interval(self) -> int:

@@ -1,0 +1,323 @@
+"""The a-priori proof of a formation's start, for all t >= 0: its parts, each proven or not.
+
+The proof is the compensation-free invariant ball (:mod:`bearingcert.gains.ball`)
+together with what it needs and what the spec asks for:
+
+* ``psitilde`` bounded on ``[0, inf)`` (a proven sup), and for fixed leaders
+  ``psitilde(t) -> 0`` (convergence; an exact symbolic limit);
+* moving leaders: ``sup ||v(t)||`` on ``[0, inf)`` proven;
+* Assumption 1 on the ball around ``x*_i(t)`` for every follower and every
+  ``t >= 0`` (:func:`bearingcert.symbolic.alltime.verify_psi_bound_all_time`);
+* the spec's gains inside ``gain_limits``;
+* with ``u_max``: the a-priori input bound of the simulated (regularised) law,
+  ``||u_i|| <= deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))``, below it.
+
+Nothing here looks at a simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from bearingcert.dynamics.laws import ControlLaw
+from bearingcert.gains.ball import BallCertificate, compensation_free_certificate
+from bearingcert.rigidity.verified import target_enclosure
+from bearingcert.simulation.closedloop import leader_displacement
+from bearingcert.spec.expressions import TIME
+from bearingcert.spec.formation import Formation
+from bearingcert.symbolic.alltime import (
+    AllTimeBound,
+    AllTimeSupNorm,
+    sup_norm_all_time,
+    verify_psi_bound_all_time,
+)
+
+__all__ = ["ProofReport", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
+           "input_bound"]
+
+#: The ball's radius is kept this far inside the geometric limit when Assumption 1 is
+#: proven for the "enters the ball" statement (a start on the limit has sigma = 0).
+_INSIDE = 1 - 1e-6
+
+
+@dataclass(frozen=True)
+class LimitCheck:
+    """Whether ``psitilde(t) -> 0`` as ``t -> inf`` (fixed leaders then converge).
+
+    Attributes
+    ----------
+    vanishes : bool or None
+        True proven, False disproven, None undecided.
+    limit : str
+        The limit as sympy prints it.
+    method : str
+        How it was decided.
+    """
+
+    vanishes: bool | None
+    limit: str
+    method: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the result as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return {"vanishes": self.vanishes, "limit": self.limit, "method": self.method}
+
+
+@dataclass(frozen=True)
+class InputBound:
+    """The a-priori bound of the simulated law's input, against ``u_max``.
+
+    Attributes
+    ----------
+    bound : float
+        ``max_i deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))`` (``inf`` for
+        ``eps = 0`` with ``b > 0``, or an unproven sup).
+    u_max : float or None
+        The spec's limit.
+    holds : bool or None
+        ``bound <= u_max`` (None without ``u_max``).
+    max_degree : int
+        The largest follower degree.
+    """
+
+    bound: float
+    u_max: float | None
+    holds: bool | None
+    max_degree: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the result as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return {"bound": self.bound, "u_max": self.u_max, "holds": self.holds,
+                "max_degree": self.max_degree,
+                "formula": "max_i deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))"}
+
+
+@dataclass(frozen=True)
+class ProofReport:
+    """Every part of the a-priori proof of one start.
+
+    Attributes
+    ----------
+    law : str
+        The control law proven (registered name).
+    law_covered : bool
+        The law's b-term is ``phi xi`` with ``phi >= 0`` (the certificate's hypothesis).
+    eps : float
+        The regularisation of the simulated law (the proof covers every ``eps >= 0``).
+    psitilde_sup : AllTimeSupNorm
+        ``sup psitilde`` on ``[0, inf)``.
+    vtilde : AllTimeSupNorm or None
+        ``sup ||v||`` on ``[0, inf)`` (moving leaders).
+    limit : LimitCheck or None
+        ``psitilde -> 0`` (fixed leaders).
+    ball : BallCertificate
+        The invariant ball.
+    assumption1 : AllTimeBound or None
+        Assumption 1 on the ball for all t (None when no ball radius was available).
+    gain_limits_ok : bool
+        The spec's gains lie in its ``gain_limits`` (True without limits).
+    gain_limits_reason : str
+        Which gain is outside, if any.
+    inputs : InputBound
+        The a-priori input bound against ``u_max``.
+    """
+
+    law: str
+    law_covered: bool
+    eps: float
+    psitilde_sup: AllTimeSupNorm
+    vtilde: AllTimeSupNorm | None
+    limit: LimitCheck | None
+    ball: BallCertificate
+    assumption1: AllTimeBound | None
+    gain_limits_ok: bool
+    gain_limits_reason: str
+    inputs: InputBound
+
+    @property
+    def holds(self) -> bool:
+        """True when every part is proven and the start is covered."""
+        return bool(
+            self.law_covered and self.ball.holds
+            and self.assumption1 is not None and self.assumption1.holds is True
+            and self.psitilde_sup.proven
+            and (self.vtilde is None or self.vtilde.proven)
+            and (self.limit is None or self.limit.vanishes is True)
+            and self.gain_limits_ok and self.inputs.holds is not False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the report as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return {"holds": self.holds, "law": self.law, "law_covered": self.law_covered,
+                "eps": self.eps, "psitilde_sup": self.psitilde_sup.to_dict(),
+                "vtilde": None if self.vtilde is None else self.vtilde.to_dict(),
+                "limit": None if self.limit is None else self.limit.to_dict(),
+                "ball": self.ball.to_dict(),
+                "assumption1": None if self.assumption1 is None else self.assumption1.to_dict(),
+                "gain_limits_ok": self.gain_limits_ok,
+                "gain_limits_reason": self.gain_limits_reason, "inputs": self.inputs.to_dict()}
+
+
+def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
+    """Decide ``lim_{t -> inf} expr = 0`` symbolically (sympy's ``limit``, exact).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        An expression in ``t``.
+
+    Returns
+    -------
+    LimitCheck
+
+    Examples
+    --------
+    >>> from bearingcert.spec.expressions import TIME as t
+    >>> vanishes_at_infinity(1 / (t + 1)).vanishes, vanishes_at_infinity(sp.Integer(1)).vanishes
+    (True, False)
+    """
+    method = "exact symbolic limit t -> oo (sympy.limit)"
+    expr = sp.sympify(expr)
+    if expr == 0:
+        return LimitCheck(True, "0", "identically zero")
+    try:
+        lim = sp.limit(sp.Abs(expr), TIME, sp.oo)
+    except (NotImplementedError, ValueError, TypeError, RecursionError) as err:
+        return LimitCheck(None, "undetermined", f"{method}: {type(err).__name__}")
+    if lim == 0:
+        return LimitCheck(True, "0", method)
+    if lim.is_number and lim.is_extended_real and lim.is_positive:
+        return LimitCheck(False, str(lim), method)
+    return LimitCheck(None, str(lim), method)
+
+
+def input_bound(formation: Formation, a: float, b: float, eps: float,
+                psitilde_sup: float | None) -> InputBound:
+    """The a-priori bound of the regularised law's input (``||xi|| <= 2``, ``s/(s^2+eps) <= 1/(2 sqrt eps)``).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation (degrees and ``u_max``).
+    a, b : float
+        The gains the law uses.
+    eps : float
+        The regularisation.
+    psitilde_sup : float or None
+        A proven bound of ``psitilde`` on ``[0, inf)``.
+
+    Returns
+    -------
+    InputBound
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> input_bound(load_formation("square"), 20.0, 2.0, 1e-6, 0.1).bound   # deg 3
+    150.0
+    """
+    deg = np.bincount(formation.edges.ravel(), minlength=formation.n)[formation.n_leaders:]
+    dmax = int(deg.max()) if deg.size else 0
+    if b == 0:
+        per = 2 * a
+    elif eps <= 0 or psitilde_sup is None:
+        per = math.inf
+    else:
+        per = 2 * a + b * psitilde_sup**2 / (2 * math.sqrt(eps))
+    bound = dmax * per
+    u_max = formation.spec.u_max
+    return InputBound(bound=bound, u_max=u_max,
+                      holds=None if u_max is None else bool(bound <= u_max), max_degree=dmax)
+
+
+def _gain_limits(formation: Formation) -> tuple[bool, str]:
+    limits = formation.spec.gain_limits
+    if limits is None:
+        return True, "no gain limits in the spec"
+    a, b = formation.gains
+    bad = []
+    for name, value, box in (("a", a, limits.a), ("b", b, limits.b)):
+        if box is not None and not (box[0] <= value <= box[1]):
+            bad.append(f"gain {name} = {value:g} is outside gain_limits.{name} = [{box[0]:g}, {box[1]:g}]")
+    return (not bad), ("; ".join(bad) if bad else "the gains lie in the spec's gain_limits")
+
+
+def prove_start(
+    formation: Formation,
+    lambda_lower: float | None,
+    law: ControlLaw,
+    eps: float,
+) -> ProofReport:
+    """Assemble the a-priori proof for the spec's start.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    lambda_lower : float or None
+        A proven lower bound of ``lambda_min(B_ff)`` (None: none).
+    law : ControlLaw
+        The law simulated (and to be proven).
+    eps : float
+        The regularisation of the simulated law.
+
+    Returns
+    -------
+    ProofReport
+    """
+    a, b = law.effective_gains(*formation.gains)
+    psup = sup_norm_all_time([formation.bound])
+    vt = None
+    vtilde_value: float | None = 0.0
+    limit = None
+    if formation.moving_leaders:
+        vt = sup_norm_all_time(list(formation.leader_velocity or ()))
+        vtilde_value = vt.value if vt.proven else None
+    else:
+        limit = vanishes_at_infinity(formation.bound)
+    ball = compensation_free_certificate(
+        formation, lambda_lower, psitilde_sup=psup.value if psup.proven else None,
+        vtilde=vtilde_value, a=a)
+    a1 = None
+    radius = ball.r if ball.holds else (
+        ball.radius * _INSIDE if math.isfinite(ball.radius) else None)
+    if radius is not None and radius > 0:
+        g = formation.dynamics_groups
+        ids = np.zeros(formation.n_followers)
+        if g.default_followers.size:
+            ids[g.default_followers] = g.default_ids
+        mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
+        nl = formation.n_leaders
+        centres = np.array([[[float(mid[i][c] - rad[i]), float(mid[i][c] + rad[i])]
+                             for c in range(formation.dimension)]
+                            for i in range(nl, formation.n)])
+        disp = leader_displacement(formation) if formation.moving_leaders else ()
+        dyn = [g.default if g.default is not None and pos in set(g.default_followers.tolist())
+               else formation.dynamics[pos] for pos in range(formation.n_followers)]
+        a1 = verify_psi_bound_all_time(
+            dyn, formation.bound, centres, float(radius), ids=ids.tolist(),
+            labels=list(formation.follower_ids), displacement=disp)
+    ok, why = _gain_limits(formation)
+    inputs = input_bound(formation, a, b, eps, psup.value if psup.proven else None)
+    return ProofReport(law=law.name, law_covered=law.certifiable, eps=float(eps),
+                       psitilde_sup=psup, vtilde=vt, limit=limit, ball=ball, assumption1=a1,
+                       gain_limits_ok=ok, gain_limits_reason=why, inputs=inputs)
