@@ -102,6 +102,11 @@ class GainReport:
         Caveats.
     apriori : AprioriCertificate or None
         The a-priori (invariant-ball) certificate of the spec's start and gains.
+    spec_gains : dict
+        The spec's gains against its own limits: ``in_limits`` (None when the
+        spec sets no ``gain_limits``), ``effort_ok`` and ``input_bound`` (the
+        a-priori bound ``max_deg (2 a + b psitilde_max^2 / (2 sqrt(eps)))`` of
+        the regularised law; None without ``u_max``).
     """
 
     name: str
@@ -131,6 +136,7 @@ class GainReport:
     margin: float
     notes: list[str] = field(default_factory=list)
     apriori: AprioriCertificate | None = None
+    spec_gains: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ab(self) -> float:
@@ -179,6 +185,8 @@ class GainReport:
             return "not certified"
         if ap.assumption1_all_time is None:
             return "inconclusive (Assumption 1 for all t >= 0 not proven)"
+        if self.spec_gains.get("in_limits") is False or self.spec_gains.get("effort_ok") is False:
+            return "not certified"
         if not self.region.empty and not self.recommended.optimal:
             return f"inconclusive (design: {self.recommended.status})"
         return "certified"
@@ -214,6 +222,7 @@ class GainReport:
             "recommended": self.recommended.to_dict(),
             "verdict": self.verdict, "satisfied": self.satisfied, "certified": self.certified,
             "apriori": None if self.apriori is None else self.apriori.to_dict(),
+            "spec_gains": dict(self.spec_gains),
             "notes": list(self.notes),
         }
 
@@ -508,6 +517,25 @@ def analyze_gains(
                                 "Theorem 1 (a priori): rate a lambda / Y - n_f / (b m_f sigma)"),
                              "at_radius": r0,
                              "certifies_start": chk.holds, "check": chk.reason})
+    spec_gains: dict[str, Any] = {"in_limits": None, "effort_ok": None, "input_bound": None}
+    if limits is not None and (limits.a is not None or limits.b is not None):
+        ok = True
+        for val, lim in ((a, limits.a), (b, limits.b)):
+            if lim is not None and not (lim[0] <= val <= lim[1]):
+                ok = False
+        spec_gains["in_limits"] = ok
+        if not ok:
+            notes.append(f"the spec's gains a = {a:g}, b = {b:g} are outside its gain_limits "
+                         f"(a in {list(limits.a) if limits.a else 'any'}, b in "
+                         f"{list(limits.b) if limits.b else 'any'}): not certified")
+    if region.has_effort_limit:
+        bound_u = max_degree * (2 * a + region.effort_coeff * b)
+        spec_gains["input_bound"] = bound_u
+        spec_gains["effort_ok"] = bool(bound_u <= spec.u_max)
+        if not spec_gains["effort_ok"]:
+            notes.append(f"the a-priori input bound of the regularised law, max_deg (2 a + b "
+                         f"psitilde_max^2 / (2 sqrt(eps))) = {bound_u:.6g}, exceeds u_max = "
+                         f"{spec.u_max:g}: not certified")
     if theorem == 2:
         notes.append("theorem2's radius and vtilde are over the simulation horizon "
                      f"[0, {horizon:g}] only; the a-priori certificate uses vtilde on [0, inf).")
@@ -521,4 +549,4 @@ def analyze_gains(
         lambda_min_float=lam_float, lambda_method=lam_method, lambda_rigorous=lam_rigorous,
         kappa1=k1, kappa2=k2, kappa_range=kappa_range, theorem1=th1, theorem2=th2,
         vtilde=vtilde, region=region, recommended=design, margin=float(margin), notes=notes,
-        apriori=apriori)
+        apriori=apriori, spec_gains=spec_gains)

@@ -520,6 +520,10 @@ class ConditionAtRadius:
     holds : bool
         True when proved: ``sigma(r) > 0``, ``kappa(r) < a b`` and, for
         Theorem 2, ``rho(r) <= r`` (the set fits in the ball).
+    kappa_holds : bool
+        True when ``sigma(r) > 0`` and ``kappa(r) < a b`` are proved.
+    set_fits : bool or None
+        Theorem 2: True when ``rho(r) <= r`` is proved (None for Theorem 1).
     kappa : float
         Upper bound of ``kappa(r)`` (``inf`` when ``sigma(r) <= 0``).
     ab : float
@@ -541,6 +545,8 @@ class ConditionAtRadius:
     theorem: int
     r: float
     holds: bool
+    kappa_holds: bool
+    set_fits: bool | None
     kappa: float
     ab: float
     sigma: float
@@ -623,9 +629,9 @@ def check_condition(
     name = "sharpened" if condition == "sharpened" else "corrected paper"
     th = f"Theorem {theorem}"
 
-    def out(holds, kappa, sig, Y, Sb, rate, rho, offset, reason):
-        return ConditionAtRadius(condition, theorem, float(r), bool(holds), kappa, float(ab),
-                                 sig, Y, Sb, rate, rho, offset, reason)
+    def out(holds, kappa, sig, Y, Sb, rate, rho, offset, reason, kappa_holds=False, fits=None):
+        return ConditionAtRadius(condition, theorem, float(r), bool(holds), bool(kappa_holds),
+                                 fits, kappa, float(ab), sig, Y, Sb, rate, rho, offset, reason)
 
     if mf == 0:
         return out(False, math.inf, -math.inf, math.inf, math.inf, -math.inf, None, None,
@@ -653,15 +659,15 @@ def check_condition(
         first = A * lam / Y
         root_lo = _sqrt_down(Fraction(nf))
     rate = first - weight - (weight / 2 if theorem == 2 else 0)
-    holds = kappa < ab
-    rho = offset = None
+    holds = kappa_holds = kappa < ab
+    rho = offset = fits = None
     parts = [f"{th}, {name} condition at r = {_fmt(float(r), 6)}: a·b = {_fmt(float(ab))} "
              f"{'>' if holds else '<='} kappa = {_fmt(_up(kappa))} (sigma = {_fmt(sig_f)}, "
              f"Y = {_fmt(Y_f)}, Sbar = {_fmt(Sb_f)})"]
     if theorem == 2:
         V = Fraction(float(vtilde)) if math.isfinite(vtilde) else None
         if V is None or vtilde < 0:
-            holds = False
+            holds = fits = False
             parts.append("vtilde is not a proven finite bound")
         else:
             rho_q = 2 * B * mf * sig * V / root_lo
@@ -670,7 +676,7 @@ def check_condition(
             parts.append(f"set radius rho = {_fmt(rho)} {'<=' if fits else '>'} r")
             holds = holds and fits
     return out(holds, _up(kappa), sig_f, Y_f, Sb_f, _down(rate), rho, offset,
-               "; ".join(parts))
+               "; ".join(parts), kappa_holds, fits)
 
 
 # --------------------------------------------------------------------------- radii
@@ -867,20 +873,18 @@ def certified_radius(
     verified = None
     for eps in (0.0, *_SHRINK):
         r = root * (1 - eps)
-        chk = check_condition(data, r, a, b, lambda_min, condition=condition, theorem=1)
-        if chk.holds:
+        chk = check_condition(data, r, a, b, lambda_min, condition=condition, theorem=theorem,
+                              vtilde=vtilde)
+        if chk.kappa_holds:
             verified = r
             break
     if verified is None:
         return none(f"the {label} condition could not be proved near its float root "
                     f"r = {_fmt(root, 6)}", root, rmin)
-    if theorem == 2:
-        chk = check_condition(data, verified, a, b, lambda_min, condition=condition,
-                              theorem=2, vtilde=vtilde)
-        if not chk.holds:
-            return none(f"Theorem 2: the condition holds up to r = {_fmt(verified, 6)}, but the "
-                        f"set needs r >= {_fmt(rmin, 6)} (rho(r*) = {_fmt(chk.set_radius)} > "
-                        f"r*)", root, rmin)
+    if theorem == 2 and not chk.holds:
+        return none(f"Theorem 2: the condition holds up to r = {_fmt(verified, 6)}, but the "
+                    f"set needs r >= {_fmt(rmin, 6)} (rho(r*) = {_fmt(chk.set_radius)} > r*)",
+                    root, rmin)
     extra = (f"; the set fits from r = {_fmt(rmin, 6)} on" if theorem == 2 else "")
     return CertifiedRadius(condition, theorem, verified, root, True, k0, rmin,
                            f"{label} condition proved at r* = {_fmt(verified, 7)} (float root "
@@ -926,9 +930,12 @@ class AprioriCertificate:
         proved at the start's radius (with a proven ``lambda`` and, for moving
         leaders, a proven ``vtilde``); None otherwise.
     assumption1 : AllTimeBound or None
-        Assumption 1 on the start's ball for all ``t >= 0``.
+        Assumption 1 for all ``t >= 0`` on a ball of radius ``>= `` the
+        start's (``assumption1.radius``; the largest certified radius when that
+        is larger and the proof there succeeds).
     assumption1_certified_ball : AllTimeBound or None
-        The same on the ball of the largest certified radius (when larger).
+        Assumption 1 on a ball containing the largest certified ball (None
+        when not checked).
     vtilde : AllTimeSupNorm or None
         ``sup ||v||`` on ``[0, inf)`` (None for fixed leaders).
     reason : str
@@ -1234,7 +1241,9 @@ def apriori_certificate(
             a1 = first
         else:
             a1 = _assumption1(formation, r_start)
-        a1_ball = first if r_ball > r_start else None
+        # the certified ball's check: ``first`` when it was run there, or when it proved a
+        # larger ball
+        a1_ball = first if (r_ball >= r_start or first.holds is True) else None
 
     sh, pa = radii["sharpened"], radii["paper"]
     radii_txt = (f"r* = {_fmt(sh.radius, 6)} (sharpened), {_fmt(pa.radius, 6)} "
