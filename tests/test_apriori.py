@@ -20,7 +20,6 @@ from typer.testing import CliRunner
 from bearingcert.cli.app import app
 from bearingcert.gains import (
     analyze_gains,
-    apriori_certificate,
     ball_edge_data,
     certified_radius,
     check_condition,
@@ -256,7 +255,6 @@ def test_psi_beyond_the_horizon_refuted(square_dict):
 
 
 def test_assumption1_holds_up_to_some_time_only():
-    x1, x2 = position_symbols(2)
     psi = [(sp.Rational(1, 2) / (t + 1), sp.Integer(0))]
     res = verify_psi_bound_all_time(psi, sp.exp(-t), np.zeros((1, 2)), 1.0)
     # 0.5 e^t / (t + 1) <= 1 only for t <= 1.678...
@@ -289,7 +287,7 @@ def test_assumption1_refuted_where_bisection_starves():
 
 def test_assumption1_moving_ball():
     """x1 / 10 is bounded on a fixed ball, not on one that moves with d(t) = t / 10."""
-    x1, x2 = position_symbols(2)
+    x1, _ = position_symbols(2)
     psi = [(x1 / (10 * (t + 1)), sp.Integer(0))]
     fixed = verify_psi_bound_all_time(psi, 1 / (t + 1), np.array([[1.0, 1.0]]), 2.0)
     assert fixed.holds is True
@@ -341,6 +339,7 @@ def test_velocity_unbounded_after_horizon_not_certified(square_dict):
     r = analyze_gains(f, lambda_min=1 - 1 / math.sqrt(2))
     assert r.theorem2["vtilde"] < 0.2  # the horizon's sup looks harmless
     assert r.apriori.vtilde.proven is False and r.apriori.certified_by is None
+    assert r.apriori.sharpened.radius == 0.0 and "vtilde" in r.apriori.sharpened.reason
     assert r.verdict.startswith("inconclusive") and r.exit_code == 3
     assert r.region.empty and "vtilde" in r.region.reason
 

@@ -37,7 +37,11 @@ from typing import Any
 import numpy as np
 
 from bearingcert.errors import SolverError, SpecError
-from bearingcert.gains.apriori import AprioriCertificate, apriori_certificate, check_condition
+from bearingcert.gains.apriori import (
+    AprioriCertificate,
+    apriori_certificate,
+    check_condition,
+)
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
 from bearingcert.gains.region import (
@@ -429,12 +433,12 @@ def analyze_gains(
     max_degree, psi_max = 0, 0.0
     notes = [
         f"Verdict: the a-priori certificate (invariant ball, {apriori.law}). {apriori.reason}.",
-        "The admissible region and the recommended gains are those that certify the start a "
-        "priori: the sharpened condition at r = ||e(0)||"
-        + (" with Theorem 2's set inside that ball." if theorem == 2 else "."),
-        "theorem1/theorem2 (kappa1, kappa2) are the paper's conditions as published, evaluated "
-        "with the sigma and S0 above; their hypotheses (Assumptions 2 and 4 along the "
-        "trajectory) are not proven.",
+        ("The admissible region and the recommended gains are those that certify the start a "
+         "priori: the sharpened condition at r = ||e(0)||"
+         + (" with Theorem 2's set inside that ball." if theorem == 2 else ".")),
+        ("theorem1/theorem2 (kappa1, kappa2) are the paper's conditions as published, "
+         "evaluated with the sigma and S0 above; their hypotheses (Assumptions 2 and 4 along the "
+         "trajectory) are not proven."),
     ]
     if spec.u_max is not None:
         from bearingcert.symbolic.alltime import sup_norm_all_time

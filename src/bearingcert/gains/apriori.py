@@ -661,9 +661,9 @@ def check_condition(
     rate = first - weight - (weight / 2 if theorem == 2 else 0)
     holds = kappa_holds = kappa < ab
     rho = offset = fits = None
-    parts = [f"{th}, {name} condition at r = {_fmt(float(r), 6)}: a·b = {_fmt(float(ab))} "
-             f"{'>' if holds else '<='} kappa = {_fmt(_up(kappa))} (sigma = {_fmt(sig_f)}, "
-             f"Y = {_fmt(Y_f)}, Sbar = {_fmt(Sb_f)})"]
+    parts = [(f"{th}, {name} condition at r = {_fmt(float(r), 6)}: a·b = {_fmt(float(ab))} "
+              f"{'>' if holds else '<='} kappa = {_fmt(_up(kappa))} (sigma = {_fmt(sig_f)}, "
+              f"Y = {_fmt(Y_f)}, Sbar = {_fmt(Sb_f)})")]
     if theorem == 2:
         V = Fraction(float(vtilde)) if math.isfinite(vtilde) else None
         if V is None or vtilde < 0:
@@ -857,6 +857,8 @@ def certified_radius(
         return none("no edge has a follower")
     if not lambda_min > 0:
         return none("lambda_min(B_ff) <= 0 (or no lower bound): no condition can hold")
+    if theorem == 2 and not (math.isfinite(vtilde) and vtilde >= 0):
+        return none("vtilde (sup ||v|| on [0, inf)) is not a proven finite bound")
     if not k0 < ab:
         return none(f"the {label} condition fails even at r = 0: kappa(0) = {_fmt(k0)} >= "
                     f"a·b = {_fmt(ab)}")
@@ -1207,7 +1209,7 @@ def apriori_certificate(
     radii, at_start = {}, {}
     for cond in APRIORI_CONDITIONS:
         radii[cond] = certified_radius(data, a, b, lam, condition=cond, theorem=theorem,
-                                       vtilde=vt if math.isfinite(vt) else 0.0)
+                                       vtilde=vt)
         r_use = e0_hi
         if theorem == 2 and math.isfinite(vt):
             rmin = minimal_ball_radius(data, b, vt, condition=cond)
@@ -1216,7 +1218,10 @@ def apriori_certificate(
                                          theorem=theorem, vtilde=vt)
 
     blockers = []
-    if not lambda_rigorous:
+    if not lam > 0:
+        blockers.append("lambda_min(B_ff) <= 0: the target formation is not unique "
+                        "(Assumption 3 fails)")
+    elif not lambda_rigorous:
         blockers.append(f"lambda_min(B_ff) = {_fmt(lam, 6)} is not a proven bound "
                         f"({lambda_method})")
     if not at_targets:
