@@ -22,6 +22,8 @@ __all__ = [
     "CONVERGENCE_RTOL",
     "ENVELOPE_SAFETY",
     "CORROBORATION_MAX_RTOL",
+    "CAMPAIGN_CERTIFIED_RTOL",
+    "PSI_BOUND_RTOL",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -52,3 +54,15 @@ ENVELOPE_SAFETY = 10.0
 #: looser one the allowed error, ``ENVELOPE_SAFETY rtol ||e||``, would be too wide for the
 #: comparison to mean anything, and the corroboration is inconclusive.
 CORROBORATION_MAX_RTOL = 1e-3
+
+
+#: A campaign decides whether a start lies in the certified ball from floats when
+#: ``||e(0)||`` is farther than this relative margin from the ball's radius, and calls
+#: the exact rational certificate (:func:`bearingcert.gains.ball.compensation_free_certificate`)
+#: inside the margin; the float shortcut is then never the deciding step near the boundary.
+CAMPAIGN_CERTIFIED_RTOL = 1e-9
+
+#: A campaign sample respects the spec's bound when the sampled ``max ||psi_i|| / psitilde``
+#: is at most ``1 + PSI_BOUND_RTOL`` (the float evaluation's rounding; evidence only: the
+#: proof of Assumption 1 is the interval-arithmetic one).
+PSI_BOUND_RTOL = 1e-9

@@ -44,6 +44,12 @@ __all__ = [
     "RIGIDITY_STATUSES",
     "OUTPUT_FORMATS",
     "APRIORI_CONDITIONS",
+    "CampaignOutcome",
+    "StartSampling",
+    "ParameterSampling",
+    "CAMPAIGN_OUTCOMES",
+    "START_SAMPLINGS",
+    "PARAMETER_SAMPLINGS",
 ]
 
 #: A robot's id in a spec: an integer (as in the paper) or a name.
@@ -88,3 +94,14 @@ APRIORI_CONDITIONS: tuple[str, ...] = get_args(AprioriCondition)
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]
 IntArray: TypeAlias = npt.NDArray[np.int64]
+
+#: Outcome of one campaign sample (:mod:`bearingcert.campaigns`).
+CampaignOutcome: TypeAlias = Literal["converged", "bounded", "diverged", "collision", "inconclusive"]
+#: How a campaign draws the followers' initial errors at a radius: on the sphere or in the ball.
+StartSampling: TypeAlias = Literal["sphere", "ball"]
+#: How a campaign samples the spec's dynamics parameters: the nominal values, a grid, random points.
+ParameterSampling: TypeAlias = Literal["nominal", "grid", "random"]
+
+CAMPAIGN_OUTCOMES: tuple[str, ...] = get_args(CampaignOutcome)
+START_SAMPLINGS: tuple[str, ...] = get_args(StartSampling)
+PARAMETER_SAMPLINGS: tuple[str, ...] = get_args(ParameterSampling)

@@ -11,7 +11,9 @@ kept exact (``0.1`` becomes ``1/10``).
 from __future__ import annotations
 
 import ast
+import keyword
 import math
+import re
 from collections.abc import Iterable, Mapping
 
 import sympy as sp
@@ -27,6 +29,9 @@ __all__ = [
     "position_symbols",
     "TIME",
     "ROBOT_ID",
+    "PARAMETER_NAME_PATTERN",
+    "check_parameter_name",
+    "parameter_symbols",
 ]
 
 #: Functions an expression may call, with the sympy callable and the allowed argument counts.
@@ -62,6 +67,81 @@ _MAX_EXPONENT = 1000
 TIME = sp.Symbol("t", real=True)
 #: The robot-id symbol of dynamics.
 ROBOT_ID = sp.Symbol("i", integer=True, positive=True)
+
+
+#: What a dynamics parameter's name looks like: a letter, then letters, digits or ``_``.
+PARAMETER_NAME_PATTERN = r"^[A-Za-z][A-Za-z0-9_]{0,39}$"
+_POSITION_NAME = re.compile(r"^x[0-9]+$")
+
+
+def check_parameter_name(name: str) -> None:
+    """Refuse a dynamics parameter's name that is not an identifier or is already taken.
+
+    A parameter becomes a symbol of the ``dynamics`` expressions only when the
+    spec declares it (``parameters:``); it may not shadow the time ``t``, the
+    robot id ``i``, a position symbol ``x1, x2, ...``, a constant or a function.
+
+    Parameters
+    ----------
+    name : str
+        The declared name.
+
+    Raises
+    ------
+    ExpressionError
+        When the name is reserved or not of the form :data:`PARAMETER_NAME_PATTERN`.
+
+    Examples
+    --------
+    >>> check_parameter_name("k")
+    >>> check_parameter_name("x2")
+    Traceback (most recent call last):
+    ...
+    bearingcert.errors.ExpressionError: parameter name 'x2' is reserved (a position symbol)
+    """
+    if not isinstance(name, str) or not re.match(PARAMETER_NAME_PATTERN, name):
+        raise ExpressionError(f"parameter name {name!r} must start with a letter and contain only "
+                              "letters, digits and '_' (at most 40 characters)")
+    if keyword.iskeyword(name):
+        raise ExpressionError(f"parameter name {name!r} is a Python keyword")
+    if name in (TIME.name, ROBOT_ID.name):
+        raise ExpressionError(f"parameter name {name!r} is reserved (the symbol of "
+                              f"{'time' if name == TIME.name else 'the robot id'})")
+    if _POSITION_NAME.match(name):
+        raise ExpressionError(f"parameter name {name!r} is reserved (a position symbol)")
+    if name in CONSTANTS or name in FUNCTIONS:
+        raise ExpressionError(f"parameter name {name!r} is reserved (a "
+                              f"{'constant' if name in CONSTANTS else 'function'})")
+
+
+def parameter_symbols(names: Iterable[str]) -> tuple[sp.Symbol, ...]:
+    """Return the (real) symbols of declared dynamics parameters, each name checked.
+
+    Parameters
+    ----------
+    names : iterable of str
+        The declared names.
+
+    Returns
+    -------
+    tuple of sympy.Symbol
+
+    Raises
+    ------
+    ExpressionError
+        For a reserved or malformed name (:func:`check_parameter_name`).
+
+    Examples
+    --------
+    >>> k, = parameter_symbols(["k"])
+    >>> parse_expression("k*sin(x1)", [k, *position_symbols(1)])
+    k*sin(x1)
+    """
+    out = []
+    for name in names:
+        check_parameter_name(name)
+        out.append(sp.Symbol(name, real=True))
+    return tuple(out)
 
 
 def position_symbols(p: int) -> tuple[sp.Symbol, ...]:

@@ -22,6 +22,7 @@ from bearingcert.rigidity.graph import coincident_edges
 from bearingcert.spec.expressions import (
     ROBOT_ID,
     TIME,
+    parameter_symbols,
     parse_expression,
     parse_number,
     position_symbols,
@@ -29,7 +30,7 @@ from bearingcert.spec.expressions import (
 from bearingcert.spec.model import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId
 
-__all__ = ["DynamicsGroups", "Formation", "build_formation", "check_initial_claims"]
+__all__ = ["DynamicsGroups", "Formation", "build_formation", "leader_displacement", "check_initial_claims"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,6 +97,9 @@ class Formation:
         v(t) of the moving leaders, or None for fixed leaders.
     dynamics_groups : DynamicsGroups
         The followers grouped by shared default dynamics (for vectorised evaluation).
+    parameters : dict of str to float
+        The spec's dynamics parameters at their nominal values (already
+        substituted in ``dynamics`` and ``dynamics_groups``); empty without any.
     """
 
     spec: FormationSpec
@@ -111,6 +115,7 @@ class Formation:
     leader_velocity: tuple[sp.Expr, ...] | None
     dynamics_groups: DynamicsGroups
     _target_text: tuple[tuple[object, ...], ...] = field(repr=False)
+    parameters: dict[str, float] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -366,6 +371,53 @@ def check_initial_claims(spec: FormationSpec) -> None:
                 "shortest initial edge.", field="sigma")
 
 
+def parameter_values(spec: FormationSpec) -> dict[str, sp.Rational]:
+    """The nominal value of each declared dynamics parameter, exactly.
+
+    The nominal value is the explicit ``value`` when the spec gives one, else
+    the midpoint of the range; numbers are taken as written (a float by its
+    shortest decimal, as the expression parser does).
+
+    Parameters
+    ----------
+    spec : FormationSpec
+        A validated spec.
+
+    Returns
+    -------
+    dict of str to sympy.Rational
+        In the spec's order; empty without ``parameters``.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> spec = load_formation("square").spec.model_copy(update={"parameters": {
+    ...     "k": {"range": [0.2, 0.8]}, "c": {"range": [0, 1], "value": 0.25}}})
+    >>> parameter_values(FormationSpec.model_validate(spec.model_dump()))
+    {'k': 1/2, 'c': 1/4}
+    """
+    out: dict[str, sp.Rational] = {}
+    for name, par in (spec.parameters or {}).items():
+        lo, hi = (sp.Rational(repr(float(v))) for v in par.range)
+        out[name] = sp.Rational(repr(float(par.value))) if par.value is not None else (lo + hi) / 2
+    return out
+
+
+def _check_campaign(spec: FormationSpec) -> None:
+    """Checks of the ``campaign`` section that need the rest of the spec."""
+    camp = spec.campaign
+    if camp is None:
+        return
+    if spec.leaders.velocity is None and list(camp.speed_factors) != [1.0]:
+        raise SpecError("speed factors scale the leaders' velocity: this spec's leaders are "
+                        "fixed (leaders.velocity is null), so the only factor is 1",
+                        field="campaign.speed_factors")
+    if camp.parameter_sampling != "nominal" and not spec.parameters:
+        raise SpecError(f"parameter_sampling = '{camp.parameter_sampling}' needs declared "
+                        "parameters (the spec has no 'parameters' section)",
+                        field="campaign.parameter_sampling")
+
+
 def build_formation(
     spec: FormationSpec, source: str = "<string>", sha256: str | None = None
 ) -> Formation:
@@ -459,14 +511,26 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
                 field=f"edges[{e}]",
             )
     check_initial_claims(spec)
+    _check_campaign(spec)
 
     xs = position_symbols(p)
-    field_symbols = (TIME, ROBOT_ID, *xs)
+    names = list(spec.parameters or {})
+    for name in names:
+        try:
+            parameter_symbols([name])
+        except ExpressionError as err:
+            raise err.with_context(field=f"parameters.{name}") from None
+    par_syms = parameter_symbols(names)
+    nominal = parameter_values(spec)
+    par_subs = {sym: nominal[sym.name] for sym in par_syms}
+    field_symbols = (TIME, ROBOT_ID, *xs, *par_syms)
     dyn_spec = dict(spec.dynamics or {})
     default = dyn_spec.pop("default", None)
     default_expr = (
         _vector(default, p, "dynamics.default", field_symbols) if default is not None else None
     )
+    if default_expr is not None and par_subs:
+        default_expr = [sp.sympify(e).subs(par_subs) for e in default_expr]
     overrides = {}
     for key, values in dyn_spec.items():
         skey = str(key)
@@ -476,7 +540,8 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
             raise SpecError(
                 f"robot {key!r} is a leader: dynamics apply to followers", field=f"dynamics.{key}"
             )
-        overrides[skey] = _vector(values, p, f"dynamics.{key}", field_symbols)
+        overrides[skey] = [sp.sympify(e).subs(par_subs) if par_subs else e
+                           for e in _vector(values, p, f"dynamics.{key}", field_symbols)]
     dynamics = []
     cols, ids, rest = [], [], []
     for pos, k in enumerate(followers):
@@ -522,4 +587,43 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
         leader_velocity=velocity,
         dynamics_groups=groups,
         _target_text=tuple(target_text),
+        parameters={name: float(v) for name, v in nominal.items()},
     )
+
+
+def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
+    """Return ``d(t) = integral_0^t v(s) ds`` of the moving leaders, symbolically.
+
+    The targets move with the leaders: ``x*(t) = x*(0) + d(t)``.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    tuple of sympy.Expr or None
+        One expression in ``t`` per coordinate; ``()`` for fixed leaders;
+        None when sympy finds no closed form (the caller then uses the
+        integrated leader positions instead).
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> leader_displacement(load_formation("paper-case2"))[0]
+    t/10
+    """
+    if formation.leader_velocity is None:
+        return ()
+    out = []
+    s = sp.Symbol("s_", real=True)
+    for v in formation.leader_velocity:
+        try:
+            d = sp.integrate(v.subs(TIME, s), (s, 0, TIME))
+        except (ValueError, TypeError, NotImplementedError, RecursionError):
+            return None
+        if d.has(sp.Integral) or d.has(sp.Piecewise):
+            return None
+        out.append(sp.sympify(d))
+    return tuple(out)

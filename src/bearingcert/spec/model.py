@@ -18,12 +18,15 @@ from pydantic import (
     PlainValidator,
     StrictInt,
     StrictStr,
+    ValidationError,
     WithJsonSchema,
     field_validator,
+    model_validator,
 )
 
 from bearingcert.errors import ArgumentError
-from bearingcert.types import Integrator, Newton
+from bearingcert.spec.expressions import PARAMETER_NAME_PATTERN
+from bearingcert.types import Integrator, Newton, ParameterSampling, StartSampling
 
 __all__ = [
     "RobotSpec",
@@ -31,6 +34,9 @@ __all__ = [
     "GainsSpec",
     "GainLimitsSpec",
     "SimulationSpec",
+    "ParameterSpec",
+    "CampaignGainsSpec",
+    "CampaignSpec",
     "FormationSpec",
     "spec_json_schema",
 ]
@@ -179,6 +185,157 @@ class SimulationSpec(_Model):
         return int(self.check_refine)
 
 
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+FiniteInterval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
+#: A dynamics parameter's name (see :func:`bearingcert.spec.expressions.check_parameter_name`).
+ParameterName = Annotated[str, Field(pattern=PARAMETER_NAME_PATTERN)]
+
+
+class ParameterSpec(_Model):
+    """A dynamics parameter: the range the class covers and the spec's nominal value.
+
+    Written either as an interval ``[lo, hi]`` (the nominal value is then the
+    midpoint) or as ``{range: [lo, hi], value: v}`` with an explicit nominal
+    value inside the range. The nominal value is what ``certify``,
+    ``simulate`` and the other commands use; a campaign samples the range.
+    """
+
+    range: FiniteInterval = Field(description="Closed interval [lo, hi] of the parameter.")
+    value: FiniteFloat | None = Field(
+        default=None, description="Nominal value (default: the midpoint of the range).")
+
+    _ordered = field_validator("range")(_check_interval)
+
+    @model_validator(mode="after")
+    def _value_in_range(self) -> ParameterSpec:
+        lo, hi = self.range
+        if self.value is not None and not (lo <= self.value <= hi):
+            raise ValueError(f"value {self.value:g} lies outside the range [{lo:g}, {hi:g}]")
+        return self
+
+
+def _parameter(value: Any) -> ParameterSpec:
+    if isinstance(value, ParameterSpec):
+        return value
+    data = {"range": value} if isinstance(value, list) else value
+    if not isinstance(data, dict):
+        raise ValueError("must be an interval [lo, hi] or {range: [lo, hi], value: v}")
+    try:
+        return ParameterSpec.model_validate(data)
+    except ValidationError as err:
+        first = err.errors()[0]
+        where = ".".join(str(x) for x in first.get("loc", ()))
+        msg = str(first.get("msg", "invalid")).removeprefix("Value error, ")
+        if first.get("type") == "extra_forbidden":
+            msg = "unknown field"
+        raise ValueError(f"{where}: {msg}" if where else msg) from None
+
+
+_INTERVAL_SCHEMA = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
+#: ``[lo, hi]`` or ``{range: [lo, hi], value: v}`` (resolved to a :class:`ParameterSpec`).
+ParameterField = Annotated[Any, PlainValidator(_parameter), WithJsonSchema({"anyOf": [
+    _INTERVAL_SCHEMA,
+    {"type": "object", "properties": {"range": _INTERVAL_SCHEMA, "value": {"type": "number"}},
+     "required": ["range"], "additionalProperties": False}]})]
+
+
+def _gain_axis(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("must be a number, [lo, hi] or [lo, hi, k], not a boolean")
+    if isinstance(value, (int, float)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError("must be a finite number >= 0")
+        return [float(value)]
+    if not isinstance(value, list) or not 1 <= len(value) <= 3:
+        raise ValueError("must be a number, [lo, hi] or [lo, hi, k]")
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ValueError("entries must be finite numbers >= 0")
+        out.append(float(v))
+    if len(out) >= 2 and out[0] > out[1]:
+        raise ValueError(f"interval [{out[0]:g}, {out[1]:g}]: lower end exceeds upper end")
+    if len(out) == 3 and not (out[2] == int(out[2]) and 1 <= out[2] <= 1000):
+        raise ValueError(f"the number of grid points k = {out[2]:g} must be an integer in 1..1000")
+    return out
+
+
+#: One gain's sweep: a value, a box side ``[lo, hi]`` (random points) or a grid ``[lo, hi, k]``.
+GainAxis = Annotated[list[float], PlainValidator(_gain_axis), WithJsonSchema({"anyOf": [
+    {"type": "number", "minimum": 0},
+    {"type": "array", "items": {"type": "number", "minimum": 0}, "minItems": 1,
+     "maxItems": 3}]})]
+
+
+class CampaignGainsSpec(_Model):
+    """The gains a campaign sweeps: a grid, or random points in a box.
+
+    Each axis is a value ``v`` (held fixed), a grid ``[lo, hi, k]`` (``k``
+    equally spaced values, ends included) or, with ``random``, a box side
+    ``[lo, hi]``.
+    """
+
+    a: GainAxis = Field(description="Gain a: v, [lo, hi, k] (grid) or [lo, hi] (with random).")
+    b: GainAxis = Field(description="Gain b: v, [lo, hi, k] (grid) or [lo, hi] (with random).")
+    random: Annotated[int, Field(ge=1, le=100_000)] | None = Field(
+        default=None, description="Draw this many (a, b) points uniformly in the box instead of "
+        "a grid.")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CampaignGainsSpec:
+        for name in ("a", "b"):
+            axis = getattr(self, name)
+            if self.random is None and len(axis) == 2:
+                raise ValueError(f"{name} = [{axis[0]:g}, {axis[1]:g}]: give [lo, hi, k] for a "
+                                 "grid, or set 'random' to draw points in the box")
+            if self.random is not None and len(axis) == 3:
+                raise ValueError(f"{name}: a grid [lo, hi, k] cannot be combined with 'random' "
+                                 "(give [lo, hi])")
+        if self.a[0] <= 0:
+            raise ValueError("a must be positive (the lower end of its range is 0)")
+        return self
+
+
+class CampaignSpec(_Model):
+    """A Monte Carlo campaign's options (``bearingcert campaign``; the flags override them).
+
+    The campaign draws initial errors ``||e(0)|| = r`` around ``x*`` for every
+    radius, and repeats them for every gain point, leader-speed factor and
+    parameter point: a *level* is one radius at one such point.
+    """
+
+    samples: Annotated[int, Field(ge=1, le=10_000_000)] = Field(
+        default=200, description="Starts per gain point, speed factor and parameter point, "
+        "spread evenly over the radii (rounded up).")
+    radii: Annotated[list[PositiveFloat], Field(min_length=1, max_length=1000)] | None = Field(
+        default=None, description="Radii ||e(0)||; default: 'levels' radii evenly spaced up to "
+        "max_radius_factor times the certified radius.")
+    levels: Annotated[int, Field(ge=1, le=1000)] = Field(
+        default=8, description="Number of automatic radii.")
+    max_radius_factor: PositiveFloat = Field(
+        default=2.0, description="The automatic radii reach this multiple of the certified "
+        "radius (the geometric limit when nothing is certified).")
+    sampling: StartSampling = Field(
+        default="sphere", description="Initial errors uniform on the sphere ||e(0)|| = r, or in "
+        "the ball ||e(0)|| <= r.")
+    gains: CampaignGainsSpec | None = Field(
+        default=None, description="Gain sweep; default the spec's gains only.")
+    speed_factors: Annotated[list[NonNegativeFloat], Field(min_length=1, max_length=1000)] = Field(
+        default_factory=lambda: [1.0], description="Factors on the leaders' velocity v(t) "
+        "(moving leaders only).")
+    parameter_sampling: ParameterSampling = Field(
+        default="nominal", description="The dynamics parameters: the nominal values, a grid "
+        "over their ranges, or random points in them.")
+    parameter_points: Annotated[int, Field(ge=1, le=10_000)] = Field(
+        default=3, description="Grid: values per parameter (ends included); random: points.")
+    seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = Field(
+        default=0, description="Seed of every random draw.")
+    batch_size: Annotated[int, Field(ge=1, le=100_000)] = Field(
+        default=50, description="Samples per task (and per file of raw samples).")
+    horizon: PositiveFloat | None = Field(
+        default=None, description="Simulated time of every sample; default simulation.horizon.")
+
+
 class FormationSpec(_Model):
     """A formation spec: robots, sensing graph, dynamics, bound, leaders, gains."""
 
@@ -207,6 +364,11 @@ class FormationSpec(_Model):
         default=None, description="Override of S_0 (a number or an interval); default from x(0)."
     )
     simulation: SimulationSpec = SimulationSpec()
+    parameters: dict[ParameterName, ParameterField] | None = Field(
+        default=None, description="Named parameters of the dynamics expressions, each with its "
+        "range: [lo, hi] (nominal value the midpoint) or {range: [lo, hi], value: v}.")
+    campaign: CampaignSpec | None = Field(
+        default=None, description="Options of 'bearingcert campaign' (Monte Carlo).")
 
     _intervals = field_validator("sigma", "S0")(_check_interval)
 
