@@ -374,7 +374,7 @@ def test_theorem2_ball(square_dict):
 
 def test_max_rate_optimises_theorem2_rate(square_dict):
     """Issue 9: for moving leaders max-rate maximises Theorem 2's rate, not Theorem 1's."""
-    f = _moving_square(square_dict, gains={"a": 30, "b": 2}, u_max=200.0, bound="1/(t+1)",
+    f = _moving_square(square_dict, gains={"a": 30, "b": 2}, u_max=300.0, bound="1/(t+1)",
                        simulation={"horizon": 10, "regularization": 0.01})
     r = analyze_gains(f, lambda_min=1 - 1 / math.sqrt(2), objective="max-rate")
     ap, rec = r.apriori, r.recommended
@@ -383,7 +383,7 @@ def test_max_rate_optimises_theorem2_rate(square_dict):
     c1 = lam / float(data.Y_upper(e0))
     c2 = 1.5 * 2 / (5 * float(data.sigma_lower(e0)))  # n_f / (b m_f sigma) + n_f / (2 b m_f sigma)
     assert rec.settings["c1"] == pytest.approx(c1) and rec.settings["c2"] == pytest.approx(c2)
-    coeff = r.region.effort_coeff  # 1 / (2 sqrt(0.01)) = 5: on 2 a + 5 b = 200/3
+    coeff = r.region.effort_coeff  # 1 / (2 sqrt(0.01)) = 5: on 2 a + 5 b = 100
     assert coeff == pytest.approx(5.0, rel=1e-3)
     # stationarity on the effort line: b = sqrt(2 c2 / (c1 coeff)); Theorem 1's c2 is 2/3 of it
     assert rec.b == pytest.approx(math.sqrt(2 * c2 / (c1 * coeff)), rel=1e-3)
@@ -426,12 +426,16 @@ def test_cli_gains_json_apriori_keys():
                 "assumption1_all_time", "assumption1_reason", "sigma", "Y", "Sbar", "rate",
                 "method"):
         assert key in ap
-    assert ap["certified_by"] == "sharpened" and ap["assumption1_all_time"] is True
+    # the proof that decides is the compensation-free ball; the paper-style radii are conditional
+    assert ap["certified_by"] == "compensation-free invariant ball"
+    assert ap["assumption1_all_time"] is True
+    assert ap["radius_sharpened"] == pytest.approx(0.657053, abs=1e-6)
+    assert ap["conditional"]["certified_by"] == "sharpened"
     assert d["theorem1"]["method"].startswith("the paper's condition (8) evaluated with sigma")
     assert "not proven" in d["theorem1"]["method"]
     human = runner.invoke(app, ["gains", "square"])
-    assert "certified radius r* = 0.657" in human.stdout
-    assert "start certified by the sharpened condition" in human.stdout
+    assert "radius r* = 0.657" in human.stdout
+    assert "Proof for all t >= 0 (compensation-free invariant ball): PROVEN" in human.stdout
 
 
 def test_spec_gains_outside_limits_or_effort_not_certified():

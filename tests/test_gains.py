@@ -58,8 +58,9 @@ def test_kappa_square_by_hand(square):
     assert r.sigma == pytest.approx(1.0) and r.sigma_source.startswith("a priori")
     assert r.kappa1 == pytest.approx(kappa1, rel=1e-12)
     assert r.kappa2 == pytest.approx(2 * kappa1, rel=1e-12)
-    # square spec gains a = 10, b = 1: a b = 10 < kappa1 (about 19.6)
-    assert r.ab == 10.0 and not r.satisfied and r.exit_code == 1
+    # square spec gains a = 10, b = 1: a b = 10 < kappa1 (about 19.6): the paper's condition
+    # fails, but with psi = 0 the compensation-free invariant ball proves the start (exit 0)
+    assert r.ab == 10.0 and not r.satisfied and r.exit_code == 0 and r.proof.ball.r_min == 0
     assert r.theorem1["margin"] == pytest.approx(10 / kappa1)
     rate = 10 * LAMBDA_SQUARE / (2 * 4 * S0) - 4 / (1 * 6 * 1.0)
     assert r.theorem1["rate"] == pytest.approx(rate, rel=1e-12) and rate < 0
@@ -81,10 +82,10 @@ def test_square_satisfied_with_large_gains(square_dict):
     # a b = 20 lies between kappa1 (about 16.9) and kappa2 = 2 kappa1
     assert r.kappa1 < 20 < r.kappa2
     assert r.satisfied and r.theorem1["satisfied"] and not r.theorem2["satisfied"]
-    # the verdict is the a-priori proof (issue 9): kappa_S(||e(0)||) ~ 21.6 > a b = 20 here,
-    # so the paper's condition (hypotheses not proven) is met but the start is not certified
+    # kappa_S(||e(0)||) ~ 21.6 > a b = 20: the sharpened (no-sliding) radius does not reach the
+    # start, but the verdict is the compensation-free proof, which holds here (psi = 0)
     assert r.apriori.sharpened.radius < r.apriori.e0_norm < r.apriori.sharpened.radius * 1.1
-    assert r.verdict == "not certified" and r.exit_code == 1
+    assert r.verdict == "certified" and r.exit_code == 0
     rate = r.theorem1["rate"]
     assert rate == pytest.approx(convergence_rate(10, 2, 4, 6, r.S0, 1.0, LAMBDA_SQUARE))
     e0 = r.theorem1["e0"]
@@ -330,7 +331,7 @@ def test_cli_gains_exit_codes(tmp_path, square_dict):
     # min-gain: a = b = sqrt(threshold); the region is the a-priori one (issue 9):
     # a b >= kappa_S(||e(0)||) (1 + margin), no longer the paper's kappa1
     k = d["region"]["threshold"]
-    assert d["region"]["kappa"] == pytest.approx(d["apriori"]["kappa"], rel=1e-12)
+    assert d["region"]["kappa"] == pytest.approx(d["apriori"]["conditional"]["kappa"], rel=1e-12)
     assert d["recommended"]["a"] == pytest.approx(math.sqrt(k), rel=1e-5)
     res = runner.invoke(app, ["gains", good])
     assert res.exit_code == 0 and "Verdict: certified" in res.stdout
@@ -369,15 +370,19 @@ def test_is_dpp_and_reused(monkeypatch, square):
 
 
 def test_effort_limit_from_spec(square_dict):
-    data = make_spec(square_dict, gains={"a": 10, "b": 2}, u_max=200.0, bound="1/(t+1)",
+    data = make_spec(square_dict, gains={"a": 10, "b": 2}, u_max=300.0, bound="1/(t+1)",
                      simulation={"horizon": 10, "regularization": 0.01})
     r = analyze_gains(formation_from_dict(data), lambda_min=LAMBDA_SQUARE)
     # both followers have degree 3; psitilde_max = psitilde(0) = 1; c = 1 / (2 sqrt(0.01)) = 5
-    assert r.region.max_degree == 3 and r.region.effort_rhs == pytest.approx(200 / 3)
+    assert r.region.max_degree == 3 and r.region.effort_rhs == pytest.approx(100.0)
     assert r.region.effort_coeff == pytest.approx(5.0, rel=1e-3) and r.region.effort_coeff >= 5.0
     rec = r.recommended
     assert r.region.contains(rec.a, rec.b, rtol=1e-7)
-    assert 3 * (2 * rec.a + 5.0 * rec.b) <= 200 * (1 + 1e-6)
+    assert 3 * (2 * rec.a + 5.0 * rec.b) <= 300 * (1 + 1e-6)
+    # the invariant ball needs a > 2 sqrt(2) Y(r_s) / (lam r_s) = 2 sqrt2 (3/sqrt2) / (lam / sqrt2)
+    a_ball = 2 * math.sqrt(2) * (3 / math.sqrt(2)) / (LAMBDA_SQUARE / math.sqrt(2))
+    assert rec.a >= a_ball * 1.1 * (1 - 1e-9) and r.region.a_limits[0] == pytest.approx(
+        a_ball * 1.1, rel=1e-9)
     data["simulation"]["regularization"] = 0.0
     r0 = analyze_gains(formation_from_dict(data), lambda_min=LAMBDA_SQUARE)
     assert r0.region.empty and "eps = 0" in r0.region.reason and r0.exit_code == 1

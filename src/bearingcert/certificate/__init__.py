@@ -20,8 +20,8 @@ from bearingcert.certificate.certify import (
 )
 from bearingcert.certificate.checks import Check
 from bearingcert.certificate.promise import Corroboration
-from bearingcert.certificate.proof import ProofReport, prove_start
 from bearingcert.certificate.verdict import decide_verdict
+from bearingcert.gains.proof import ProofReport, prove_start
 
 __all__ = [
     "Certificate",

@@ -1,7 +1,7 @@
 """The certificate: one verdict with its evidence, decided on typed results.
 
 :func:`certify` runs the rigidity analysis, the a-priori proof
-(:mod:`bearingcert.certificate.proof`), the paper's gain conditions, the
+(:mod:`bearingcert.gains.proof`), the paper's gain conditions, the
 simulation and the trajectory checks on one formation, and decides:
 
 ``certified``
@@ -32,7 +32,6 @@ the sigma and S0 they use, are shown as evidence.
 
 from __future__ import annotations
 
-import math
 import platform
 import time
 from collections.abc import Callable, Mapping
@@ -57,7 +56,6 @@ from bearingcert.certificate.promise import (
     motion_check,
     psitilde_on,
 )
-from bearingcert.certificate.proof import ProofReport, prove_start
 from bearingcert.certificate.verdict import decide_verdict, headline
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import (
@@ -66,6 +64,7 @@ from bearingcert.errors import (
     IntegrationError,
     SolverError,
 )
+from bearingcert.gains.proof import ProofReport, apriori_section, prove_start
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import (
     SETTING_NAMES,
@@ -268,7 +267,8 @@ class Certificate:
         -------
         dict
         """
-        return apriori_section(self.formation, self.proof, self.gains)
+        return apriori_section(self.formation, self.proof,
+                               getattr(self.gains, "apriori", None))
 
     def to_dict(self, timings: bool = True) -> dict[str, Any]:
         """Return the certificate as JSON-ready data.
@@ -389,55 +389,6 @@ def spec_summary(formation: Formation) -> dict[str, Any]:
         "gain_limits": None if s.gain_limits is None else s.gain_limits.model_dump(),
         "u_max": s.u_max, "sigma": s.sigma, "S0": s.S0,
         "simulation": s.simulation.model_dump(),
-    }
-
-
-def apriori_section(formation: Formation | None, proof: ProofReport | None,
-                    gains: Any) -> dict[str, Any]:
-    """The flat ``apriori`` section: radii, what certifies the start, Assumption 1 for all t.
-
-    Parameters
-    ----------
-    formation : Formation or None
-        The formation.
-    proof : ProofReport or None
-        The a-priori proof.
-    gains : GainReport or None
-        The gain analysis (its ``apriori`` part holds the paper-style radii).
-
-    Returns
-    -------
-    dict
-    """
-    ap = getattr(gains, "apriori", None)
-    paper = ap.to_dict() if ap is not None and hasattr(ap, "to_dict") else {}
-    if proof is None:
-        return {"e0_norm": None, "certified_by": None, "radius_ball": None, "r_min": None,
-                "radius_paper": paper.get("radius_paper"),
-                "radius_sharpened": paper.get("radius_sharpened"),
-                "assumption1_all_time": None, "assumption1_reason": "no proof attempted",
-                "sigma": None, "Y": None, "Sbar": None, "rate": None,
-                "method": "not attempted", "conditional": paper or None}
-    ball = proof.ball
-    a1 = proof.assumption1
-    sbar = None
-    if formation is not None and ball.r is not None:
-        c = formation.targets - formation.targets.mean(axis=0)
-        sbar = float(np.linalg.norm(c) / math.sqrt(formation.n) + ball.r / math.sqrt(formation.n))
-    return {
-        "e0_norm": ball.e0_norm,
-        "certified_by": "compensation-free invariant ball" if proof.holds else None,
-        "proof_holds": proof.holds,
-        "radius_ball": ball.radius, "r_min": ball.r_min, "r": ball.r,
-        "radius_paper": paper.get("radius_paper"),
-        "radius_sharpened": paper.get("radius_sharpened"),
-        "assumption1_all_time": None if a1 is None else a1.holds,
-        "assumption1_reason": "no ball radius to prove it on" if a1 is None else a1.reason,
-        "sigma": ball.sigma, "Y": ball.Y, "Sbar": sbar, "rate": ball.beta,
-        "psitilde_sup": proof.psitilde_sup.value,
-        "vtilde": None if proof.vtilde is None else proof.vtilde.value,
-        "method": ball.method,
-        "conditional": paper or None,
     }
 
 

@@ -37,6 +37,9 @@ def render_gains(report) -> None:
         else "fixed leaders: Theorem 1, condition (8)"
     console.print(f"[bold]{report.name}[/bold] — n = {report.n}, m = {report.m}; {kind}")
     console.print(f"  lambda = {_num(report.lambda_min_used, 6)}: {report.lambda_method}")
+    pr = report.proof
+    if pr is not None:
+        _render_proof(console, pr)
     ap = report.apriori
     if ap is not None:
         _render_apriori(console, ap)
@@ -62,7 +65,7 @@ def render_gains(report) -> None:
         console.print(f"  Theorem 2: vtilde = {_num(t2['vtilde'], 6)} ({t2['vtilde_method']}); "
                       f"ultimate bound radius {_num(t2['bound_radius'])}")
     region = report.region
-    console.print(f"  Admissible region (gains that certify the start a priori: a·b >= "
+    console.print(f"  Admissible region (a above the invariant ball's floor and a·b >= "
                   f"kappa_S(||e(0)||)·(1 + {report.margin:g}), limits: "
                   f"{region.limits_source}): {region.reason}")
     rec = report.recommended
@@ -78,11 +81,32 @@ def render_gains(report) -> None:
     console.print(f"Verdict: {report.verdict}")
 
 
+def _render_proof(console, pr) -> None:
+    """The proof that decides the verdict: the compensation-free invariant ball."""
+    ball = pr.ball
+    state = "PROVEN" if pr.holds else "not proven"
+    console.print(f"  [bold]Proof for all t >= 0[/bold] (compensation-free invariant ball): "
+                  f"{state}")
+    console.print(f"    {ball.reason}")
+    console.print(f"    geometric limit r_sigma = {_num(ball.radius, 6)}; smallest invariant "
+                  f"radius {_num(ball.r_min, 6)}; sup psitilde = {_num(pr.psitilde_sup.value)}")
+    a1 = pr.assumption1
+    if a1 is not None:
+        st = {True: "proven", False: "REFUTED", None: "not proven"}[a1.holds]
+        console.print(f"    Assumption 1 for all t >= 0 on the ball (r = {_num(a1.radius, 6)}): "
+                      f"{st}")
+    if not pr.gain_limits_ok:
+        console.print(f"    {pr.gain_limits_reason}")
+    if pr.inputs.holds is False:
+        console.print(f"    input bound {_num(pr.inputs.bound)} > u_max = {_num(pr.inputs.u_max)}")
+
+
 def _render_apriori(console, ap) -> None:
-    """The a-priori certificate: certified radii, the start, Assumption 1, vtilde."""
+    """The paper-style conditions as functions of r: radii, conditional on no sliding."""
     th = "Theorem 2 (moving leaders)" if ap.theorem == 2 else "Theorem 1 (fixed leaders)"
-    console.print(f"  [bold]A priori[/bold] (invariant ball, {th}; covers {ap.law}):")
-    console.print(f"    certified radius r* = {_num(ap.sharpened.radius, 6)} (sharpened), "
+    console.print(f"  [bold]Paper-style radii[/bold] ({th}; valid only while no bearing error "
+                  "is exactly 0 — law (3) slides there — so not used as the proof):")
+    console.print(f"    radius r* = {_num(ap.sharpened.radius, 6)} (sharpened), "
                   f"{_num(ap.paper.radius, 6)} (corrected paper); ||e(0)|| = "
                   f"{_num(ap.e0_norm, 6)}, n_f = {ap.data.n_followers}, m_f = {ap.data.m_f}")
     for rad in (ap.sharpened, ap.paper):
@@ -90,7 +114,7 @@ def _render_apriori(console, ap) -> None:
             console.print(f"    {rad.condition}: {rad.reason}")
     at = ap.at_start
     if ap.certified_by:
-        console.print(f"    start certified by the {ap.certified_by} condition: at r = "
+        console.print(f"    start inside the {ap.certified_by} radius: at r = "
                       f"{_num(at.r, 6)}, a·b = {_num(at.ab)} > kappa = {_num(at.kappa)}; sigma = "
                       f"{_num(at.sigma)}, Y = {_num(at.Y)}, Sbar = {_num(at.Sbar)}, rate "
                       f"{_num(at.rate)}")
@@ -101,7 +125,7 @@ def _render_apriori(console, ap) -> None:
             console.print(f"    ||e(t)||^2 <= e0^2 exp(-rate t) + (2c/rate)(1 - exp(-rate t)), "
                           f"c = {_num(env.get('c'))}; set radius {_num(at.set_radius)}")
     else:
-        console.print(f"    start NOT certified: {ap.reason}")
+        console.print(f"    start outside both radii: {ap.reason}")
     if ap.vtilde is not None:
         console.print(f"    vtilde on [0, inf): {ap.vtilde.reason}")
     a1 = ap.assumption1

@@ -3,6 +3,10 @@ region and recommended gains."""
 
 from __future__ import annotations
 
+from bearingcert.gains.analyze import (
+    GainReport,
+    analyze_gains,
+)
 from bearingcert.gains.apriori import (
     AprioriCertificate,
     BallEdgeData,
@@ -16,10 +20,6 @@ from bearingcert.gains.apriori import (
     minimal_ball_radius,
     rate_apriori,
     set_radius,
-)
-from bearingcert.gains.analyze import (
-    GainReport,
-    analyze_gains,
 )
 from bearingcert.gains.conditions import (
     convergence_rate,

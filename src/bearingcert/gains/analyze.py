@@ -36,14 +36,17 @@ from typing import Any
 
 import numpy as np
 
+from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import SolverError, SpecError
 from bearingcert.gains.apriori import (
     AprioriCertificate,
     apriori_certificate,
     check_condition,
 )
+from bearingcert.gains.ball import minimal_gain
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
+from bearingcert.gains.proof import ProofReport, apriori_section, prove_start
 from bearingcert.gains.region import (
     DEFAULT_GAIN_LIMITS,
     AdmissibleRegion,
@@ -141,6 +144,8 @@ class GainReport:
     notes: list[str] = field(default_factory=list)
     apriori: AprioriCertificate | None = None
     spec_gains: dict[str, Any] = field(default_factory=dict)
+    proof: ProofReport | None = None
+    formation_ref: Any = field(default=None, repr=False, compare=False)
 
     @property
     def ab(self) -> float:
@@ -171,29 +176,34 @@ class GainReport:
     def verdict(self) -> str:
         """``"certified"``, ``"not certified"`` or ``"inconclusive (...)"``: the a-priori proof.
 
-        ``certified``: a condition is proved at ``r = ||e(0)||`` with a proven
-        ``lambda``, Assumption 1 is proved on the ball for all ``t`` (and
-        ``vtilde`` on ``[0, inf)``), and the design did not fail.
+        ``certified``: the compensation-free invariant-ball proof
+        (:func:`bearingcert.gains.proof.prove_start`) covers the spec's start —
+        proven ``lambda``, the start in an invariant ball, Assumption 1 on it for
+        all ``t``, the sups on ``[0, inf)``, gain limits and ``u_max`` — and the
+        design did not fail. The paper-style radii (:attr:`apriori`) assume no
+        sliding on ``xi = 0`` and do not decide it.
         """
-        ap = self.apriori
         if not self.lambda_rigorous:
             return "inconclusive (lambda_min is a float, not a proved bound)"
-        if ap is None:
-            return "inconclusive (no a-priori certificate computed)"
-        if ap.certified_by is None:
-            vt = ap.vtilde
-            if ap.theorem == 2 and vt is not None and not vt.proven:
-                return "inconclusive (vtilde on [0, inf) not proven)"
-            return "not certified"
-        if ap.assumption1_all_time is False:
-            return "not certified"
-        if ap.assumption1_all_time is None:
-            return "inconclusive (Assumption 1 for all t >= 0 not proven)"
-        if self.spec_gains.get("in_limits") is False or self.spec_gains.get("effort_ok") is False:
-            return "not certified"
-        if not self.region.empty and not self.recommended.optimal:
-            return f"inconclusive (design: {self.recommended.status})"
-        return "certified"
+        pr = self.proof
+        if pr is None:
+            return "inconclusive (no a-priori proof computed)"
+        if pr.holds:
+            if not self.region.empty and not self.recommended.optimal:
+                return f"inconclusive (design: {self.recommended.status})"
+            return "certified"
+        undecided = [name for name, ok in (
+            ("Assumption 1 for all t >= 0", None if pr.assumption1 is None else pr.assumption1.holds),
+            ("sup psitilde on [0, inf)", True if pr.psitilde_sup.proven else None),
+            ("vtilde on [0, inf)", True if pr.vtilde is None or pr.vtilde.proven else None),
+            ("psitilde -> 0", True if pr.limit is None else pr.limit.vanishes)) if ok is None]
+        definite = (not pr.ball.holds and pr.ball.beta is None and "not proven" not in pr.ball.reason) \
+            or not pr.gain_limits_ok or pr.inputs.holds is False or not pr.law_covered \
+            or (pr.assumption1 is not None and pr.assumption1.holds is False) \
+            or (pr.limit is not None and pr.limit.vanishes is False)
+        if undecided and not definite:
+            return f"inconclusive ({undecided[0]} not proven)"
+        return "not certified"
 
     @property
     def exit_code(self) -> int:
@@ -225,9 +235,10 @@ class GainReport:
             "region": self.region.to_dict(),
             "recommended": self.recommended.to_dict(),
             "verdict": self.verdict, "satisfied": self.satisfied, "certified": self.certified,
-            "apriori": None if self.apriori is None else self.apriori.to_dict(),
+            "apriori": apriori_section(self.formation_ref, self.proof, self.apriori),
             "spec_gains": dict(self.spec_gains),
             "notes": list(self.notes),
+            "proof": None if self.proof is None else self.proof.to_dict(),
         }
 
 
@@ -419,7 +430,10 @@ def analyze_gains(
                       f"[0, {horizon:g}]; hypotheses (Assumptions 1, 2, 4 and ||v|| <= vtilde "
                       "for all t) not proven")}
 
-    # the a-priori certificate: the verdict, the region and the design
+    # the a-priori proof (the verdict), the paper-style radii, the region and the design
+    law = get_law(spec.simulation.law)
+    proof = prove_start(formation, lam if lam_rigorous else None, law,
+                        spec.simulation.regularization)
     apriori = apriori_certificate(formation, lambda_min=lam, lambda_rigorous=lam_rigorous,
                                   lambda_method=lam_method)
     limits = spec.gain_limits
@@ -434,7 +448,8 @@ def analyze_gains(
     notes = [
         f"Verdict: the a-priori certificate (invariant ball, {apriori.law}). {apriori.reason}.",
         ("The admissible region and the recommended gains are those that certify the start a "
-         "priori: the sharpened condition at r = ||e(0)||"
+         "priori: a above the invariant ball's floor (the proof), and the sharpened condition "
+         "at r = ||e(0)|| (the exponential rate while no bearing error is exactly 0)"
          + (" with Theorem 2's set inside that ball." if theorem == 2 else ".")),
         ("theorem1/theorem2 (kappa1, kappa2) are the paper's conditions as published, "
          "evaluated with the sigma and S0 above; their hypotheses (Assumptions 2 and 4 along the "
@@ -498,6 +513,23 @@ def analyze_gains(
                        if theorem == 2 else 0.0)
     else:
         d1 = d2 = bound_coeff = 0.0
+    # the ball's requirement on a alone (no condition on b): a > a_ball
+    a_ball = minimal_gain(formation, lam if lam_rigorous else None,
+                          psitilde_sup=proof.psitilde_sup.value if proof.psitilde_sup.proven
+                          else None,
+                          vtilde=(proof.vtilde.value if proof.vtilde is not None
+                                  and proof.vtilde.proven else None)
+                          if formation.moving_leaders else 0.0)
+    notes.append(f"The invariant-ball proof needs a > {a_ball:.6g} (any b >= 0); the region "
+                 f"asks a >= {a_ball * (1 + margin):.6g} (margin {margin:g}).")
+    if math.isfinite(a_ball) and a_ball > 0:
+        floor_a = a_ball * (1 + margin)
+        if floor_a > a_lim[1] and infeasible is None:
+            infeasible = (f"the invariant ball needs a > {a_ball:.6g}, above the limit "
+                          f"a <= {a_lim[1]:g}")
+        a_lim = (max(a_lim[0], min(floor_a, a_lim[1])), a_lim[1])
+    elif not math.isfinite(a_ball) and infeasible is None and lam > 0:
+        infeasible = "no invariant ball can be proven (see the proof), so no gains certify it"
     region = admissible_region(
         k_region, margin, a_lim, b_lim, u_max=spec.u_max,
         max_degree=max_degree, psitilde_max=psi_max,
@@ -553,4 +585,4 @@ def analyze_gains(
         lambda_min_float=lam_float, lambda_method=lam_method, lambda_rigorous=lam_rigorous,
         kappa1=k1, kappa2=k2, kappa_range=kappa_range, theorem1=th1, theorem2=th2,
         vtilde=vtilde, region=region, recommended=design, margin=float(margin), notes=notes,
-        apriori=apriori, spec_gains=spec_gains)
+        apriori=apriori, spec_gains=spec_gains, proof=proof, formation_ref=formation)

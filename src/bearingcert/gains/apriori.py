@@ -1104,7 +1104,7 @@ def _target_boxes(formation) -> np.ndarray:
 
 
 def _assumption1(formation, radius: float):
-    from bearingcert.simulation.closedloop import leader_displacement
+    from bearingcert.spec.formation import leader_displacement
     from bearingcert.symbolic.alltime import verify_psi_bound_all_time
 
     cache = _A1_CACHE.setdefault(formation, {})

@@ -62,6 +62,7 @@ __all__ = [
     "follower_edges",
     "edge_length_bounds",
     "compensation_free_certificate",
+    "minimal_gain",
     "ball_envelope",
 ]
 
@@ -282,7 +283,6 @@ def compensation_free_certificate(
         for c in range(formation.dimension):
             e0_sq += (abs(Fraction(float(x_init[i, c])) - mid[i][c]) + rad[i]) ** 2
     e0_hi = _sqrt_up(e0_sq)
-    c_lo = [(_SQRT2_LO if b else Fraction(1)) for b in both.tolist()]
     c_hi = [(_SQRT2_HI if b else Fraction(1)) for b in both.tolist()]
     # largest r with sigma(r) > 0, rounded down: min lo_k / c_hi_k
     r_sigma = min(lo / c for (lo, _), c in zip(lengths, c_hi))
@@ -312,7 +312,7 @@ def compensation_free_certificate(
                   f"a lambda r / (2 Y(r)) = {float(margin(r_sigma) + dist):.4g} does not exceed "
                   f"the disturbance sqrt(n_f)(sup psitilde + vtilde) = {float(dist):.4g}",
                   radius, disturbance=_up(dist))
-    if margin(Fraction(0)) > 0:
+    if dist == 0:  # no disturbance: every ball inside the geometric limit is invariant
         r_min = Fraction(0)
     else:
         lo, hi = Fraction(0), r_sigma
@@ -330,6 +330,8 @@ def compensation_free_certificate(
                   f"geometric limit min ||y*_k|| / c_k = {radius:.6g}", radius, r_min=r_min_f,
                   disturbance=_up(dist))
     r = max(e0_hi, r_min * (1 + _R_MIN_MARGIN))
+    if r == 0:  # a start on the target with no disturbance: any ball inside the limit
+        r = r_sigma / 2
     if not (r < r_sigma and sigma(r) > 0 and margin(r) > 0):
         return no(f"the smallest invariant ball, r = {float(r):.6g}, reaches the geometric "
                   f"limit {radius:.6g}", radius, r_min=r_min_f, disturbance=_up(dist))
@@ -341,6 +343,51 @@ def compensation_free_certificate(
                 f"decay rate beta = {float(beta):.6g}"),
         radius=radius, r_min=r_min_f, r=_up(r), beta=_down(beta), sigma=_down(sigma(r)),
         Y=_up(Y(r)), disturbance=_up(dist), **base)
+
+
+def minimal_gain(formation: Formation, lambda_lower: float | None, *,
+                 psitilde_sup: float | None, vtilde: float | None = 0.0) -> float:
+    """The smallest gain ``a`` for which an invariant ball exists (any ``b >= 0``).
+
+    The ball is invariant at ``r`` when ``a lambda r / (2 Y(r)) > d`` with
+    ``d = sqrt(n_f)(sup psitilde + vtilde)``; ``r / Y(r)`` grows with ``r``, so
+    the weakest requirement is at the geometric limit: every
+    ``a > 2 d Y(r_sigma) / (lambda r_sigma)`` works (for a start with
+    ``||e(0)|| < r_sigma``). Rounded up.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    lambda_lower : float or None
+        A proven lower bound of ``lambda_min(B_ff)``.
+    psitilde_sup : float or None
+        A proven bound of ``psitilde`` on ``[0, inf)``.
+    vtilde : float or None
+        A proven bound of ``||v||`` on ``[0, inf)`` (0 for fixed leaders).
+
+    Returns
+    -------
+    float
+        ``inf`` without the proven inputs or an edge with a follower.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> round(minimal_gain(load_formation("square"), 1 - 2**-0.5, psitilde_sup=0.1), 3)
+    2.897
+    """
+    index, both = follower_edges(formation)
+    if (index.size == 0 or lambda_lower is None or not lambda_lower > 0 or psitilde_sup is None
+            or vtilde is None or not (math.isfinite(psitilde_sup) and math.isfinite(vtilde))):
+        return math.inf
+    lengths = edge_length_bounds(formation, index)
+    c_hi = [(_SQRT2_HI if b else Fraction(1)) for b in both.tolist()]
+    r_sigma = min(lo / c for (lo, _), c in zip(lengths, c_hi))
+    Y = max(hi + c * r_sigma for (_, hi), c in zip(lengths, c_hi))
+    dist = _sqrt_up(Fraction(formation.n_followers)) * (Fraction(float(psitilde_sup))
+                                                        + Fraction(float(vtilde)))
+    return _up(2 * dist * Y / (Fraction(float(lambda_lower)) * r_sigma))
 
 
 def ball_envelope(t: FloatArray, e0: float, beta: float, disturbance: FloatArray | float,

@@ -27,7 +27,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 import scipy.sparse as sps
-import sympy as sp
 
 from bearingcert.dynamics.laws import ControlLaw, get_law
 from bearingcert.errors import ArgumentError, SpecError
@@ -45,7 +44,6 @@ __all__ = [
     "ClosedLoop",
     "build_closed_loop",
     "target_bearings",
-    "leader_displacement",
     "initial_state",
 ]
 
@@ -71,44 +69,6 @@ def target_bearings(formation: Formation) -> FloatArray:
     edges = formation.edges
     y = formation.targets[edges[:, 1]] - formation.targets[edges[:, 0]]
     return y / np.linalg.norm(y, axis=1, keepdims=True)
-
-
-def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
-    """Return ``d(t) = integral_0^t v(s) ds`` of the moving leaders, symbolically.
-
-    The targets move with the leaders: ``x*(t) = x*(0) + d(t)``.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-
-    Returns
-    -------
-    tuple of sympy.Expr or None
-        One expression in ``t`` per coordinate; ``()`` for fixed leaders;
-        None when sympy finds no closed form (the caller then uses the
-        integrated leader positions instead).
-
-    Examples
-    --------
-    >>> from bearingcert.spec import load_formation
-    >>> leader_displacement(load_formation("paper-case2"))[0]
-    t/10
-    """
-    if formation.leader_velocity is None:
-        return ()
-    out = []
-    s = sp.Symbol("s_", real=True)
-    for v in formation.leader_velocity:
-        try:
-            d = sp.integrate(v.subs(TIME, s), (s, 0, TIME))
-        except (ValueError, TypeError, NotImplementedError, RecursionError):
-            return None
-        if d.has(sp.Integral) or d.has(sp.Piecewise):
-            return None
-        out.append(sp.sympify(d))
-    return tuple(out)
 
 
 def initial_state(formation: Formation, x0: FloatArray | None = None) -> FloatArray:

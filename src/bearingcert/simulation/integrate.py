@@ -45,13 +45,12 @@ from bearingcert.simulation.closedloop import (
     ClosedLoop,
     build_closed_loop,
     initial_state,
-    leader_displacement,
     target_bearings,
 )
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.expressions import TIME
-from bearingcert.spec.formation import Formation
+from bearingcert.spec.formation import Formation, leader_displacement
 from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
 from bearingcert.types import FloatArray, IntArray
 

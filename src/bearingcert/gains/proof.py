@@ -27,9 +27,8 @@ import sympy as sp
 from bearingcert.dynamics.laws import ControlLaw
 from bearingcert.gains.ball import BallCertificate, compensation_free_certificate
 from bearingcert.rigidity.verified import target_enclosure
-from bearingcert.simulation.closedloop import leader_displacement
 from bearingcert.spec.expressions import TIME
-from bearingcert.spec.formation import Formation
+from bearingcert.spec.formation import Formation, leader_displacement
 from bearingcert.symbolic.alltime import (
     AllTimeBound,
     AllTimeSupNorm,
@@ -38,7 +37,7 @@ from bearingcert.symbolic.alltime import (
 )
 
 __all__ = ["ProofReport", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
-           "input_bound"]
+           "input_bound", "apriori_section"]
 
 #: The ball's radius is kept this far inside the geometric limit when Assumption 1 is
 #: proven for the "enters the ball" statement (a start on the limit has sigma = 0).
@@ -321,3 +320,52 @@ def prove_start(
     return ProofReport(law=law.name, law_covered=law.certifiable, eps=float(eps),
                        psitilde_sup=psup, vtilde=vt, limit=limit, ball=ball, assumption1=a1,
                        gain_limits_ok=ok, gain_limits_reason=why, inputs=inputs)
+
+
+def apriori_section(formation: Formation | None, proof: ProofReport | None,
+                    conditional: Any = None) -> dict[str, Any]:
+    """The flat ``apriori`` section: radii, what certifies the start, Assumption 1 for all t.
+
+    Parameters
+    ----------
+    formation : Formation or None
+        The formation.
+    proof : ProofReport or None
+        The a-priori proof.
+    conditional : AprioriCertificate or None
+        The paper-style conditions (:mod:`bearingcert.gains.apriori`), reported
+        as conditional radii.
+
+    Returns
+    -------
+    dict
+    """
+    paper = conditional.to_dict() if conditional is not None else {}
+    if proof is None:
+        return {"e0_norm": None, "certified_by": None, "radius_ball": None, "r_min": None,
+                "radius_paper": paper.get("radius_paper"),
+                "radius_sharpened": paper.get("radius_sharpened"),
+                "assumption1_all_time": None, "assumption1_reason": "no proof attempted",
+                "sigma": None, "Y": None, "Sbar": None, "rate": None,
+                "method": "not attempted", "conditional": paper or None}
+    ball = proof.ball
+    a1 = proof.assumption1
+    sbar = None
+    if formation is not None and ball.r is not None:
+        c = formation.targets - formation.targets.mean(axis=0)
+        sbar = float(np.linalg.norm(c) / math.sqrt(formation.n) + ball.r / math.sqrt(formation.n))
+    return {
+        "e0_norm": ball.e0_norm,
+        "certified_by": "compensation-free invariant ball" if proof.holds else None,
+        "proof_holds": proof.holds,
+        "radius_ball": ball.radius, "r_min": ball.r_min, "r": ball.r,
+        "radius_paper": paper.get("radius_paper"),
+        "radius_sharpened": paper.get("radius_sharpened"),
+        "assumption1_all_time": None if a1 is None else a1.holds,
+        "assumption1_reason": "no ball radius to prove it on" if a1 is None else a1.reason,
+        "sigma": ball.sigma, "Y": ball.Y, "Sbar": sbar, "rate": ball.beta,
+        "psitilde_sup": proof.psitilde_sup.value,
+        "vtilde": None if proof.vtilde is None else proof.vtilde.value,
+        "method": ball.method,
+        "conditional": paper or None,
+    }
