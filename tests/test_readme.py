@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -18,7 +19,8 @@ def test_readme_library_example_runs(tmp_path, monkeypatch, capsys):
     lam, bound = (float(v) for v in out[0].split()[:2])
     assert abs(lam - 0.10196) < 1e-4 and bound <= lam <= bound * 1.01
     assert float(out[1].split()[0]) > 200  # kappa1 (THEORY.md: 242 with sigma = 3)
-    assert out[3].startswith("empirical")
+    assert float(out[3]) < float(out[2]) * 10  # a start 0.1 off the targets converges too
+    assert out[4].startswith("empirical")
     assert (tmp_path / "reports" / "paper-case1" / "report.html").is_file()
 
 
@@ -28,3 +30,11 @@ def test_ci_runs_the_readme_test_command():
     ci = (ROOT / ".ci" / "run").read_text()
     assert test_command.strip() in ci.splitlines()
     assert any("bearingcert certify" in c for c in commands)
+
+
+def test_readme_verdict_table_matches_the_shipped_reports():
+    """The README's table of shipped formations says what reports/index.json says."""
+    index = json.loads((ROOT / "reports" / "index.json").read_text())
+    shipped = {e["name"]: e["verdict"] for e in index["reports"]}
+    table = dict(re.findall(r"^\| `([\w-]+)` \| \*\*(\w+)\*\* \|", README, re.M))
+    assert table == shipped
