@@ -1,10 +1,18 @@
-"""Sympy expressions as NumPy, CasADi or Python code, by one explicit walk of the tree.
+"""Sympy expressions as NumPy, CasADi or interval code: ONE walker, one table per back end.
 
-:func:`sympy_to_backend` converts an expression once, with values for its
-symbols (CasADi symbols, NumPy arrays); :func:`compile_expression` walks the
-tree once and returns a Python function (for right-hand sides evaluated many
-times). Only the node types the spec parser produces are accepted; nothing is
-evaluated as text. The interval back end is :mod:`bearingcert.symbolic.intervals`.
+:func:`compile_expression` walks a sympy tree once and returns a Python
+function of the symbols' values; a back end is a table of operations
+(:data:`NUMPY_OPS`, :data:`CASADI_OPS`, and ``INTERVAL_OPS`` in
+:mod:`bearingcert.symbolic.intervals`). :func:`sympy_to_backend` is the same
+walker applied once to given values. Only the node types the spec parser
+produces are accepted; nothing is evaluated as text. A sub-expression that
+occurs more than once is evaluated once per call (a CasADi graph keeps its
+shared nodes).
+
+The table's keys: sympy function classes (``sp.sin`` ...), and
+``"const"`` (a numeric leaf), ``"pow"`` (``b ** k`` for an integer ``k``),
+``"inv"`` (``1 / b``), ``"sqrt"``, ``"pow_rational"`` (``b ** (p/q)``),
+``"pow_real"`` (``b ** e``, ``e`` an expression).
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ import sympy as sp
 
 from bearingcert.errors import ExpressionError
 
-__all__ = ["CASADI_OPS", "NUMPY_OPS", "sympy_to_backend", "compile_expression"]
+__all__ = ["CASADI_OPS", "NUMPY_OPS", "sympy_to_backend", "compile_expression", "float_constant"]
 
 
 def _fold(func: Callable[[Any, Any], Any]) -> Callable[..., Any]:
@@ -32,6 +40,34 @@ def _fold(func: Callable[[Any, Any], Any]) -> Callable[..., Any]:
     return folded
 
 
+def float_constant(node: sp.Basic) -> float:
+    """A numeric leaf (integer, rational, float, ``pi``, ``E``) as a finite float.
+
+    Parameters
+    ----------
+    node : sympy.Basic
+        The leaf.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ExpressionError
+        If it is not a finite real number.
+
+    Examples
+    --------
+    >>> float_constant(sp.Rational(1, 4)), float_constant(sp.pi) == math.pi
+    (0.25, True)
+    """
+    value = complex(node)
+    if value.imag != 0.0 or not math.isfinite(value.real):
+        raise ExpressionError(f"constant {node} is not a finite real number")
+    return value.real
+
+
 #: Elementary functions of the CasADi backend, by sympy class.
 CASADI_OPS: Mapping[Any, Callable[..., Any]] = {
     sp.sin: ca.sin, sp.cos: ca.cos, sp.tan: ca.tan,
@@ -39,7 +75,7 @@ CASADI_OPS: Mapping[Any, Callable[..., Any]] = {
     sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.tanh: ca.tanh,
     sp.exp: ca.exp, sp.log: ca.log, sp.Abs: ca.fabs, sp.sign: ca.sign,
     sp.Min: _fold(ca.fmin), sp.Max: _fold(ca.fmax),
-    "sqrt": ca.sqrt, "pow": lambda base, k: base**k,
+    "sqrt": ca.sqrt, "pow": lambda base, k: base**k, "const": float_constant,
 }
 
 #: Elementary functions of the NumPy backend, by sympy class.
@@ -50,6 +86,7 @@ NUMPY_OPS: Mapping[Any, Callable[..., Any]] = {
     sp.exp: np.exp, sp.log: np.log, sp.Abs: np.abs, sp.sign: np.sign,
     sp.Min: _fold(np.minimum), sp.Max: _fold(np.maximum),
     "sqrt": np.sqrt, "pow": lambda base, k: np.power(np.asarray(base, dtype=float), k),
+    "const": float_constant,
 }
 
 
@@ -58,11 +95,7 @@ def sympy_to_backend(
     values: Mapping[sp.Symbol, Any],
     ops: Mapping[Any, Callable[..., Any]] = CASADI_OPS,
 ) -> Any:
-    """Convert a sympy expression by walking its expression tree.
-
-    Only the node types the spec parser can produce are accepted: numbers
-    (integers, rationals, floats, ``pi``, ``E``), symbols, ``Add``, ``Mul``,
-    ``Pow`` and the functions in ``ops``. Nothing is evaluated as text.
+    """Convert a sympy expression with values for its symbols (the walker applied once).
 
     Parameters
     ----------
@@ -72,9 +105,8 @@ def sympy_to_backend(
         What each free symbol stands for: CasADi symbols or matrices, NumPy
         arrays or floats. Operations are elementwise, so matrix values give
         a vectorised result.
-    ops : mapping of sympy function class to callable
-        The backend's elementary functions (:data:`CASADI_OPS` or
-        :data:`NUMPY_OPS`).
+    ops : mapping
+        The back end's table (:data:`CASADI_OPS` or :data:`NUMPY_OPS`).
 
     Returns
     -------
@@ -94,65 +126,17 @@ def sympy_to_backend(
     >>> str(sympy_to_backend(sp.Max(x, 1), {x: ca.SX.sym("y")}))
     'fmax(1,y)'
     """
-    memo: dict[sp.Basic, Any] = {}
-
-    def walk(node: sp.Basic) -> Any:
-        if node in memo:
-            return memo[node]
-        out = convert(node)
-        memo[node] = out
-        return out
-
-    def convert(node: sp.Basic) -> Any:
-        if node.is_Number or isinstance(node, sp.NumberSymbol):
-            value = complex(node)
-            if value.imag != 0.0 or not math.isfinite(value.real):
-                raise ExpressionError(f"constant {node} is not a finite real number")
-            return value.real
-        if node.is_Symbol:
-            if node not in values:
-                raise ExpressionError(f"symbol '{node}' has no value here")
-            return values[node]
-        if isinstance(node, sp.Add):
-            args = [walk(a) for a in node.args]
-            out = args[0]
-            for arg in args[1:]:
-                out = out + arg
-            return out
-        if isinstance(node, sp.Mul):
-            args = [walk(a) for a in node.args]
-            out = args[0]
-            for arg in args[1:]:
-                out = out * arg
-            return out
-        if isinstance(node, sp.Pow):
-            base, expo = node.args
-            if base == sp.E:
-                return ops[sp.exp](walk(expo))
-            b = walk(base)
-            if expo == sp.Rational(1, 2):
-                return ops["sqrt"](b)
-            if expo.is_Integer:
-                k = int(expo)
-                return 1.0 / b if k == -1 else ops["pow"](b, k)
-            return ops["pow"](b, walk(expo))
-        func = ops.get(type(node))
-        if func is None:
-            raise ExpressionError(f"'{type(node).__name__}' cannot be converted for simulation")
-        return func(*[walk(a) for a in node.args])
-
-    return walk(sp.sympify(expr))
+    symbols = tuple(values)
+    return compile_expression(expr, symbols, ops)(*(values[s] for s in symbols))
 
 
 def compile_expression(
     expr: sp.Expr,
     symbols: tuple[sp.Symbol, ...],
     ops: Mapping[Any, Callable[..., Any]] = NUMPY_OPS,
+    unsupported: type[Exception] = ExpressionError,
 ) -> Callable[..., Any]:
     """Walk a sympy tree once and return a Python function of the symbols' values.
-
-    The result evaluates the same operations as :func:`sympy_to_backend`,
-    without touching sympy again (for right-hand sides called many times).
 
     Parameters
     ----------
@@ -161,12 +145,20 @@ def compile_expression(
     symbols : tuple of sympy.Symbol
         The arguments of the returned function, in order.
     ops : mapping
-        The backend's functions (:data:`NUMPY_OPS` or :data:`CASADI_OPS`).
+        The back end's table (:data:`NUMPY_OPS`, :data:`CASADI_OPS` or
+        :data:`bearingcert.symbolic.intervals.INTERVAL_OPS`).
+    unsupported : type of Exception
+        Raised for a node the table has no operation for.
 
     Returns
     -------
     callable
         ``fn(*values)``.
+
+    Raises
+    ------
+    ExpressionError
+        For a symbol not in ``symbols``.
 
     Examples
     --------
@@ -176,55 +168,80 @@ def compile_expression(
     0.5
     """
     index = {sym: k for k, sym in enumerate(symbols)}
-    memo: dict[sp.Basic, Callable[[tuple], Any]] = {}
+    root = sp.sympify(expr)
+    counts: dict[sp.Basic, int] = {}
+    for node in sp.preorder_traversal(root):
+        counts[node] = counts.get(node, 0) + 1
+    memo: dict[sp.Basic, Callable[[tuple, dict], Any]] = {}
+    const = ops.get("const", float_constant)
+    power = ops.get("pow")
 
-    def build(node: sp.Basic) -> Callable[[tuple], Any]:
-        if node in memo:
-            return memo[node]
+    def leaf_or_op(node: sp.Basic) -> Callable[[tuple, dict], Any]:
         if node.is_Symbol:
             if node not in index:
                 raise ExpressionError(f"symbol '{node}' has no value here")
             k = index[node]
-            fn: Callable[[tuple], Any] = lambda env: env[k]  # noqa: E731
-        elif not node.free_symbols:
-            value = sympy_to_backend(node, {}, ops)
-            fn = lambda env: value  # noqa: E731
-        elif isinstance(node, (sp.Add, sp.Mul)):
+            return lambda env, cache: env[k]
+        if node.is_Number or isinstance(node, sp.NumberSymbol):
+            value = const(node)
+            return lambda env, cache: value
+        if isinstance(node, (sp.Add, sp.Mul)):
             parts = [build(a) for a in node.args]
             if isinstance(node, sp.Add):
-                def fn(env: tuple) -> Any:
-                    out = parts[0](env)
+                def add(env: tuple, cache: dict) -> Any:
+                    out = parts[0](env, cache)
                     for part in parts[1:]:
-                        out = out + part(env)
+                        out = out + part(env, cache)
                     return out
-            else:
-                def fn(env: tuple) -> Any:
-                    out = parts[0](env)
-                    for part in parts[1:]:
-                        out = out * part(env)
-                    return out
-        elif isinstance(node, sp.Pow) and node.args[1].is_Integer:
-            base, k = build(node.args[0]), int(node.args[1])
-            power = ops["pow"]
-            fn = (lambda env: 1.0 / base(env)) if k == -1 else (lambda env: power(base(env), k))
-        elif isinstance(node, sp.Pow) and node.args[1] == sp.Rational(1, 2):
-            base, root = build(node.args[0]), ops["sqrt"]
-            fn = lambda env: root(base(env))  # noqa: E731
-        elif isinstance(node, sp.Pow):
-            base, expo, power = build(node.args[0]), build(node.args[1]), ops["pow"]
-            if node.args[0] == sp.E:
-                exp_ = ops[sp.exp]
-                fn = lambda env: exp_(expo(env))  # noqa: E731
-            else:
-                fn = lambda env: power(base(env), expo(env))  # noqa: E731
-        else:
-            func = ops.get(type(node))
-            if func is None:
-                raise ExpressionError(f"'{type(node).__name__}' cannot be converted for simulation")
-            args = [build(a) for a in node.args]
-            fn = lambda env: func(*[a(env) for a in args])  # noqa: E731
+                return add
+
+            def mul(env: tuple, cache: dict) -> Any:
+                out = parts[0](env, cache)
+                for part in parts[1:]:
+                    out = out * part(env, cache)
+                return out
+            return mul
+        if isinstance(node, sp.Pow):
+            base_expr, expo = node.args
+            if base_expr == sp.E:
+                exp_, fe = ops[sp.exp], build(expo)
+                return lambda env, cache: exp_(fe(env, cache))
+            fb = build(base_expr)
+            if expo.is_Integer:
+                k = int(expo)
+                if k == -1:
+                    inv = ops.get("inv", lambda b: 1.0 / b)
+                    return lambda env, cache: inv(fb(env, cache))
+                return lambda env, cache: power(fb(env, cache), k)
+            if expo == sp.Rational(1, 2):
+                root_ = ops["sqrt"]
+                return lambda env, cache: root_(fb(env, cache))
+            if expo.is_Rational:
+                p, q = int(expo.p), int(expo.q)
+                rat = ops.get("pow_rational", lambda b, p_, q_: power(b, p_ / q_))
+                return lambda env, cache: rat(fb(env, cache), p, q)
+            real = ops.get("pow_real", power)
+            fe = build(expo)
+            return lambda env, cache: real(fb(env, cache), fe(env, cache))
+        func = ops.get(type(node))
+        if func is None:
+            raise unsupported(f"'{type(node).__name__}' cannot be converted by this back end")
+        args = [build(a) for a in node.args]
+        return lambda env, cache: func(*[a(env, cache) for a in args])
+
+    def build(node: sp.Basic) -> Callable[[tuple, dict], Any]:
+        if node in memo:
+            return memo[node]
+        fn = leaf_or_op(node)
+        if counts.get(node, 0) > 1 and not (node.is_Symbol or node.is_Number):
+            inner = fn
+
+            def fn(env: tuple, cache: dict, _inner=inner, _key=node) -> Any:
+                if _key not in cache:
+                    cache[_key] = _inner(env, cache)
+                return cache[_key]
         memo[node] = fn
         return fn
 
-    root_fn = build(sp.sympify(expr))
-    return lambda *values: root_fn(values)
+    root_fn = build(root)
+    return lambda *values: root_fn(values, {})

@@ -35,9 +35,11 @@ import sympy as sp
 from mpmath import iv, mp
 
 from bearingcert.errors import ExpressionError
+from bearingcert.symbolic.backends import compile_expression
 from bearingcert.spec.expressions import TIME, position_symbols
 
 __all__ = [
+    "INTERVAL_OPS",
     "BoundCheck",
     "SupNormBound",
     "IntervalUnsupported",
@@ -245,6 +247,23 @@ def _constant(expr: sp.Expr) -> _Interval:
     raise IntervalUnsupported(f"constant {expr} is not supported by the interval evaluator")
 
 
+#: The interval back end's table for the one walker
+#: (:func:`bearingcert.symbolic.backends.compile_expression`): outward-rounded
+#: enclosures, domain errors where an expression is not real-valued.
+INTERVAL_OPS: Mapping[Any, Callable[..., Any]] = {
+    **_UNARY,
+    sp.atan2: _atan2,
+    sp.Min: _min,
+    sp.Max: _max,
+    "const": _constant,
+    "pow": lambda b, n: b**n,
+    "inv": lambda b: b**-1,
+    "sqrt": lambda b: _pow_rational(b, 1, 2),
+    "pow_rational": _pow_rational,
+    "pow_real": _pow_general,
+}
+
+
 def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> _Evaluator:
     """Compile a sympy expression into an interval evaluator.
 
@@ -286,55 +305,8 @@ def compile_interval(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> _Evaluator:
     if extra:
         raise ExpressionError(f"unexpected symbol(s) {', '.join(extra)} (allowed: "
                               f"{', '.join(str(s) for s in symbols)})")
-    return _walk(sp.sympify(expr), index)
-
-
-def _walk(expr: sp.Expr, index: Mapping[sp.Symbol, int]) -> _Evaluator:
-    if expr.is_Symbol:
-        k = index[expr]
-        return lambda env: env[k]
-    if expr.is_Number or expr in (sp.pi, sp.E):
-        c = _constant(expr)
-        return lambda env: c
-    if expr.is_Add or expr.is_Mul:
-        parts = [_walk(a, index) for a in expr.args]
-        if expr.is_Add:
-            def add(env):
-                acc = parts[0](env)
-                for f in parts[1:]:
-                    acc = acc + f(env)
-                return acc
-            return add
-
-        def mul(env):
-            acc = parts[0](env)
-            for f in parts[1:]:
-                acc = acc * f(env)
-            return acc
-        return mul
-    if expr.is_Pow:
-        base, expo = expr.args
-        fb = _walk(base, index)
-        if expo.is_Integer:
-            n = int(expo)
-            return lambda env: fb(env) ** n
-        if expo.is_Rational:
-            p, q = int(expo.p), int(expo.q)
-            return lambda env: _pow_rational(fb(env), p, q)
-        fe = _walk(expo, index)
-        return lambda env: _pow_general(fb(env), fe(env))
-    func = expr.func
-    if func in _UNARY and len(expr.args) == 1:
-        g, fa = _UNARY[func], _walk(expr.args[0], index)
-        return lambda env: g(fa(env))
-    if func is sp.atan2:
-        fy, fx = (_walk(a, index) for a in expr.args)
-        return lambda env: _atan2(fy(env), fx(env))
-    if func in (sp.Min, sp.Max):
-        parts = [_walk(a, index) for a in expr.args]
-        g = _min if func is sp.Min else _max
-        return lambda env: g(*(f(env) for f in parts))
-    raise IntervalUnsupported(f"'{func.__name__}' is not supported by the interval evaluator")
+    fn = compile_expression(expr, tuple(symbols), INTERVAL_OPS, unsupported=IntervalUnsupported)
+    return lambda env: fn(*env)
 
 
 def _safe_eval(f: _Evaluator, env: Sequence[_Interval]) -> _Interval:
