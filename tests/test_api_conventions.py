@@ -89,3 +89,47 @@ def test_py_typed_marker():
     from importlib import resources
 
     assert (resources.files("bearingcert") / "py.typed").is_file()
+
+
+def _var_keyword_functions():
+    """Every public function or class that takes ``**kwargs``."""
+    out = []
+    for qual, fn in _public_functions():
+        try:
+            params = inspect.signature(fn).parameters.values()
+        except (TypeError, ValueError):
+            continue
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params):
+            out.append((qual, fn))
+    return out
+
+
+#: How to call each ``**kwargs`` function with a valid first argument.
+_KWARGS_CALLS = {
+    "bearingcert.simulation.integrate.simulate": lambda f, **kw: f(_square(), **kw),
+    "bearingcert.simulation.integrate.Simulator": lambda f, **kw: f(_square(), **kw),
+    "bearingcert.simulation.settings.resolve_settings": lambda f, **kw: f(_square(), **kw),
+    "bearingcert.simulation.scipy_backend.simulate_scipy": lambda f, **kw: f(_square(), **kw),
+    "bearingcert.certificate.certify.certify": lambda f, **kw: f(_square(), **kw),
+}
+
+
+def _square():
+    from bearingcert.spec import load_formation
+
+    return load_formation("square")
+
+
+def test_no_keyword_is_silently_ignored():
+    """A misspelt keyword is an ArgumentError, never ignored (python-control's kwargs_test)."""
+    from bearingcert.errors import ArgumentError
+
+    found = {qual for qual, _ in _var_keyword_functions()}
+    known = set(_KWARGS_CALLS) | {q for q in found if q.startswith("bearingcert.campaigns.")}
+    assert found <= known, f"add these **kwargs functions to _KWARGS_CALLS: {found - known}"
+    for qual, fn in _var_keyword_functions():
+        call = _KWARGS_CALLS.get(qual)
+        if call is None:
+            continue
+        with pytest.raises(ArgumentError, match="horizn"):
+            call(fn, horizn=1.0)

@@ -109,3 +109,26 @@ def test_simulated_error_stays_in_ball_envelope(square):
         assert np.all(traj.error_norm <= env + tol)
         worst = max(worst, float(np.max(traj.error_norm / env)))
     assert worst <= 1.0 + 1e-6
+
+
+def test_simulated_error_stays_in_ball_envelope_3d():
+    """The same check in 3-D on the shipped bipyramid with psi = 0 (the ball then holds up to
+    the geometric limit, r_sigma = sqrt(2)): the bound is e0 exp(-beta t)."""
+    spec = load_formation("bipyramid-3d").spec.model_dump(exclude_none=True)
+    spec.pop("dynamics")
+    spec["bound"] = "0"
+    f = formation_from_dict(spec)
+    lam = analyze_rigidity(f).lambda_min_lower_bound
+    sim = Simulator(f, horizon=4.0, points=161, rtol=1e-9, atol=1e-11)
+    rng = np.random.default_rng(7)
+    nf, p = f.n_followers, f.dimension
+    for _ in range(12):
+        d = rng.normal(size=(nf, p))
+        d *= 0.95 * math.sqrt(2) * rng.uniform(0.2, 1.0) / np.linalg.norm(d)
+        x0 = f.targets[f.n_leaders:] + d
+        cert = compensation_free_certificate(f, lam, psitilde_sup=0.0,
+                                             x0=np.vstack([f.targets[:2], x0]))
+        assert cert.holds and cert.r_min == 0
+        traj = sim.run(x0)
+        env = cert.e0_norm * np.exp(-cert.beta * traj.t)
+        assert np.all(traj.error_norm <= env * (1 + 1e-6) + 1e-9)
