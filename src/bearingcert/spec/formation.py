@@ -30,7 +30,8 @@ from bearingcert.spec.expressions import (
 from bearingcert.spec.model import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId
 
-__all__ = ["DynamicsGroups", "Formation", "build_formation", "leader_displacement", "check_initial_claims"]
+__all__ = ["DynamicsGroups", "Formation", "build_formation", "leader_displacement", "check_initial_claims",
+           "parameter_values", "check_campaign"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -403,8 +404,32 @@ def parameter_values(spec: FormationSpec) -> dict[str, sp.Rational]:
     return out
 
 
-def _check_campaign(spec: FormationSpec) -> None:
-    """Checks of the ``campaign`` section that need the rest of the spec."""
+def check_campaign(spec: FormationSpec) -> None:
+    """Refuse a ``campaign`` section that contradicts the rest of the spec.
+
+    Speed factors other than 1 need moving leaders (they scale ``v(t)``), and
+    sampling the dynamics parameters needs declared ``parameters``.
+
+    Parameters
+    ----------
+    spec : FormationSpec
+        A validated spec.
+
+    Raises
+    ------
+    SpecError
+        Naming ``campaign.speed_factors`` or ``campaign.parameter_sampling``.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.spec.model import CampaignSpec
+    >>> spec = load_formation("square").spec
+    >>> check_campaign(spec.model_copy(update={"campaign": CampaignSpec(speed_factors=[2.0])}))
+    Traceback (most recent call last):
+    ...
+    bearingcert.errors.SpecError: campaign.speed_factors: speed factors scale the leaders' ...
+    """
     camp = spec.campaign
     if camp is None:
         return
@@ -511,7 +536,7 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
                 field=f"edges[{e}]",
             )
     check_initial_claims(spec)
-    _check_campaign(spec)
+    check_campaign(spec)
 
     xs = position_symbols(p)
     names = list(spec.parameters or {})

@@ -1,0 +1,521 @@
+"""A campaign's report: its figures, ``campaign.html`` and ``campaign.pdf``.
+
+Figures (matplotlib's object-oriented API, bare :class:`~matplotlib.figure.Figure`
+objects rendered by their own canvases, inside
+:func:`bearingcert.reports.plots.report_style`: no backend is selected and
+the user's ``rcParams`` are untouched):
+
+* the probability of success against ``||e(0)||`` with its Clopper–Pearson
+  band, and the certified radii as vertical lines: the compensation-free ball
+  (the proof) solid, the corrected-paper and sharpened radii dashed
+  (conditional on no sliding) — the picture of how conservative the theorem is;
+* for gain sweeps, the ``(a, b)`` plane per radius: the empirical
+  probability at every gain point, the paper-style regions' boundaries
+  ``a b = kappa(r)`` and the compensation-free one ``a = a_ball(r)``;
+* for speed sweeps, the probability against the speed factor;
+* histograms of the final error, the settling time and the peak input.
+
+The HTML is one self-contained file (inline SVG and CSS, autoescaped); the
+PDF has a text page and one page per figure. A campaign in which a certified
+start's run contradicts the proof says so first, in red.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import textwrap
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_pdf import PdfPages
+from matplotlib.figure import Figure
+
+from bearingcert.reports.plots import figure_svg, report_style
+
+__all__ = [
+    "campaign_figures",
+    "figure_convergence",
+    "figure_gain_map",
+    "figure_speeds",
+    "figure_histograms",
+    "render_campaign_html",
+    "render_campaign_pdf",
+]
+
+_BALL, _PAPER, _SHARP = "#1a7f37", "#d9822b", "#8250df"
+
+
+def _success_label(result: Any) -> str:
+    return "P(converged or bounded)" if result.plan.moving_leaders else "P(converged)"
+
+
+def _radius_lines(ax: Any, result: Any) -> None:
+    c = result.plan.nominal
+    if c.holds:
+        ax.axvline(c.limit, color=_BALL, lw=2.0,
+                   label=f"compensation-free ball (proof): {c.limit:.4g}")
+    if c.radius_paper > 0:
+        ax.axvline(c.radius_paper, color=_PAPER, lw=1.5, ls="--",
+                   label=f"corrected paper (conditional on no sliding): {c.radius_paper:.4g}")
+    if c.radius_sharpened > 0:
+        ax.axvline(c.radius_sharpened, color=_SHARP, lw=1.5, ls="--",
+                   label=f"sharpened (conditional on no sliding): {c.radius_sharpened:.4g}")
+
+
+def figure_convergence(result: Any) -> Figure:
+    """The probability of success against ``||e(0)||``, with its band and the certified radii.
+
+    One curve per gain / speed / parameter point when there are at most six,
+    else one curve pooled over them.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from bearingcert.campaigns.stats import clopper_pearson
+
+    fig = Figure(figsize=(7.0, 4.2))
+    ax = fig.add_subplot()
+    plan = result.plan
+    levels = result.levels
+    groups: dict[str, list[Any]] = {}
+    if len(plan.models) <= 6:
+        for lv in levels:
+            m = plan.models[lv.model]
+            label = (f"a = {m.a:g}, b = {m.b:g}" + (f", speed x{m.speed:g}" if plan.moving_leaders
+                                                     else "")
+                     + "".join(f", {k} = {v:.3g}" for k, v in m.parameters.items()))
+            groups.setdefault(label if len(plan.models) > 1 else "campaign", []).append(
+                (lv.radius, lv.success, lv.n, lv.violations))
+    else:
+        pooled: dict[float, list[int]] = {}
+        for lv in levels:
+            acc = pooled.setdefault(lv.radius, [0, 0, 0])
+            acc[0] += lv.success
+            acc[1] += lv.n
+            acc[2] += lv.violations
+        groups[f"pooled over {len(plan.models)} gain / speed / parameter points"] = [
+            (r, s, n, v) for r, (s, n, v) in sorted(pooled.items())]
+    for k, (label, pts) in enumerate(groups.items()):
+        pts = sorted(pts)
+        r = np.array([p[0] for p in pts])
+        n = np.array([p[2] for p in pts])
+        s = np.array([p[1] for p in pts])
+        p = np.where(n > 0, s / np.maximum(n, 1), np.nan)
+        ci = np.array([clopper_pearson(int(a), int(b)) for a, b in zip(s, n)])
+        line, = ax.plot(r, p, marker="o", ms=4, label=label)
+        ax.fill_between(r, ci[:, 0], ci[:, 1], color=line.get_color(), alpha=0.18, lw=0)
+        bad = [q for q in pts if q[3] > 0]
+        if bad:
+            ax.plot([q[0] for q in bad], [q[1] / q[2] for q in bad], "x", color="#cf222e",
+                    ms=10, mew=2.5, label="proof contradicted" if k == 0 else None)
+    _radius_lines(ax, result)
+    if not plan.nominal.holds:
+        ax.text(0.01, 0.02, "no compensation-free certificate: " + textwrap.shorten(
+            plan.nominal.reason.removeprefix("no start is certified: "), 90),
+            transform=ax.transAxes, fontsize=7, color="#57606a")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_xlim(left=0)
+    ax.set_xlabel("||e(0)|| (initial error of the followers)")
+    ax.set_ylabel(_success_label(result))
+    ax.set_title(f"{plan.name}: empirical basin (95 % Clopper-Pearson band) and certified radii")
+    ax.legend(fontsize=7, loc="lower left" if plan.nominal.holds else "center left")
+    return fig
+
+
+def figure_gain_map(result: Any) -> Figure | None:
+    """The ``(a, b)`` plane: the empirical probability per gain point and the certified regions.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        None without a gain sweep.
+    """
+    if not result.gain_boundaries:
+        return None
+    panels = result.gain_boundaries
+    fig = Figure(figsize=(3.3 * len(panels) + 0.8, 3.6))
+    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+    plan = result.plan
+    a_all = np.array([m.a for m in plan.models])
+    b_all = np.array([m.b for m in plan.models])
+    a_grid = np.linspace(max(a_all.min() * 0.9, 1e-9), a_all.max() * 1.1, 200)
+    sc = None
+    for ax, panel in zip(axes, panels):
+        r = panel["radius"]
+        acc: dict[tuple[float, float], list[int]] = {}
+        for lv in result.levels:
+            if lv.radius == r:
+                x = acc.setdefault((lv.a, lv.b), [0, 0])
+                x[0] += lv.success
+                x[1] += lv.n
+        pts = np.array([[a, b, s / n if n else np.nan] for (a, b), (s, n) in acc.items()])
+        sc = ax.scatter(pts[:, 0], pts[:, 1], c=pts[:, 2], cmap="viridis", vmin=0, vmax=1,
+                        s=40, edgecolors="k", linewidths=0.4)
+        for key, colour in (("kappa_paper", _PAPER), ("kappa_sharpened", _SHARP)):
+            kappa = panel.get(key)
+            if kappa is not None:
+                ax.plot(a_grid, kappa / a_grid, ls="--", color=colour, lw=1.3)
+        if panel.get("a_ball") is not None:
+            ax.axvline(panel["a_ball"], color=_BALL, lw=1.8)
+        ax.set_xlim(a_grid[0], a_grid[-1])
+        ax.set_ylim(max(b_all.min() * 0.9 - 0.05, 0), b_all.max() * 1.1 + 0.05)
+        ax.set_title(f"||e(0)|| = {r:.3g}", fontsize=9)
+        ax.set_xlabel("a")
+    axes[0].set_ylabel("b")
+    if sc is not None:
+        fig.colorbar(sc, ax=list(axes), label=_success_label(result), shrink=0.85)
+    fig.suptitle("Gain plane: empirical probability; certified regions a b > kappa(r) (dashed: "
+                 "paper-style, conditional), a > a_ball(r) (solid: proof)", fontsize=8)
+    return fig
+
+
+def figure_speeds(result: Any) -> Figure | None:
+    """The probability of success against the leader-speed factor, one curve per radius.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        None without a speed sweep.
+    """
+    speeds = sorted({m.speed for m in result.plan.models})
+    if len(speeds) < 2:
+        return None
+    fig = Figure(figsize=(6.0, 3.6))
+    ax = fig.add_subplot()
+    for r in result.plan.radii:
+        acc: dict[float, list[int]] = {}
+        for lv in result.levels:
+            if lv.radius == r:
+                x = acc.setdefault(lv.speed, [0, 0])
+                x[0] += lv.success
+                x[1] += lv.n
+        xs = sorted(acc)
+        ax.plot(xs, [acc[s][0] / max(acc[s][1], 1) for s in xs], marker="o", ms=4,
+                label=f"||e(0)|| = {r:.3g}")
+    ax.set_xlabel("factor on the leaders' velocity")
+    ax.set_ylabel(_success_label(result))
+    ax.set_ylim(-0.03, 1.03)
+    ax.legend(fontsize=7)
+    ax.set_title("Leader speed")
+    return fig
+
+
+def figure_histograms(result: Any) -> Figure:
+    """Histograms of the final error, the settling time and the peak input.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig = Figure(figsize=(9.0, 3.0))
+    axes = fig.subplots(1, 3)
+    recs = result.records
+    final = np.array([r["final_error"] for r in recs if r["final_error"]], dtype=float)
+    settle = np.array([r["settling_time"] for r in recs if r["settling_time"] is not None],
+                      dtype=float)
+    peak = np.array([r["peak_control"] for r in recs if r["peak_control"] is not None],
+                    dtype=float)
+    for ax, values, title, log in ((axes[0], final, "final ||e(T)||", True),
+                                   (axes[1], settle, "settling time", False),
+                                   (axes[2], peak, "peak ||u_i||", False)):
+        values = values[np.isfinite(values) & ((values > 0) if log else True)]
+        if values.size:
+            if log:
+                ax.hist(np.log10(values), bins=30, color="#1f77b4")
+                ax.set_xlabel(f"log10 {title}")
+            else:
+                ax.hist(values, bins=30, color="#1f77b4")
+                ax.set_xlabel(title)
+        else:
+            ax.text(0.5, 0.5, "no values", ha="center", transform=ax.transAxes)
+            ax.set_xlabel(title)
+        ax.set_ylabel("samples")
+    fig.tight_layout()
+    return fig
+
+
+def campaign_figures(result: Any) -> dict[str, tuple[Figure, str]]:
+    """Every figure of the report with its caption, by key.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+
+    Returns
+    -------
+    dict of str to (Figure, str)
+    """
+    out: dict[str, tuple[Figure, str]] = {}
+    with report_style():
+        out["convergence"] = (figure_convergence(result), (
+            f"{_success_label(result)} per radius with its exact 95 % interval. Solid line: the "
+            "radius below which the compensation-free invariant ball proves convergence for all "
+            "t (what certify decides); dashed: the paper-style radii, proofs only on time "
+            "intervals without sliding. Red crosses: levels where a certified start's run "
+            "contradicted the proof."))
+        gm = figure_gain_map(result)
+        if gm is not None:
+            out["gains"] = (gm, "The gain plane at up to four radii: empirical probability per "
+                            "gain point (colour); certified regions' boundaries.")
+        sp = figure_speeds(result)
+        if sp is not None:
+            out["speeds"] = (sp, "Probability of success against the factor on v(t).")
+        out["histograms"] = (figure_histograms(result), "Final error (log scale), settling time "
+                             "(||e|| <= 2 % of ||e(0)|| from then on) and peak control input, "
+                             "over every sample.")
+    return out
+
+
+def _fmt(v: Any, digits: int = 4) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "n/a"
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _level_rows(result: Any) -> list[list[str]]:
+    rows = []
+    plan = result.plan
+    for lv in result.levels:
+        extra = []
+        if len({(m.a, m.b) for m in plan.models}) > 1:
+            extra.append(f"a={lv.a:g} b={lv.b:g}")
+        if plan.moving_leaders and len({m.speed for m in plan.models}) > 1:
+            extra.append(f"x{lv.speed:g}")
+        extra.extend(f"{k}={v:.3g}" for k, v in lv.parameters.items()
+                     if len(plan.models) > 1)
+        rows.append([str(lv.index), _fmt(lv.radius), " ".join(extra) or "-", str(lv.n),
+                     str(lv.success), f"{lv.p:.3f}", f"[{lv.ci[0]:.3f}, {lv.ci[1]:.3f}]",
+                     " ".join(f"{k}:{v}" for k, v in lv.outcomes.items() if v),
+                     str(lv.certified), str(lv.violations),
+                     _fmt(lv.final_error.get("p50")), _fmt(lv.final_error.get("p95")),
+                     _fmt(lv.settling_time.get("p50")), _fmt(lv.peak_control.get("max")),
+                     _fmt(lv.min_pair_distance)])
+    return rows
+
+
+_LEVEL_HEADER = ["level", "||e(0)||", "point", "n", "success", "p", "95 % CI", "outcomes",
+                 "certified", "violations", "final p50", "final p95", "settling p50",
+                 "peak |u|", "min distance"]
+
+_TEMPLATE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>bearingcert campaign: {{ name }}</title>
+<style>
+body { font-family: "DejaVu Sans", Arial, sans-serif; font-size: 14px; margin: 2em auto;
+       max-width: 1100px; color: #1f2328; }
+h1 { font-size: 1.6em; } h2 { font-size: 1.25em; margin-top: 1.6em; }
+.box { border: 2px solid; border-radius: 6px; padding: 0.8em 1em; margin: 1em 0; }
+.ok { border-color: #1a7f37; background: #dafbe1; }
+.warn { border-color: #9a6700; background: #fff8c5; }
+.fail { border-color: #cf222e; background: #ffebe9; font-weight: bold; }
+table { border-collapse: collapse; font-size: 12px; margin: 0.6em 0; }
+td, th { border: 1px solid #d0d7de; padding: 2px 6px; text-align: left; vertical-align: top; }
+th { background: #f6f8fa; }
+code, pre { font-family: "DejaVu Sans Mono", monospace; font-size: 12px; }
+pre { background: #f6f8fa; padding: 0.5em; white-space: pre-wrap; }
+figure { margin: 1em 0; } figcaption { font-size: 12px; color: #57606a; }
+</style></head><body>
+<h1>bearingcert campaign: {{ name }}</h1>
+<p>Spec <code>{{ source }}</code> (sha256 {{ sha256[:16] }}&hellip;), law {{ law }},
+{{ n }} samples over {{ radii|length }} radii and {{ models }} gain / speed / parameter point(s),
+seed {{ seed }}, horizon {{ horizon }}.</p>
+<div class="box {{ status }}">{{ headline }}</div>
+{% if violations %}
+<h2>Proof contradicted</h2>
+<p class="box fail">These samples start inside the certified ball, where the compensation-free
+proof promises {{ promise }}, and did not behave so. This means a flaw in the proof or in the
+code: replay them (commands below).</p>
+<table><tr><th>sample</th><th>||e(0)||</th><th>outcome</th><th>what</th></tr>
+{% for r in violations %}<tr><td>{{ r.id }}</td><td>{{ '%.6g' % r.e0 }}</td><td>{{ r.outcome }}</td>
+<td>{{ r.proof_note }}</td></tr>{% endfor %}</table>
+{% endif %}
+<h2>Certified radii (at the spec's gains)</h2>
+<table><tr><th>certificate</th><th>radius</th><th>kind</th></tr>
+{% for key, c in certified.items() %}<tr><td>{{ key }}</td><td>{{ c.radius_text }}</td>
+<td>{{ c.kind }}{% if c.reason %}: {{ c.reason }}{% endif %}</td></tr>{% endfor %}</table>
+<p>Automatic radii are scaled to {{ reference_kind }} ({{ reference }}). Success means
+{{ success }}; outcomes: converged (||e(T)|| &le; 10<sup>-3</sup> ||e(0)||), bounded, diverged,
+collision (any pair of robots, not only neighbours), inconclusive (with the reason).</p>
+{% for key, fig in figures %}<figure>{{ fig.svg|safe }}<figcaption>Figure {{ loop.index }}:
+{{ fig.caption }}</figcaption></figure>{% endfor %}
+<h2>Levels</h2>
+<table><tr>{% for h in level_header %}<th>{{ h }}</th>{% endfor %}</tr>
+{% for row in level_rows %}<tr>{% for c in row %}<td>{{ c }}</td>{% endfor %}</tr>{% endfor %}
+</table>
+<h2>Worst cases</h2>
+{% for w in worst %}<p><b>{{ w.id }}</b>: {{ w.why }} &mdash; outcome {{ w.record.outcome }}
+({{ w.record.reason }}); ||e(0)|| = {{ '%.6g' % w.record.e0 }}, gains a = {{ w.record.a }},
+b = {{ w.record.b }}.</p>{% if w.commands %}<pre>{% for c in w.commands %}{{ c }}
+{% endfor %}</pre>{% endif %}{% else %}<p>None.</p>{% endfor %}
+<h2>What is proven at each point</h2>
+<table><tr><th>point</th><th>start-independent parts of the proof</th></tr>
+{% for m, p in proofs %}<tr><td>{{ m }}</td><td>{{ p }}</td></tr>{% endfor %}</table>
+<h2>Run</h2>
+<pre>{{ run }}</pre>
+</body></html>
+"""
+
+
+def _context(result: Any) -> dict[str, Any]:
+    plan = result.plan
+    cr = result.certified_radius
+    certified = {}
+    for key, c in cr.items():
+        radius = c.get("radius")
+        certified[key] = {"radius_text": _fmt(radius, 6) if radius else "none",
+                          "kind": c["kind"], "reason": c.get("reason", "")}
+    status = "fail" if result.violations else ("warn" if result.exit_code else "ok")
+    ex = result.execution
+    run = "\n".join([
+        f"options: {plan.options.model_dump()}",
+        f"settings: {plan.settings.model_dump()}",
+        f"lambda_min(B_ff) >= {_fmt(plan.lambda_lower, 8)} ({plan.lambda_method})",
+        f"batches computed {ex.get('batches_computed')}, reused {ex.get('batches_reused')}; "
+        f"scheduler {ex.get('scheduler')}, workers {ex.get('workers')}; wall "
+        f"{_fmt(ex.get('wall_time_s'))} s, simulation time {_fmt(ex.get('sample_time_s'))} s",
+        f"config hash {plan.config_hash}",
+    ])
+    proofs = []
+    seen = set()
+    for m, p in zip(plan.models, plan.model_proofs):
+        key = (m.speed, tuple(m.parameters.items()))
+        if key in seen:
+            continue
+        seen.add(key)
+        label = (f"speed x{m.speed:g}" if plan.moving_leaders else "fixed leaders") + "".join(
+            f", {k} = {v:.4g}" for k, v in m.parameters.items())
+        proofs.append((label, p.reason))
+    return {
+        "name": plan.name, "source": plan.source, "sha256": plan.sha256, "law": plan.law,
+        "n": result.n_samples, "radii": plan.radii, "models": len(plan.models),
+        "seed": plan.options.seed, "horizon": _fmt(plan.settings.horizon),
+        "headline": result.headline, "status": status, "violations": result.violations,
+        "promise": ("convergence" if plan.nominal.converges else
+                    "that the error stays under the proven bound"),
+        "certified": certified, "reference_kind": plan.reference_kind,
+        "reference": _fmt(plan.reference_radius, 6),
+        "success": ("converged or bounded" if plan.moving_leaders else "converged"),
+        "level_header": _LEVEL_HEADER, "level_rows": _level_rows(result),
+        "worst": result.worst, "proofs": proofs, "run": run,
+    }
+
+
+def render_campaign_html(result: Any, figures: dict[str, tuple[Figure, str]] | None = None
+                         ) -> str:
+    """Render ``campaign.html``: one self-contained, autoescaped file with inline SVG figures.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+    figures : dict, optional
+        :func:`campaign_figures`'s output (drawn when omitted).
+
+    Returns
+    -------
+    str
+    """
+    import jinja2
+
+    figures = campaign_figures(result) if figures is None else figures
+    env = jinja2.Environment(autoescape=True, undefined=jinja2.StrictUndefined)
+    ctx = _context(result)
+    ctx["figures"] = [(key, {"svg": figure_svg(fig, f"campaign-{key}"), "caption": caption})
+                      for key, (fig, caption) in figures.items()]
+    return env.from_string(_TEMPLATE).render(**ctx)
+
+
+def render_campaign_pdf(result: Any, figures: dict[str, tuple[Figure, str]] | None = None
+                        ) -> bytes:
+    """Render ``campaign.pdf``: text pages (summary, levels, worst cases), then the figures.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+    figures : dict, optional
+        :func:`campaign_figures`'s output (drawn when omitted).
+
+    Returns
+    -------
+    bytes
+    """
+    figures = campaign_figures(result) if figures is None else figures
+    ctx = _context(result)
+    lines: list[tuple[str, str]] = [(f"bearingcert campaign: {ctx['name']}", "title"),
+                                    ("", "body")]
+    for text in textwrap.wrap(ctx["headline"], 95):
+        lines.append((text, "alert" if result.violations else "body"))
+    lines.append(("", "body"))
+    lines.append(("Certified radii (at the spec's gains)", "h2"))
+    for key, c in ctx["certified"].items():
+        for k, text in enumerate(textwrap.wrap(f"{key}: {c['radius_text']} — {c['kind']}", 110)):
+            lines.append((("  " if k else "") + text, "mono"))
+    lines.append(("", "body"))
+    lines.append(("Levels", "h2"))
+    for row in ctx["level_rows"]:
+        text = (f"L{row[0]} r={row[1]} {row[2]} n={row[3]} p={row[5]} CI {row[6]} {row[7]} "
+                f"certified {row[8]} violations {row[9]} final p50 {row[10]}")
+        for k, part in enumerate(textwrap.wrap(text, 118)):
+            lines.append((("  " if k else "") + part, "mono"))
+    lines.append(("", "body"))
+    lines.append(("Worst cases", "h2"))
+    for w in result.worst:
+        for k, part in enumerate(textwrap.wrap(f"{w.id}: {w.why}; {w.record['outcome']} "
+                                               f"({w.record['reason']})", 118)):
+            lines.append((("  " if k else "") + part, "mono"))
+        for c in w.commands:
+            for k, part in enumerate(textwrap.wrap(c, 116)):
+                lines.append(("    " + part, "mono"))
+    sizes = {"title": (14, 20, "bold", "#1f2328"), "h2": (11, 17, "bold", "#1f2328"),
+             "body": (9, 12, "normal", "#1f2328"), "alert": (9, 12, "bold", "#cf222e"),
+             "mono": (7, 9.5, "normal", "#1f2328")}
+    buf = io.BytesIO()
+    with report_style(), PdfPages(buf, metadata={"Title": f"bearingcert campaign: {ctx['name']}",
+                                                 "CreationDate": None, "ModDate": None}) as pdf:
+        page, y = None, 0.0
+        height_pt = 11.69 * 72
+        for text, style in lines:
+            size, step, weight, colour = sizes[style]
+            if page is None or y + step > height_pt - 50:
+                if page is not None:
+                    pdf.savefig(page)
+                page, y = Figure(figsize=(8.27, 11.69)), 50.0
+            y += step
+            page.text(0.085, 1 - y / height_pt, text, fontsize=size, weight=weight, color=colour,
+                      family="DejaVu Sans Mono" if style == "mono" else "DejaVu Sans")
+        if page is not None:
+            pdf.savefig(page)
+        for key, (fig, caption) in figures.items():
+            fig.text(0.01, 0.005, textwrap.shorten(caption, 160), fontsize=6, color="#57606a")
+            pdf.savefig(fig)
+    return buf.getvalue()

@@ -1,0 +1,344 @@
+"""The typed results of a campaign: levels, worst cases, the campaign and a replay."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bearingcert.jsonutil import to_jsonable
+
+__all__ = ["LevelSummary", "WorstCase", "CampaignResult", "ReplayResult", "CAMPAIGN_FORMAT"]
+
+#: Format tag of ``campaign.json``.
+CAMPAIGN_FORMAT = "bearingcert-campaign-1"
+
+
+@dataclass(frozen=True)
+class LevelSummary:
+    """The statistics of one level: one radius at one gain point, speed factor, parameter point.
+
+    Attributes
+    ----------
+    index, model, radius_index : int
+        The level, its model and its radius in the plan.
+    radius : float
+        ``||e(0)||`` (sphere) or its bound (ball).
+    a, b, speed : float
+        The gains and the leader-speed factor.
+    parameters : dict
+        The dynamics parameters.
+    n : int
+        Samples.
+    converged : int
+        Samples that converged.
+    success : int
+        Successes: converged (fixed leaders); converged or bounded (moving leaders).
+    p : float
+        ``success / n``.
+    ci : tuple of float
+        Clopper–Pearson 95 % interval of ``p``.
+    outcomes : dict of str to int
+        Samples per outcome.
+    certified : int
+        Samples whose start the proof covers.
+    violations, unsettled, unverified : int
+        Certified samples whose run contradicts the proof; has not converged
+        within the horizon though the proof allows it; could not be compared.
+    inside_paper, inside_sharpened : int
+        Samples inside the paper-style radii (conditional on no sliding).
+    bound_exceeded : int
+        Samples along which ``||psi_i|| > psitilde`` somewhere on the grid.
+    final_error, settling_time, peak_control : dict
+        Percentiles (:func:`bearingcert.campaigns.stats.percentiles`).
+    min_pair_distance : float or None
+        The smallest distance between any two robots over the level.
+    ball_limit : float or None
+        The certified radius of the compensation-free ball at this level (proof).
+    radius_paper, radius_sharpened : float
+        The paper-style radii at this level (conditional on no sliding).
+    """
+
+    index: int
+    model: int
+    radius_index: int
+    radius: float
+    a: float
+    b: float
+    speed: float
+    parameters: dict[str, float]
+    n: int
+    converged: int
+    success: int
+    p: float
+    ci: tuple[float, float]
+    outcomes: dict[str, int]
+    certified: int
+    violations: int
+    unsettled: int
+    unverified: int
+    inside_paper: int
+    inside_sharpened: int
+    bound_exceeded: int
+    final_error: dict[str, Any]
+    settling_time: dict[str, Any]
+    peak_control: dict[str, Any]
+    min_pair_distance: float | None
+    ball_limit: float | None
+    radius_paper: float
+    radius_sharpened: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the level as JSON-ready data (``ci`` as ``[low, high]``).
+
+        Returns
+        -------
+        dict
+        """
+        out = dataclasses.asdict(self)
+        out["ci"] = [self.ci[0], self.ci[1]]
+        return to_jsonable(out)
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """A sample worth replaying, with the files and commands that replay it.
+
+    Attributes
+    ----------
+    id : str
+        The sample's id (``L<level>-<index>``).
+    why : str
+        Why it is listed.
+    record : dict
+        Its record (without ``x0``).
+    x0_file : str or None
+        The followers' initial positions (JSON, ``n_f`` rows).
+    spec_file : str or None
+        The spec of its gain / speed / parameter point and the campaign's settings.
+    commands : tuple of str
+        ``bearingcert simulate SPEC --x0 FILE`` and ``bearingcert campaign ... --replay ID``.
+    """
+
+    id: str
+    why: str
+    record: dict[str, Any]
+    x0_file: str | None = None
+    spec_file: str | None = None
+    commands: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the worst case as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return to_jsonable({"id": self.id, "why": self.why, "record": self.record,
+                            "x0_file": self.x0_file, "spec_file": self.spec_file,
+                            "replay": list(self.commands)})
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """Everything a campaign found (``bearingcert.campaign``, ``bearingcert campaign``).
+
+    Attributes
+    ----------
+    plan : CampaignPlan
+        What was run (options, settings, models, levels, certificates).
+    levels : tuple of LevelSummary
+        The statistics per level.
+    worst : tuple of WorstCase
+        The worst cases.
+    records : tuple of dict
+        Every sample's record, in (level, index) order.
+    gain_boundaries : tuple of dict
+        For the gain-plane figure: per radius, ``kappa_paper`` and
+        ``kappa_sharpened`` (the paper-style region is ``a b > kappa``) and
+        ``a_ball`` (the compensation-free region is ``a > a_ball``).
+    execution : dict
+        Batches computed and reused, the scheduler, the workers, wall time.
+    campaign_dir : pathlib.Path or None
+        Where the campaign's files are.
+    files : dict of str to pathlib.Path
+        The files written (``json``, ``html``, ``pdf``, ``samples``).
+    """
+
+    plan: Any
+    levels: tuple[LevelSummary, ...]
+    worst: tuple[WorstCase, ...]
+    records: tuple[dict[str, Any], ...]
+    gain_boundaries: tuple[dict[str, Any], ...] = ()
+    execution: dict[str, Any] = field(default_factory=dict)
+    campaign_dir: Path | None = None
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        """The formation's name."""
+        return self.plan.name
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return len(self.records)
+
+    @property
+    def violations(self) -> tuple[dict[str, Any], ...]:
+        """Certified samples whose run contradicts the proof (a flaw in the proof or the code)."""
+        return tuple(r for r in self.records if r["proof_check"] == "violation")
+
+    @property
+    def unsettled(self) -> tuple[dict[str, Any], ...]:
+        """Certified samples not converged within the horizon (the proof allows it)."""
+        return tuple(r for r in self.records if r["proof_check"] == "unsettled")
+
+    @property
+    def unverified(self) -> tuple[dict[str, Any], ...]:
+        """Certified samples that could not be held against the proof (integration failed)."""
+        return tuple(r for r in self.records if r["proof_check"] == "unverified")
+
+    @property
+    def outcomes(self) -> dict[str, int]:
+        """Samples per outcome."""
+        from bearingcert.types import CAMPAIGN_OUTCOMES
+
+        return {k: sum(1 for r in self.records if r["outcome"] == k) for k in CAMPAIGN_OUTCOMES}
+
+    @property
+    def exit_code(self) -> int:
+        """1 when a certified start's run contradicts the proof; 3 when some could not be
+        confirmed (unsettled or unverified); else 0."""
+        if self.violations:
+            return 1
+        if self.unsettled or self.unverified:
+            return 3
+        return 0
+
+    @property
+    def certified_radius(self) -> dict[str, Any]:
+        """The certified radii at the spec's gains: the proof, and the two conditional ones."""
+        c = self.plan.nominal
+        return {
+            "ball": {"radius": c.limit if c.holds else None, "holds": c.holds,
+                     "geometric_limit": c.radius, "r_min": c.r_min,
+                     "kind": "proof: the compensation-free invariant ball, for all t >= 0 "
+                             "(what certify decides)", "reason": c.reason},
+            "paper": {"radius": c.radius_paper,
+                      "kind": "conditional on no sliding: the corrected paper condition"},
+            "sharpened": {"radius": c.radius_sharpened,
+                          "kind": "conditional on no sliding: the sharpened condition"},
+        }
+
+    @property
+    def headline(self) -> str:
+        """One sentence: the loud failure first, else the summary."""
+        n = self.n_samples
+        v, u, w = len(self.violations), len(self.unsettled), len(self.unverified)
+        certified = sum(1 for r in self.records if r["certified"])
+        if v:
+            return (f"PROOF CONTRADICTED: {v} of {certified} samples that start inside the "
+                    f"certified ball did not behave as proven (a flaw in the proof or the code): "
+                    f"see the worst cases")
+        ok = sum(lv.success for lv in self.levels)
+        text = (f"{ok} of {n} samples {'converged or stayed bounded' if self.plan.moving_leaders else 'converged'}; "
+                f"{certified} started inside the certified ball")
+        if certified and not (u or w):
+            text += " and every one of them behaved as proven"
+        if u:
+            text += f"; {u} certified samples had not converged by the horizon (the proof allows it)"
+        if w:
+            text += f"; {w} certified samples could not be checked (integration failed)"
+        return text + "."
+
+    def to_dict(self, timings: bool = True) -> dict[str, Any]:
+        """Return the summary as JSON-ready data (``campaign.json``).
+
+        Parameters
+        ----------
+        timings : bool
+            Include the wall-clock figures (``execution``); without them the
+            document depends only on the spec, the options and the seed.
+
+        Returns
+        -------
+        dict
+            ``levels``, ``certified_radius``, ``worst``, ``samples`` and more.
+        """
+        p = self.plan
+        out = {
+            "format": CAMPAIGN_FORMAT,
+            "name": p.name, "source": p.source, "sha256": p.sha256,
+            "config_hash": p.config_hash,
+            "headline": self.headline, "exit_code": self.exit_code,
+            "law": p.law, "moving_leaders": p.moving_leaders,
+            "success": ("converged or bounded" if p.moving_leaders else "converged")
+            + " (see outcomes)",
+            "n_samples": self.n_samples, "outcomes": self.outcomes,
+            "violations": [r["id"] for r in self.violations],
+            "unsettled": [r["id"] for r in self.unsettled],
+            "unverified": [r["id"] for r in self.unverified],
+            "certified_radius": self.certified_radius,
+            "lambda_lower": p.lambda_lower, "lambda_method": p.lambda_method,
+            "radii": list(p.radii), "reference_radius": p.reference_radius,
+            "reference_kind": p.reference_kind,
+            "options": p.options.model_dump(), "settings": p.settings.model_dump(),
+            "models": [m.to_dict() for m in p.models],
+            "proofs": [pr.to_dict() for pr in p.model_proofs],
+            "levels": [lv.to_dict() for lv in self.levels],
+            "gain_boundaries": list(self.gain_boundaries),
+            "worst": [w.to_dict() for w in self.worst],
+            "samples": "samples.parquet" if self.campaign_dir is not None else None,
+            "samples_batches": "samples/batch-*.parquet" if self.campaign_dir is not None else None,
+        }
+        if timings:
+            out["execution"] = dict(self.execution)
+        return to_jsonable(out)
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """A sample run again from its campaign's plan.
+
+    Attributes
+    ----------
+    id : str
+        The sample.
+    record : dict
+        The record of the replay.
+    stored : dict or None
+        The record the campaign stored (None when its batch is not on disk).
+    differences : tuple of str
+        Fields that differ (wall time excluded); empty when reproduced.
+    trajectory : Trajectory or None
+        The replayed trajectory (None when the integration failed without one).
+    files : dict of str to pathlib.Path
+        The files written (``trajectory``).
+    """
+
+    id: str
+    record: dict[str, Any]
+    stored: dict[str, Any] | None
+    differences: tuple[str, ...]
+    trajectory: Any = None
+    files: dict[str, Path] = field(default_factory=dict)
+
+    @property
+    def reproduced(self) -> bool:
+        """True when the replay's record equals the stored one (wall time excluded)."""
+        return self.stored is not None and not self.differences
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the replay as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        rec = {k: v for k, v in self.record.items() if k != "x0"}
+        return to_jsonable({"id": self.id, "reproduced": self.reproduced,
+                            "differences": list(self.differences), "record": rec,
+                            "files": {k: str(v) for k, v in self.files.items()}})
+

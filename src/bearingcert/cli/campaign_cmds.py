@@ -1,0 +1,190 @@
+"""``bearingcert campaign``: Monte Carlo campaigns on Dask, and replays of their samples."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Annotated, Any
+
+import typer
+
+from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
+
+__all__ = ["register", "CampaignProgress"]
+
+
+class CampaignProgress:
+    """A progress bar on stderr: samples done, rate and estimated time left.
+
+    Called as ``progress(done, total)`` by :func:`bearingcert.campaigns.campaign`.
+    """
+
+    def __init__(self) -> None:
+        self.bar: Any = None
+        self.task: Any = None
+        self.start = time.perf_counter()
+        self.first: int | None = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+            from bearingcert.cli.common import err_console
+
+            self.bar = Progress(TextColumn("campaign"), BarColumn(), MofNCompleteColumn(),
+                                TextColumn("samples  {task.fields[rate]}  {task.fields[eta]}"),
+                                console=err_console(), transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task("campaign", total=total, rate="", eta="")
+            self.first = done
+            self.start = time.perf_counter()
+        elapsed = time.perf_counter() - self.start
+        new = done - (self.first or 0)
+        rate = new / elapsed if elapsed > 0 and new > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else None
+        self.bar.update(self.task, completed=done,
+                        rate=f"{rate:.1f}/s" if rate else "",
+                        eta="" if eta is None else f"{eta:.0f} s left")
+
+    def close(self) -> None:
+        """Remove the bar."""
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _fmt(v: Any, digits: int = 4) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def _print_summary(result: Any) -> None:
+    plan = result.plan
+    cr = result.certified_radius
+    lines = [f"{plan.name}: {result.n_samples} samples, {len(plan.radii)} radii, "
+             f"{len(plan.models)} gain/speed/parameter point(s), law {plan.law}, horizon "
+             f"{_fmt(plan.settings.horizon)}",
+             f"  {result.headline}",
+             f"  certified radius: ball (proof) {_fmt(cr['ball']['radius'], 6)}; corrected paper "
+             f"{_fmt(cr['paper']['radius'], 6)}, sharpened {_fmt(cr['sharpened']['radius'], 6)} "
+             "(conditional on no sliding)"]
+    if not cr["ball"]["holds"]:
+        lines.append(f"  ({cr['ball']['reason']})")
+    lines.append("  level  ||e(0)||   point             n   p      95% CI            certified")
+    for lv in result.levels:
+        point = f"a={lv.a:g},b={lv.b:g}" + (f",x{lv.speed:g}" if plan.moving_leaders else "")
+        point += "".join(f",{k}={v:.3g}" for k, v in lv.parameters.items())
+        lines.append(f"  L{lv.index:<5d}{lv.radius:<11.4g}{point:<18.18s}{lv.n:<4d}{lv.p:<7.3f}"
+                     f"[{lv.ci[0]:.3f}, {lv.ci[1]:.3f}]    {lv.certified}"
+                     + (f"  VIOLATIONS {lv.violations}" if lv.violations else ""))
+    for w in result.worst[:8]:
+        lines.append(f"  worst {w.id}: {w.why}")
+        for c in w.commands:
+            lines.append(f"    {c}")
+    if result.files:
+        lines.append("  files: " + ", ".join(str(p) for p in result.files.values()))
+    sys.stdout.write("\n".join(lines) + "\n")
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``campaign`` to ``app``.
+
+    Parameters
+    ----------
+    app : typer.Typer
+        The application.
+    """
+
+    @app.command()
+    @handle_errors
+    def campaign(
+        spec: Annotated[str, typer.Argument(help=SPEC_HELP)] = "paper-case1",
+        samples: Annotated[int | None, typer.Option(
+            help="Starts per gain/speed/parameter point, spread over the radii.")] = None,
+        radii: Annotated[str | None, typer.Option(
+            help="Radii ||e(0)||, comma separated (default: 8 up to twice the certified "
+            "radius).")] = None,
+        radius: Annotated[float | None, typer.Option(help="One radius.")] = None,
+        gains: Annotated[str | None, typer.Option(
+            help="Gain grid a1:a2:k,b1:b2:k (or a box a1:a2,b1:b2 with --gain-points).")] = None,
+        gain_points: Annotated[int | None, typer.Option(
+            help="Random gain points in the --gains box.")] = None,
+        speeds: Annotated[str | None, typer.Option(
+            help="Factors on the leaders' velocity, comma separated.")] = None,
+        sampling: Annotated[str | None, typer.Option(
+            help="sphere (||e(0)|| = r, default) or ball (||e(0)|| <= r).")] = None,
+        parameters: Annotated[str | None, typer.Option(
+            help="Dynamics parameters: nominal (default), grid or random.")] = None,
+        parameter_points: Annotated[int | None, typer.Option(
+            help="Grid values per parameter, or random points.")] = None,
+        horizon: Annotated[float | None, typer.Option(help="Simulated time per sample.")] = None,
+        seed: Annotated[int | None, typer.Option(help="Seed of every random draw.")] = None,
+        batch_size: Annotated[int | None, typer.Option(help="Samples per task and file.")] = None,
+        scheduler: Annotated[str, typer.Option(
+            help="local (a LocalCluster sized to the machine), none (in-process), or a Dask "
+            "scheduler's address.")] = "local",
+        workers: Annotated[int | None, typer.Option(help="Workers of the local cluster.")] = None,
+        out: Annotated[str, typer.Option(help="Campaigns directory (OUT/<name>/).")]
+        = "campaigns",
+        fresh: Annotated[bool, typer.Option(
+            "--fresh", help="Discard an earlier, different campaign in OUT/<name>/.")] = False,
+        no_report: Annotated[bool, typer.Option(
+            "--no-report", help="Write campaign.json and the samples only.")] = False,
+        replay: Annotated[str | None, typer.Option(
+            help="Run sample ID of the campaign in OUT again and compare it with its record.")]
+        = None,
+        json_: Annotated[bool, typer.Option("--json", help="Print the JSON summary.")] = False,
+    ) -> None:
+        """Run a Monte Carlo campaign: convergence probability per radius (exact 95 % intervals)
+        beside the certified radius; exit 0 every certified start behaved as proven, 1 one
+        contradicted the proof, 2 bad input, 3 some certified starts could not be confirmed."""
+        from bearingcert.campaigns import campaign as run_campaign
+        from bearingcert.campaigns import replay as run_replay
+        from bearingcert.campaigns.spec import parse_floats, parse_gains
+        from bearingcert.errors import ArgumentError
+        from bearingcert.spec import load_formation
+
+        f = load_formation(spec)
+        if replay is not None:
+            rep = run_replay(replay, out, f)
+            if json_:
+                emit_json(rep.to_dict())
+            else:
+                r = rep.record
+                sys.stdout.write(
+                    f"{rep.id}: {r['outcome']} ({r['reason']}); ||e(0)|| = {r['e0']:.6g}, "
+                    f"final {_fmt(r['final_error'])}, peak {_fmt(r['peak_error'])}, steps "
+                    f"{r['steps']}\n  "
+                    + ("reproduced the stored record exactly" if rep.reproduced else
+                       "no stored record to compare with" if rep.stored is None else
+                       "DIFFERS from the stored record in: " + ", ".join(rep.differences))
+                    + "".join(f"\n  {k}: {v}" for k, v in rep.files.items()) + "\n")
+            raise typer.Exit(0 if rep.reproduced else 1)
+        if radius is not None and radii is not None:
+            raise ArgumentError("give --radii or --radius, not both")
+        if gain_points is not None and gains is None:
+            raise ArgumentError("--gain-points needs --gains a1:a2,b1:b2 (the box)")
+        overrides: dict[str, Any] = {
+            "samples": samples, "sampling": sampling, "horizon": horizon, "seed": seed,
+            "batch_size": batch_size, "parameter_sampling": parameters,
+            "parameter_points": parameter_points,
+            "radii": ([radius] if radius is not None else
+                      parse_floats(radii, "radius") if radii is not None else None),
+            "gains": None if gains is None else parse_gains(gains, gain_points),
+            "speed_factors": None if speeds is None else parse_floats(speeds, "speed factor"),
+        }
+        progress = CampaignProgress()
+        try:
+            result = run_campaign(f, out=out, scheduler=scheduler, workers=workers, fresh=fresh,
+                                  report=not no_report, progress=progress, **overrides)
+        finally:
+            progress.close()
+        if result.violations:
+            print(f"bearingcert: {result.headline}", file=sys.stderr)
+        if json_:
+            emit_json(result.to_dict())
+        else:
+            _print_summary(result)
+        raise typer.Exit(result.exit_code)
