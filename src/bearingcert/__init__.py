@@ -54,6 +54,8 @@ _LAZY = {
     "write_report": "bearingcert.reports.writer",
     "design_topology": "bearingcert.design.topology",
     "generate_spec": "bearingcert.design.generators",
+    "campaign": "bearingcert.campaigns.api",
+    "CampaignResult": "bearingcert.campaigns.result",
 }
 
 
