@@ -269,3 +269,18 @@ def test_decide_verdict():
     assert decide_verdict(_checks(assumption2="fail", paper_condition="fail")) == "certified"
     # an undecided part of the proof with a converging run is empirical, not certified
     assert decide_verdict(_checks(assumption1_all_time="inconclusive")) == "empirical"
+
+
+def test_empirical_start_enters_the_certified_ball():
+    """A start outside the ball that converges: the certificate says when the ball is entered."""
+    robots = [dict(r) for r in load_formation("square").spec.model_dump()["robots"]]
+    robots[2]["initial"], robots[3]["initial"] = [1.5, 1.5], [-0.5, 1.5]  # ||e(0)|| = 1 > 0.7071
+    c = certify(_square(robots=robots))
+    assert c.verdict == "empirical" and c.check("ball").status == "fail"
+    t_in = c.entry_time
+    assert t_in is not None and 0 < t_in < c.trajectory.t[-1]
+    k = int(np.searchsorted(c.trajectory.t, t_in))
+    e, radius = c.trajectory.error_norm, c.proof.ball.radius
+    assert e[k] < radius <= e[k - 1]  # the first output time inside the ball
+    assert any("From t = " in n and "convergence is proven" in n for n in c.notes)
+    assert "certified ball" in c.headline
