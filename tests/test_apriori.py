@@ -337,7 +337,7 @@ def test_velocity_unbounded_after_horizon_not_certified(square_dict):
                                       leaders={"velocity": ["0.001*exp(t)", "0"]},
                                       simulation={"horizon": 5}))
     r = analyze_gains(f, lambda_min=1 - 1 / math.sqrt(2))
-    assert r.theorem2["vtilde"] < 0.2  # the horizon's sup looks harmless
+    assert r.theorem2.vtilde < 0.2  # the horizon's sup looks harmless
     assert r.apriori.vtilde.proven is False and r.apriori.certified_by is None
     assert r.apriori.sharpened.radius == 0.0 and "vtilde" in r.apriori.sharpened.reason
     assert r.verdict.startswith("inconclusive") and r.exit_code == 3
@@ -444,10 +444,10 @@ def test_spec_gains_outside_limits_or_effort_not_certified():
     out = formation_from_dict(make_spec(base, gains={"a": 60, "b": 2}))
     r = analyze_gains(out)
     assert r.apriori.certified_by == "sharpened" and r.apriori.certified
-    assert r.spec_gains["in_limits"] is False and r.verdict == "not certified"
+    assert r.spec_gains.in_limits is False and r.verdict == "not certified"
     tight = formation_from_dict(make_spec(base, u_max=1.0))
     r = analyze_gains(tight)
     # deg 3 (2 a + b 0.1^2 / (2 sqrt(1e-6))) = 3 (40 + 10) = 150 > u_max = 1
-    assert r.spec_gains["input_bound"] == pytest.approx(150.0, rel=1e-3)
-    assert r.spec_gains["effort_ok"] is False and r.verdict == "not certified"
+    assert r.spec_gains.input_bound == pytest.approx(150.0, rel=1e-3)
+    assert r.spec_gains.effort_ok is False and r.verdict == "not certified"
     assert r.to_dict()["spec_gains"]["effort_ok"] is False

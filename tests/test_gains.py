@@ -61,9 +61,9 @@ def test_kappa_square_by_hand(square):
     # square spec gains a = 10, b = 1: a b = 10 < kappa1 (about 19.6): the paper's condition
     # fails, but with psi = 0 the compensation-free invariant ball proves the start (exit 0)
     assert r.ab == 10.0 and not r.satisfied and r.exit_code == 0 and r.proof.ball.r_min == 0
-    assert r.theorem1["margin"] == pytest.approx(10 / kappa1)
+    assert r.theorem1.margin == pytest.approx(10 / kappa1)
     rate = 10 * LAMBDA_SQUARE / (2 * 4 * S0) - 4 / (1 * 6 * 1.0)
-    assert r.theorem1["rate"] == pytest.approx(rate, rel=1e-12) and rate < 0
+    assert r.theorem1.rate == pytest.approx(rate, rel=1e-12) and rate < 0
 
 
 def test_kappa_square_with_rigidity(square):
@@ -81,14 +81,14 @@ def test_square_satisfied_with_large_gains(square_dict):
     r = analyze_gains(f, lambda_min=LAMBDA_SQUARE)
     # a b = 20 lies between kappa1 (about 16.9) and kappa2 = 2 kappa1
     assert r.kappa1 < 20 < r.kappa2
-    assert r.satisfied and r.theorem1["satisfied"] and not r.theorem2["satisfied"]
+    assert r.satisfied and r.theorem1.satisfied and not r.theorem2.satisfied
     # kappa_S(||e(0)||) ~ 21.6 > a b = 20: the sharpened (no-sliding) radius does not reach the
     # start, but the verdict is the compensation-free proof, which holds here (psi = 0)
     assert r.apriori.sharpened.radius < r.apriori.e0_norm < r.apriori.sharpened.radius * 1.1
     assert r.verdict == "certified" and r.exit_code == 0
-    rate = r.theorem1["rate"]
+    rate = r.theorem1.rate
     assert rate == pytest.approx(convergence_rate(10, 2, 4, 6, r.S0, 1.0, LAMBDA_SQUARE))
-    e0 = r.theorem1["e0"]
+    e0 = r.theorem1.e0
     assert e0 == pytest.approx(math.hypot(0.3, 0.4, 0.2, 0.3))
     assert envelope(4.0, e0, rate) == pytest.approx(e0 * math.exp(-2 * rate))
 
@@ -252,9 +252,9 @@ def test_theorem2_moving_leaders(square_dict):
                                       gains={"a": 40, "b": 2}))
     r = analyze_gains(f, lambda_min=LAMBDA_SQUARE)
     vt = math.hypot(0.1, 0.2)  # sin reaches 1 within the horizon 10
-    assert r.applicable == 2 and r.theorem2["vtilde"] == pytest.approx(vt, rel=1e-3)
-    assert r.theorem2["vtilde"] >= vt
-    assert r.theorem2["bound_radius"] == pytest.approx(2 * 2 * 6 * 1.0 * r.theorem2["vtilde"] / 2)
+    assert r.applicable == 2 and r.theorem2.vtilde == pytest.approx(vt, rel=1e-3)
+    assert r.theorem2.vtilde >= vt
+    assert r.theorem2.bound_radius == pytest.approx(2 * 2 * 6 * 1.0 * r.theorem2.vtilde / 2)
     assert r.satisfied == (80 > r.kappa2)
 
 

@@ -55,10 +55,10 @@ def render_gains(report) -> None:
         table.add_row(label, _num(th["kappa"]), _num(report.ab), _num(th["margin"], 3),
                       "met" if th["satisfied"] else "NOT met", "yes" if th["applicable"] else "no")
     console.print(table)
-    rate = report.theorem1["rate"]
+    rate = report.theorem1.rate
     if rate is not None and rate > 0:
         console.print(f"  Paper's Theorem 1 rate atilde = {_num(rate)}: ||e(t)|| <= "
-                      f"{_num(report.theorem1['e0'])} exp(-{_num(rate)} t / 2)")
+                      f"{_num(report.theorem1.e0)} exp(-{_num(rate)} t / 2)")
     else:
         console.print(f"  Paper's Theorem 1 rate atilde = {_num(rate)} (no guaranteed decay)")
     if report.moving_leaders:

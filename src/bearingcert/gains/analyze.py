@@ -55,7 +55,138 @@ from bearingcert.gains.region import (
 from bearingcert.rigidity.graph import edge_lengths, formation_scale
 from bearingcert.types import Objective
 
-__all__ = ['GainReport', 'analyze_gains']
+__all__ = ["PaperCondition", "LeaderSpeed", "SpecGains", "GainReport", "analyze_gains"]
+
+
+@dataclass(frozen=True)
+class PaperCondition:
+    """One of the paper's conditions, (8) or (18), as published: evaluated, not proven.
+
+    Attributes
+    ----------
+    theorem : int
+        1 (fixed leaders, condition (8)) or 2 (moving leaders, condition (18)).
+    satisfied : bool
+        ``a b > kappa``.
+    margin : float
+        ``a b / kappa``.
+    kappa : float
+        The threshold.
+    applicable : bool
+        The theorem that matches the spec's leaders.
+    rigorous : bool
+        The inputs it uses are proven (``lambda``, and ``vtilde`` for Theorem 2).
+    method : str
+        With which sigma, S0 and lambda; the hypotheses it does not prove.
+    rate, e0 : float or None
+        Theorem 1: the rate ``atilde`` and ``||e(0)||`` of its envelope.
+    envelope : str or None
+        Theorem 1: the envelope, when the rate is positive.
+    bound_radius, vtilde : float or None
+        Theorem 2: the ultimate-bound radius and the leader speed it uses.
+    vtilde_method : str or None
+        Theorem 2: how ``vtilde`` was obtained (over the horizon only).
+    """
+
+    theorem: int
+    satisfied: bool
+    margin: float
+    kappa: float
+    applicable: bool
+    rigorous: bool
+    method: str
+    rate: float | None = None
+    e0: float | None = None
+    envelope: str | None = None
+    bound_radius: float | None = None
+    vtilde: float | None = None
+    vtilde_method: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the condition as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        head = {"satisfied": self.satisfied, "margin": self.margin, "kappa": self.kappa}
+        if self.theorem == 1:
+            head.update({"rate": self.rate, "e0": self.e0, "applicable": self.applicable,
+                         "envelope": self.envelope})
+        else:
+            head.update({"bound_radius": self.bound_radius, "vtilde": self.vtilde,
+                         "vtilde_method": self.vtilde_method, "applicable": self.applicable})
+        return {**head, "rigorous": self.rigorous, "method": self.method}
+
+
+@dataclass(frozen=True)
+class LeaderSpeed:
+    """The leaders' speed over the simulation horizon (the paper's ``vtilde``, evidence).
+
+    Attributes
+    ----------
+    value : float
+        ``max ||v(t)||`` over ``[0, horizon]`` (0 for fixed leaders).
+    bound : SupNormBound or None
+        How it was bounded (None for fixed leaders).
+    horizon : float or None
+        The window (None for fixed leaders).
+    """
+
+    value: float
+    bound: Any = None
+    horizon: float | None = None
+
+    @property
+    def method(self) -> str:
+        """How it was obtained."""
+        return "fixed leaders (v = 0)" if self.bound is None else self.bound.method
+
+    @property
+    def rigorous(self) -> bool:
+        """True when ``value`` is a proven bound over the window."""
+        return True if self.bound is None else bool(self.bound.rigorous)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the speed bound as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        if self.bound is None:
+            return {"value": 0.0, "sampled": 0.0, "method": self.method, "rigorous": True,
+                    "settings": {}}
+        return {"value": self.value, **self.bound.to_dict(), "t_range": [0.0, self.horizon]}
+
+
+@dataclass(frozen=True)
+class SpecGains:
+    """The spec's own gains against its own limits.
+
+    Attributes
+    ----------
+    in_limits : bool or None
+        Inside ``gain_limits`` (None when the spec sets none).
+    effort_ok : bool or None
+        The a-priori input bound below ``u_max`` (None without ``u_max``).
+    input_bound : float or None
+        ``max_deg (2 a + b psitilde_max^2 / (2 sqrt(eps)))`` of the regularised law.
+    """
+
+    in_limits: bool | None = None
+    effort_ok: bool | None = None
+    input_bound: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the check as JSON-ready data.
+
+        Returns
+        -------
+        dict
+        """
+        return {"in_limits": self.in_limits, "effort_ok": self.effort_ok,
+                "input_bound": self.input_bound}
 
 # Relative shrink of Theorem 2's cap on b (rho(||e(0)||) <= ||e(0)||), computed in floats, so
 # that designed gains on the cap still pass the exact check.
@@ -96,9 +227,9 @@ class GainReport:
         Thresholds of (8) and (18).
     kappa_range : dict
         Best/worst ``kappa`` of the applicable theorem over the S0 and sigma intervals.
-    theorem1, theorem2 : dict
-        Verdicts, margins, rate, envelope data, bound radius.
-    vtilde : dict
+    theorem1, theorem2 : PaperCondition
+        The paper's conditions (8) and (18) as published.
+    vtilde : LeaderSpeed
         The bound on the leaders' speed and how it was obtained.
     region : AdmissibleRegion
         The gains that certify the start a priori (sharpened condition at
@@ -109,11 +240,10 @@ class GainReport:
         Caveats.
     apriori : AprioriCertificate or None
         The a-priori (invariant-ball) certificate of the spec's start and gains.
-    spec_gains : dict
-        The spec's gains against its own limits: ``in_limits`` (None when the
-        spec sets no ``gain_limits``), ``effort_ok`` and ``input_bound`` (the
-        a-priori bound ``max_deg (2 a + b psitilde_max^2 / (2 sqrt(eps)))`` of
-        the regularised law; None without ``u_max``).
+    spec_gains : SpecGains
+        The spec's gains against its own limits and ``u_max``.
+    proof : ProofReport or None
+        The a-priori proof for all t (the compensation-free invariant ball).
     """
 
     name: str
@@ -135,15 +265,15 @@ class GainReport:
     kappa1: float
     kappa2: float
     kappa_range: dict[str, float]
-    theorem1: dict[str, Any]
-    theorem2: dict[str, Any]
-    vtilde: dict[str, Any]
+    theorem1: PaperCondition
+    theorem2: PaperCondition
+    vtilde: LeaderSpeed
     region: AdmissibleRegion
     recommended: GainDesign
     margin: float
     notes: list[str] = field(default_factory=list)
     apriori: AprioriCertificate | None = None
-    spec_gains: dict[str, Any] = field(default_factory=dict)
+    spec_gains: SpecGains = field(default_factory=SpecGains)
     proof: ProofReport | None = None
     formation_ref: Any = field(default=None, repr=False, compare=False)
 
@@ -165,7 +295,7 @@ class GainReport:
         hypotheses are not proven (this is not the verdict: see :attr:`verdict`).
         """
         th = self.theorem2 if self.moving_leaders else self.theorem1
-        return bool(th["satisfied"])
+        return bool(th.satisfied)
 
     @property
     def certified(self) -> bool:
@@ -230,13 +360,13 @@ class GainReport:
             "lambda_method": self.lambda_method, "lambda_rigorous": self.lambda_rigorous,
             "kappa1": self.kappa1, "kappa2": self.kappa2, "kappa_range": dict(self.kappa_range),
             "margin": self.margin,
-            "theorem1": dict(self.theorem1), "theorem2": dict(self.theorem2),
-            "vtilde": dict(self.vtilde),
+            "theorem1": self.theorem1.to_dict(), "theorem2": self.theorem2.to_dict(),
+            "vtilde": self.vtilde.to_dict(),
             "region": self.region.to_dict(),
             "recommended": self.recommended.to_dict(),
             "verdict": self.verdict, "satisfied": self.satisfied, "certified": self.certified,
             "apriori": apriori_section(self.formation_ref, self.proof, self.apriori),
-            "spec_gains": dict(self.spec_gains),
+            "spec_gains": self.spec_gains.to_dict(),
             "notes": list(self.notes),
             "proof": None if self.proof is None else self.proof.to_dict(),
         }
@@ -403,11 +533,10 @@ def analyze_gains(
     horizon = float(spec.simulation.horizon)
     if formation.leader_velocity is not None:
         vt, vrec = sup_norm(formation.leader_velocity, (0.0, horizon))
-        vtilde = {"value": vt, **vrec.to_dict(), "t_range": [0.0, horizon]}
+        vtilde = LeaderSpeed(vt, vrec, horizon)
     else:
         vt = 0.0
-        vtilde = {"value": 0.0, "sampled": 0.0, "method": "fixed leaders (v = 0)",
-                  "rigorous": True, "settings": {}}
+        vtilde = LeaderSpeed(0.0)
 
     c1 = lam / (2 * n * S0_used) if lam > 0 else 0.0
     c2 = n / (m * sigma_used)
@@ -415,20 +544,22 @@ def analyze_gains(
     e0 = float(np.linalg.norm(formation.initial - formation.targets))
     used = (f"sigma = {sigma_used:.6g} ({sigma_src}), S0 = {S0_used:.6g} ({S0_src}), "
             f"m = {m} (all edges), lambda = {lam:.6g}")
-    th1 = {"satisfied": bool(a * b > k1), "margin": (a * b / k1) if math.isfinite(k1) else 0.0,
-           "kappa": k1, "rate": rate, "e0": e0, "applicable": theorem == 1,
-           "envelope": "||e(t)|| <= e0 exp(-rate t / 2)" if rate > 0 else None,
-           "rigorous": lam_rigorous,
-           "method": (f"the paper's condition (8) evaluated with {used}; hypotheses "
-                      "(Assumptions 1, 2, 4 for all t) not proven")}
+    th1 = PaperCondition(
+        theorem=1, satisfied=bool(a * b > k1),
+        margin=(a * b / k1) if math.isfinite(k1) else 0.0, kappa=k1, applicable=theorem == 1,
+        rigorous=lam_rigorous, rate=rate, e0=e0,
+        envelope="||e(t)|| <= e0 exp(-rate t / 2)" if rate > 0 else None,
+        method=(f"the paper's condition (8) evaluated with {used}; hypotheses "
+                "(Assumptions 1, 2, 4 for all t) not proven"))
     bound_coeff_paper = 2.0 * m * sigma_used * vt / math.sqrt(n)
-    th2 = {"satisfied": bool(a * b > k2), "margin": (a * b / k2) if math.isfinite(k2) else 0.0,
-           "kappa": k2, "bound_radius": bound_coeff_paper * b, "vtilde": vt,
-           "vtilde_method": vtilde["method"], "applicable": theorem == 2,
-           "rigorous": lam_rigorous and bool(vtilde.get("rigorous")),
-           "method": (f"the paper's condition (18) evaluated with {used}, vtilde over "
-                      f"[0, {horizon:g}]; hypotheses (Assumptions 1, 2, 4 and ||v|| <= vtilde "
-                      "for all t) not proven")}
+    th2 = PaperCondition(
+        theorem=2, satisfied=bool(a * b > k2),
+        margin=(a * b / k2) if math.isfinite(k2) else 0.0, kappa=k2, applicable=theorem == 2,
+        rigorous=lam_rigorous and vtilde.rigorous,
+        bound_radius=bound_coeff_paper * b, vtilde=vt, vtilde_method=vtilde.method,
+        method=(f"the paper's condition (18) evaluated with {used}, vtilde over "
+                f"[0, {horizon:g}]; hypotheses (Assumptions 1, 2, 4 and ||v|| <= vtilde "
+                "for all t) not proven"))
 
     # the a-priori proof (the verdict), the paper-style radii, the region and the design
     law = get_law(spec.simulation.law)
@@ -553,22 +684,22 @@ def analyze_gains(
                                 "Theorem 1 (a priori): rate a lambda / Y - n_f / (b m_f sigma)"),
                              "at_radius": r0,
                              "certifies_start": chk.holds, "check": chk.reason})
-    spec_gains: dict[str, Any] = {"in_limits": None, "effort_ok": None, "input_bound": None}
+    in_limits = effort_ok = input_bound_u = None
     if limits is not None and (limits.a is not None or limits.b is not None):
         ok = True
         for val, lim in ((a, limits.a), (b, limits.b)):
             if lim is not None and not (lim[0] <= val <= lim[1]):
                 ok = False
-        spec_gains["in_limits"] = ok
+        in_limits = ok
         if not ok:
             notes.append(f"the spec's gains a = {a:g}, b = {b:g} are outside its gain_limits "
                          f"(a in {list(limits.a) if limits.a else 'any'}, b in "
                          f"{list(limits.b) if limits.b else 'any'}): not certified")
     if region.has_effort_limit:
         bound_u = max_degree * (2 * a + region.effort_coeff * b)
-        spec_gains["input_bound"] = bound_u
-        spec_gains["effort_ok"] = bool(bound_u <= spec.u_max)
-        if not spec_gains["effort_ok"]:
+        input_bound_u = bound_u
+        effort_ok = bool(bound_u <= spec.u_max)
+        if not effort_ok:
             notes.append(f"the a-priori input bound of the regularised law, max_deg (2 a + b "
                          f"psitilde_max^2 / (2 sqrt(eps))) = {bound_u:.6g}, exceeds u_max = "
                          f"{spec.u_max:g}: not certified")
@@ -585,4 +716,6 @@ def analyze_gains(
         lambda_min_float=lam_float, lambda_method=lam_method, lambda_rigorous=lam_rigorous,
         kappa1=k1, kappa2=k2, kappa_range=kappa_range, theorem1=th1, theorem2=th2,
         vtilde=vtilde, region=region, recommended=design, margin=float(margin), notes=notes,
-        apriori=apriori, spec_gains=spec_gains, proof=proof, formation_ref=formation)
+        apriori=apriori,
+        spec_gains=SpecGains(in_limits=in_limits, effort_ok=effort_ok, input_bound=input_bound_u),
+        proof=proof, formation_ref=formation)
