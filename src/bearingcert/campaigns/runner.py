@@ -125,6 +125,7 @@ __all__ = [
     "ExecutionReport",
     "execute",
     "default_workers",
+    "local_cluster",
 ]
 
 #: Format tag of ``campaign-plan.json``.
@@ -1165,15 +1166,44 @@ def _warm() -> bool:
     return True
 
 
+def local_cluster(workers: int | None = None) -> Any:
+    """A Dask ``LocalCluster`` for campaigns: ``workers`` single-threaded processes.
+
+    Processes with one thread each (CasADi's symbolic construction is not
+    thread-safe), no dashboard, and without the ``MALLOC_TRIM_THRESHOLD_=65536``
+    that Dask's nannies set for their workers by default: with it, glibc
+    returns memory to the system so eagerly that every CasADi integration runs
+    about 25 % slower (measured on paper-case1). A real cluster
+    (``scheduler=ADDRESS``) keeps its own configuration.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes; default :func:`default_workers`.
+
+    Returns
+    -------
+    distributed.LocalCluster
+        Started; close it (or use it as a context manager).
+    """
+    import dask
+    from distributed import LocalCluster
+
+    n = int(workers) if workers is not None else default_workers()
+    if n < 1:
+        raise ArgumentError(f"workers must be at least 1, got {workers}")
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                            dashboard_address=None)
+
+
 def _run_dask(plan: CampaignPlan, pending: Sequence[Batch], scheduler: str,
               workers: int | None, finished: Callable[[int, list[dict[str, Any]]], None]) -> int:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
     cluster = None
     if scheduler.lower() == "local":
-        n = int(workers) if workers is not None else default_workers()
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = local_cluster(workers)
         client = Client(cluster)
     else:
         if workers is not None:
