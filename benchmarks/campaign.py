@@ -57,8 +57,8 @@ def bare(plan, formation) -> tuple[float, int]:
     return total, failures
 
 
-def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float]:
-    """(start-up, execution) wall times on a fresh LocalCluster of ``n_workers``."""
+def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float, float]:
+    """(start-up, execution, sum of in-worker sample times) on a fresh LocalCluster."""
     from distributed import Client
 
     start = time.perf_counter()
@@ -69,7 +69,7 @@ def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float]:
         ex = execute(plan, campaign_dir=out, scheduler=cluster.scheduler_address, fresh=True)
         run = time.perf_counter() - start
     assert ex.computed == len(plan.batches)
-    return startup, run
+    return startup, run, sum(r["wall_time_s"] for r in ex.records)
 
 
 def main() -> None:
@@ -100,13 +100,16 @@ def main() -> None:
               f"sample = {100 * over / (t_bare / n):+.1f} % of a bare run")
         times = {}
         for k in (1, 2):
-            startup, run = on_cluster(plan, k, tmp / f"w{k}")
+            startup, run, inside = on_cluster(plan, k, tmp / f"w{k}")
             times[k] = run
             over = (run * k - t_bare) / n if k == 1 else None
             extra = (f"  overhead {1e3 * over:+.3f} ms per sample = "
                      f"{100 * over / (t_bare / n):+.1f} % of a bare run" if over is not None else "")
             print(f"  campaign on {k} worker(s):     {run:8.2f} s  ({n / run:6.1f} samples/s; "
                   f"cluster start-up {startup:.2f} s){extra}")
+            print(f"      in the workers: {1e3 * inside / n:.2f} ms per sample (bare "
+                  f"{1e3 * t_bare / n:.2f}), workers busy {100 * inside / (k * run):.0f} % of the "
+                  "wall time (a per-sample time above the bare one means the CPUs were shared)")
         print(f"  throughput 2 workers / 1 worker: {times[1] / times[2]:.2f}x")
         t0 = time.perf_counter()
         r = campaign(f, out=tmp / "full", scheduler="local", workers=2, samples=args.samples,

@@ -153,6 +153,29 @@ def test_deterministic_in_process_one_and_two_workers():
     assert time.perf_counter() - start < 45
 
 
+def test_local_cluster_beside_another_on_port_8787():
+    """No 'port in use' warning (an error here) when another cluster holds 8787."""
+    import socket
+
+    from distributed import Client
+
+    from bearingcert.campaigns.runner import local_cluster
+
+    holder = socket.socket()
+    try:
+        try:
+            holder.bind(("", 8787))
+            holder.listen(1)
+        except OSError:
+            pass                     # already taken by someone else: the same situation
+        with local_cluster(1) as cluster, Client(cluster) as client:
+            assert len(client.scheduler_info()["workers"]) == 1
+            env = client.run(lambda: os.environ.get("MALLOC_TRIM_THRESHOLD_"))
+            assert list(env.values()) == [None]
+    finally:
+        holder.close()
+
+
 def test_one_build_per_model_and_process():
     f = load_formation("square")
     before = runtime_cache_info()["builds"]

@@ -1166,6 +1166,9 @@ def _warm() -> bool:
     return True
 
 
+_TRIM = "MALLOC_TRIM_THRESHOLD_"
+
+
 def local_cluster(workers: int | None = None) -> Any:
     """A Dask ``LocalCluster`` for campaigns: ``workers`` single-threaded processes.
 
@@ -1173,8 +1176,11 @@ def local_cluster(workers: int | None = None) -> Any:
     thread-safe), no dashboard, and without the ``MALLOC_TRIM_THRESHOLD_=65536``
     that Dask's nannies set for their workers by default: with it, glibc
     returns memory to the system so eagerly that every CasADi integration runs
-    about 25 % slower (measured on paper-case1). A real cluster
-    (``scheduler=ADDRESS``) keeps its own configuration.
+    about 25 % slower (measured on paper-case1; any explicit value also turns off
+    glibc's dynamic mmap threshold), so the workers are spawned with the
+    variable unset, even when this process has it. The scheduler's HTTP routes
+    listen on a free local port. A real cluster (``scheduler=ADDRESS``) keeps
+    its own configuration.
 
     Parameters
     ----------
@@ -1192,9 +1198,21 @@ def local_cluster(workers: int | None = None) -> Any:
     n = int(workers) if workers is not None else default_workers()
     if n < 1:
         raise ArgumentError(f"workers must be at least 1, got {workers}")
-    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
-        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                            dashboard_address=None)
+    # the workers inherit this process's environment: an earlier Dask cluster in it may
+    # have left the variable there (nannies write their pre-spawn environment into it)
+    saved = os.environ.pop(_TRIM, None)
+    try:
+        with dask.config.set({f"distributed.nanny.pre-spawn-environ.{_TRIM}": None}):
+            # the scheduler serves its health routes over HTTP even without a dashboard, on
+            # port 8787 by default: a free port instead (no "port in use" warning beside
+            # another cluster)
+            return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                dashboard_address=None,
+                                scheduler_kwargs={"dashboard": False,
+                                                  "dashboard_address": "127.0.0.1:0"})
+    finally:
+        if saved is not None:
+            os.environ[_TRIM] = saved
 
 
 def _run_dask(plan: CampaignPlan, pending: Sequence[Batch], scheduler: str,
