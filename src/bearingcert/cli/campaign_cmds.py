@@ -60,6 +60,10 @@ def _fmt(v: Any, digits: int = 4) -> str:
     return str(v)
 
 
+def _radius(r: float | None) -> str:
+    return _fmt(r, 6) if r else "none"
+
+
 def _print_summary(result: Any) -> None:
     plan = result.plan
     cr = result.certified_radius
@@ -67,8 +71,8 @@ def _print_summary(result: Any) -> None:
              f"{len(plan.models)} gain/speed/parameter point(s), law {plan.law}, horizon "
              f"{_fmt(plan.settings.horizon)}",
              f"  {result.headline}",
-             f"  certified radius: ball (proof) {_fmt(cr['ball']['radius'], 6)}; corrected paper "
-             f"{_fmt(cr['paper']['radius'], 6)}, sharpened {_fmt(cr['sharpened']['radius'], 6)} "
+             f"  certified radius: ball (proof) {_radius(cr['ball']['radius'])}; corrected paper "
+             f"{_radius(cr['paper']['radius'])}, sharpened {_radius(cr['sharpened']['radius'])} "
              "(conditional on no sliding)"]
     if not cr["ball"]["holds"]:
         lines.append(f"  ({cr['ball']['reason']})")
