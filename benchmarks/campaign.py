@@ -93,7 +93,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         t0 = time.perf_counter()
-        ex = execute(plan, campaign_dir=tmp / "none", scheduler="none")
+        execute(plan, campaign_dir=tmp / "none", scheduler="none")
         t_none = time.perf_counter() - t0
         over = (t_none - t_bare) / n
         print(f"  campaign in-process:         {t_none:8.2f} s  overhead {1e3 * over:+.3f} ms per "
@@ -117,7 +117,6 @@ def main() -> None:
         t_full = time.perf_counter() - t0
         print(f"  whole bearingcert.campaign (plan + 2-worker cluster + run + report): "
               f"{t_full:.2f} s; {r.headline}")
-    del ex
 
 
 if __name__ == "__main__":

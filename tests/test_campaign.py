@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,7 +22,6 @@ from bearingcert.campaigns import runner as runner_mod
 from bearingcert.campaigns.certified import start_certified
 from bearingcert.campaigns.runner import (
     batch_path,
-    execute,
     level_formation,
     model_runtime,
     plan_campaign,
