@@ -132,7 +132,7 @@ def test_float_shortcut_agrees_with_the_exact_certificate():
 
 def test_deterministic_in_process_one_and_two_workers():
     """The same records in-process, on a 1-worker LocalCluster and on a 2-worker scheduler."""
-    from distributed import LocalCluster
+    from distributed import Client, LocalCluster
 
     base = campaign("square", scheduler="none", **SMALL)
     assert base.n_samples == 12 and len(base.plan.batches) == 4
@@ -142,13 +142,30 @@ def test_deterministic_in_process_one_and_two_workers():
     one = campaign("square", scheduler="local", workers=1, **SMALL)
     assert one.execution["workers"] == 1
     assert _strip(one.records) == _strip(base.records)
+    longer = {**SMALL, "samples": 24, "batch_size": 2, "horizon": 4.0}
+    base_longer = campaign("square", scheduler="none", **longer)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None) as cluster, Client(cluster) as client:
         two = campaign("square", scheduler=cluster.scheduler_address, **SMALL)
-    assert two.execution["workers"] == 2
-    assert _strip(two.records) == _strip(base.records)
-    assert [lv.to_dict() for lv in two.levels] == [lv.to_dict() for lv in base.levels]
-    assert time.perf_counter() - start < 45
+        assert two.execution["workers"] == 2
+        assert _strip(two.records) == _strip(base.records)
+        assert [lv.to_dict() for lv in two.levels] == [lv.to_dict() for lv in base.levels]
+        # a worker that dies mid-campaign has its batches rerun: nothing lost, nothing changed
+        killed = []
+        pids = client.run(os.getpid)            # the test's client stays idle from here on
+
+        def kill_a_worker(done, total):
+            if done and not killed:
+                victim = sorted(pids)[0]
+                killed.append(victim)
+                os.kill(pids[victim], signal.SIGKILL)
+
+        survived = campaign("square", scheduler=cluster.scheduler_address,
+                            progress=kill_a_worker, **longer)
+        assert killed and survived.n_samples == 24
+        assert killed[0] not in client.scheduler_info()["workers"]        # it did die
+        assert _strip(survived.records) == _strip(base_longer.records)
+    assert time.perf_counter() - start < 50
 
 
 def test_local_cluster_beside_another_on_port_8787():
