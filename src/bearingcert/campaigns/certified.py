@@ -442,30 +442,42 @@ def proven_envelope(cert: LevelCertificate, t: FloatArray, e0: float,
 
 
 def ball_gain_threshold(cert: LevelCertificate, r: float) -> float:
-    """The smallest ``a`` for which the compensation-free ball of radius ``r`` is invariant.
+    """The smallest ``a`` for which the compensation-free proof certifies starts with ``||e(0)|| = r``.
 
-    ``sqrt(n_f) (sup psitilde + vtilde) < a lambda r / (2 Y(r))`` (floats; for the
-    gain-plane figure). ``inf`` when ``r`` is not below the geometric limit or
-    the sups are not proven.
+    A start is certified when some ball of radius ``rho`` in ``[r, r_top)``
+    is invariant, ``sqrt(n_f) (sup psitilde + vtilde) < a lambda rho / (2 Y(rho))``,
+    with ``r_top`` the geometric limit (or the ball where Assumption 1 is
+    proven, if smaller). ``lambda rho / (2 Y(rho))`` increases with ``rho``, so
+    the threshold is the one at ``r_top``: the same for every ``r < r_top``
+    (floats; for the gain-plane figure).
 
     Parameters
     ----------
     cert : LevelCertificate
-        Any level's certificate (the data do not depend on the gains).
+        Any level's certificate of the model (the data do not depend on the gains).
     r : float
-        The radius.
+        The radius of the starts.
 
     Returns
     -------
     float
+        ``inf`` when ``r`` is not below ``r_top`` or the sups are not proven.
+
+    Examples
+    --------
+    >>> c = LevelCertificate(True, "", 20.0, 0.5, 0.1, 0.0, 1.0, 0.1, 1.0, 2.0, True, 0, 0,
+    ...                      (1.0,), (1.0,), 1)
+    >>> ball_gain_threshold(c, 0.2) == ball_gain_threshold(c, 0.9), ball_gain_threshold(c, 1.0)
+    (True, inf)
     """
-    if not (0 < r < cert.radius) or cert.psitilde_sup is None or cert.vtilde is None:
+    top = min(cert.radius, cert.assumption1_radius or cert.radius)
+    if not (0 < r < top) or cert.psitilde_sup is None or cert.vtilde is None:
         return math.inf
     lam = float(cert.lambda_lower or 0.0)
     if not lam > 0:
         return math.inf
     dist = math.sqrt(cert.n_f) * (cert.psitilde_sup + cert.vtilde)
-    return 2.0 * _Y(cert, r) * dist / (lam * r)
+    return 2.0 * _Y(cert, top) * dist / (lam * top)
 
 
 def paper_kappa(data: BallEdgeData, r: float, lambda_lower: float | None, condition: str,

@@ -150,7 +150,9 @@ def figure_gain_map(result: Any) -> Figure | None:
     plan = result.plan
     a_all = np.array([m.a for m in plan.models])
     b_all = np.array([m.b for m in plan.models])
-    a_grid = np.linspace(max(a_all.min() * 0.9, 1e-9), a_all.max() * 1.1, 200)
+    pad_a = 0.06 * (a_all.max() - a_all.min() or a_all.max())
+    pad_b = 0.06 * (b_all.max() - b_all.min() or max(b_all.max(), 1.0))
+    a_grid = np.linspace(max(a_all.min() - pad_a, 1e-9), a_all.max() + pad_a, 200)
     sc = None
     for ax, panel in zip(axes, panels):
         r = panel["radius"]
@@ -169,8 +171,12 @@ def figure_gain_map(result: Any) -> Figure | None:
                 ax.plot(a_grid, kappa / a_grid, ls="--", color=colour, lw=1.3)
         if panel.get("a_ball") is not None:
             ax.axvline(panel["a_ball"], color=_BALL, lw=1.8)
+        if all(panel.get(k) is None for k in ("a_ball", "kappa_paper", "kappa_sharpened")):
+            ax.text(0.5, 0.97, "no certificate at this radius", ha="center", va="top",
+                    transform=ax.transAxes, fontsize=7, color="#57606a",
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8})
         ax.set_xlim(a_grid[0], a_grid[-1])
-        ax.set_ylim(max(b_all.min() * 0.9 - 0.05, 0), b_all.max() * 1.1 + 0.05)
+        ax.set_ylim(max(b_all.min() - pad_b, 0), b_all.max() + pad_b)
         ax.set_title(f"||e(0)|| = {r:.3g}", fontsize=9)
         ax.set_xlabel("a")
     axes[0].set_ylabel("b")
