@@ -81,6 +81,8 @@ __all__ = [
     "CertifySettings",
     "SimulationRecord",
     "Certificate",
+    "FigureRuns",
+    "FIGURE_RUNS_MAX_ROBOTS",
     "certify",
     "environment_versions",
     "strip_timings",
@@ -159,6 +161,75 @@ class SimulationRecord:
                 {"reason": self.failure, "time": self.failure_time}}
 
 
+#: Formations with at most this many robots get the figure runs (:class:`FigureRuns`).
+FIGURE_RUNS_MAX_ROBOTS = 60
+#: The figure runs' output grid is this many times finer than the spec's.
+FIGURE_RUNS_REFINE = 10
+#: ... with at most this many output points.
+FIGURE_RUNS_MAX_POINTS = 6001
+
+
+@dataclass(frozen=True, eq=False)
+class FigureRuns:
+    """Two extra runs for the figures of a small formation (never part of the verdict).
+
+    Attributes
+    ----------
+    dense : Trajectory or None
+        The certified run again on an output grid :data:`FIGURE_RUNS_REFINE`
+        times finer (same law, integrator and tolerances): a fast transient
+        drawn as a curve.
+    other : Trajectory or None
+        The other law from the same start on the same grid: the plain bearing
+        law against law (3) (law (3) when the plain law was certified); the
+        part before a failure when it failed.
+    other_law : str
+        Its registered name.
+    other_text : str
+        Its description.
+    other_failure : str or None
+        Why the other run stopped early, if it did.
+    other_failure_time : float or None
+        When.
+    """
+
+    dense: Any
+    other: Any
+    other_law: str
+    other_text: str
+    other_failure: str | None = None
+    other_failure_time: float | None = None
+
+    def to_dict(self, certified: Any = None) -> dict[str, Any]:
+        """Return a summary of the comparison run as JSON-ready data.
+
+        Parameters
+        ----------
+        certified : Trajectory, optional
+            The certified run, for its figures beside the other law's.
+
+        Returns
+        -------
+        dict
+        """
+        def figures(traj: Any) -> dict[str, Any]:
+            if traj is None:
+                return {"final_error": None, "peak_input": None, "horizon": None}
+            u = np.asarray(traj.control, dtype=float)[:, traj.n_leaders:]
+            return {"final_error": float(traj.error_norm[-1]),
+                    "peak_input": float(np.nanmax(u)) if u.size else 0.0,
+                    "horizon": float(traj.t[-1])}
+
+        return to_jsonable({
+            "law": self.other_law, "description": self.other_text,
+            "points": None if self.other is None else int(np.asarray(self.other.t).size),
+            "other": figures(self.other), "certified": figures(certified),
+            "failure": None if self.other_failure is None
+            else {"reason": self.other_failure, "time": self.other_failure_time},
+            "note": "for the figures only (the same start under the other law); not part of "
+                    "the verdict"})
+
+
 @dataclass(frozen=True, eq=False)
 class Certificate:
     """The outcome of :func:`certify`: one verdict with all its evidence.
@@ -208,6 +279,9 @@ class Certificate:
         False when ``trajectory`` is partial.
     series : Mapping of str to ndarray
         Time series for the figures (the proven bound, the tolerance; not serialised).
+    figure_runs : FigureRuns or None
+        Small formations: the dense re-run and the other law's run for the
+        figures (``comparison`` in the JSON; never part of the verdict).
     """
 
     name: str
@@ -230,6 +304,7 @@ class Certificate:
     trajectory: Any = field(default=None, repr=False)
     trajectory_complete: bool = True
     series: Mapping[str, FloatArray] = field(default_factory=dict, repr=False)
+    figure_runs: FigureRuns | None = field(default=None, repr=False)
 
     @property
     def exit_code(self) -> int:
@@ -270,6 +345,105 @@ class Certificate:
         return apriori_section(self.formation, self.proof,
                                getattr(self.gains, "apriori", None))
 
+    def _key_rows(self) -> list[tuple[str, str]]:
+        """The certificate's key numbers, labelled (for the notebook and LaTeX views)."""
+        rows = [("verdict", self.verdict)]
+        rig = self.rigidity
+        if rig is not None:
+            rows.append(("lambda_min(B_ff)", f"{fmt(rig.lambda_min)} (proven >= "
+                                             f"{fmt(rig.lambda_min_lower_bound)})"
+                         if rig.lambda_min_lower_bound is not None else
+                         f"{fmt(rig.lambda_min)} ({rig.status})"))
+        a, b = (self.formation.gains if self.formation is not None
+                else (self.spec.get("gains", {}).get("a"), self.spec.get("gains", {}).get("b")))
+        rows.append(("gains a, b", f"{fmt(a)}, {fmt(b)}"))
+        g = self.gains
+        if g is not None:
+            rows.append(("kappa1 (8), kappa2 (18)", f"{fmt(g.kappa1)}, {fmt(g.kappa2)} "
+                                                    f"(a b = {fmt(g.ab)})"))
+            rec = g.recommended
+            if rec.a is not None:
+                rows.append(("recommended a, b", f"{fmt(rec.a)}, {fmt(rec.b)} ({rec.objective})"))
+        proof = self.proof
+        if proof is not None:
+            ball = proof.ball
+            rows.append(("||e(0)||, geometric limit", f"{fmt(ball.e0_norm)}, {fmt(ball.radius)}"))
+            rows.append(("invariant ball r, rate beta",
+                         f"{fmt(ball.r)}, {fmt(ball.beta)}" if ball.beta is not None else "none"))
+        ap = getattr(g, "apriori", None) if g is not None else None
+        if ap is not None:
+            rows.append(("paper-style radii (conditional)",
+                         f"{fmt(ap.paper.radius)} (corrected paper), {fmt(ap.sharpened.radius)} "
+                         "(sharpened)"))
+        if self.trajectory is not None:
+            rows.append(("||e(T)||", f"{fmt(float(self.trajectory.error_norm[-1]))} at t = "
+                                     f"{fmt(float(self.trajectory.t[-1]))}"))
+        return rows
+
+    def __repr__(self) -> str:
+        """One line: name, verdict and the headline (shortened)."""
+        head = self.headline if len(self.headline) <= 300 else self.headline[:297] + "..."
+        return f"Certificate({self.name!r}, verdict={self.verdict!r}, headline={head!r})"
+
+    def _repr_html_(self) -> str:
+        """The verdict box and the key numbers, for notebooks."""
+        import html
+
+        colours = {"certified": ("#dafbe1", "#1a7f37"), "empirical": ("#fff8c5", "#9a6700"),
+                   "failed": ("#ffebe9", "#cf222e"), "inconclusive": ("#eaeef2", "#57606a")}
+        fill, edge = colours.get(self.verdict, ("#ffffff", "#000000"))
+        rows = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>"
+                       for k, v in self._key_rows()[1:])
+        checks = "".join(
+            f"<tr><td style='text-align:left'>{html.escape(c.title)}</td>"
+            f"<td style='text-align:left'>{html.escape(c.role)}</td>"
+            f"<td style='text-align:left;font-weight:600;color:"
+            f"{ {'pass': '#1a7f37', 'fail': '#cf222e'}.get(c.status, '#57606a') }'>"
+            f"{html.escape(c.status)}</td></tr>" for c in self.checks)
+        return (f"<div class='bearingcert-certificate'><div style='border:3px solid {edge};"
+                f"background:{fill};border-radius:8px;padding:0.5em 0.9em;margin:0.3em 0'>"
+                f"<div style='font-weight:700;font-size:1.3em;color:{edge}'>"
+                f"{html.escape(self.verdict.upper())}: {html.escape(self.name)}</div>"
+                f"<div>{html.escape(self.headline)}</div></div>"
+                f"<table>{rows}</table><details><summary>{len(self.checks)} checks</summary>"
+                f"<table><tr><th>check</th><th>role</th><th>status</th></tr>{checks}</table>"
+                "</details></div>")
+
+    def to_latex(self) -> str:
+        """A LaTeX table of the key numbers: lambda, kappas, radii, gains, verdict.
+
+        Returns
+        -------
+        str
+            A ``table`` environment (``booktabs`` rules).
+
+        Examples
+        --------
+        >>> from bearingcert.spec import load_formation
+        >>> tex = certify(load_formation("square")).to_latex()
+        >>> print(tex.splitlines()[0])
+        \\begin{table}[ht]
+        >>> "certified" in tex
+        True
+        """
+        special = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+                   "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\^{}"}
+
+        def esc(text: str) -> str:
+            out = "".join(special.get(ch, ch) for ch in str(text))
+            for a, b in (("||", r"$\|$"), (">=", r"$\geq$"), ("<=", r"$\leq$")):
+                out = out.replace(a, b)
+            return out
+
+        lines = [r"\begin{table}[ht]", r"\centering", r"\begin{tabular}{ll}", r"\toprule",
+                 r"quantity & value \\", r"\midrule"]
+        lines += [f"{esc(k)} & {esc(v)} \\\\" for k, v in self._key_rows()]
+        lines += [r"\bottomrule", r"\end{tabular}",
+                  f"\\caption{{bearingcert certificate of {esc(self.name)}: "
+                  f"{esc(self.verdict)}.}}", r"\end{table}"]
+        return "\n".join(lines) + "\n"
+
     def to_dict(self, timings: bool = True) -> dict[str, Any]:
         """Return the certificate as JSON-ready data.
 
@@ -305,6 +479,8 @@ class Certificate:
             "settings": {"certify": self.settings.to_dict(),
                          "simulation": self.simulation.settings.model_dump()},
             "versions": dict(self.versions),
+            "comparison": None if self.figure_runs is None
+            else self.figure_runs.to_dict(self.trajectory),
         }
         data = to_jsonable(out)
         if timings:
@@ -529,6 +705,26 @@ def _trajectory_checks(trep: Any) -> list[Check]:
     return out
 
 
+def _figure_runs(formation: Formation, settings: SimulationSettings, law: Any) -> FigureRuns:
+    """The certified run on a finer grid and the other law from the same start (figures only)."""
+    from bearingcert.simulation import Simulator
+
+    points = min((settings.points - 1) * FIGURE_RUNS_REFINE + 1, FIGURE_RUNS_MAX_POINTS)
+    fine = {"points": max(points, settings.points), "check_refine": 1}
+    other = get_law("compensated" if law.name == "plain" else "plain")
+    dense = run = failure = failure_time = None
+    try:
+        dense = Simulator(formation, settings, **fine).run()
+    except IntegrationError:
+        dense = None
+    try:
+        run = Simulator(formation, settings, law=other.name, **fine).run()
+    except IntegrationError as err:
+        failure, failure_time, run = err.reason, err.time, err.partial
+    return FigureRuns(dense, run, other.name, other.describe(settings.regularization), failure,
+                      failure_time)
+
+
 # --------------------------------------------------------------------------- certify
 
 
@@ -678,6 +874,12 @@ def certify(
             entry = ball_entry_time(traj, proof)
         checks.extend(_trajectory_checks(trep))
         series["psitilde"] = psitilde_on(formation, np.asarray(traj.t, dtype=float))
+    figure_runs = None
+    if traj is not None and formation.n <= FIGURE_RUNS_MAX_ROBOTS:
+        say("figures: the run on a finer grid, and the other law from the same start")
+        t0 = time.perf_counter()
+        figure_runs = _figure_runs(formation, sim_settings, law)
+        timings["figure_runs_s"] = time.perf_counter() - t0
     if gains is not None:
         post = trep.min_edge_length if trep is not None and formation.spec.sigma == "auto" \
             else None
@@ -709,4 +911,4 @@ def certify(
         proof=proof, simulation=record, trajectory_report=trep, corroboration=corroboration,
         entry_time=entry, settings=settings, versions=environment_versions(), timings=timings,
         formation=formation, trajectory=traj if traj is not None else partial,
-        trajectory_complete=traj is not None, series=series)
+        trajectory_complete=traj is not None, series=series, figure_runs=figure_runs)
