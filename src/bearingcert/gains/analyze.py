@@ -371,6 +371,37 @@ class GainReport:
             "proof": None if self.proof is None else self.proof.to_dict(),
         }
 
+    def __repr__(self) -> str:
+        """One line: name, verdict, gains, the applicable kappa, the recommendation."""
+        name = self.name if len(self.name) <= 80 else self.name[:77] + "..."
+        kname = "kappa2" if self.moving_leaders else "kappa1"
+        kappa = self.kappa2 if self.moving_leaders else self.kappa1
+        rec = self.recommended
+        recommended = "none" if rec.a is None else f"({rec.a:.4g}, {rec.b:.4g})"
+        return (f"GainReport({name!r}, verdict={self.verdict!r}, a={self.a:g}, b={self.b:g}, "
+                f"{kname}={kappa:.4g}, recommended={recommended})")
+
+    def _repr_html_(self) -> str:
+        """A small table for notebooks: verdict, gains, the paper's kappas, recommendation."""
+        import html
+
+        rec = self.recommended
+        kname = "kappa2 (18)" if self.moving_leaders else "kappa1 (8)"
+        kappa = self.kappa2 if self.moving_leaders else self.kappa1
+        rows = [("verdict (the a-priori proof)", self.verdict),
+                ("spec gains", f"a = {self.a:g}, b = {self.b:g} (a b = {self.ab:.4g})"),
+                (f"paper's {kname}", f"{kappa:.4g} with sigma = {self.sigma:.4g}, "
+                                     f"S0 = {self.S0:.4g} (evidence)"),
+                ("lambda used", f"{self.lambda_min_used:.6g}"
+                                + (" (proven)" if self.lambda_rigorous else " (float)")),
+                ("admissible region", self.region.reason),
+                ("recommended", "none: " + rec.status if rec.a is None else
+                 f"a = {rec.a:.4g}, b = {rec.b:.4g} ({rec.objective})")]
+        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in rows)
+        return (f"<div class='bearingcert-gains'><b>Gains of {html.escape(self.name)}</b>"
+                f"<table>{body}</table></div>")
+
 
 def _interval_or_number(value, name: str, worst: str):
     """(used, interval or None) from a number or [lo, hi]."""

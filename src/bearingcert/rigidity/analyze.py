@@ -215,6 +215,34 @@ class RigidityReport:
             "singularity": None if self.singularity is None else self.singularity.to_dict(),
         }
 
+    def __repr__(self) -> str:
+        """One line: name, verdict with its proof, sizes."""
+        name = self.name if len(self.name) <= 80 else self.name[:77] + "..."
+        bound = ("n/a" if self.lambda_min_lower_bound is None
+                 else f"{self.lambda_min_lower_bound:.6g}")
+        return (f"RigidityReport({name!r}, {self.status}, lambda_min={self.lambda_min:.6g}, "
+                f"proven lower bound={bound}, n={self.n}, m={self.m}, "
+                f"null_dimension={self.null_dimension})")
+
+    def _repr_html_(self) -> str:
+        """A small table for notebooks: the verdict, lambda_min and its bound, the rank."""
+        import html
+
+        colour = {"unique": "#1a7f37", "not unique": "#cf222e"}.get(self.status, "#57606a")
+        rows = [("lambda_min(B_ff)", f"{self.lambda_min:.6g} (float)"),
+                ("proven lower bound", "none" if self.lambda_min_lower_bound is None
+                 else f"{self.lambda_min_lower_bound:.6g}"),
+                ("reason", self.reason), ("null dimension", str(self.null_dimension)),
+                ("bearing rigidity rank", f"{self.rigidity_rank} of {self.expected_rank}")]
+        if self.free_followers:
+            rows.append(("free followers", ", ".join(str(f.get("id")) for f in
+                                                     self.free_followers[:20])))
+        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in rows)
+        return (f"<div class='bearingcert-rigidity'><b>Rigidity of {html.escape(self.name)}: "
+                f"<span style='color:{colour}'>{html.escape(self.status.upper())}</span></b>"
+                f"<table>{body}</table></div>")
+
 
 def analyze_targets(
     targets: FloatArray,

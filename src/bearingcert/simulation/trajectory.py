@@ -290,3 +290,127 @@ class Trajectory:
             step_source=meta["step_source"],
             **arrays,
         )
+
+    def __repr__(self) -> str:
+        """One line: formation, grid, sizes, error from start to end, solver status."""
+        name = self.formation_name if len(self.formation_name) <= 80 else \
+            self.formation_name[:77] + "..."
+        status = self.stats.status if len(self.stats.status) <= 80 else \
+            self.stats.status[:77] + "..."
+        return (f"Trajectory({name!r}, {self.t.size} points over [{float(self.t[0]):g}, "
+                f"{float(self.t[-1]):g}], n={self.n}, p={self.dimension}, "
+                f"||e|| {float(self.error_norm[0]):.4g} -> {self.final_error:.4g}, "
+                f"{self.stats.integrator} {status!r})")
+
+    def _repr_html_(self) -> str:
+        """A small table for notebooks: grid, error, smallest edge, largest input, solver."""
+        import html
+
+        u = np.asarray(self.control, dtype=float)[:, self.n_leaders:]
+        rows = [("output grid", f"{self.t.size} points on [{float(self.t[0]):g}, "
+                                f"{float(self.t[-1]):g}]"),
+                ("robots", f"n = {self.n} ({self.n_leaders} leaders"
+                           f"{', moving' if self.moving_leaders else ''}), p = {self.dimension}"),
+                ("||e(t)||", f"{float(self.error_norm[0]):.4g} -> {self.final_error:.4g}"),
+                ("smallest edge length", f"{float(np.min(self.min_edge_length)):.4g}"),
+                ("largest input", f"{float(np.nanmax(u)):.4g}" if u.size else "n/a"),
+                ("integrator", f"{self.stats.integrator}: {self.stats.status}, "
+                               f"{self.stats.steps} steps, law {self.stats.law}")]
+        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in rows)
+        return (f"<div class='bearingcert-trajectory'><b>Trajectory of "
+                f"{html.escape(self.formation_name)}</b><table>{body}</table></div>")
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the run as CSV: time, positions, ``||e_i||``, ``||u_i||`` and ``||e||``.
+
+        Columns ``t``; ``x1_<id>``, ``x2_<id>`` (``x3_<id>``) per robot (spec ids, leaders
+        first); ``e_<id>`` = ``||e_i(t)||``; ``u_<id>`` = ``||u_i(t)||``;
+        ``error_norm`` = ``||e(t)||``. Numbers are written with 17 significant digits,
+        so :meth:`read_csv` (or any CSV reader) gets the same floats back.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file.
+
+        Returns
+        -------
+        pathlib.Path
+
+        Examples
+        --------
+        >>> import tempfile, os
+        >>> from bearingcert.spec import load_formation
+        >>> from bearingcert.simulation import simulate
+        >>> traj = simulate(load_formation("square"), horizon=1, points=11)
+        >>> path = traj.to_csv(os.path.join(tempfile.mkdtemp(), "run.csv"))
+        >>> back = Trajectory.read_csv(path)
+        >>> bool(np.array_equal(back["x"], traj.x)), back["ids"]
+        (True, ('1', '2', '3', '4'))
+        """
+        import csv
+
+        path = Path(path)
+        T, n, p = self.x.shape
+        ids = [str(i) for i in self.ids]
+        header = ["t"] + [f"x{d + 1}_{rid}" for rid in ids for d in range(p)]
+        header += [f"e_{rid}" for rid in ids] + [f"u_{rid}" for rid in ids] + ["error_norm"]
+        data = np.concatenate([np.asarray(self.t, float)[:, None],
+                               np.asarray(self.x, float).reshape(T, n * p),
+                               np.asarray(self.errors, float), np.asarray(self.control, float),
+                               np.asarray(self.error_norm, float)[:, None]], axis=1)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            for row in data:
+                writer.writerow([repr(float(v)) for v in row])
+        return path
+
+    @staticmethod
+    def read_csv(path: str | Path) -> dict[str, Any]:
+        """Read a file written by :meth:`to_csv`.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file.
+
+        Returns
+        -------
+        dict
+            ``t`` (T,), ``x`` (T, n, p), ``errors`` (T, n), ``control`` (T, n),
+            ``error_norm`` (T,) and ``ids`` (the spec ids, as text).
+
+        Raises
+        ------
+        SpecFileError
+            If the file is missing or not in that layout.
+        """
+        import csv
+
+        try:
+            with Path(path).open(newline="", encoding="utf-8") as fh:
+                rows = list(csv.reader(fh))
+        except OSError as exc:
+            raise SpecFileError(f"cannot read ({exc.strerror})", file=str(path)) from None
+        if not rows or rows[0][:1] != ["t"] or rows[0][-1] != "error_norm":
+            raise SpecFileError("not a bearingcert trajectory CSV (header 't, x1_<id>, ..., "
+                                "error_norm')", file=str(path))
+        header = rows[0]
+        ids = tuple(h[2:] for h in header if h.startswith("e_"))
+        n = len(ids)
+        p = (len(header) - 2 - 2 * n) // max(n, 1)
+        if n == 0 or p not in (2, 3) or len(header) != 2 + n * p + 2 * n:
+            raise SpecFileError("not a bearingcert trajectory CSV (column count)", file=str(path))
+        try:
+            data = np.array([[float(v) for v in r] for r in rows[1:]], dtype=float)
+        except ValueError as exc:
+            raise SpecFileError(f"not a number ({exc})", file=str(path)) from None
+        data = data.reshape(-1, len(header))
+        T = data.shape[0]
+        k = 1 + n * p
+        return {"t": data[:, 0], "x": data[:, 1:k].reshape(T, n, p),
+                "errors": data[:, k:k + n], "control": data[:, k + n:k + 2 * n],
+                "error_norm": data[:, -1], "ids": ids}

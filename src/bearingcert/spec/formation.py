@@ -193,6 +193,38 @@ class Formation:
         """
         return self.ids.index(robot_id)
 
+    def __repr__(self) -> str:
+        """One line: name, sizes, leaders, gains and source."""
+        kind = "moving" if self.moving_leaders else "fixed"
+        a, b = self.gains
+        name = self.name if len(self.name) <= 80 else self.name[:77] + "..."
+        source = self.source if len(self.source) <= 120 else "..." + self.source[-117:]
+        return (f"Formation({name!r}, n={self.n} ({self.n_leaders} leaders, {kind}), "
+                f"m={self.m}, p={self.dimension}, a={a:g}, b={b:g}, source={source!r})")
+
+    def _repr_html_(self) -> str:
+        """A small table for notebooks: sizes, robots, leaders, gains, bound, source."""
+        import html
+
+        def ids(values: tuple) -> str:
+            items = [str(v) for v in values]
+            return ", ".join(items) if len(items) <= 12 else \
+                ", ".join(items[:8]) + f", ..., {items[-1]} ({len(items)} in all)"
+
+        a, b = self.gains
+        kind = "moving (Theorem 2)" if self.moving_leaders else "fixed (Theorem 1)"
+        rows = [("robots", f"n = {self.n}: leaders {ids(self.leader_ids)}; followers "
+                           f"{ids(self.follower_ids)}"),
+                ("sensing edges", f"m = {self.m}"), ("dimension", f"p = {self.dimension}"),
+                ("leaders", kind), ("gains", f"a = {a:g}, b = {b:g}"),
+                ("bound psitilde(t)", str(self.bound)), ("source", self.source),
+                ("sha256", self.sha256[:16] + "...")]
+        body = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th>"
+                       f"<td style='text-align:left'>{html.escape(v)}</td></tr>" for k, v in rows)
+        desc = html.escape(self.spec.description or "")
+        return (f"<div class='bearingcert-formation'><b>Formation {html.escape(self.name)}</b>"
+                f"{' — ' + desc if desc else ''}<table>{body}</table></div>")
+
 
 def _vector(values: list, p: int, where: str, symbols=(), numeric: bool = False):
     if len(values) != p:
