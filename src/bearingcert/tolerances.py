@@ -24,6 +24,8 @@ __all__ = [
     "CORROBORATION_MAX_RTOL",
     "CAMPAIGN_CERTIFIED_RTOL",
     "PSI_BOUND_RTOL",
+    "RK4_STABILITY_LIMIT",
+    "ULTIMATE_WINDOW",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -66,3 +68,13 @@ CAMPAIGN_CERTIFIED_RTOL = 1e-9
 #: is at most ``1 + PSI_BOUND_RTOL`` (the float evaluation's rounding; evidence only: the
 #: proof of Assumption 1 is the interval-arithmetic one).
 PSI_BOUND_RTOL = 1e-9
+
+#: Classical RK4 is stable for ``h lambda`` on the negative real axis down to about -2.785
+#: (``|R(z)| <= 1``); the sampled-data loop estimates ``h_sub * rho`` between samples (rho a
+#: local Lipschitz estimate of ``psi`` from its stages) and flags substeps above this limit
+#: as too long for ``psi`` (evidence about the integration, never about the law).
+RK4_STABILITY_LIMIT = 2.785
+
+#: The *ultimate* error of a run (implemented against continuous law): ``max ||e(t)||`` over
+#: the last ``ULTIMATE_WINDOW`` fraction of the horizon, where a noisy run sits on its floor.
+ULTIMATE_WINDOW = 0.1

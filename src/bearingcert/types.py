@@ -50,6 +50,12 @@ __all__ = [
     "CAMPAIGN_OUTCOMES",
     "START_SAMPLINGS",
     "PARAMETER_SAMPLINGS",
+    "ImplementationMode",
+    "SampledIntegrator",
+    "KernelBackend",
+    "IMPLEMENTATION_MODES",
+    "SAMPLED_INTEGRATORS",
+    "KERNEL_BACKENDS",
 ]
 
 #: A robot's id in a spec: an integer (as in the paper) or a name.
@@ -105,3 +111,16 @@ ParameterSampling: TypeAlias = Literal["nominal", "grid", "random"]
 CAMPAIGN_OUTCOMES: tuple[str, ...] = get_args(CampaignOutcome)
 START_SAMPLINGS: tuple[str, ...] = get_args(StartSampling)
 PARAMETER_SAMPLINGS: tuple[str, ...] = get_args(ParameterSampling)
+
+#: How ``bearingcert simulate`` runs the law: in continuous time (law (3)) or as the
+#: sampled-data controller of the spec's ``implementation:`` section.
+ImplementationMode: TypeAlias = Literal["continuous", "sampled"]
+#: How the sampled-data loop moves the robots between samples: fixed-step RK4 under
+#: ``psi_i + u_i(held)``, or the exact flow ``x + (t - t_k) u`` when every ``psi_i = 0``.
+SampledIntegrator: TypeAlias = Literal["sampled-zoh(rk4)", "exact-flow"]
+#: The sampled-data loop's per-edge kernels: compiled with numba, or vectorised NumPy.
+KernelBackend: TypeAlias = Literal["numba", "numpy"]
+
+IMPLEMENTATION_MODES: tuple[str, ...] = get_args(ImplementationMode)
+SAMPLED_INTEGRATORS: tuple[str, ...] = get_args(SampledIntegrator)
+KERNEL_BACKENDS: tuple[str, ...] = get_args(KernelBackend)

@@ -282,6 +282,10 @@ class Certificate:
     figure_runs : FigureRuns or None
         Small formations: the dense re-run and the other law's run for the
         figures (``comparison`` in the JSON; never part of the verdict).
+    implementation : ImplementationComparison or None
+        With an ``implementation:`` section: the continuous law against the
+        implemented controller (``implementation`` in the JSON; evidence, never
+        part of the verdict).
     """
 
     name: str
@@ -305,6 +309,7 @@ class Certificate:
     trajectory_complete: bool = True
     series: Mapping[str, FloatArray] = field(default_factory=dict, repr=False)
     figure_runs: FigureRuns | None = field(default=None, repr=False)
+    implementation: Any = field(default=None, repr=False)
 
     @property
     def exit_code(self) -> int:
@@ -481,6 +486,8 @@ class Certificate:
             "versions": dict(self.versions),
             "comparison": None if self.figure_runs is None
             else self.figure_runs.to_dict(self.trajectory),
+            "implementation": None if self.implementation is None
+            else self.implementation.to_dict(),
         }
         data = to_jsonable(out)
         if timings:
@@ -905,10 +912,20 @@ def certify(
     if entry is not None:
         notes.append(f"From t = {fmt(entry)} s on the simulated state lies in the certified ball: "
                      "from then on convergence is proven, if the simulation is accurate.")
+    # the implemented controller (the spec's implementation: section): evidence, not the verdict
+    from bearingcert.implementation.compare import compare_implementation
+
+    t0 = time.perf_counter()
+    implementation = compare_implementation(
+        formation, traj if traj is not None else partial, sim_settings)
+    if implementation is not None:
+        timings["implementation_s"] = time.perf_counter() - t0
+        notes.append(implementation.note)
     return Certificate(
         name=formation.name, verdict=verdict, reasons=tuple(reasons), notes=tuple(notes),
         checks=tuple(checks), spec=spec_summary(formation), rigidity=rig, gains=gains,
         proof=proof, simulation=record, trajectory_report=trep, corroboration=corroboration,
         entry_time=entry, settings=settings, versions=environment_versions(), timings=timings,
         formation=formation, trajectory=traj if traj is not None else partial,
-        trajectory_complete=traj is not None, series=series, figure_runs=figure_runs)
+        trajectory_complete=traj is not None, series=series, figure_runs=figure_runs,
+        implementation=implementation)

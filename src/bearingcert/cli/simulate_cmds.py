@@ -153,6 +153,12 @@ def register(app: typer.Typer) -> None:
             "with n or n_f rows of p coordinates.")] = None,
         out: Annotated[str | None, typer.Option(help="Save the trajectory (.npz).")] = None,
         json_: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,
+        implementation: Annotated[str | None, typer.Option(
+            help="continuous (law (3), default) or sampled (the spec's implementation: "
+            "section: sample period, bearing noise and bias, delay, saturation).")] = None,
+        impl: Annotated[list[str] | None, typer.Option(
+            help="Override an implementation: field, KEY=VALUE (repeatable), e.g. "
+            "--impl period=0.02 --impl noise=0.0175.")] = None,
     ) -> None:
         """Simulate the closed loop; exit 0 converged with assumptions holding, 1 not,
         2 bad input, 3 integration failure or inconclusive check."""
@@ -162,6 +168,21 @@ def register(app: typer.Typer) -> None:
 
         f = load_formation(spec)
         start = None if x0 is None else read_positions(x0)
+        if implementation is not None or impl:  # the logic is in bearingcert.implementation
+            from bearingcert.implementation.command import sampled_command
+
+            res = sampled_command(f, implementation, impl, x0=start, out=out, simulation=dict(
+                horizon=horizon, integrator=integrator, law=law, points=points, rtol=rtol,
+                atol=atol, regularization=regularization, max_steps=max_steps, newton=newton))
+            if res is not None:
+                summary = {**simulation_summary(res.trajectory, res.report),
+                           "implementation": res.figures}
+                if json_:
+                    emit_json(summary)
+                else:
+                    _print_summary(summary)
+                    sys.stdout.write(res.text)
+                raise typer.Exit(summary_exit_code(res.report))
         progress = _Progress()
         try:
             traj = run(f, x0=start, horizon=horizon, integrator=integrator, law=law,

@@ -37,6 +37,7 @@ __all__ = [
     "ParameterSpec",
     "CampaignGainsSpec",
     "CampaignSpec",
+    "ImplementationSpec",
     "FormationSpec",
     "spec_json_schema",
 ]
@@ -336,6 +337,43 @@ class CampaignSpec(_Model):
         default=None, description="Simulated time of every sample; default simulation.horizon.")
 
 
+#: The largest accepted angular noise and bias (radians): a quarter turn.
+_MAX_ANGLE = math.pi / 2
+
+
+class ImplementationSpec(_Model):
+    """The digital controller that runs law (3) on the robots (``implementation:``).
+
+    A camera delivers bearings every ``period`` seconds, each measured unit
+    vector perturbed by a random angular error of standard deviation
+    ``noise`` (radians) and a constant ``bias`` (radians); the controller uses
+    the measurement taken ``delay`` samples earlier, computes ``u_i``,
+    saturates it to ``||u_i|| <= saturation`` and holds it until the next
+    sample (zero-order hold). The measurement model is documented in
+    :mod:`bearingcert.implementation.model`; ``bearingcert simulate
+    --implementation sampled`` integrates it.
+    """
+
+    period: PositiveFloat = Field(description="Sample period h in seconds (zero-order hold).")
+    noise: Annotated[float, Field(ge=0, le=_MAX_ANGLE, allow_inf_nan=False)] = Field(
+        default=0.0, description="Standard deviation (radians) of the angular error of each "
+        "measured unit vector: 2-D a rotation by a normal angle, 3-D a rotation by a normal angle "
+        "about a uniformly random axis orthogonal to the bearing.")
+    bias: Annotated[float, Field(ge=-_MAX_ANGLE, le=_MAX_ANGLE, allow_inf_nan=False)] = Field(
+        default=0.0, description="Constant angular bias (radians): 2-D a counter-clockwise "
+        "rotation; 3-D a rotation toward +e3 (toward +e1 for bearings within 25.8 degrees of "
+        "the e3 axis).")
+    delay: Annotated[StrictInt, Field(ge=0, le=100_000)] = Field(
+        default=0, description="Measurement delay in samples: u at sample k uses the bearings "
+        "measured at sample k - delay (the first measurement before that).")
+    saturation: PositiveFloat | None = Field(
+        default=None, description="Input bound ||u_i|| <= saturation (radial scaling), or null.")
+    seed: Annotated[StrictInt, Field(ge=0, le=2**63 - 1)] = Field(
+        default=0, description="Seed of the measurement noise.")
+    substeps: Annotated[StrictInt, Field(ge=1, le=10_000)] = Field(
+        default=1, description="Fixed RK4 steps per sample period (psi_i between samples).")
+
+
 class FormationSpec(_Model):
     """A formation spec: robots, sensing graph, dynamics, bound, leaders, gains."""
 
@@ -369,6 +407,9 @@ class FormationSpec(_Model):
         "range: [lo, hi] (nominal value the midpoint) or {range: [lo, hi], value: v}.")
     campaign: CampaignSpec | None = Field(
         default=None, description="Options of 'bearingcert campaign' (Monte Carlo).")
+    implementation: ImplementationSpec | None = Field(
+        default=None, description="The digital controller (sample period, bearing noise and "
+        "bias, delay, saturation): 'bearingcert simulate --implementation sampled'.")
 
     _intervals = field_validator("sigma", "S0")(_check_interval)
 

@@ -1,0 +1,32 @@
+"""The law as robots run it: sampled-data control with bearing noise, bias, delay, saturation.
+
+The spec's ``implementation:`` section
+(:class:`~bearingcert.spec.model.ImplementationSpec`) describes the digital
+controller; :mod:`~bearingcert.implementation.model` says what its fields
+mean (the measurement model), :mod:`~bearingcert.implementation.sampled`
+integrates the sampled-data loop (:func:`simulate_sampled`,
+:class:`SampledSimulator`), :mod:`~bearingcert.implementation.compare` holds
+it against the continuous law for ``certify`` (evidence beside the verdict,
+never part of it), and :mod:`~bearingcert.implementation.command` is the
+logic of ``bearingcert simulate --implementation sampled``.
+"""
+
+from __future__ import annotations
+
+from bearingcert.implementation.model import resolve_implementation
+from bearingcert.implementation.sampled import (
+    SampledController,
+    SampledRun,
+    SampledSimulator,
+    SampleRecord,
+    simulate_sampled,
+)
+
+__all__ = [
+    "SampledController",
+    "SampledRun",
+    "SampledSimulator",
+    "SampleRecord",
+    "resolve_implementation",
+    "simulate_sampled",
+]
