@@ -56,6 +56,9 @@ _LAZY = {
     "generate_spec": "bearingcert.design.generators",
     "campaign": "bearingcert.campaigns.api",
     "CampaignResult": "bearingcert.campaigns.result",
+    "simulate_sampled": "bearingcert.implementation.sampled",
+    "SampledSimulator": "bearingcert.implementation.sampled",
+    "SampledRun": "bearingcert.implementation.sampled",
 }
 
 

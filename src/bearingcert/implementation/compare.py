@@ -34,7 +34,7 @@ from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import SimulationSettings
 from bearingcert.spec.formation import Formation
 from bearingcert.spec.model import ImplementationSpec
-from bearingcert.tolerances import ULTIMATE_WINDOW
+from bearingcert.tolerances import RK4_STABILITY_LIMIT, ULTIMATE_WINDOW
 
 __all__ = ["RunFigures", "ImplementationComparison", "compare_implementation", "run_figures",
            "smallest_distance", "describe_implementation"]
@@ -224,19 +224,35 @@ class ImplementationComparison:
     note: str
 
     def rows(self) -> list[tuple[str, Any, Any]]:
-        """The comparison as ``(quantity, continuous, implemented)`` rows.
+        """The comparison as ``(quantity, continuous, implemented)`` rows, labelled for a report.
+
+        Figures only the sampled run has are None in the continuous column.
 
         Returns
         -------
         list of tuple
         """
-        keys = ("final_error", "ultimate_error", "max_error", "max_input", "min_edge_length",
-                "min_distance", "horizon_reached")
+        labels = (("final_error", "final error ||e(T)||"),
+                  ("ultimate_error",
+                   f"ultimate error: max ||e(t)|| for t >= {1 - ULTIMATE_WINDOW:g} T"),
+                  ("max_error", "largest error max ||e(t)||"),
+                  ("max_input", "peak input max ||u_i||"),
+                  ("min_edge_length", "shortest edge min ||y_k||"),
+                  ("min_distance", "smallest distance between two robots"),
+                  ("horizon_reached", "time reached"))
         out = []
-        for key in keys:
+        for key, label in labels:
             c = None if self.continuous is None else getattr(self.continuous, key)
             i = None if self.implemented is None else getattr(self.implemented, key)
-            out.append((key, c, i))
+            out.append((label, c, i))
+        extra = (("intersample_excess", "rise of ||e|| between samples"),
+                 ("max_intersample_motion", "farthest move of a follower in one period"),
+                 ("saturation_duty_cycle", "saturation duty cycle"),
+                 ("max_unsaturated_input", "peak input the law asked for"),
+                 ("stiffness", f"RK4 stiffness h_sub rho (stable <= {RK4_STABILITY_LIMIT:g})"))
+        for key, label in extra:
+            if self.sampled.get(key) is not None:
+                out.append((label, None, self.sampled[key]))
         return out
 
     def to_dict(self) -> dict[str, Any]:

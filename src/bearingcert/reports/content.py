@@ -313,6 +313,15 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
                          "shown beside the proof, never a part of it.",), tuple(tables),
                         tuple(k for k in ("assumptions",) if k in have)))
 
+    if getattr(c, "implementation", None) is not None:  # the implemented controller: evidence
+        imp = c.implementation
+        secs.append(Section("implementation", "The law as implemented (evidence)", (
+            imp.statement, imp.note), (Table(("quantity", "continuous law", "implemented"),
+                                             tuple((k, format_value(a), format_value(b))
+                                                   for k, a, b in imp.rows()),
+                                             f"The same start over the same horizon; implemented: "
+                                             f"{imp.description}."),)))
+
     # integrator -----------------------------------------------------------------
     stats = sim.get("stats") or {}
     tables = []
