@@ -111,6 +111,7 @@ _KWARGS_CALLS = {
     "bearingcert.simulation.settings.resolve_settings": lambda f, **kw: f(_square(), **kw),
     "bearingcert.simulation.scipy_backend.simulate_scipy": lambda f, **kw: f(_square(), **kw),
     "bearingcert.certificate.certify.certify": lambda f, **kw: f(_square(), **kw),
+    "bearingcert.implementation.sampled.simulate_sampled": lambda f, **kw: f(_square(), **kw),
 }
 
 

@@ -17,7 +17,6 @@ __all__ = [
     "ArgumentError",
     "IntegrationError",
     "SolverError",
-    "InconclusiveError",
     "NumericalApproximationWarning",
     "exit_code_for",
 ]
@@ -147,10 +146,6 @@ class SolverError(BearingCertError, RuntimeError):
         super().__init__(f"{solver} returned status '{status}': result inconclusive")
 
 
-class InconclusiveError(BearingCertError, ArithmeticError):
-    """A numerical check could neither confirm nor refute a property."""
-
-
 class NumericalApproximationWarning(UserWarning):
     """A result is a floating-point approximation, not a rigorous bound."""
 
@@ -177,6 +172,6 @@ def exit_code_for(err: BaseException) -> int:
     """
     if isinstance(err, (SpecError, ArgumentError)):
         return 2
-    if isinstance(err, (IntegrationError, SolverError, InconclusiveError)):
+    if isinstance(err, (IntegrationError, SolverError)):
         return 3
     return 1

@@ -37,8 +37,9 @@ COINCIDENT_RTOL = 1e-12
 #: have collided: the integration stops there and the run is a failure.
 COLLISION_RTOL = 1e-6
 
-#: A float ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` is numerically singular
-#: (only evidence: uniqueness is decided by a proof either way).
+#: A float ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` is *numerically* singular:
+#: evidence only (which vectors to try, which followers look free); the verdict
+#: "not unique" needs an exactly verified null vector (:mod:`bearingcert.rigidity.singular`).
 NULL_RTOL = 1e-11
 
 #: A simulation has diverged when ``||e||`` exceeds this factor times ``max(||e(0)||, 1)``.

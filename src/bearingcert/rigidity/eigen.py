@@ -21,15 +21,12 @@ from bearingcert.rigidity.laplacian import (
     laplacian_row_bound,
     nested_dissection_order,
 )
+from bearingcert.tolerances import NULL_RTOL
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = ['NULL_RTOL', 'RANK_SVD_MAX', 'EigenResult', 'smallest_eigenpairs', 'lambda_min', 'null_space', 'rigidity_rank']
 
 
-#: ``lambda_min(B_ff) <= NULL_RTOL * ||B_ff||`` is *numerically* singular: evidence
-#: only (which vectors to try, which followers look free); the verdict "not unique"
-#: needs an exactly verified null vector (:mod:`bearingcert.rigidity.singular`).
-NULL_RTOL = 1e-11
 
 
 #: Largest ``p n`` for which the rank of ``R_B`` is computed by a dense SVD.
