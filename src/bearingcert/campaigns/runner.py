@@ -82,7 +82,8 @@ from bearingcert.campaigns.certified import (
     start_certified,
 )
 from bearingcert.campaigns.sampling import default_radii, gain_points, parameter_points, sample_start
-from bearingcert.checks.trajectory import SETTLING_FRACTION
+from bearingcert.certificate.promise import psitilde_on
+from bearingcert.checks.trajectory import SETTLING_FRACTION, psi_along_trajectory
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.fileio import atomic_write
@@ -572,24 +573,19 @@ class _Runtime:
         f = self.formation
         self.collide = collision_distance(f.targets, f.edges)
         self.pairs = np.triu_indices(f.n, 1)
-        self._maps: dict[int, tuple[Any, Any]] = {}
 
-    def _map(self, T: int) -> tuple[Any, Any]:
-        if T not in self._maps:
-            loop = self.sim.loop
-            self._maps[T] = (loop.psi.map(T), loop.bound.map(T))
-        return self._maps[T]
-
-    def psi(self, t: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """``||psi_i(x_i(t), t)||`` of every follower on the output grid, shape (T, n_f)."""
-        T = t.size
-        f = self.formation
-        raw = np.asarray(self._map(T)[0](t[None, :], x.reshape(T, -1).T))
-        return np.linalg.norm(raw.reshape(f.dimension, T, f.n_followers), axis=0)
+    def psi_ratio(self, t: np.ndarray, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """``max ||psi_i(x_i(t), t)|| / psitilde(t)`` over the grid and the followers, and
+        ``|psitilde(t)|`` on the grid (shape (T,)); NumPy, the evaluator of :mod:`bearingcert.checks`."""
+        psi = psi_along_trajectory(self.formation, t, x)
+        bound = self.bound(t)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(psi == 0.0, 0.0, psi / bound[:, None])
+        return (float(ratio.max()) if ratio.size else 0.0), bound
 
     def bound(self, t: np.ndarray) -> np.ndarray:
         """``|psitilde(t)|`` on the output grid, shape (T,)."""
-        return np.abs(np.asarray(self._map(t.size)[1](t[None, :])).ravel())
+        return psitilde_on(self.formation, t)
 
 
 _RUNTIMES: OrderedDict[str, _Runtime] = OrderedDict()
@@ -685,10 +681,11 @@ def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
         I, J = rt.pairs
         if I.size:
             if I.size * t.size <= 2_000_000:
-                d = np.linalg.norm(x[:, I, :] - x[:, J, :], axis=-1)
-                flat = int(np.nanargmin(d)) if np.isfinite(d).any() else 0
+                diff = x[:, I, :] - x[:, J, :]
+                d2 = np.einsum("tkp,tkp->tk", diff, diff)
+                flat = int(np.nanargmin(d2)) if np.isfinite(d2).any() else 0
                 k, q = divmod(flat, I.size)
-                dmin = float(d[k, q])
+                dmin = math.sqrt(float(d2[k, q]))
             else:
                 dmin, k, q = math.inf, 0, 0
                 for kk in range(t.size):
@@ -704,12 +701,10 @@ def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
         u = np.asarray(traj.control, dtype=float)[:, f.n_leaders:]
         out["peak_control"] = _finite_or_none(np.nanmax(u)) if np.isfinite(u).any() else None
         if finite and np.all(np.isfinite(x)):
-            psi, bound = rt.psi(t, x), rt.bound(t)
-            with np.errstate(divide="ignore"):
-                ratio = np.where(psi == 0.0, 0.0, psi / bound[:, None])
-            r = float(ratio.max()) if ratio.size else 0.0
+            r, bound = rt.psi_ratio(t, x)
             out["psi_ratio"] = r if math.isfinite(r) else None
             out["bound_respected"] = bool(math.isfinite(r) and r <= 1.0 + PSI_BOUND_RTOL)
+            out["psitilde"] = bound
     return out
 
 
@@ -756,7 +751,8 @@ def _proof_check(rt: _Runtime, e0: float, outcome: str, reason: str, m: dict[str
                               f"the run against the proof (at most {CORROBORATION_MAX_RTOL:g})")
     t, e = m["t"], m["e"]
     f = rt.formation
-    bound = proven_envelope(cert, t, e0, rt.bound(t))
+    psitilde = m.get("psitilde")
+    bound = proven_envelope(cert, t, e0, rt.bound(t) if psitilde is None else psitilde)
     tol = ENVELOPE_SAFETY * (s.rtol * e + s.atol * math.sqrt(f.n * f.dimension))
     excess = e - bound - tol
     k = int(np.argmax(excess))
