@@ -117,17 +117,18 @@ def sampled_lines(run: SampledRun) -> str:
     from bearingcert.implementation.compare import describe_implementation
 
     impl = run.implementation
+    between = (f"{run.substeps} RK4 substeps each" if run.integrator != "exact-flow"
+               else "exact flow between samples")
+    sat = (f"saturation duty cycle {run.saturation_duty_cycle:.3g} (samples with a saturated "
+           f"follower: {run.saturation_any:.3g})" if impl.saturation is not None
+           else "no saturation")
     lines = [
-        f"  implemented: {describe_implementation(impl)}; {run.samples} samples, "
-        + (f"{run.substeps} RK4 substeps each" if run.integrator != "exact-flow"
-           else "exact flow between samples")
-        + f" (kernels {run.kernels}), loop {run.wall_time_s:.3g} s",
+        f"  implemented: {describe_implementation(impl)}; {run.samples} samples, {between} "
+        f"(kernels {run.kernels}), loop {run.wall_time_s:.3g} s",
         f"  between samples: ||e|| rises at most {run.intersample_excess:.3g} above its sample "
         f"values; a follower moves at most {run.max_intersample_motion:.3g} per period",
-        f"  inputs: peak ||u_i|| {run.max_input:.4g} (the law asked {run.max_unsaturated_input:.4g}); "
-        + (f"saturation duty cycle {run.saturation_duty_cycle:.3g} (samples with a saturated "
-           f"follower: {run.saturation_any:.3g})" if impl.saturation is not None
-           else "no saturation"),
+        f"  inputs: peak ||u_i|| {run.max_input:.4g} (the law asked "
+        f"{run.max_unsaturated_input:.4g}); {sat}",
     ]
     if run.stiffness is not None:
         ok = run.rk4_stable

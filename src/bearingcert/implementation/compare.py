@@ -305,7 +305,7 @@ def compare_implementation(formation: Formation, continuous: Any,
     ...     update={"implementation": ImplementationSpec(period=0.02, noise=0.0175)}))
     >>> cmp = compare_implementation(f, simulate(f), f.simulation)
     >>> print(cmp.statement)  # doctest: +ELLIPSIS
-    With h = 20 ms, 1° noise, ... the implemented controller's error stays below 0.0... for t >= 9 s ...
+    With h = 20 ms, 1° noise, ... controller's error stays below 0.0... for t >= 9 s ...
     """
     impl = formation.spec.implementation
     if impl is None:
@@ -333,7 +333,8 @@ def compare_implementation(formation: Formation, continuous: Any,
         sampled = {k: v for k, v in run.to_dict().items()
                    if k not in ("implementation", "wall_time_s", "build_time_s")}
     if implemented is None or failure is not None:
-        when = "" if failure is None or failure["time"] is None else f" at t = {failure['time']:.4g} s"
+        when = ("" if failure is None or failure["time"] is None
+                else f" at t = {failure['time']:.4g} s")
         statement = (f"With {what}, the implemented controller failed{when}: "
                      f"{failure['reason'] if failure else 'no output'}.")
     else:

@@ -127,7 +127,7 @@ def resolve_implementation(formation: Formation, implementation: Any = None,
     >>> resolve_implementation(load_formation("square"), None, {"period": -1})
     Traceback (most recent call last):
     ...
-    bearingcert.errors.ArgumentError: implementation setting 'period' = -1: Input should be greater than 0
+    bearingcert.errors.ArgumentError: implementation setting 'period' = -1: Input should be ...
     """
     updates = split_overrides(dict(overrides or {}), IMPLEMENTATION_FIELDS,
                               "implementation setting")

@@ -83,12 +83,12 @@ __all__ = [
     "SampledRun",
     "SampledSimulator",
     "simulate_sampled",
-    "UNUSED_SETTINGS",
+    "USED_SETTINGS",
 ]
 
-#: Simulation settings the sampled-data loop does not use (an explicit override is an error).
-UNUSED_SETTINGS: tuple[str, ...] = ("integrator", "rtol", "atol", "newton", "check_refine",
-                                    "step_size")
+#: The simulation settings the sampled-data loop uses; an explicit override of any other
+#: (``integrator``, ``rtol``, ``atol`` ...: the continuous integrators') is an error.
+USED_SETTINGS: tuple[str, ...] = ("horizon", "points", "law", "regularization", "max_steps")
 
 
 def _psi_is_zero(formation: Formation) -> bool:
@@ -228,7 +228,7 @@ class SampledController:
     def measure(self, X: FloatArray, *, noise: float = 0.0, bias: float = 0.0,
                 angles: FloatArray | None = None, directions: FloatArray | None = None,
                 bearings: FloatArray | None = None) -> FloatArray:
-        """The bearing errors the followers measure (the model of :mod:`~bearingcert.implementation.model`).
+        """The bearing errors the followers measure (:mod:`~bearingcert.implementation.model`).
 
         Parameters
         ----------
@@ -237,7 +237,8 @@ class SampledController:
         noise, bias : float
             The angular noise (std) and bias, radians.
         angles, directions : ndarray, optional
-            The standard normals of the noise (:func:`~bearingcert.implementation.model.draw_noise`).
+            The standard normals of the noise
+            (:func:`~bearingcert.implementation.model.draw_noise`).
         bearings : ndarray, shape (m, p), optional
             The true bearings, when already computed.
 
@@ -324,7 +325,8 @@ class SampledRun:
     period_max_error : ndarray, shape (N,)
         ``max ||e||`` over each period (its two instants, the substep ends and midpoints).
     intersample_excess : float
-        ``max_k`` of how far ``||e||`` rises inside period k above ``max(||e(t_k)||, ||e(t_k+1)||)``.
+        ``max_k`` of how far ``||e||`` rises inside period k above
+        ``max(||e(t_k)||, ||e(t_k+1)||)``.
     max_intersample_motion : float
         The farthest a follower moves in one period.
     saturated_fraction : ndarray, shape (N,)
@@ -414,8 +416,8 @@ def _split(overrides: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     split_overrides(overrides, known, "sampled-simulation setting")
     sim = {k: v for k, v in overrides.items() if k in SETTING_NAMES}
     impl = {k: v for k, v in overrides.items() if k in IMPLEMENTATION_FIELDS}
-    for name in UNUSED_SETTINGS:
-        if sim.get(name) is not None:
+    for name, value in sim.items():
+        if value is not None and name not in USED_SETTINGS:
             raise ArgumentError(f"simulation setting {name!r} is not used by the sampled-data "
                                 "loop (fixed-step RK4 between samples, or the exact flow)")
     return sim, impl
@@ -598,7 +600,7 @@ def simulate_sampled(
 def _run(sim: SampledSimulator, x_init: FloatArray, impl: ImplementationSpec,
          record: bool) -> SampledRun:
     f, s, ctl, psi = sim.formation, sim.settings, sim.controller, sim.psi
-    n, p, nl, nf = f.n, f.dimension, f.n_leaders, f.n_followers
+    p, nl, nf = f.dimension, f.n_leaders, f.n_followers
     kern = ctl.kernels
     h, horizon = float(impl.period), float(s.horizon)
     N = max(1, math.ceil(horizon / h - 1e-9))
