@@ -1,5 +1,5 @@
 """The reports: HTML structure and figures, PDF pages and text, determinism, escaping,
-atomic writing, the CLI, and the shipped reports being current."""
+atomic writing, the figure files, the index, the CLI, and the shipped reports being current."""
 
 from __future__ import annotations
 
@@ -25,9 +25,13 @@ from bearingcert.reports import writer as reports_mod
 from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
 
 REPO = Path(__file__).resolve().parents[1]
-SECTIONS = ["verdict", "spec", "topology", "rigidity", "proof", "gains", "trajectories", "errors",
-            "assumptions", "integrator", "reproducibility"]
-FIGURES = ["topology", "gains", "trajectories", "errors", "assumptions"]
+SECTIONS = ["verdict", "spec", "rigidity", "proof", "gains", "trajectories", "errors",
+            "bearing-errors", "inputs", "assumptions", "comparison", "integrator", "methods",
+            "reproducibility"]
+FIGURES = ["topology", "gains", "trajectories", "errors", "bearing_errors", "inputs", "distances",
+           "comparison"]
+#: Every PDF page holds at least this much text (a figure and its caption, or a table, does).
+MIN_PAGE_TEXT = 300
 
 
 class _Collector(HTMLParser):
@@ -89,9 +93,16 @@ def test_write_report_files(written, cert):
     assert data["verdict"] == "certified" == cert.verdict
     assert data["spec"]["sha256"] == cert.formation.sha256
     assert "timings" not in data and "wall_time_s" not in data["simulation"]["stats"]
-    # no temporary files left behind
-    assert sorted(p.name for p in written["json"].parent.iterdir()) == [
-        "certificate.json", "report.html", "report.pdf"]
+    assert data["comparison"]["law"] == "plain"  # the overlay run, for the figures only
+    # no temporary files left behind; every figure as a separate SVG and PDF
+    folder = written["json"].parent
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "certificate.json", "figures", "report.html", "report.pdf"]
+    assert sorted(p.name for p in (folder / "figures").iterdir()) == sorted(
+        f"{key}.{ext}" for key in FIGURES for ext in ("pdf", "svg"))
+    for key in FIGURES:
+        assert (folder / "figures" / f"{key}.svg").read_text().startswith("<?xml")
+        assert (folder / "figures" / f"{key}.pdf").read_bytes().startswith(b"%PDF")
 
 
 def test_html_sections_and_figures(written, cert):
@@ -102,22 +113,33 @@ def test_html_sections_and_figures(written, cert):
     assert doc.svg_in_figure == FIGURES  # every figure is an inline SVG
     text = " ".join(doc.text)
     assert "CERTIFIED" in text and cert.headline in text
-    assert f"{cert.gains.kappa1:.6g}" in text
+    assert f"{cert.gains.kappa1:.4g}" in text
     assert cert.formation.sha256 in text
     # self-contained: no scripts, no external resources
     assert "script" not in doc.tags and "link" not in doc.tags and "img" not in doc.tags
-    assert not [v for k, v in doc.attrs if k in ("src", "href") and v and not v.startswith("#")]
+    links = [v for k, v in doc.attrs if k in ("src", "href") and v and not v.startswith("#")]
+    assert sorted(set(links)) == sorted(f"figures/{key}.{ext}" for key in FIGURES
+                                        for ext in ("pdf", "svg"))  # only the figure files
     assert "@import" not in html and not re.search(r"url\((?!#)", html)  # only in-page refs
 
 
 def test_pdf_pages_and_text(written, cert):
     pypdf = pytest.importorskip("pypdf")
     reader = pypdf.PdfReader(str(written["pdf"]))
-    assert len(reader.pages) >= 2 + len(FIGURES)
-    text = "\n".join(page.extract_text() for page in reader.pages)
-    assert "CERTIFIED" in reader.pages[0].extract_text()
-    for title in ("Verdict", "Spec summary", "Rigidity", "Gains", "Reproducibility"):
+    pages = [page.extract_text() for page in reader.pages]
+    text = "\n".join(pages)
+    assert "CERTIFIED" in pages[0]
+    for title in ("Verdict", "What was certified", "Uniqueness and topology", "The proof",
+                  "Gains", "Methods and tolerances", "Reproducibility"):
         assert title in text
+    # no page that holds only a heading and a caption; every page numbered
+    for k, page in enumerate(pages, start=1):
+        assert len(page) >= MIN_PAGE_TEXT, f"page {k} holds only {len(page)} characters"
+        assert f"page {k} of {len(pages)}" in page
+    # the checks as a real table: a header row, then one row per check with its status
+    assert re.search(r"check\s+role\s+status\s+finding\s+method", pages[0])
+    for check in cert.checks[:3]:
+        assert check.status in text
     assert cert.formation.sha256 in text.replace("\n", "")
     assert "/CreationDate" not in (reader.metadata or {})
     assert reader.metadata["/Subject"] == "verdict: certified"
@@ -145,7 +167,8 @@ def test_reports_deterministic(tmp_path):
                               cwd=tmp_path, timeout=300)
         assert proc.returncode == 0, proc.stderr
         outs.append(out / "square-diagonals")
-    for name in ("certificate.json", "report.html", "report.pdf"):
+    for name in ("certificate.json", "report.html", "report.pdf",
+                 *(f"figures/{key}.{ext}" for key in FIGURES for ext in ("svg", "pdf"))):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
 
 
@@ -200,8 +223,11 @@ def test_write_report_interrupted_leaves_no_partial_file(cert, tmp_path, monkeyp
     monkeypatch.setattr(reports_mod, "render_pdf", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_report(cert, tmp_path)
-    names = sorted(p.name for p in (tmp_path / "square-diagonals").iterdir())
-    assert names == ["report.html"]  # html finished before; no pdf, no temporaries
+    folder = tmp_path / "square-diagonals"
+    names = sorted(p.name for p in folder.iterdir())
+    assert names == ["figures", "report.html"]  # html finished before; no pdf, no temporaries
+    assert sorted(p.name for p in (folder / "figures").iterdir()) == sorted(
+        f"{key}.svg" for key in FIGURES)
 
 
 def test_write_report_error(cert, tmp_path):
@@ -280,6 +306,12 @@ def test_regenerate_writes_manifest(tmp_path):
     assert index["bearingcert_version"] == certs[0]["versions"]["bearingcert"]
     written = json.loads((tmp_path / "out" / "square-diagonals" / "certificate.json").read_text())
     assert written["spec"]["sha256"] == entry["sha256"]
+    # the human index: every report with its verdict badge and links
+    doc = _parse((tmp_path / "out" / "index.html").read_text(encoding="utf-8"))
+    text = " ".join(doc.text)
+    assert "square-diagonals" in text and "CERTIFIED" in text and written["reasons"][0] in text
+    hrefs = [v for k, v in doc.attrs if k == "href"]
+    assert "square-diagonals/report.html" in hrefs and "square-diagonals/certificate.json" in hrefs
 
 
 def test_shipped_reports_are_current():
@@ -287,6 +319,8 @@ def test_shipped_reports_are_current():
     reports = REPO / "reports"
     assert (reports / "index.json").is_file(), \
         "reports/index.json is missing: run bearingcert certify --all --out reports"
+    assert (reports / "index.html").is_file(), \
+        "reports/index.html is missing: run bearingcert certify --all --out reports"
     index = read_manifest(reports)
     by_spec = {e["spec"]: e for e in index["reports"]}
     shipped = shipped_formations()
@@ -347,7 +381,10 @@ def small_specs(tmp_path_factory):
 
 
 def _read_reports(folder: Path) -> dict[str, bytes]:
-    return {name: (folder / name).read_bytes() for name in _REPORT_NAMES}
+    files = {name: (folder / name).read_bytes() for name in _REPORT_NAMES}
+    files.update({f"figures/{p.name}": p.read_bytes()
+                  for p in sorted((folder / "figures").iterdir())})
+    return files
 
 
 @pytest.fixture(scope="module")
@@ -408,3 +445,68 @@ def test_reports_leave_the_users_matplotlib_alone(fresh_runs):
     assert user["pyplot"] is False
     for file, data in fresh_runs["reports"]["square-diagonals"].items():
         assert fresh_runs["user_reports"][file] == data, file
+
+
+# ------------------------------------------------ the figure set: titles, the public functions
+
+#: The public plotting functions each report figure is drawn with.
+FIGURE_FUNCTIONS = {"topology": {"topology"}, "gains": {"gains"},
+                    "trajectories": {"trajectories"}, "errors": {"errors"},
+                    "bearing_errors": {"bearing_errors"}, "inputs": {"inputs"},
+                    "distances": {"distances", "scale"}, "comparison": {"comparison"}}
+
+
+def _squash(text: str) -> str:
+    return re.sub(r"\s+", "", text)
+
+
+def test_every_figure_in_html_and_pdf_by_title(written, cert):
+    import html as html_mod
+
+    from bearingcert.reports.figures import report_figures
+
+    pypdf = pytest.importorskip("pypdf")
+    plans = report_figures(cert)
+    assert [p.key for p in plans] == FIGURES
+    assert len({p.title for p in plans}) == len(plans)  # titles are unique
+    page = written["html"].read_text(encoding="utf-8")
+    pdf = _squash(" ".join(p.extract_text() for p in pypdf.PdfReader(str(written["pdf"])).pages))
+    for plan in plans:
+        assert html_mod.escape(plan.title, quote=False) in page, plan.key
+        assert _squash(plan.title) in pdf, plan.key
+        svg = (written["html"].parent / "figures" / f"{plan.key}.svg").read_text()
+        assert html_mod.escape(plan.title, quote=False) in svg, plan.key
+
+
+def test_report_figures_use_the_public_plotting_functions(cert, monkeypatch):
+    import bearingcert
+    from bearingcert.reports import figures, plots
+
+    calls: dict[str, list[str]] = {}
+    current = {"key": None}
+    for names in FIGURE_FUNCTIONS.values():
+        for name in names:
+            original = getattr(plots, name)
+            assert getattr(bearingcert.plot, name) is original  # bearingcert.plot is this API
+
+            def spy(*args, __original=original, __name=name, **kwargs):
+                calls.setdefault(current["key"], []).append(__name)
+                return __original(*args, **kwargs)
+
+            monkeypatch.setattr(plots, name, spy)
+    for plan in figures.report_figures(cert):
+        current["key"] = plan.key
+        figures.standalone(plan)
+    assert {k: set(v) for k, v in calls.items()} == FIGURE_FUNCTIONS
+
+
+def test_pdf_core_fonts_only_when_encodable(tmp_path):
+    """Spec ids the PDF core fonts cannot encode are drawn with DejaVu Sans, not as '?'."""
+    pypdf = pytest.importorskip("pypdf")
+    data = make_spec(name="Ω-square", simulation={"horizon": 2})
+    data["robots"][2]["id"] = "ψ3"
+    data["edges"] = [[e if e != 3 else "ψ3" for e in edge] for edge in data["edges"]]
+    c = certify(formation_from_dict(data))
+    reader = pypdf.PdfReader(io.BytesIO(render_pdf(c)))
+    text = "\n".join(p.extract_text() for p in reader.pages)
+    assert "Ω-square" in text and "ψ3" in text and "?3" not in text

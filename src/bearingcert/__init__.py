@@ -51,6 +51,8 @@ _LAZY = {
     "certify": "bearingcert.certificate.certify",
     "Certificate": "bearingcert.certificate.certify",
     "write_report": "bearingcert.reports.writer",
+    "plot": "bearingcert.plot",
+    "animate": "bearingcert.reports.animation",
     "design_topology": "bearingcert.design.topology",
     "generate_spec": "bearingcert.design.generators",
     "campaign": "bearingcert.campaigns.api",
@@ -68,7 +70,8 @@ def __getattr__(name: str):
         raise AttributeError(f"module 'bearingcert' has no attribute {name!r}")
     import importlib
 
-    value = getattr(importlib.import_module(module), name)
+    imported = importlib.import_module(module)
+    value = imported if module == f"{__name__}.{name}" else getattr(imported, name)
     globals()[name] = value
     return value
 

@@ -1,48 +1,68 @@
-"""Writing a certificate's reports: HTML, PDF and JSON, atomically, with a manifest.
+"""Writing a certificate's reports: HTML, PDF, JSON and the figures, atomically, with an index.
 
 * HTML: one self-contained file rendered from the package's jinja2 template
-  with autoescaping; figures inline as SVG; CSS inline; no external resource.
-* PDF: matplotlib's PdfPages (pip only): text pages and figure pages with the
-  same content as the HTML. Bare Figures rendered by the PDF canvas: no
+  with autoescaping; figures inline as SVG; CSS inline; no external resource;
+  long detail in ``<details>``.
+* PDF: matplotlib's PdfPages (pip only), A4 pages laid out here: text,
+  real tables and figures flow together (a figure and its caption always
+  share a page, a heading is never the last thing on a page), page numbers
+  in the footer, long detail in an appendix. Page text uses the PDF core
+  font Helvetica (no embedding, fast); text it cannot encode and the
+  figures use DejaVu Sans. Bare Figures rendered by the PDF canvas: no
   matplotlib backend is selected and the user's ``rcParams`` are left alone.
 * JSON: ``certificate.json``, the certificate without wall-clock timings.
+* ``figures/<key>.svg`` and ``figures/<key>.pdf``: every figure on its own.
+* ``index.json`` and ``index.html`` of a reports directory
+  (:func:`write_manifest`): every report with its verdict and links.
 
-The same spec and version give byte-identical JSON and HTML: no dates unless
-``SOURCE_DATE_EPOCH`` is set, deterministic SVG ids, no timings. Every file is
-written to a temporary file in the target directory and renamed into place,
-so an interrupted run leaves no half-written report.
+Each figure is drawn twice (a standalone Figure for the SVG, a box on its
+PDF page) and rendered once per format, with fixed margins: no layout
+engine runs. The same spec and version give byte-identical files: no dates
+unless ``SOURCE_DATE_EPOCH`` is set, deterministic SVG ids, no timings.
+Every file is written to a temporary file in the target directory and
+renamed into place, so an interrupted run leaves no half-written report.
 """
 
 from __future__ import annotations
 
 import io
+import json
+import logging
 import os
 import re
-import textwrap
 from collections.abc import Iterable, Mapping, Sequence
+from contextlib import contextmanager
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import matplotlib
 from matplotlib.backends.backend_pdf import PdfPages
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
-from matplotlib.patches import FancyBboxPatch
+from matplotlib.font_manager import FontProperties
+from matplotlib.patches import FancyBboxPatch, Rectangle
 
 from bearingcert.certificate.certify import CERTIFICATE_SCHEMA_VERSION
 from bearingcert.fileio import atomic_write
 from bearingcert.jsonutil import dumps
-from bearingcert.reports.content import Section, report_sections, source_date
-from bearingcert.reports.plots import figure_svg, report_figures, report_style
+from bearingcert.reports.content import Section, Table, report_sections, source_date
+from bearingcert.reports.figures import FIGURE_WIDTH, ReportFigure, report_figures, standalone
+from bearingcert.reports.plots import figure_svg, report_style
 
 __all__ = [
     "FORMATS",
     "REPORT_FILES",
     "MANIFEST_NAME",
+    "INDEX_NAME",
+    "FIGURES_DIR",
     "atomic_write",
     "report_dirname",
     "certificate_json",
     "render_html",
     "render_pdf",
+    "render_index",
     "write_report",
     "write_manifest",
     "read_manifest",
@@ -55,9 +75,15 @@ REPORT_FILES: dict[str, str] = {"html": "report.html", "pdf": "report.pdf",
 FORMATS: tuple[str, ...] = ("html", "pdf", "json")
 #: The manifest of a reports directory.
 MANIFEST_NAME = "index.json"
+#: The human index of a reports directory.
+INDEX_NAME = "index.html"
+#: Subdirectory of a report holding its figures as separate files.
+FIGURES_DIR = "figures"
 
 _VERDICT_COLOURS = {"certified": ("#dafbe1", "#1a7f37"), "empirical": ("#fff8c5", "#9a6700"),
                     "failed": ("#ffebe9", "#cf222e"), "inconclusive": ("#eaeef2", "#57606a")}
+_STATUS_COLOURS = {"pass": "#1a7f37", "fail": "#cf222e", "inconclusive": "#57606a",
+                   "not-applicable": "#57606a"}
 
 
 def report_dirname(name: str) -> str:
@@ -98,10 +124,6 @@ def certificate_json(certificate: Any) -> str:
     return dumps(certificate.to_dict(timings=False)) + "\n"
 
 
-def _figures(certificate: Any) -> dict[str, tuple[Figure, str]]:
-    return report_figures(certificate)
-
-
 def _numbers(sections: Sequence[Section]) -> dict[str, int]:
     out: dict[str, int] = {}
     for s in sections:
@@ -110,144 +132,450 @@ def _numbers(sections: Sequence[Section]) -> dict[str, int]:
     return out
 
 
-def render_html(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | None = None) -> str:
+def _plans(certificate: Any, plans: Sequence[ReportFigure] | None) -> list[ReportFigure]:
+    return list(report_figures(certificate) if plans is None else plans)
+
+
+# --------------------------------------------------------------------------- HTML
+
+
+def _jinja_env():
+    import jinja2
+
+    template_dir = resources.files("bearingcert.reports") / "templates"
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(template_dir)),
+        autoescape=jinja2.select_autoescape(["html", "j2"], default=True),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+    )
+
+
+def render_html(certificate: Any, figures: Sequence[ReportFigure] | None = None,
+                svgs: Mapping[str, str] | None = None) -> str:
     """Render the self-contained HTML report.
 
     Parameters
     ----------
     certificate : Certificate
         The certificate.
-    figures : dict, optional
-        Figures from :func:`bearingcert.reports.plots.report_figures`
-        (computed when omitted).
+    figures : sequence of ReportFigure, optional
+        The figure plans (:func:`bearingcert.reports.figures.report_figures`;
+        computed when omitted).
+    svgs : dict of str to str, optional
+        The figures already rendered to SVG, by key (rendered when omitted).
 
     Returns
     -------
     str
         The HTML document.
     """
-    import jinja2
     from markupsafe import Markup
 
-    figures = _figures(certificate) if figures is None else figures
-    sections = report_sections(certificate, tuple(figures))
-    template_dir = resources.files("bearingcert.reports") / "templates"
-    env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(template_dir)),
-        autoescape=jinja2.select_autoescape(["html", "j2"], default=True),
-        undefined=jinja2.StrictUndefined,
-        keep_trailing_newline=True,
-    )
-    template = env.get_template("report.html.j2")
-    svgs = {key: Markup(figure_svg(fig, key)) for key, (fig, _) in figures.items()}
+    plans = _plans(certificate, figures)
+    by_key = {p.key: p for p in plans}
+    if svgs is None:
+        svgs = {p.key: figure_svg(standalone(p), p.key) for p in plans}
+    sections = report_sections(certificate, tuple(by_key))
     date = source_date()
-    return template.render(
+    return _jinja_env().get_template("report.html.j2").render(
         name=certificate.name,
         description=certificate.spec.get("description", ""),
         verdict=certificate.verdict,
         headline=certificate.headline,
         sections=sections,
-        svgs=svgs,
-        captions={key: cap for key, (_, cap) in figures.items()},
+        svgs={k: Markup(v) for k, v in svgs.items()},
+        captions={k: p.caption for k, p in by_key.items()},
+        titles={k: p.title for k, p in by_key.items()},
         figure_numbers=_numbers(sections),
+        figure_files={k: f"{FIGURES_DIR}/{k}" for k in by_key},
         version=certificate.versions.get("bearingcert", "?"),
         schema_version=CERTIFICATE_SCHEMA_VERSION,
         generated=None if date is None else date.strftime("%Y-%m-%d %H:%M:%S UTC"),
     )
 
 
-class _TextPages:
-    """Lays out text on A4 pages of a PdfPages document."""
+# --------------------------------------------------------------------------- PDF text
 
-    width_in, height_in, margin_in = 8.27, 11.69, 0.7
-    styles = {  # font size (pt), line height (pt), family, weight, wrap width (chars)
-        "title": (15, 22, "DejaVu Sans", "bold", 60),
-        "h2": (12, 19, "DejaVu Sans", "bold", 75),
-        "body": (9, 12.5, "DejaVu Sans", "normal", 100),
-        "caption": (8, 11, "DejaVu Sans", "normal", 110),
-        "mono": (7, 9.5, "DejaVu Sans Mono", "normal", 116),
-    }
 
-    def __init__(self, pdf: PdfPages) -> None:
-        self.pdf = pdf
-        self.fig: Figure | None = None
-        self.y = 0.0
-        self.pages = 0
+@lru_cache(maxsize=4)
+def _afm_widths(name: str) -> dict[str, float]:
+    """Glyph widths (1/1000 em) of a PDF core font, by character."""
+    path = Path(matplotlib.get_data_path()) / "fonts" / "pdfcorefonts" / f"{name}.afm"
+    by_code: dict[int, float] = {}
+    by_name: dict[str, float] = {}
+    for line in path.read_text(encoding="latin-1").splitlines():
+        if not line.startswith("C "):
+            continue
+        parts = dict(p.strip().split(" ", 1) for p in line.split(";") if p.strip().count(" "))
+        width = float(parts.get("WX", "556"))
+        code = int(parts.get("C", "-1"))
+        if code >= 0:
+            by_code[code] = width
+        by_name[parts.get("N", "").strip()] = width
+    out = {chr(c): w for c, w in by_code.items() if 32 <= c < 127}
+    out["'"] = by_name.get("quotesingle", 191)
+    out["`"] = by_name.get("grave", 333)
+    for ch, glyph in (("·", "periodcentered"), ("—", "emdash"), ("–", "endash"),
+                      ("…", "ellipsis"), ("°", "degree"), ("×", "multiply"), ("é", "eacute"),
+                      ("ü", "udieresis"), ("ö", "odieresis"), ("ä", "adieresis")):
+        if glyph in by_name:
+            out[ch] = by_name[glyph]
+    return out
 
-    def _page(self) -> Figure:
-        if self.fig is None:
-            self.fig = Figure(figsize=(self.width_in, self.height_in))
-            self.y = self.margin_in * 72
-        return self.fig
 
-    def flush(self) -> None:
-        if self.fig is not None:
-            self.pdf.savefig(self.fig)
-            self.pages += 1
-            self.fig = None
+def _encodable(text: str) -> bool:
+    try:
+        text.encode("cp1252")
+    except UnicodeEncodeError:
+        return False
+    return True
 
-    def line(self, text: str, style: str = "body") -> None:
-        size, height, family, weight, _ = self.styles[style]
-        fig = self._page()
-        if self.y + height > (self.height_in - self.margin_in) * 72:
-            self.flush()
-            fig = self._page()
-        self.y += height
-        fig.text(self.margin_in / self.width_in, 1 - self.y / (self.height_in * 72), text,
-                 fontsize=size, family=family, weight=weight, va="baseline", ha="left")
 
-    def paragraph(self, text: str, style: str = "body", indent: str = "") -> None:
-        width = self.styles[style][4]
-        for ln in textwrap.wrap(text, width=width, initial_indent=indent,
-                                subsequent_indent=" " * len(indent) + "  ") or [""]:
-            self.line(ln, style)
+def _width(text: str, size: float, bold: bool = False) -> float:
+    """Width of ``text`` in points at ``size`` (Helvetica metrics; DejaVu is ~15 % wider)."""
+    widths = _afm_widths("Helvetica-Bold" if bold else "Helvetica")
+    w = sum(widths.get(ch, 600.0) for ch in text) * size / 1000.0
+    return w if _encodable(text) else 1.15 * w
 
-    def space(self, points: float = 6) -> None:
-        self._page()
-        self.y += points
+
+def _wrap(text: str, width_pt: float, size: float, bold: bool = False) -> list[str]:
+    """Greedy word wrap to ``width_pt`` points (words longer than a line are split)."""
+    out: list[str] = []
+    width_pt += 0.01  # a text of exactly the width fits (float rounding)
+    for para in str(text).split("\n"):
+        words = para.split(" ")
+        line = ""
+        for word in words:
+            trial = word if not line else f"{line} {word}"
+            if _width(trial, size, bold) <= width_pt:
+                line = trial
+                continue
+            if line:
+                out.append(line)
+            while _width(word, size, bold) > width_pt and len(word) > 1:
+                k = len(word)
+                while k > 1 and _width(word[:k], size, bold) > width_pt:
+                    k -= 1
+                out.append(word[:k])
+                word = word[k:]
+            line = word
+        out.append(line)
+    return out or [""]
+
+
+class _TextBlock(Artist):
+    """A page's text, drawn straight through the renderer (no Text layout per line).
+
+    Lines are placed by the page layout (:class:`_Pages`, with Helvetica's
+    metrics), so no text extent is computed at draw time. Text the PDF core
+    fonts can encode is drawn with Helvetica (not embedded); other text with
+    DejaVu Sans (embedded).
+    """
+
+    def __init__(self, height_in: float) -> None:
+        super().__init__()
+        self.height_in = height_in
+        self.items: list[tuple[float, float, str, float, bool, str, str]] = []
+
+    def add(self, x_in: float, y_in: float, s: str, size: float, bold: bool, colour: str,
+            ha: str) -> None:
+        self.items.append((x_in, y_in, s, size, bold, colour, ha))
+
+    def draw(self, renderer: Any) -> None:  # noqa: D102 - see Artist.draw
+        rc = matplotlib.rcParams
+        old = rc["pdf.use14corefonts"]
+        dpi = 72.0  # the PDF canvas draws in points
+        try:
+            for x, y, s, size, bold, colour, ha in self.items:
+                core = _encodable(s)
+                dict.__setitem__(rc, "pdf.use14corefonts", core)
+                prop = _font(core, bold, size)
+                xp = x * dpi
+                if ha == "right":
+                    xp -= _width(s, size, bold)
+                gc = renderer.new_gc()
+                gc.set_foreground(colour)
+                renderer.draw_text(gc, xp, (self.height_in - y) * dpi, s, prop, 0.0)
+                gc.restore()
+        finally:
+            dict.__setitem__(rc, "pdf.use14corefonts", old)
+
+
+@lru_cache(maxsize=64)
+def _font(core: bool, bold: bool, size: float) -> FontProperties:
+    return FontProperties(family="Helvetica" if core else "DejaVu Sans",
+                          weight="bold" if bold else "medium", size=size)
+
+
+@contextmanager
+def _quiet_fonts():
+    """matplotlib logs a font fallback when it looks up a core font's weight: not news."""
+    logger = logging.getLogger("matplotlib.font_manager")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def _column_widths(natural: Sequence[float], wrap: set[int], total: float) -> list[float]:
+    """Column widths: the others keep their natural width, the wrapping ones share the rest.
+
+    A wrapping column gets at least ``min(natural, 90 pt)``; when even that does not fit,
+    every column is scaled to its share of the natural total.
+    """
+    ncol = len(natural)
+    if sum(natural) <= total:
+        return list(natural)
+    fixed = [k for k in range(ncol) if k not in wrap]
+    widths = [0.0] * ncol
+    for k in fixed:
+        widths[k] = min(natural[k], 0.4 * total)
+    rest = total - sum(widths)
+    floors = {k: min(natural[k], 90.0) for k in wrap}
+    if not wrap or sum(floors.values()) > rest:
+        scale = total / sum(natural)
+        return [w * scale for w in natural]
+    extra = rest - sum(floors.values())
+    want = sum(natural[k] - floors[k] for k in wrap) or 1.0
+    for k in wrap:
+        widths[k] = floors[k] + extra * (natural[k] - floors[k]) / want
+    return widths
+
+
+class _Pages:
+    """Flows text, tables and figures onto A4 pages of a PdfPages document."""
+
+    W, H = 8.27, 11.69
+    LEFT, RIGHT, TOP, BOTTOM = 0.7, 0.7, 0.6, 0.75
+    sizes = {"title": 15.0, "h2": 12.5, "h3": 10.0, "body": 9.0, "caption": 8.0, "table": 7.4,
+             "small": 7.0}
+
+    def __init__(self, name: str, verdict: str) -> None:
+        self.name = name
+        self.verdict = verdict
+        self.pages: list[Figure] = []
+        self.blocks: list[_TextBlock] = []
+        self.pending: list[tuple[str, str]] = []
+        self.y = 0.0  # inches from the top of the current page
+        self.text_width = (self.W - self.LEFT - self.RIGHT) * 72
+
+    # page and text primitives -------------------------------------------------------
+    @property
+    def page(self) -> Figure:
+        if not self.pages:
+            self.new_page()
+        return self.pages[-1]
+
+    def new_page(self) -> None:
+        page = Figure(figsize=(self.W, self.H))
+        block = _TextBlock(self.H)
+        page.add_artist(block)
+        block.set_zorder(10)
+        self.pages.append(page)
+        self.blocks.append(block)
+        self.y = self.TOP
+
+    def room(self) -> float:
+        """Inches left on the current page."""
+        if not self.pages:
+            self.new_page()
+        return self.H - self.BOTTOM - self.y
+
+    def ensure(self, inches: float) -> None:
+        if self.room() < inches and self.y > self.TOP + 1e-9:
+            self.new_page()
+
+    def text(self, x_in: float, y_in: float, s: str, size: float, *, bold: bool = False,
+             colour: str = "#1b1f23", ha: str = "left") -> None:
+        """Text with its baseline at ``y_in`` inches from the top."""
+        self.page  # noqa: B018 - make sure a page exists
+        self.blocks[-1].add(x_in, y_in, s, size, bold, colour, ha)
+
+    def lines(self, text: str, style: str = "body", *, bold: bool = False, colour: str = "#1b1f23",
+              indent: float = 0.0) -> None:
+        size = self.sizes[style]
+        height = size * 1.32 / 72
+        wrapped = _wrap(text, self.text_width - indent * 72, size, bold)
+        self.place(min(len(wrapped), 3) * height)
+        for ln in wrapped:
+            self.ensure(height)
+            self.y += height
+            self.text(self.LEFT + indent, self.y - 0.25 * size / 72, ln, size, bold=bold,
+                      colour=colour)
+
+    def space(self, inches: float) -> None:
+        if self.y > self.TOP + 1e-9:
+            self.y += inches
+
+    def heading(self, text: str, style: str = "h2") -> None:
+        """A heading, kept with what follows it (drawn when the next block is placed)."""
+        self.pending.append((text, style))
+
+    def place(self, needed: float) -> None:
+        """Before a block of ``needed`` inches: the pending headings, on the block's page."""
+        if not self.pending:
+            return
+        pending, self.pending = self.pending, []
+        heights = sum(self.sizes[st] * 1.32 / 72 * len(_wrap(tx, self.text_width, self.sizes[st],
+                                                                True)) + 0.27
+                      for tx, st in pending)
+        self.ensure(heights + needed)
+        for text, style in pending:
+            self._draw_heading(text, style)
+
+    def _draw_heading(self, text: str, style: str) -> None:
+        self.space(0.12)
+        self.lines(text, style, bold=True)
+        if style == "h2":
+            y = 1 - (self.y + 0.04) / self.H
+            self.page.add_artist(Rectangle((self.LEFT / self.W, y), self.text_width / 72 / self.W,
+                                           0.6 / 72 / self.H, transform=self.page.transFigure,
+                                           color="#d0d7de", lw=0))
+        self.y += 0.1
 
     def box(self, word: str, headline: str, verdict: str) -> None:
         fill, edge = _VERDICT_COLOURS.get(verdict, ("#ffffff", "#000000"))
-        lines = textwrap.wrap(headline, width=95)
-        height = 26 + 12.5 * len(lines) + 8
-        fig = self._page()
-        if self.y + height + 6 > (self.height_in - self.margin_in) * 72:
-            self.flush()
-            fig = self._page()
-        self.y += 6
-        top = 1 - self.y / (self.height_in * 72)
-        h = height / (self.height_in * 72)
-        x0 = self.margin_in / self.width_in
-        fig.patches.append(FancyBboxPatch(
-            (x0, top - h), 1 - 2 * x0, h, boxstyle="round,pad=0.004", transform=fig.transFigure,
-            facecolor=fill, edgecolor=edge, linewidth=2.0, figure=fig))
-        self.y += 6
-        self.line("  " + word, "title")
-        for ln in lines:
-            self.line("  " + ln, "body")
-        self.y += 8
+        size = self.sizes["body"]
+        wrapped = _wrap(headline, self.text_width - 24, size)
+        height = (26 + 13 * len(wrapped) + 10) / 72
+        self.place(height + 0.1)
+        self.ensure(height + 0.1)
+        top = self.y + 0.05
+        self.page.patches.append(FancyBboxPatch(
+            (self.LEFT / self.W, 1 - (top + height) / self.H), self.text_width / 72 / self.W,
+            height / self.H, boxstyle="round,pad=0.004", transform=self.page.transFigure,
+            facecolor=fill, edgecolor=edge, linewidth=2.0, figure=self.page))
+        self.text(self.LEFT + 0.15, top + 0.3, word, self.sizes["title"], bold=True, colour=edge)
+        y = top + 0.3
+        for ln in wrapped:
+            y += 13 / 72
+            self.text(self.LEFT + 0.15, y, ln, size)
+        self.y = top + height + 0.12
 
+    # tables -----------------------------------------------------------------------
+    def table(self, table: Table) -> None:
+        size = self.sizes["table"]
+        pad = 3.0
+        total = self.text_width
+        ncol = len(table.header)
+        cells = [list(table.header)] + [list(r) for r in table.rows]
+        natural = [max(_width(str(row[k]), size, bold=i == 0) for i, row in enumerate(cells)) + 2 * pad
+                   for k in range(ncol)]
+        widths = _column_widths(natural, set(table.wrapping), total)
+        line_h = size * 1.28 / 72
+        status_col = table.header.index("status") if "status" in table.header else None
+        show_header = any(h for h in table.header)
 
-def _table_lines(pages: _TextPages, table: Any) -> None:
-    if table.caption:
-        pages.paragraph(table.caption, "caption")
-    if len(table.header) == 2:
-        wk = max([len(table.header[0])] + [len(r[0]) for r in table.rows]) if table.rows else 10
-        wk = min(wk, 40)
-        for key, value in table.rows:
-            first = True
-            for chunk in textwrap.wrap(str(value), width=max(20, 112 - wk)) or [""]:
-                pages.line(f"{(key if first else ''):<{wk}}  {chunk}", "mono")
-                first = False
-    else:
+        def wrapped(row: Sequence[str], bold: bool) -> list[list[str]]:
+            return [_wrap(str(cell), widths[k] - 2 * pad, size, bold) for k, cell in enumerate(row)]
+
+        def draw_row(row: Sequence[str], parts: list[list[str]], header: bool) -> None:
+            height = max(len(p) for p in parts) * line_h + 2 * pad / 72
+            top = self.y
+            if header:
+                self.page.add_artist(Rectangle(
+                    (self.LEFT / self.W, 1 - (top + height) / self.H), total / 72 / self.W,
+                    height / self.H, transform=self.page.transFigure, color="#f6f8fa", lw=0))
+            x = self.LEFT
+            for k, lines_ in enumerate(parts):
+                colour, bold = "#1b1f23", header
+                if not header and k == status_col:
+                    colour = _STATUS_COLOURS.get(str(row[k]), colour)
+                    bold = True
+                y = top + pad / 72
+                for ln in lines_:
+                    y += line_h
+                    self.text(x + pad / 72, y - 0.28 * size / 72, ln, size, bold=bold,
+                              colour=colour)
+                x += widths[k] / 72
+            self.y = top + height
+            self.page.add_artist(Rectangle(
+                (self.LEFT / self.W, 1 - self.y / self.H), total / 72 / self.W, 0.5 / 72 / self.H,
+                transform=self.page.transFigure, color="#d0d7de", lw=0))
+
+        head_parts = wrapped(table.header, True) if show_header else None
+        head_h = (max(len(p) for p in head_parts) * line_h + 2 * pad / 72) if head_parts else 0
+        body_h = sum(max(len(p) for p in wrapped(row, False)) * line_h + 2 * pad / 72
+                     for row in table.rows)
+        cap_total = (len(_wrap(table.caption, total, self.sizes["caption"]))
+                     * self.sizes["caption"] * 1.32 / 72 + 0.03) if table.caption else 0.0
+        whole = cap_total + head_h + body_h
+        first_h = (max(len(p) for p in wrapped(table.rows[0], False)) * line_h + 2 * pad / 72
+                   if table.rows else 0.0)
+        short = whole <= 0.4 * (self.H - self.TOP - self.BOTTOM)
+        self.place(whole + 0.05 if short else cap_total + head_h + first_h)
+        if short:
+            self.ensure(whole + 0.05)  # a short table is not split across pages
+        if table.caption:
+            cap_h = len(_wrap(table.caption, total, self.sizes["caption"])) * \
+                self.sizes["caption"] * 1.32 / 72
+            first = wrapped(table.rows[0], False) if table.rows else [[""]]
+            self.ensure(cap_h + head_h + max(len(p) for p in first) * line_h + 0.2)
+            self.lines(table.caption, "caption", colour="#57606a")
+            self.y += 0.03
+        if head_parts:
+            self.ensure(head_h + line_h * 2)
+            draw_row(table.header, head_parts, True)
         for row in table.rows:
-            cells = [f"{h}: {v}" for h, v in zip(table.header, row)]
-            pages.paragraph(" | ".join(cells), "mono", indent="- ")
-    pages.space(5)
+            parts = wrapped(row, False)
+            height = max(len(p) for p in parts) * line_h + 2 * pad / 72
+            if self.room() < height:
+                self.new_page()
+                if head_parts:
+                    draw_row(table.header, head_parts, True)
+            draw_row(row, parts, False)
+        self.y += 0.12
+
+    # figures ------------------------------------------------------------------------
+    def figure(self, plan: ReportFigure, number: int) -> None:
+        caption = f"Figure {number}. {plan.caption}"
+        cap_lines = _wrap(caption, self.text_width, self.sizes["caption"])
+        cap_h = len(cap_lines) * self.sizes["caption"] * 1.32 / 72
+        self.place(plan.height + cap_h + 0.15)
+        self.ensure(plan.height + cap_h + 0.15)
+        box = (self.LEFT + (self.text_width / 72 - FIGURE_WIDTH) / 2,
+               self.H - self.y - plan.height, FIGURE_WIDTH, plan.height)
+        plan.draw(self.page, box)
+        self.y += plan.height + 0.04
+        self.lines(caption, "caption", colour="#57606a")
+        self.y += 0.14
+
+    def finish(self, pdf: PdfPages, core: bool) -> int:
+        n = len(self.pages)
+        y = self.H - 0.42
+        size = self.sizes["small"]
+        for k, (page, block) in enumerate(zip(self.pages, self.blocks), start=1):
+            block.add(self.LEFT, y, f"bearingcert report: {self.name}", size, False, "#57606a",
+                      "left")
+            block.add(self.W - self.RIGHT, y, f"page {k} of {n}", size, False, "#57606a",
+                      "right")
+            _save_page(pdf, page, core)
+        return n
 
 
-def render_pdf(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | None = None) -> bytes:
-    """Render the PDF report (text pages and figure pages) with matplotlib's PdfPages.
+def _save_page(pdf: PdfPages, fig: Figure, core: bool) -> None:
+    """Save a page; its figures' text in the core fonts when ``core`` (every label encodable)."""
+    rc = matplotlib.rcParams
+    old = rc["pdf.use14corefonts"]
+    dict.__setitem__(rc, "pdf.use14corefonts", bool(core))
+    try:
+        pdf.savefig(fig)
+    finally:
+        dict.__setitem__(rc, "pdf.use14corefonts", old)
+
+
+def _core_fonts_for(certificate: Any) -> bool:
+    """The figures' text can use the PDF core fonts: every spec-supplied label is encodable."""
+    f = certificate.formation
+    texts = [certificate.name, *(str(i) for i in getattr(f, "ids", ()))]
+    return all(_encodable(t) for t in texts)
+
+
+def render_pdf(certificate: Any, figures: Sequence[ReportFigure] | None = None) -> bytes:
+    """Render the PDF report with matplotlib's PdfPages.
 
     Metadata dates come from ``SOURCE_DATE_EPOCH`` when set, else are left out.
 
@@ -255,16 +583,17 @@ def render_pdf(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | Non
     ----------
     certificate : Certificate
         The certificate.
-    figures : dict, optional
-        Figures from :func:`bearingcert.reports.plots.report_figures`.
+    figures : sequence of ReportFigure, optional
+        The figure plans (computed when omitted).
 
     Returns
     -------
     bytes
         The PDF file.
     """
-    figures = _figures(certificate) if figures is None else figures
-    sections = report_sections(certificate, tuple(figures))
+    plans = _plans(certificate, figures)
+    by_key = {p.key: p for p in plans}
+    sections = report_sections(certificate, tuple(by_key))
     numbers = _numbers(sections)
     date = source_date()
     metadata = {"Title": f"bearingcert report: {certificate.name}",
@@ -272,47 +601,79 @@ def render_pdf(certificate: Any, figures: Mapping[str, tuple[Figure, str]] | Non
                 "Creator": f"bearingcert {certificate.versions.get('bearingcert', '?')}",
                 "CreationDate": date, "ModDate": date}
     buf = io.BytesIO()
-    with report_style(), PdfPages(buf, metadata=metadata) as pdf:
-        pages = _TextPages(pdf)
-        pages.line(f"bearingcert report: {certificate.name}", "title")
+    appendix: list[tuple[str, Table]] = []
+    with report_style(), _quiet_fonts():
+        pages = _Pages(certificate.name, certificate.verdict)
+        pages.lines(f"bearingcert report: {certificate.name}", "title", bold=True)
         if certificate.spec.get("description"):
-            pages.paragraph(str(certificate.spec["description"]), "caption")
+            pages.lines(str(certificate.spec["description"]), "caption", colour="#57606a")
         if date is not None:
-            pages.paragraph(f"Generated {date.strftime('%Y-%m-%d %H:%M:%S UTC')}", "caption")
-        pages.space(6)
+            pages.lines(f"Generated {date.strftime('%Y-%m-%d %H:%M:%S UTC')}", "caption",
+                        colour="#57606a")
+        pages.space(0.05)
         for number, sec in enumerate(sections, start=1):
-            pages.space(4)
-            pages.line(f"{number}. {sec.title}", "h2")
+            pages.heading(f"{number}. {sec.title}")
             paras = sec.paragraphs
             if sec.key == "verdict":
                 pages.box(certificate.verdict.upper(), certificate.headline, certificate.verdict)
                 paras = paras[2:]
             for para in paras:
-                pages.paragraph(para)
-                pages.space(3)
-            for table in sec.tables:
-                _table_lines(pages, table)
+                pages.lines(para)
+                pages.space(0.06)
             for key in sec.figures:
-                fig, caption = figures[key]
-                pages.paragraph(f"Figure {numbers[key]} ({key}, on its own page): {caption}",
-                                "caption")
-            if sec.figures:
-                pages.flush()
-                for key in sec.figures:
-                    fig, caption = figures[key]
-                    pdf.savefig(fig)
-        pages.flush()
+                pages.figure(by_key[key], numbers[key])
+            for table in sec.tables:
+                if table.collapsed:
+                    appendix.append((sec.title, table))
+                    pages.lines(f"({table.caption or 'Details'} — in the appendix, "
+                                f"A.{len(appendix)}.)", "caption", colour="#57606a")
+                    pages.space(0.06)
+                else:
+                    pages.table(table)
+            for para in sec.after:
+                pages.lines(para)
+                pages.space(0.05)
+        if appendix:
+            pages.heading("Appendix: details")
+            for k, (title, table) in enumerate(appendix, start=1):
+                pages.heading(f"A.{k} {title}", "h3")
+                pages.table(table)
+        with PdfPages(buf, metadata=metadata) as pdf:
+            pages.finish(pdf, _core_fonts_for(certificate))
     return buf.getvalue()
+
+
+# --------------------------------------------------------------------------- figure files
+
+
+def _figure_pdf(fig: Figure, title: str, core: bool) -> bytes:
+    buf = io.BytesIO()
+    with report_style(), _quiet_fonts(), PdfPages(buf, metadata={
+            "Title": title, "Creator": "bearingcert", "CreationDate": source_date(),
+            "ModDate": source_date()}) as pdf:
+        _save_page(pdf, fig, core)
+    return buf.getvalue()
+
+
+def _svg_file(svg: str) -> str:
+    return '<?xml version="1.0" encoding="utf-8" standalone="no"?>\n' + svg + "\n"
+
+
+# --------------------------------------------------------------------------- writing
 
 
 def write_report(
     certificate: Any,
     out_dir: str | os.PathLike[str],
     formats: Iterable[str] = FORMATS,
+    *,
+    figure_files: bool = True,
 ) -> dict[str, Path]:
-    """Write ``out_dir/<name>/report.html``, ``report.pdf`` and ``certificate.json``.
+    """Write ``out_dir/<name>/report.html``, ``report.pdf``, ``certificate.json`` and the figures.
 
-    Each file is written atomically (:func:`atomic_write`).
+    With ``html``, every figure is also written as ``figures/<key>.svg``;
+    with ``pdf``, as ``figures/<key>.pdf``. Each file is written atomically
+    (:func:`atomic_write`).
 
     Parameters
     ----------
@@ -322,11 +683,13 @@ def write_report(
         The reports directory (``./reports`` on the CLI).
     formats : iterable of {'html', 'pdf', 'json'}
         The formats to write.
+    figure_files : bool
+        Also write the figures as separate files.
 
     Returns
     -------
     dict of str to pathlib.Path
-        The files written, by format.
+        The report files written, by format (the figure files are not listed).
 
     Raises
     ------
@@ -339,7 +702,9 @@ def write_report(
         raise ValueError(f"unknown report format(s) {', '.join(unknown)} "
                          f"(choose from {', '.join(REPORT_FILES)})")
     target = Path(out_dir) / report_dirname(certificate.name)
-    figures = _figures(certificate) if ("html" in formats or "pdf" in formats) else {}
+    plans = report_figures(certificate) if ("html" in formats or "pdf" in formats) else []
+    alone = {p.key: standalone(p) for p in plans} if ("html" in formats or figure_files) else {}
+    core = _core_fonts_for(certificate)
     written: dict[str, Path] = {}
     for fmt in FORMATS:
         if fmt not in formats:
@@ -347,9 +712,17 @@ def write_report(
         if fmt == "json":
             data: bytes | str = certificate_json(certificate)
         elif fmt == "html":
-            data = render_html(certificate, figures)
+            svgs = {key: figure_svg(fig, key) for key, fig in alone.items()}
+            data = render_html(certificate, plans, svgs)
+            if figure_files:
+                for key, svg in svgs.items():
+                    atomic_write(target / FIGURES_DIR / f"{key}.svg", _svg_file(svg))
         else:
-            data = render_pdf(certificate, figures)
+            data = render_pdf(certificate, plans)
+            if figure_files:
+                for plan in plans:
+                    atomic_write(target / FIGURES_DIR / f"{plan.key}.pdf", _figure_pdf(
+                        alone[plan.key], f"{certificate.name}: {plan.title}", core))
         written[fmt] = atomic_write(target / REPORT_FILES[fmt], data)
     return written
 
@@ -357,7 +730,7 @@ def write_report(
 def write_manifest(
     out_dir: str | os.PathLike[str], entries: Sequence[Mapping[str, Any]], version: str
 ) -> Path:
-    """Write ``out_dir/index.json``: every report with its spec's sha256 and the version.
+    """Write ``out_dir/index.json`` and ``out_dir/index.html``: every report and its verdict.
 
     Parameters
     ----------
@@ -372,10 +745,52 @@ def write_manifest(
     Returns
     -------
     pathlib.Path
+        ``index.json``.
     """
     data = {"generator": "bearingcert certify --all", "bearingcert_version": version,
             "reports": sorted((dict(e) for e in entries), key=lambda e: e["name"])}
-    return atomic_write(Path(out_dir) / MANIFEST_NAME, dumps(data) + "\n")
+    path = atomic_write(Path(out_dir) / MANIFEST_NAME, dumps(data) + "\n")
+    atomic_write(Path(out_dir) / INDEX_NAME, render_index(out_dir, data))
+    return path
+
+
+def render_index(out_dir: str | os.PathLike[str], manifest: Mapping[str, Any]) -> str:
+    """The reports directory's ``index.html``: each formation, its verdict badge, its files.
+
+    Parameters
+    ----------
+    out_dir : str or path-like
+        The reports directory (each report's ``certificate.json`` is read for
+        its headline and size).
+    manifest : dict
+        The manifest (``index.json``'s content).
+
+    Returns
+    -------
+    str
+    """
+    rows = []
+    for e in manifest.get("reports", []):
+        folder = Path(out_dir) / e["directory"]
+        cert: dict[str, Any] = {}
+        try:
+            cert = json.loads((folder / REPORT_FILES["json"]).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            cert = {}
+        spec = cert.get("spec") or {}
+        rows.append({
+            "name": e["name"], "directory": e["directory"], "spec": e.get("spec", ""),
+            "verdict": e.get("verdict", "?"),
+            "headline": (cert.get("reasons") or [""])[0],
+            "description": spec.get("description", ""),
+            "size": f"n = {spec.get('n', '?')}, m = {spec.get('m', '?')}, "
+                    f"p = {spec.get('dimension', '?')}",
+            "files": [(name, f"{e['directory']}/{name}") for name in e.get("files", [])],
+        })
+    date = source_date()
+    return _jinja_env().get_template("index.html.j2").render(
+        rows=rows, version=manifest.get("bearingcert_version", "?"),
+        generated=None if date is None else date.strftime("%Y-%m-%d %H:%M:%S UTC"))
 
 
 def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
@@ -390,6 +805,5 @@ def read_manifest(out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     -------
     dict
     """
-    import json
-
     return json.loads((Path(out_dir) / MANIFEST_NAME).read_text(encoding="utf-8"))
+
