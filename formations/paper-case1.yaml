@@ -4,7 +4,8 @@
 # RECONSTRUCTED: the paper's Fig. 1(a) (the sensing topology) is missing from
 # the text we have. The targets follow the caption ("two pentagons together"),
 # the leader positions (3,0), (6,0) and the follower labels 3..8; the 15 edges
-# (9 pentagon sides, 6 diagonals) are our choice, documented in THEORY.md.
+# (9 pentagon sides, 6 diagonals) are our choice, listed in `notes` below;
+# the maths bearingcert certifies is in docs/theory.md.
 # The follower initial positions are the paper's six points, in order.
 name: paper-case1
 description: Two pentagons, fixed leaders (paper Section 4.1); topology reconstructed.

@@ -2,7 +2,8 @@
 # (-1,0)-(1,0); both leaders move with velocity (25); psi_i per (24); a = 15, b = 1.
 #
 # RECONSTRUCTED: the paper's Fig. 1(b) (the sensing topology) is missing; the
-# 11 edges (6 sides and 5 diagonals) are our choice, documented in THEORY.md.
+# 11 edges (6 sides and 5 diagonals) are our choice, listed in `notes` below
+# (the maths bearingcert certifies is in docs/theory.md).
 # The paper does not give the followers' initial positions: (3, 1), (2, 5),
 # (-2, 4), (-3, 0.5) are our choice.
 name: paper-case2

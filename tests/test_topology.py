@@ -78,3 +78,65 @@ def test_design_cli(tmp_path):
     designed = load_formation(out)
     assert designed.m == doc["m"] == 14
     assert yaml.safe_load(out.read_text())["name"] == "paper-case1-designed"
+
+
+# ------------------------------------------------------- rounding repaired, NOT UNIQUE said loudly
+
+
+def _ring(n: int = 20, radius: float = 2.5) -> dict:
+    """``n`` robots on a circle, leaders 1 and 2 adjacent, the ring's sides as edges."""
+    import math
+
+    robots = []
+    for k in range(n):
+        th = 2 * math.pi * k / n
+        pos = [round(radius * math.cos(th), 6), round(radius * math.sin(th), 6)]
+        robot = {"id": k + 1, "role": "leader" if k < 2 else "follower", "target": pos}
+        if k >= 2:
+            robot["initial"] = [pos[0] + 0.1, pos[1] - 0.1]
+        robots.append(robot)
+    return {"name": "ring", "dimension": 2, "robots": robots,
+            "edges": [[k + 1, (k + 1) % n + 1] for k in range(n)], "gains": {"a": 10, "b": 1}}
+
+
+def test_rounding_repairs_a_singular_choice():
+    """A 20-robot ring with 40 edges within range 3: largest-weight rounding alone leaves B_ff
+    singular (lambda_min ~ 1e-15, the relaxation bound 0.00099); the swaps repair it."""
+    from bearingcert.design.topology import _relaxation
+    from bearingcert.spec import formation_from_dict
+
+    f = formation_from_dict(_ring())
+    pairs = candidate_pairs(f.targets, f.n_leaders, 3.0)
+    contrib = edge_contributions(f.targets, pairs, f.n_leaders)
+    weights, bound, _ = _relaxation(contrib, 40)
+    plain = np.zeros(len(pairs), dtype=bool)
+    plain[np.argsort(-weights, kind="stable")[:40]] = True
+    assert np.linalg.eigvalsh(contrib[plain].sum(axis=0))[0] < 1e-12  # the rounding alone
+    design = design_topology(f, 40, radius=3.0)
+    assert design.status == "unique" and design.lambda_min > 0.5 * bound
+    assert design.lambda_min <= bound * (1 + 1e-6)
+
+
+def test_design_cli_says_not_unique_loudly(tmp_path):
+    from bearingcert.spec import load_formation as load
+
+    spec = tmp_path / "ring.yaml"
+    spec.write_text(yaml.safe_dump(_ring(radius=5.0)))
+    out = tmp_path / "designed.yaml"
+    res = CliRunner().invoke(app, ["design", str(spec), "--edges", "18", "--out", str(out)])
+    assert res.exit_code == 1
+    assert "NOT UNIQUE" in res.stderr and "NOT UNIQUE" in res.stdout
+    assert "marked NOT UNIQUE" in res.stdout
+    assert out.read_text().startswith("# NOT UNIQUE")
+    assert load(out).m == 19  # still written, for the user to repair
+
+
+def test_design_reports_kappa2_for_moving_leaders():
+    res = CliRunner().invoke(app, ["design", "paper-case2", "--edges", "8"])
+    assert res.exit_code == 0, res.output
+    assert "kappa2" in res.stdout and "kappa1" not in res.stdout
+    doc = json.loads(CliRunner().invoke(app, ["design", "paper-case2", "--edges", "8",
+                                              "--json"]).stdout)
+    assert doc["kappa_applicable"] == "kappa2" and doc["moving_leaders"] is True
+    assert doc["kappa2"] == pytest.approx(2 * doc["kappa1"])
+    assert doc["status"] == "unique"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -9,7 +10,37 @@ import typer
 
 from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
 
-__all__ = ["register"]
+__all__ = ["register", "design_header"]
+
+
+def design_header(result, source: str, budget: int, radius: float | None) -> str:
+    """The comment written at the top of a designed spec (says NOT UNIQUE when it is).
+
+    Parameters
+    ----------
+    result : TopologyDesign
+        The design.
+    source : str
+        The spec it started from.
+    budget : int
+        ``--edges``.
+    radius : float or None
+        ``--radius``.
+
+    Returns
+    -------
+    str
+    """
+    cmd = (f"bearingcert design {source} --edges {budget}"
+           f"{'' if radius is None else f' --radius {radius:g}'}")
+    text = (f"Designed by `{cmd}`: lambda_min(B_ff) = {result.lambda_min:.6g} "
+            f"(SDP bound {result.relaxation_bound:.6g}); {result.kappa_name} = "
+            f"{result.kappa:.6g}. Uniqueness (Lemma 1): {result.status} — {result.status_reason}.")
+    if result.status == "not unique":
+        text = ("NOT UNIQUE: B_ff of this topology is singular, so the leaders and the bearings "
+                "do not fix the formation; do not use it as is (give more --edges or a larger "
+                "--radius).\n" + text)
+    return text
 
 
 def register(app: typer.Typer) -> None:
@@ -33,7 +64,12 @@ def register(app: typer.Typer) -> None:
             "--out", help="Write the designed spec (YAML) here.")] = None,
         json_: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
     ) -> None:
-        """Design the sensing graph: SDP relaxation + rounding; exit 0 when B_ff is nonsingular."""
+        """Design the sensing graph: SDP relaxation + rounding (repaired when singular).
+
+        Exit 0 when the designed B_ff is proven nonsingular (unique), 1 when it is
+        proven singular (NOT UNIQUE, said loudly; the spec is still written with
+        --out, marked so), 3 when neither could be proven.
+        """
         from bearingcert.design.generators import spec_to_yaml
         from bearingcert.design.topology import design_topology
         from bearingcert.fileio import atomic_write
@@ -43,24 +79,34 @@ def register(app: typer.Typer) -> None:
         nl = formation.n_leaders
         budget = edges or int(sum(1 for u, v in formation.edges if u >= nl or v >= nl))
         result = design_topology(formation, budget, radius=radius)
+        singular = result.status == "not unique"
         if out is not None:
             data = result.formation.spec.model_dump(mode="json", exclude_none=True)
-            header = (f"Designed by `bearingcert design {formation.source} --edges {budget}"
-                      f"{'' if radius is None else f' --radius {radius:g}'}`: "
-                      f"lambda_min(B_ff) = {result.lambda_min:.6g} "
-                      f"(SDP bound {result.relaxation_bound:.6g}).")
-            atomic_write(out, spec_to_yaml(data, header=header))
+            atomic_write(out, spec_to_yaml(data, header=design_header(
+                result, formation.source, budget, radius)))
         if json_:
             emit_json(result.to_dict())
         else:
+            k = result.kappa_name
+            which = "condition (18), moving leaders" if result.moving_leaders else \
+                "condition (8), fixed leaders"
             print(f"{formation.name}: {result.candidates} candidate pairs, budget {budget}")
-            print(f"  spec graph   m = {result.baseline_m:3d}  lambda_min = {result.baseline_lambda_min:.6g}"
-                  f"  kappa1 = {result.baseline_kappa1:.6g}")
-            print(f"  designed     m = {result.m:3d}  lambda_min = {result.lambda_min:.6g}"
-                  f"  kappa1 = {result.kappa1:.6g}")
+            print(f"  spec graph   m = {result.baseline_m:3d}  lambda_min = "
+                  f"{result.baseline_lambda_min:.6g}  {k} = {result.baseline_kappa:.6g}")
+            print(f"  designed     m = {result.m:3d}  lambda_min = {result.lambda_min:.6g}  "
+                  f"{k} = {result.kappa:.6g}  ({k}: {which})")
             print(f"  SDP relaxation bound (no {budget}-edge choice beats it): "
                   f"{result.relaxation_bound:.6g}")
+            print(f"  uniqueness (Lemma 1): {result.status.upper()} — {result.status_reason}")
             print("  edges: " + " ".join(f"{u}-{v}" for u, v in result.edges))
             if out is not None:
-                print(f"  wrote {out}")
-        raise typer.Exit(0 if result.lambda_min > 1e-9 else 1)
+                print(f"  wrote {out}" + (" (marked NOT UNIQUE)" if singular else ""))
+        if singular:
+            print(f"bearingcert: NOT UNIQUE: the designed topology leaves B_ff singular "
+                  f"(lambda_min = {result.lambda_min:.3g}): the leaders and the bearings do not "
+                  f"fix the formation; give more --edges (now {budget}) or a larger --radius",
+                  file=sys.stderr)
+        elif result.status != "unique":
+            print(f"bearingcert: warning: uniqueness of the design is not proven: "
+                  f"{result.status_reason}", file=sys.stderr)
+        raise typer.Exit({"unique": 0, "not unique": 1}.get(result.status, 3))

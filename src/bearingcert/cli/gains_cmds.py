@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
+from bearingcert.cli.common import SPEC_HELP, emit_json, fail, handle_errors
 
 __all__ = ["register", "render_gains"]
 
@@ -165,7 +165,11 @@ def register(app: typer.Typer) -> None:
         from bearingcert.gains import analyze_gains
         from bearingcert.spec import load_formation
 
-        report = analyze_gains(load_formation(spec), objective=objective, margin=margin)
+        formation = load_formation(spec)
+        if objective == "min-bound" and not formation.moving_leaders:
+            fail("--objective min-bound: the leaders are fixed, so there is no ultimate bound "
+                 "to minimise (the error converges to 0); use max-rate, min-gain or pareto", 2)
+        report = analyze_gains(formation, objective=objective, margin=margin)
         if json_:
             emit_json(report)
         else:

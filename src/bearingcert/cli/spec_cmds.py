@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Optional
 
 import typer
 
@@ -24,7 +24,7 @@ def register(app: typer.Typer) -> None:
     @app.command()
     @handle_errors
     def validate(
-        spec: Annotated[str, typer.Argument(help=SPEC_HELP)],
+        spec: Annotated[Optional[str], typer.Argument(help=SPEC_HELP, show_default=False)] = None,
         json_: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,
     ) -> None:
         """Check a formation spec; exit 0 when valid, 2 otherwise."""

@@ -41,6 +41,9 @@ __all__ = [
 
 #: Largest follower-block dimension ``p n_f`` for the SDP relaxation.
 SDP_MAX_DIMENSION = 300
+#: An eigenvalue below this times the largest eigenvalue of all candidates' sum is "0"
+#: for the rounding's repair (a numerical threshold; uniqueness is proven separately).
+SINGULAR_RTOL = 1e-9
 
 
 def candidate_pairs(positions: FloatArray, n_leaders: int, radius: float | None = None) -> IntArray:
@@ -143,6 +146,15 @@ class TopologyDesign:
         Edge counts of the spec's graph and of the design.
     kappa1, baseline_kappa1 : float
         Condition (8)'s threshold for the design and for the spec (a-priori sigma).
+    kappa2, baseline_kappa2 : float
+        Condition (18)'s threshold (moving leaders), likewise.
+    moving_leaders : bool
+        The leaders move: condition (18) and ``kappa2`` apply, not (8).
+    status : str
+        Uniqueness of the designed graph (Lemma 1), proven either way:
+        ``unique``, ``not unique`` or ``inconclusive``.
+    status_reason : str
+        The proof, in one sentence.
     method : str
         How the design was found.
     settings : dict
@@ -164,6 +176,31 @@ class TopologyDesign:
     method: str
     settings: dict[str, Any] = field(default_factory=dict)
     formation: Formation | None = field(default=None, repr=False, compare=False)
+    kappa2: float = math.nan
+    baseline_kappa2: float = math.nan
+    moving_leaders: bool = False
+    status: str = "inconclusive"
+    status_reason: str = "not analysed"
+
+    @property
+    def unique(self) -> bool | None:
+        """True proven unique, False proven singular, None undecided."""
+        return {"unique": True, "not unique": False}.get(self.status)
+
+    @property
+    def kappa_name(self) -> str:
+        """``kappa2`` for moving leaders (condition (18)), else ``kappa1`` (condition (8))."""
+        return "kappa2" if self.moving_leaders else "kappa1"
+
+    @property
+    def kappa(self) -> float:
+        """The applicable threshold of the design."""
+        return self.kappa2 if self.moving_leaders else self.kappa1
+
+    @property
+    def baseline_kappa(self) -> float:
+        """The applicable threshold of the spec's own graph."""
+        return self.baseline_kappa2 if self.moving_leaders else self.baseline_kappa1
 
     def to_dict(self) -> dict[str, Any]:
         """Return the design as JSON-ready data.
@@ -179,6 +216,9 @@ class TopologyDesign:
             "optimality_gap": self.relaxation_bound - self.lambda_min,
             "baseline_lambda_min": self.baseline_lambda_min, "baseline_m": self.baseline_m,
             "kappa1": self.kappa1, "baseline_kappa1": self.baseline_kappa1,
+            "kappa2": self.kappa2, "baseline_kappa2": self.baseline_kappa2,
+            "moving_leaders": self.moving_leaders, "kappa_applicable": self.kappa_name,
+            "status": self.status, "status_reason": self.status_reason,
             "method": self.method, "settings": self.settings,
         }
 
@@ -201,13 +241,29 @@ def _relaxation(contrib: FloatArray, budget: int) -> tuple[FloatArray, float, st
     return np.clip(np.asarray(w.value).ravel(), 0.0, 1.0), float(t.value), str(problem.status)
 
 
+def _score(eigs: FloatArray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(nullity, the smallest eigenvalue above the null ones)`` of each spectrum (ascending).
+
+    The swap search minimises the nullity first, so a singular rounding is repaired
+    before ``lambda_min`` is improved; for a nonsingular graph it is ``(0, lambda_min)``.
+    """
+    eigs = np.atleast_2d(eigs)
+    null = np.sum(eigs <= tol, axis=-1)
+    nxt = np.take_along_axis(eigs, np.minimum(null, eigs.shape[-1] - 1)[:, None], axis=-1)[:, 0]
+    return null, nxt
+
+
 def _round_and_swap(contrib: FloatArray, weights: FloatArray, budget: int,
                     max_swaps: int) -> tuple[FloatArray, float, int]:
     N = contrib.shape[0]
     chosen = np.zeros(N, dtype=bool)
     chosen[np.argsort(-weights, kind="stable")[:budget]] = True
     M = contrib[chosen].sum(axis=0)
-    best = _lambda_min(M)
+    # numerically singular: below this (relative to the largest possible spectrum) is "0"
+    tol = SINGULAR_RTOL * max(float(np.linalg.eigvalsh(contrib.sum(axis=0))[-1]), 1.0)
+    eigs = np.linalg.eigvalsh(M)
+    nulls, values = _score(eigs, tol)
+    null, best = int(nulls[0]), float(values[0])
     swaps = 0
     improved = True
     while improved and swaps < max_swaps:
@@ -217,15 +273,16 @@ def _round_and_swap(contrib: FloatArray, weights: FloatArray, budget: int,
             outside = np.flatnonzero(~chosen)
             if outside.size == 0:
                 break
-            values = np.linalg.eigvalsh(base[None] + contrib[outside])[:, 0]
-            k = int(np.argmax(values))
-            if values[k] > best * (1 + 1e-9) + 1e-14:
+            nulls, values = _score(np.linalg.eigvalsh(base[None] + contrib[outside]), tol)
+            order = np.lexsort((-values, nulls))  # fewest null directions, then largest value
+            k = int(order[0])
+            if nulls[k] < null or (nulls[k] == null and values[k] > best * (1 + 1e-9) + 1e-14):
                 chosen[out_k], chosen[outside[k]] = False, True
-                M, best = base + contrib[outside[k]], float(values[k])
+                M, null, best = base + contrib[outside[k]], int(nulls[k]), float(values[k])
                 swaps += 1
                 improved = True
                 break
-    return chosen, best, swaps
+    return chosen, _lambda_min(M), swaps
 
 
 def _formation_with_edges(formation: Formation, edges: list[tuple[RobotId, RobotId]],
@@ -236,10 +293,20 @@ def _formation_with_edges(formation: Formation, edges: list[tuple[RobotId, Robot
     return formation_from_dict(data, source=f"{formation.source} (designed)")
 
 
-def _kappa1(formation: Formation, lam: float) -> float:
+def _kappas(formation: Formation, lam: float) -> tuple[float, float]:
     from bearingcert.gains import analyze_gains
 
-    return analyze_gains(formation, lambda_min=lam, objective="min-gain").kappa1
+    if not lam > 0:
+        return math.inf, math.inf
+    report = analyze_gains(formation, lambda_min=lam, objective="min-gain")
+    return float(report.kappa1), float(report.kappa2)
+
+
+def _uniqueness(formation: Formation) -> tuple[str, str]:
+    from bearingcert.rigidity import analyze_rigidity
+
+    report = analyze_rigidity(formation, rigorous=True)
+    return report.status, report.reason
 
 
 def design_topology(
@@ -302,12 +369,18 @@ def design_topology(
     designed = _formation_with_edges(formation, edges, suffix)
     base = edge_contributions(x, formation.edges, nl).sum(axis=0)
     base_lam = _lambda_min(base)
+    k1, k2 = _kappas(designed, lam)
+    b1, b2 = _kappas(formation, base_lam)
+    status, why = _uniqueness(designed)
     return TopologyDesign(
         edges=edges, lambda_min=lam, relaxation_bound=bound, budget=budget,
         candidates=len(pairs), baseline_lambda_min=base_lam, baseline_m=formation.m,
-        m=designed.m, kappa1=_kappa1(designed, lam), baseline_kappa1=_kappa1(formation, base_lam),
-        method="SDP relaxation (cvxpy + Clarabel), rounded largest-weight-first, "
-               "then improving single swaps; lambda_min by dense eigvalsh",
+        m=designed.m, kappa1=k1, baseline_kappa1=b1, kappa2=k2, baseline_kappa2=b2,
+        moving_leaders=formation.moving_leaders, status=status, status_reason=why,
+        method="SDP relaxation (cvxpy + Clarabel), rounded largest-weight-first, then single "
+               "swaps (fewest null directions of B_ff first, then the largest lambda_min: a "
+               "singular rounding is repaired); lambda_min by dense eigvalsh, uniqueness "
+               "proven by the rigidity analysis",
         settings={"solver": "CLARABEL", "status": status, "radius": radius, "swaps": swaps,
                   "max_swaps": max_swaps},
         formation=designed,

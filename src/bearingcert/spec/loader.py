@@ -124,12 +124,63 @@ _UNION_HINTS = {
 }
 
 
+def _unwrap(tp: Any) -> list[Any]:
+    """The types an annotation stands for (through Annotated, Optional and unions)."""
+    import typing
+
+    origin = typing.get_origin(tp)
+    if origin is typing.Annotated:
+        return _unwrap(typing.get_args(tp)[0])
+    if origin is typing.Union or str(origin) == "<class 'types.UnionType'>":
+        return [u for a in typing.get_args(tp) for u in _unwrap(a)]
+    return [] if tp is type(None) else [tp]
+
+
+def _valid_names(loc: tuple[Any, ...]) -> list[str]:
+    """The field names (and aliases) the spec accepts where ``loc`` points."""
+    import typing
+
+    from pydantic import BaseModel
+
+    current = [FormationSpec]
+    for part in loc[:-1]:
+        following: list[Any] = []
+        for tp in current:
+            origin = typing.get_origin(tp)
+            if isinstance(tp, type) and issubclass(tp, BaseModel):
+                info = tp.model_fields.get(str(part))
+                if info is not None:
+                    following.extend(_unwrap(info.annotation))
+            elif origin in (list, tuple) and isinstance(part, int):
+                following.extend(u for a in typing.get_args(tp)[:1] for u in _unwrap(a))
+            elif origin is dict:
+                following.extend(_unwrap(typing.get_args(tp)[-1]))
+        if following:
+            current = following
+    names: list[str] = []
+    for tp in current:
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            for name, info in tp.model_fields.items():
+                names.extend(n for n in (name, info.alias) if n and n not in names)
+    return names
+
+
+def _did_you_mean(loc: tuple[Any, ...]) -> str:
+    """`` (did you mean edges?)`` for a misspelt field, else ``""``."""
+    import difflib
+
+    if not loc:
+        return ""
+    close = difflib.get_close_matches(str(loc[-1]), _valid_names(loc), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
 def _message(err: dict[str, Any], field: str = "", n_errors: int = 1) -> str:
     kind = err.get("type", "")
     if n_errors > 1 and field in _UNION_HINTS:
         return _UNION_HINTS[field]
     if kind == "extra_forbidden":
-        return "unknown field"
+        return "unknown field" + _did_you_mean(tuple(err.get("loc", ())))
     if kind == "missing":
         return "required field is missing"
     msg = str(err.get("msg", "invalid"))
@@ -182,8 +233,11 @@ def formation_from_dict(
         spec = FormationSpec.model_validate(data)
     except ValidationError as exc:
         errors = exc.errors()
-        # prefer the most specific error (a union reports one per member)
-        first = errors[0]
+        # prefer the most specific error (a union reports one per member); a misspelt field
+        # first, since it is also why a required field is "missing"
+        misspelt = [e for e in errors if e.get("type") == "extra_forbidden"
+                    and _did_you_mean(tuple(e.get("loc", ())))]
+        first = misspelt[0] if misspelt else errors[0]
         field = _format_loc(tuple(first["loc"]))
         same = sum(1 for e in errors if _format_loc(tuple(e["loc"]))[: len(field)] == field)
         raise SpecError(_message(first, field, same), field=field, file=source) from None
