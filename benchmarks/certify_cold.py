@@ -50,8 +50,8 @@ def steps(spec: str) -> dict[str, float]:
     t = clock()
     from bearingcert.certificate import certify
     from bearingcert.reports import writer
-    from bearingcert.reports.figures import report_figures, standalone
-    from bearingcert.reports.plots import figure_svg
+    from bearingcert.reports.figures import report_figures
+    from bearingcert.reports.plots import report_style
     from bearingcert.spec import load_formation
     out["imports (after a cold run)"] = clock() - t
     t = clock()
@@ -59,20 +59,22 @@ def steps(spec: str) -> dict[str, float]:
     out["certify (incl. figure runs)"] = clock() - t
     t = clock()
     plans = report_figures(cert)
-    alone = {p.key: standalone(p) for p in plans}
-    out["figures: draw"] = clock() - t
+    with report_style():
+        pages = writer._layout(cert, plans)
+    out["PDF layout, figures drawn"] = clock() - t
     t = clock()
-    svgs = {k: figure_svg(f, k) for k, f in alone.items()}
+    svgs = {p.key: writer._crop_svg(pages.placed[p.key], p.key) for p in plans}
     out["figures: SVG"] = clock() - t
     t = clock()
     writer.render_html(cert, plans, svgs)
     out["HTML"] = clock() - t
     t = clock()
-    writer.render_pdf(cert, plans)
-    out["PDF (pages and their figures)"] = clock() - t
+    with report_style():
+        writer._save_pdf(cert, pages)
+    out["PDF file"] = clock() - t
     t = clock()
     for p in plans:
-        writer._figure_pdf(alone[p.key], p.title, True)
+        writer._crop_pdf(pages.placed[p.key], p.title, True)
     out["figure PDF files"] = clock() - t
     return out
 

@@ -220,7 +220,7 @@ def test_write_report_interrupted_leaves_no_partial_file(cert, tmp_path, monkeyp
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(reports_mod, "render_pdf", interrupted)
+    monkeypatch.setattr(reports_mod, "_save_pdf", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_report(cert, tmp_path)
     folder = tmp_path / "square-diagonals"

@@ -185,8 +185,9 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
             "Log axes. Shaded: the gains the compensation-free proof certifies from this start "
             f"(margin and limits included); black: the paper's hyperbolas a b = kappa, {which}, "
             "evaluated with the sigma and S0 they assume (not a proof); X the spec's gains, star "
-            "the recommended ones" + ("; the Pareto front of rate against bound." if front
-                                      else "."), 3.3, draw_gains))
+            "the recommended ones" + (("; the Pareto front of rate against the bound radius." if
+                                       f.moving_leaders else "; the Pareto sweep of rate "
+                                       "against b.") if front else "."), 3.3, draw_gains))
 
     traj = plots.figure_trajectory(cert) if cert.trajectory is not None else None
     if traj is None:

@@ -1318,7 +1318,9 @@ def gains(report: Any, ax: Any = None, *, spec_gains: tuple[float, float] | None
                     label=f"a b = {name} = {k:.4g}" + ("" if applies else " (does not apply)"))
     if front:
         fa, fb = zip(*front)
-        ax.plot(fa, fb, "o-", color="#ff7f0e", ms=3, lw=1.0, label="Pareto front (rate vs bound)")
+        ax.plot(fa, fb, "o-", color="#ff7f0e", ms=3, lw=1.0,
+                label="Pareto front (rate vs bound radius)" if moving
+                else "Pareto sweep (rate vs b; fixed leaders have no bound)")
     ax.plot([a0], [b0], "X", color=_LEADER, ms=9, label=f"spec gains ({a0:g}, {b0:g})")
     if ra and rb:
         ax.plot([ra], [rb], "*", color="#ff7f0e", ms=13, mec="k", mew=0.5,

@@ -48,8 +48,8 @@ from bearingcert.certificate.certify import CERTIFICATE_SCHEMA_VERSION
 from bearingcert.fileio import atomic_write
 from bearingcert.jsonutil import dumps
 from bearingcert.reports.content import Section, Table, report_sections, source_date
-from bearingcert.reports.figures import FIGURE_WIDTH, ReportFigure, report_figures, standalone
-from bearingcert.reports.plots import figure_svg, report_style
+from bearingcert.reports.figures import FIGURE_WIDTH, ReportFigure, report_figures
+from bearingcert.reports.plots import report_style
 
 __all__ = [
     "FORMATS",
@@ -175,7 +175,9 @@ def render_html(certificate: Any, figures: Sequence[ReportFigure] | None = None,
     plans = _plans(certificate, figures)
     by_key = {p.key: p for p in plans}
     if svgs is None:
-        svgs = {p.key: figure_svg(standalone(p), p.key) for p in plans}
+        with report_style(), _quiet_fonts():
+            pages = _layout(certificate, plans)
+        svgs = {p.key: _crop_svg(pages.placed[p.key], p.key) for p in plans}
     sections = report_sections(certificate, tuple(by_key))
     date = source_date()
     return _jinja_env().get_template("report.html.j2").render(
@@ -283,6 +285,8 @@ class _TextBlock(Artist):
         self.items.append((x_in, y_in, s, size, bold, colour, ha))
 
     def draw(self, renderer: Any) -> None:  # noqa: D102 - see Artist.draw
+        if not self.get_visible():
+            return
         rc = matplotlib.rcParams
         old = rc["pdf.use14corefonts"]
         dpi = 72.0  # the PDF canvas draws in points
@@ -359,6 +363,8 @@ class _Pages:
         self.pages: list[Figure] = []
         self.blocks: list[_TextBlock] = []
         self.pending: list[tuple[str, str]] = []
+        #: Each figure drawn: its page, its box (inches) and the artists it added.
+        self.placed: dict[str, tuple[Figure, tuple[float, float, float, float], list[Any]]] = {}
         self.y = 0.0  # inches from the top of the current page
         self.text_width = (self.W - self.LEFT - self.RIGHT) * 72
 
@@ -538,7 +544,11 @@ class _Pages:
         self.ensure(plan.height + cap_h + 0.15)
         box = (self.LEFT + (self.text_width / 72 - FIGURE_WIDTH) / 2,
                self.H - self.y - plan.height, FIGURE_WIDTH, plan.height)
-        plan.draw(self.page, box)
+        page = self.page
+        before = set(map(id, [*page.axes, *page.texts]))
+        plan.draw(page, box)
+        self.placed[plan.key] = (page, box, [a for a in [*page.axes, *page.texts]
+                                             if id(a) not in before])
         self.y += plan.height + 0.04
         self.lines(caption, "caption", colour="#57606a")
         self.y += 0.14
@@ -592,67 +602,119 @@ def render_pdf(certificate: Any, figures: Sequence[ReportFigure] | None = None) 
         The PDF file.
     """
     plans = _plans(certificate, figures)
-    by_key = {p.key: p for p in plans}
-    sections = report_sections(certificate, tuple(by_key))
-    numbers = _numbers(sections)
+    with report_style(), _quiet_fonts():
+        return _save_pdf(certificate, _layout(certificate, plans))
+
+
+def _save_pdf(certificate: Any, pages: _Pages) -> bytes:
+    """The laid-out pages as a PDF file (inside :func:`report_style`)."""
     date = source_date()
     metadata = {"Title": f"bearingcert report: {certificate.name}",
                 "Subject": f"verdict: {certificate.verdict}",
                 "Creator": f"bearingcert {certificate.versions.get('bearingcert', '?')}",
                 "CreationDate": date, "ModDate": date}
     buf = io.BytesIO()
+    with _quiet_fonts(), PdfPages(buf, metadata=metadata) as pdf:
+        pages.finish(pdf, _core_fonts_for(certificate))
+    return buf.getvalue()
+
+
+def _layout(certificate: Any, plans: Sequence[ReportFigure]) -> _Pages:
+    """Lay out the PDF's pages, the figures drawn in place (inside :func:`report_style`)."""
+    by_key = {p.key: p for p in plans}
+    sections = report_sections(certificate, tuple(by_key))
+    numbers = _numbers(sections)
+    date = source_date()
     appendix: list[tuple[str, Table]] = []
-    with report_style(), _quiet_fonts():
-        pages = _Pages(certificate.name, certificate.verdict)
-        pages.lines(f"bearingcert report: {certificate.name}", "title", bold=True)
-        if certificate.spec.get("description"):
-            pages.lines(str(certificate.spec["description"]), "caption", colour="#57606a")
-        if date is not None:
-            pages.lines(f"Generated {date.strftime('%Y-%m-%d %H:%M:%S UTC')}", "caption",
-                        colour="#57606a")
-        pages.space(0.05)
-        for number, sec in enumerate(sections, start=1):
-            pages.heading(f"{number}. {sec.title}")
-            paras = sec.paragraphs
-            if sec.key == "verdict":
-                pages.box(certificate.verdict.upper(), certificate.headline, certificate.verdict)
-                paras = paras[2:]
-            for para in paras:
-                pages.lines(para)
+    pages = _Pages(certificate.name, certificate.verdict)
+    pages.lines(f"bearingcert report: {certificate.name}", "title", bold=True)
+    if certificate.spec.get("description"):
+        pages.lines(str(certificate.spec["description"]), "caption", colour="#57606a")
+    if date is not None:
+        pages.lines(f"Generated {date.strftime('%Y-%m-%d %H:%M:%S UTC')}", "caption",
+                    colour="#57606a")
+    pages.space(0.05)
+    for number, sec in enumerate(sections, start=1):
+        pages.heading(f"{number}. {sec.title}")
+        paras = sec.paragraphs
+        if sec.key == "verdict":
+            pages.box(certificate.verdict.upper(), certificate.headline, certificate.verdict)
+            paras = paras[2:]
+        for para in paras:
+            pages.lines(para)
+            pages.space(0.06)
+        for key in sec.figures:
+            pages.figure(by_key[key], numbers[key])
+        for table in sec.tables:
+            if table.collapsed:
+                appendix.append((sec.title, table))
+                pages.lines(f"({table.caption or 'Details'} — in the appendix, "
+                            f"A.{len(appendix)}.)", "caption", colour="#57606a")
                 pages.space(0.06)
-            for key in sec.figures:
-                pages.figure(by_key[key], numbers[key])
-            for table in sec.tables:
-                if table.collapsed:
-                    appendix.append((sec.title, table))
-                    pages.lines(f"({table.caption or 'Details'} — in the appendix, "
-                                f"A.{len(appendix)}.)", "caption", colour="#57606a")
-                    pages.space(0.06)
-                else:
-                    pages.table(table)
-            for para in sec.after:
-                pages.lines(para)
-                pages.space(0.05)
-        if appendix:
-            pages.heading("Appendix: details")
-            for k, (title, table) in enumerate(appendix, start=1):
-                pages.heading(f"A.{k} {title}", "h3")
+            else:
                 pages.table(table)
-        with PdfPages(buf, metadata=metadata) as pdf:
-            pages.finish(pdf, _core_fonts_for(certificate))
+        for para in sec.after:
+            pages.lines(para)
+            pages.space(0.05)
+    if appendix:
+        pages.heading("Appendix: details")
+        for k, (title, table) in enumerate(appendix, start=1):
+            pages.heading(f"A.{k} {title}", "h3")
+            pages.table(table)
+    return pages
+
+
+@contextmanager
+def _alone(page: Figure, keep: Sequence[Any]):
+    """Only ``keep`` visible on the page (the other figures, the text, the rules hidden)."""
+    kept = set(map(id, keep))
+    hidden = [a for a in [*page.axes, *page.texts, *page.patches, *page.artists, *page.lines]
+              if id(a) not in kept and a.get_visible()]
+    for a in hidden:
+        a.set_visible(False)
+    try:
+        yield
+    finally:
+        for a in hidden:
+            a.set_visible(True)
+
+
+def _crop_svg(placed: tuple[Figure, tuple[float, float, float, float], list[Any]],
+              key: str) -> str:
+    """One figure of a page as SVG: the page rendered with only its artists, cropped to its box."""
+    from matplotlib.backends.backend_svg import FigureCanvasSVG
+    from matplotlib.transforms import Bbox
+
+    page, box, keep = placed
+    buf = io.StringIO()
+    with _alone(page, keep), report_style({"svg.hashsalt": f"bearingcert-{key}"}):
+        FigureCanvasSVG(page).print_figure(buf, format="svg", bbox_inches=Bbox.from_bounds(*box),
+                                           metadata={"Date": None})
+    text = buf.getvalue()
+    return text[text.find("<svg"):].strip()
+
+
+def _crop_pdf(placed: tuple[Figure, tuple[float, float, float, float], list[Any]], title: str,
+              core: bool) -> bytes:
+    """One figure of a page as a PDF file of its own (cropped like :func:`_crop_svg`)."""
+    from matplotlib.transforms import Bbox
+
+    page, box, keep = placed
+    buf = io.BytesIO()
+    rc = matplotlib.rcParams
+    with _alone(page, keep), report_style(), _quiet_fonts(), PdfPages(buf, metadata={
+            "Title": title, "Creator": "bearingcert", "CreationDate": source_date(),
+            "ModDate": source_date()}) as pdf:
+        old = rc["pdf.use14corefonts"]
+        dict.__setitem__(rc, "pdf.use14corefonts", bool(core))
+        try:
+            pdf.savefig(page, bbox_inches=Bbox.from_bounds(*box))
+        finally:
+            dict.__setitem__(rc, "pdf.use14corefonts", old)
     return buf.getvalue()
 
 
 # --------------------------------------------------------------------------- figure files
-
-
-def _figure_pdf(fig: Figure, title: str, core: bool) -> bytes:
-    buf = io.BytesIO()
-    with report_style(), _quiet_fonts(), PdfPages(buf, metadata={
-            "Title": title, "Creator": "bearingcert", "CreationDate": source_date(),
-            "ModDate": source_date()}) as pdf:
-        _save_page(pdf, fig, core)
-    return buf.getvalue()
 
 
 def _svg_file(svg: str) -> str:
@@ -702,27 +764,32 @@ def write_report(
         raise ValueError(f"unknown report format(s) {', '.join(unknown)} "
                          f"(choose from {', '.join(REPORT_FILES)})")
     target = Path(out_dir) / report_dirname(certificate.name)
-    plans = report_figures(certificate) if ("html" in formats or "pdf" in formats) else []
-    alone = {p.key: standalone(p) for p in plans} if ("html" in formats or figure_files) else {}
+    drawn = "html" in formats or "pdf" in formats
+    plans = report_figures(certificate) if drawn else []
     core = _core_fonts_for(certificate)
     written: dict[str, Path] = {}
+    with report_style(), _quiet_fonts():
+        # every figure drawn once, in its place on a PDF page; the SVGs and the figure files
+        # are that drawing, cropped
+        pages = _layout(certificate, plans) if drawn else None
     for fmt in FORMATS:
         if fmt not in formats:
             continue
         if fmt == "json":
             data: bytes | str = certificate_json(certificate)
         elif fmt == "html":
-            svgs = {key: figure_svg(fig, key) for key, fig in alone.items()}
+            svgs = {p.key: _crop_svg(pages.placed[p.key], p.key) for p in plans}
             data = render_html(certificate, plans, svgs)
             if figure_files:
                 for key, svg in svgs.items():
                     atomic_write(target / FIGURES_DIR / f"{key}.svg", _svg_file(svg))
         else:
-            data = render_pdf(certificate, plans)
+            with report_style(), _quiet_fonts():
+                data = _save_pdf(certificate, pages)
             if figure_files:
                 for plan in plans:
-                    atomic_write(target / FIGURES_DIR / f"{plan.key}.pdf", _figure_pdf(
-                        alone[plan.key], f"{certificate.name}: {plan.title}", core))
+                    atomic_write(target / FIGURES_DIR / f"{plan.key}.pdf", _crop_pdf(
+                        pages.placed[plan.key], f"{certificate.name}: {plan.title}", core))
         written[fmt] = atomic_write(target / REPORT_FILES[fmt], data)
     return written
 
