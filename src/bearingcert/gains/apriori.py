@@ -1,4 +1,4 @@
-"""A-priori certificates: the invariant ball of THEORY.md ("Certificates that are proofs").
+"""A-priori certificates: the paper-style invariant ball (docs/theory.md, sections 6-7).
 
 Theorems 1 and 2 need Assumptions 2 and 4 along the whole trajectory. On the
 ball ``||e(t)|| <= r`` they are implied by data alone (``E_f`` = edges with
@@ -79,7 +79,7 @@ __all__ = [
 
 #: How the a-priori certificate is decided (quoted in reports).
 APRIORI_METHOD = (
-    "invariant ball (THEORY.md, 'Certificates that are proofs'; docs/theory.md sections 6-7): "
+    "invariant ball (docs/theory.md sections 6-7): "
     "Assumptions 2 and 4 bounded by ||e|| <= r (sigma(r), Y(r), Sbar(r) on E_f); kappa(r) < a b "
     "proved in exact rational arithmetic on proven enclosures (exact targets, rational bounds of "
     "the square roots, the rigorous lower bound of lambda_min(B_ff)); r* by float bisection, "

@@ -7,7 +7,7 @@ blocks scattered as COO triplets (no Python loop over edges). Robots are
 assumed ordered leaders first (as in :class:`~bearingcert.spec.Formation`);
 the follower block is the trailing ``p n_f x p n_f`` submatrix.
 
-Conventions (THEORY.md): the off-diagonal block ``(i, j)`` for an edge is
+Conventions (docs/theory.md): the off-diagonal block ``(i, j)`` for an edge is
 ``z z^T - I_p = -P``, the diagonal block ``i`` is ``sum_{k in N_i} P_k``.
 """
 
