@@ -13,7 +13,9 @@ certified radius), seed 0, batches of 50. Measured side by side in one run:
   execution, report) for reference.
 
 Goals (issue 10): overhead per sample <= 20 % of the bare simulation; 2 workers
->= 1.6x the throughput of 1. The machine is shared: the figures are noisy.
+>= 1.6x the throughput of 1. The machine is shared: wall times are noisy, so the
+CPU times (of this process and of every worker, ``getrusage``) are printed too;
+they do not depend on what else runs.
 
 Usage: python benchmarks/campaign.py [--samples 1000] [--horizon 10] [--spec paper-case1]
 """
@@ -34,8 +36,16 @@ from bearingcert.simulation import Simulator
 from bearingcert.spec import load_formation
 
 
-def bare(plan, formation) -> tuple[float, int]:
-    """Sum of the wall times of ``Simulator.run`` over the plan's starts (same order)."""
+def _cpu() -> float:
+    """CPU seconds (user + system) of the calling process."""
+    import resource
+
+    ru = resource.getrusage(resource.RUSAGE_SELF)
+    return ru.ru_utime + ru.ru_stime
+
+
+def bare(plan, formation) -> tuple[float, float, int]:
+    """Sums of the wall and CPU times of ``Simulator.run`` over the plan's starts (same order)."""
     from bearingcert.campaigns.runner import level_formation
 
     model = plan.models[0]
@@ -43,33 +53,39 @@ def bare(plan, formation) -> tuple[float, int]:
     sim = Simulator(f)
     sim.run(sample_start(f.targets, f.n_leaders, plan.radii[0], plan.options.sampling,
                          plan.options.seed, 0, 0))  # build the integrator (done once per worker too)
-    total, failures = 0.0, 0
+    total, cpu, failures = 0.0, 0.0, 0
     for lv in plan.levels:
         for j in range(lv.samples):
             x0 = sample_start(f.targets, f.n_leaders, lv.radius, plan.options.sampling,
                               plan.options.seed, lv.radius_index, j)
-            start = time.perf_counter()
+            start, c0 = time.perf_counter(), time.process_time()
             try:
                 sim.run(x0)
             except IntegrationError:
                 failures += 1
             total += time.perf_counter() - start
-    return total, failures
+            cpu += time.process_time() - c0
+    return total, cpu, failures
 
 
-def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float, float]:
-    """(start-up, execution, sum of in-worker sample times) on a fresh LocalCluster."""
+def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float, float, float, float]:
+    """(start-up, execution, sum of in-worker sample times, CPU seconds of the workers and of
+    this process (client, scheduler, file writes)) on a fresh LocalCluster."""
     from distributed import Client
 
     start = time.perf_counter()
     with local_cluster(n_workers) as cluster, Client(cluster) as client:
         client.run(_warm)
         startup = time.perf_counter() - start
+        before, here = client.run(_cpu), _cpu()
         start = time.perf_counter()
         ex = execute(plan, campaign_dir=out, scheduler=cluster.scheduler_address, fresh=True)
         run = time.perf_counter() - start
+        here = _cpu() - here
+        after = client.run(_cpu)
+        workers = sum(after[w] - before[w] for w in after)
     assert ex.computed == len(plan.batches)
-    return startup, run, sum(r["wall_time_s"] for r in ex.records)
+    return startup, run, sum(r["wall_time_s"] for r in ex.records), workers, here
 
 
 def main() -> None:
@@ -87,20 +103,21 @@ def main() -> None:
     print(f"{args.spec}: {n} starts over radii {', '.join(f'{r:.3g}' for r in plan.radii)} "
           f"({plan.reference_kind}), horizon {args.horizon:g} s, {len(plan.batches)} batches; "
           f"planning {t_plan:.2f} s")
-    t_bare, fails = bare(plan, f)
+    t_bare, cpu_bare, fails = bare(plan, f)
     print(f"  bare Simulator.run x {n}: {t_bare:8.2f} s  ({1e3 * t_bare / n:.2f} ms per run, "
-          f"{fails} integration failures)")
+          f"CPU {1e3 * cpu_bare / n:.2f} ms per run; {fails} integration failures)")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         execute(plan, campaign_dir=tmp / "none", scheduler="none")
-        t_none = time.perf_counter() - t0
+        t_none, c_none = time.perf_counter() - t0, time.process_time() - c0
         over = (t_none - t_bare) / n
         print(f"  campaign in-process:         {t_none:8.2f} s  overhead {1e3 * over:+.3f} ms per "
-              f"sample = {100 * over / (t_bare / n):+.1f} % of a bare run")
+              f"sample = {100 * over / (t_bare / n):+.1f} % of a bare run; CPU "
+              f"{1e3 * c_none / n:.2f} ms per sample = {100 * (c_none / cpu_bare - 1):+.1f} %")
         times = {}
         for k in (1, 2):
-            startup, run, inside = on_cluster(plan, k, tmp / f"w{k}")
+            startup, run, inside, cpu_w, cpu_here = on_cluster(plan, k, tmp / f"w{k}")
             times[k] = run
             over = (run * k - t_bare) / n if k == 1 else None
             extra = (f"  overhead {1e3 * over:+.3f} ms per sample = "
@@ -110,6 +127,10 @@ def main() -> None:
             print(f"      in the workers: {1e3 * inside / n:.2f} ms per sample (bare "
                   f"{1e3 * t_bare / n:.2f}), workers busy {100 * inside / (k * run):.0f} % of the "
                   "wall time (a per-sample time above the bare one means the CPUs were shared)")
+            print(f"      CPU: workers {1e3 * cpu_w / n:.2f} ms per sample "
+                  f"({100 * (cpu_w / cpu_bare - 1):+.1f} % over bare), client + scheduler + "
+                  f"files {1e3 * cpu_here / n:.2f} ms per sample; total "
+                  f"{100 * ((cpu_w + cpu_here) / cpu_bare - 1):+.1f} % over bare")
         print(f"  throughput 2 workers / 1 worker: {times[1] / times[2]:.2f}x")
         t0 = time.perf_counter()
         r = campaign(f, out=tmp / "full", scheduler="local", workers=2, samples=args.samples,

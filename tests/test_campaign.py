@@ -316,6 +316,22 @@ def test_all_pairs_distance_and_records(tmp_path):
     assert set(rec) == set(runner_mod.RECORD_FIELDS)
 
 
+@pytest.mark.parametrize("name", ["paper-case1", "paper-case2", "bipyramid-3d"])
+def test_psi_along_runs_equals_the_checks_evaluator(name):
+    from bearingcert.certificate.promise import psitilde_on
+    from bearingcert.checks.trajectory import psi_along_trajectory
+
+    f = load_formation(name)
+    plan = plan_campaign(f, resolve_campaign(f, samples=1, radii=[0.3], horizon=1.0))
+    job = plan.job(plan.batches[0])
+    rt = model_runtime(plan.spec, job)
+    rec, traj = simulate_sample(rt, job, 0)
+    assert np.array_equal(rt.psi(traj.t, traj.x), psi_along_trajectory(rt.formation, traj.t, traj.x))
+    assert np.array_equal(rt.bound(traj.t), psitilde_on(rt.formation, traj.t))
+    psi = psi_along_trajectory(rt.formation, traj.t, traj.x)
+    assert rec["psi_ratio"] == pytest.approx(float((psi / psitilde_on(rt.formation, traj.t)[:, None]).max()))
+
+
 def test_a_failing_integration_is_recorded_not_raised():
     text = _square_text(simulation={"horizon": 5, "max_steps": 10})
     f = loads_formation(text, "yaml", "tiny-steps.yaml")

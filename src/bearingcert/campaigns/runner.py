@@ -82,8 +82,7 @@ from bearingcert.campaigns.certified import (
     start_certified,
 )
 from bearingcert.campaigns.sampling import default_radii, gain_points, parameter_points, sample_start
-from bearingcert.certificate.promise import psitilde_on
-from bearingcert.checks.trajectory import SETTLING_FRACTION, psi_along_trajectory
+from bearingcert.checks.trajectory import SETTLING_FRACTION
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.fileio import atomic_write
@@ -92,6 +91,8 @@ from bearingcert.jsonutil import dumps
 from bearingcert.rigidity.graph import collision_distance
 from bearingcert.simulation.integrate import Simulator
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
+from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression
+from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
 from bearingcert.spec.loader import formation_from_dict
 from bearingcert.spec.model import CampaignSpec
@@ -573,19 +574,64 @@ class _Runtime:
         f = self.formation
         self.collide = collision_distance(f.targets, f.edges)
         self.pairs = np.triu_indices(f.n, 1)
+        self._compile()
+
+    def _compile(self) -> None:
+        """Compile psi (the default group vectorised over robots, then each override) and
+        psitilde once: the evaluation of :func:`bearingcert.checks.trajectory.psi_along_trajectory`
+        without walking the sympy trees for every sample."""
+        f = self.formation
+        xs = position_symbols(f.dimension)
+        g = f.dynamics_groups
+        self._default = None
+        if not f.psi_is_zero and g.default_followers.size:
+            args = (TIME, ROBOT_ID, *xs)
+            self._default = [compile_expression(e, args, NUMPY_OPS) for e in g.default]
+        self._overrides = []
+        if not f.psi_is_zero:
+            args = (TIME, *xs)
+            self._overrides = [(pos, [compile_expression(e, args, NUMPY_OPS)
+                                      for e in f.dynamics[pos]])
+                               for pos in g.override_followers.tolist()]
+        self._bound = compile_expression(f.bound, (TIME,), NUMPY_OPS)
+
+    def psi(self, t: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``||psi_i(x_i(t), t)||`` of every follower along a trajectory, shape (T, n_f)."""
+        f = self.formation
+        nl, p = f.n_leaders, f.dimension
+        out = np.zeros((t.size, f.n_followers))
+        g = f.dynamics_groups
+        xf = x[:, nl:, :]
+        with np.errstate(all="ignore"):
+            if self._default is not None:
+                cols = g.default_followers
+                tt, ids = t[:, None], g.default_ids[None, :]
+                sq = np.zeros((t.size, cols.size))
+                for fn in self._default:
+                    v = fn(tt, ids, *(xf[:, cols, k] for k in range(p)))
+                    sq += np.broadcast_to(v, sq.shape) ** 2
+                out[:, cols] = np.sqrt(sq)
+            for pos, fns in self._overrides:
+                sq = np.zeros(t.size)
+                for fn in fns:
+                    sq += np.broadcast_to(fn(t, *(xf[:, pos, k] for k in range(p))), sq.shape) ** 2
+                out[:, pos] = np.sqrt(sq)
+        return out
+
+    def bound(self, t: np.ndarray) -> np.ndarray:
+        """``|psitilde(t)|`` on the output grid, shape (T,)."""
+        with np.errstate(all="ignore"):
+            values = self._bound(t)
+        return np.abs(np.broadcast_to(np.asarray(values, dtype=float), t.shape)).copy()
 
     def psi_ratio(self, t: np.ndarray, x: np.ndarray) -> tuple[float, np.ndarray]:
         """``max ||psi_i(x_i(t), t)|| / psitilde(t)`` over the grid and the followers, and
-        ``|psitilde(t)|`` on the grid (shape (T,)); NumPy, the evaluator of :mod:`bearingcert.checks`."""
-        psi = psi_along_trajectory(self.formation, t, x)
+        ``|psitilde(t)|`` on the grid (shape (T,))."""
+        psi = self.psi(t, x)
         bound = self.bound(t)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(psi == 0.0, 0.0, psi / bound[:, None])
         return (float(ratio.max()) if ratio.size else 0.0), bound
-
-    def bound(self, t: np.ndarray) -> np.ndarray:
-        """``|psitilde(t)|`` on the output grid, shape (T,)."""
-        return psitilde_on(self.formation, t)
 
 
 _RUNTIMES: OrderedDict[str, _Runtime] = OrderedDict()
