@@ -145,14 +145,17 @@ def test_deterministic_in_process_one_and_two_workers():
     longer = {**SMALL, "samples": 24, "batch_size": 2, "horizon": 4.0}
     base_longer = campaign("square", scheduler="none", **longer)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=None) as cluster:
+        # the test's own client only asks for the workers' pids and is closed before the
+        # campaigns run: two clients of one scheduler in one process may mix event loops
+        with Client(cluster) as client:
+            pids = client.run(os.getpid)
         two = campaign("square", scheduler=cluster.scheduler_address, **SMALL)
         assert two.execution["workers"] == 2
         assert _strip(two.records) == _strip(base.records)
         assert [lv.to_dict() for lv in two.levels] == [lv.to_dict() for lv in base.levels]
         # a worker that dies mid-campaign has its batches rerun: nothing lost, nothing changed
         killed = []
-        pids = client.run(os.getpid)            # the test's client stays idle from here on
 
         def kill_a_worker(done, total):
             if done and not killed:
@@ -163,7 +166,8 @@ def test_deterministic_in_process_one_and_two_workers():
         survived = campaign("square", scheduler=cluster.scheduler_address,
                             progress=kill_a_worker, **longer)
         assert killed and survived.n_samples == 24
-        assert killed[0] not in client.scheduler_info()["workers"]        # it did die
+        with Client(cluster) as client:
+            assert killed[0] not in client.scheduler_info()["workers"]    # it did die
         assert _strip(survived.records) == _strip(base_longer.records)
     assert time.perf_counter() - start < 50
 
