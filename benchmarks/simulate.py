@@ -1,102 +1,128 @@
-"""Benchmark: CasADi CVODES against SciPy solve_ivp on the closed loop (11).
+"""Benchmark: the integrator routes of bearingcert.simulate, side by side, on growing formations.
 
-Runs side by side in one process, same tolerances (from the spec), same
-regularisation, over 10 s:
+Routes (all the same system: law (3), eps, rtol and atol from the spec, 10 s):
 
-- paper-case1: CasADi CVODES (one call) vs SciPy LSODA and BDF (BDF with
-  the Jacobian's sparsity pattern; LSODA's interface cannot use it);
-- grid-1000 (the shipped generated formation, n = 1,000): CasADi CVODES
-  with the sparse direct solver and with Jacobian-free GMRES, and SciPy
-  BDF with the sparsity pattern (skip it with --no-scipy-large).
+- ``casadi-cvodes``: CasADi's CVODES, exact SX Jacobian, csparse LU in
+  nested-dissection order above 400 states (the only route before ``cvode``);
+- ``cvode``: scikit-sundae's CVODE on numba kernels, GMRES on the stored exact
+  Jacobian preconditioned by ILU(0) (small steps) or SuperLU (large steps);
+- ``cvodes`` (the default) is ``casadi-cvodes`` below
+  ``integrate.CVODE_MIN_STATES`` states and ``cvode`` from there on;
+- SciPy's LSODA and BDF (NumPy right-hand side) on paper-case1, for the
+  speed-up ratio.
 
-Prints wall times (the integrator's own), steps, speed-up ratios and the
-final-error agreement. Goals: paper-case1 >= 20x faster than the best SciPy
-method with final errors agreeing to 1e-4; n = 1,000 over 10 s in < 30 s.
+Each cell is the whole ``simulate`` call (construction, integration, the derived
+series), min and median over ``--repeat`` runs in one process after one warm-up
+(numba's compiled kernels are cached on disk; the warm-up loads them), with the
+steps, Jacobians and factorisations of the first run, and the final-error
+difference to the first route. The load average before and after is printed:
+the machine is shared, so compare min times and the CPU times.
 
-Usage: python benchmarks/simulate.py [--horizon 10] [--no-large] [--no-scipy-large]
+Goals (issue 12): grid-1000 <= 8 s, grid-4000 <= 120 s, paper-case1 >= 30x faster
+than SciPy LSODA, final errors agreeing to the tolerance.
+
+Usage::
+
+    python benchmarks/simulate.py [--sizes 250 1000 4000] [--repeat 3]
+        [--routes casadi-cvodes cvode] [--horizon 10] [--no-paper] [--max-casadi 1000]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import time
 
 import numpy as np
 
+from bearingcert.design.generators import generate_spec
 from bearingcert.simulation import simulate
 from bearingcert.simulation.scipy_backend import simulate_scipy
-from bearingcert.spec import load_formation, shipped_formations
+from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
+
+__all__ = ["grid", "time_route", "main"]
 
 
-def _row(label: str, traj, total: float) -> None:
-    st = traj.stats
-    print(f"  {label:<28} integrator {st.wall_time_s:9.4f} s  (total {total:8.3f} s)  "
-          f"steps {st.steps:7d}  rhs {st.rhs_evaluations!s:>7}  jac {st.jacobian_evaluations!s:>6}"
-          f"  ||e(T)|| {traj.final_error:.6e}")
+def grid(n: int, horizon: float):
+    """The generated grid of ``n`` robots (as ``bearingcert generate grid --perturbation 0.1``)."""
+    if n == 1000 and "grid-1000" in shipped_formations():
+        return load_formation("grid-1000")
+    return formation_from_dict(generate_spec("grid", n, 2, seed=0, perturbation=0.1,
+                                             horizon=horizon))
 
 
-def _timed(fn, *args, **kwargs):
-    start = time.perf_counter()
-    out = fn(*args, **kwargs)
-    return out, time.perf_counter() - start
+def time_route(f, route: str, horizon: float, repeat: int) -> dict:
+    """Run one route ``repeat`` times (after a short warm-up); wall and CPU times, stats."""
+    run = ((lambda: simulate_scipy(f, route.split(":")[1], horizon=horizon))
+           if route.startswith("scipy:") else
+           (lambda: simulate(f, horizon=horizon, integrator=route)))
+    if not route.startswith("scipy:"):
+        simulate(f, horizon=min(horizon, 1e-3), points=2, integrator=route)  # warm-up
+    walls, cpus, traj = [], [], None
+    for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        out = run()
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+        traj = traj or out
+    return {"route": route, "wall_min": min(walls), "wall_median": statistics.median(walls),
+            "cpu_min": min(cpus), "traj": traj, "runs": repeat}
 
 
-def bench_case(name: str, horizon: float, scipy_methods, casadi_variants, repeat: int = 1):
-    """Run the CasADi variants and SciPy methods on one formation and print a table."""
-    f = load_formation(name)
-    s = f.simulation
-    print(f"\n{name}: n = {f.n}, m = {f.m}, horizon {horizon:g}, rtol {s.rtol:g}, "
-          f"atol {s.atol:g}, eps {s.regularization:g}")
-    results = {}
-    for label, kwargs in casadi_variants:
-        best = None
-        for _ in range(repeat):
-            traj, total = _timed(simulate, f, horizon=horizon, **kwargs)
-            if best is None or traj.stats.wall_time_s < best[0].stats.wall_time_s:
-                best = (traj, total)
-        results[label] = best
-        _row(label, *best)
-    for method in scipy_methods:
-        traj, total = _timed(simulate_scipy, f, method, horizon=horizon)
-        results[f"scipy {method}"] = (traj, total)
-        _row(f"scipy {method}", traj, total)
-    ref_label = casadi_variants[0][0]
-    ref = results[ref_label][0]
-    scipy_best = min((results[f"scipy {m}"][0].stats.wall_time_s, m) for m in scipy_methods) \
-        if scipy_methods else None
-    for label, (traj, _) in results.items():
-        if label == ref_label:
-            continue
-        dx = np.abs(traj.x[-1] - ref.x[-1]).max()
-        de = abs(traj.final_error - ref.final_error)
-        ratio = traj.stats.wall_time_s / ref.stats.wall_time_s
-        print(f"  {label:<28} vs {ref_label}: time ratio {ratio:7.1f}x, "
-              f"|x(T) diff| {dx:.2e}, |final error diff| {de:.2e}")
-    if scipy_best is not None:
-        print(f"  speed-up of {ref_label} over the best SciPy method ({scipy_best[1]}): "
-              f"{scipy_best[0] / ref.stats.wall_time_s:.1f}x")
-    return results
+def _row(r: dict, ref) -> str:
+    st = r["traj"].stats
+    kinds = st.factorization_kinds
+    fact = (f"{st.factorizations} ({kinds.get('ilu0', 0)} ILU0, {kinds.get('superlu', 0)} LU)"
+            if st.factorizations is not None else f"{st.jacobian_evaluations} (Jacobian = LU)")
+    diff = "" if ref is None else f"  |d e(T)| {abs(r['traj'].final_error - ref.final_error):.1e}"
+    return (f"  {r['route']:<16} {r['wall_min']:8.2f} s min {r['wall_median']:8.2f} s median "
+            f"(cpu {r['cpu_min']:7.2f} s, {r['runs']} runs)  steps {st.steps:6d}  jac "
+            f"{st.jacobian_evaluations!s:>5}  factorisations {fact}  e(T) "
+            f"{r['traj'].final_error:.6e}{diff}")
 
 
 def main() -> None:
-    """Parse arguments and run the benchmark."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--horizon", type=float, default=10.0)
-    parser.add_argument("--no-large", action="store_true", help="skip the n = 1,000 formation")
-    parser.add_argument("--no-scipy-large", action="store_true",
-                        help="skip SciPy on the n = 1,000 formation (slow)")
-    args = parser.parse_args()
-
-    bench_case("paper-case1", args.horizon, ("LSODA", "BDF"),
-               [("casadi cvodes", {}), ("casadi cvodes (20 chunks)", {"chunks": 20})], repeat=5)
-    if args.no_large:
-        return
-    if "grid-1000" not in shipped_formations():
-        print("\ngrid-1000 is not shipped; skipping the large case")
-        return
-    bench_case("grid-1000", args.horizon, () if args.no_scipy_large else ("BDF",),
-               [("casadi cvodes gmres", {"newton": "gmres"}),
-                ("casadi cvodes direct", {})])
+    """Parse arguments, run the table, print it."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[250, 1000, 4000])
+    ap.add_argument("--routes", nargs="*", default=["casadi-cvodes", "cvode"])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--horizon", type=float, default=10.0)
+    ap.add_argument("--no-paper", action="store_true", help="skip paper-case1 against SciPy")
+    ap.add_argument("--max-casadi", type=int, default=10**9,
+                    help="run casadi-cvodes only up to this n (it takes ~6 min at n = 4000)")
+    args = ap.parse_args()
+    print(f"load average before: {os.getloadavg()}, cores: {os.cpu_count()}")
+    if not args.no_paper:
+        f = load_formation("paper-case1")
+        res = [time_route(f, r, args.horizon, max(args.repeat, 5)) for r in ("cvodes", "cvode")]
+        res += [time_route(f, f"scipy:{m}", args.horizon, 1) for m in ("LSODA", "BDF")]
+        print(f"\npaper-case1 (n = {f.n}), horizon {args.horizon:g}:")
+        for r in res:
+            print(_row(r, res[0]["traj"]))
+        lsoda = res[2]
+        print(f"  speed-up of cvodes (default) over SciPy LSODA: integrators "
+              f"{lsoda['traj'].stats.wall_time_s / res[0]['traj'].stats.wall_time_s:.1f}x, whole "
+              f"calls {lsoda['wall_min'] / res[0]['wall_min']:.1f}x")
+    for n in args.sizes:
+        f = grid(n, args.horizon)
+        print(f"\ngrid-{n}: n = {f.n}, m = {f.m}, {f.n * f.dimension} states, horizon "
+              f"{args.horizon:g}, rtol {f.simulation.rtol:g}, atol {f.simulation.atol:g}, "
+              f"eps {f.simulation.regularization:g}")
+        ref = None
+        for route in args.routes:
+            if route == "casadi-cvodes" and n > args.max_casadi:
+                print(f"  {route:<16} skipped (--max-casadi {args.max_casadi})")
+                continue
+            r = time_route(f, route, args.horizon, args.repeat if n <= 1000 else 1)
+            print(_row(r, ref), flush=True)
+            if ref is None:
+                ref = r["traj"]
+            elif route != "casadi-cvodes":
+                dx = np.abs(r["traj"].x[-1] - ref.x[-1]).max()
+                print(f"  {'':<16} max |x(T) - x_ref(T)| = {dx:.2e}")
+    print(f"\nload average after: {os.getloadavg()}")
 
 
 if __name__ == "__main__":

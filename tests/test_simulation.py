@@ -253,12 +253,15 @@ def test_singular_dynamics_fail_with_time():
 
 def test_idas_rk_collocation_agree_with_cvodes(square):
     ref = simulate(square, horizon=2, points=21, law="plain", rtol=1e-10, atol=1e-12)
-    for integ, kwargs in (("idas", {}), ("rk", {"step_size": 1e-3}),
+    # the fixed-step methods are held (step doubling) to the default tolerances, rtol 1e-6
+    for integ, kwargs in (("idas", {"rtol": 1e-10, "atol": 1e-12}), ("rk", {"step_size": 1e-3}),
                           ("collocation", {"step_size": 1e-2})):
-        other = simulate(square, horizon=2, points=21, law="plain", integrator=integ,
-                         rtol=1e-10, atol=1e-12, **kwargs)
+        other = simulate(square, horizon=2, points=21, law="plain", integrator=integ, **kwargs)
         assert np.abs(other.x - ref.x).max() < 1e-6, integ
         assert other.stats.integrator == integ
+        if integ != "idas":
+            assert other.stats.error_estimate < other.stats.error_tolerance
+            assert not other.stats.accuracy_warning
     rk = simulate(square, horizon=2, points=21, law="plain", integrator="rk", step_size=1e-2)
     assert rk.stats.steps == 200 and rk.stats.rhs_evaluations == 800
     assert rk.step_times.size == 201
@@ -362,10 +365,10 @@ def test_large_formation_state_ordering_matches_natural_order(monkeypatch):
 
     f = formation_from_dict(generate_spec("grid", 225, seed=3))
     assert 2 * f.n >= integrate.ORDERING_MIN_STATES
-    ordered = simulate(f, horizon=0.5, points=11)
+    ordered = simulate(f, horizon=0.5, points=11, integrator="casadi-cvodes")
     assert "nested-dissection" in ordered.stats.linear_solver
     monkeypatch.setattr(integrate, "ORDERING_MIN_STATES", 10**9)
-    natural = simulate(f, horizon=0.5, points=11)
+    natural = simulate(f, horizon=0.5, points=11, integrator="casadi-cvodes")
     assert natural.stats.linear_solver.startswith("qr")
     np.testing.assert_allclose(ordered.x, natural.x, atol=1e-4)
     assert ordered.error_norm[-1] < ordered.error_norm[0]

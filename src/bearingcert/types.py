@@ -6,7 +6,7 @@ new option is added in exactly one place.
 Examples
 --------
 >>> INTEGRATORS
-('cvodes', 'idas', 'rk', 'collocation')
+('cvodes', 'idas', 'rk', 'collocation', 'cvode', 'casadi-cvodes')
 >>> VERDICTS
 ('certified', 'empirical', 'failed', 'inconclusive')
 """
@@ -65,7 +65,10 @@ Coordinate: TypeAlias = Union[int, float, str]
 #: The role of a robot.
 Role: TypeAlias = Literal["leader", "follower"]
 #: Integrators of the closed loop.
-Integrator: TypeAlias = Literal["cvodes", "idas", "rk", "collocation"]
+#: ``cvodes`` (the default) is SUNDIALS' BDF with the exact sparse Jacobian, run by CasADi's
+#: CVODES for small formations and by ``cvode`` (scikit-sundae's CVODE on compiled
+#: kernels) for large ones; ``casadi-cvodes`` and ``cvode`` pin one implementation.
+Integrator: TypeAlias = Literal["cvodes", "idas", "rk", "collocation", "cvode", "casadi-cvodes"]
 #: Linear algebra of the implicit integrators' Newton iteration.
 Newton: TypeAlias = Literal["direct", "gmres"]
 #: A control law's registered name (see :mod:`bearingcert.dynamics.laws`; the

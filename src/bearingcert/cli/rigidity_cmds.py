@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import shlex
 import sys
+import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -22,6 +25,26 @@ def _fmt(v: object) -> str:
     if isinstance(v, float):
         return f"{v:.6g}"
     return str(v)
+
+
+#: Formations at least this large get progress lines on stderr (also when not a terminal).
+PROGRESS_MIN_ROBOTS = 20_000
+
+
+def _note(message: str) -> None:
+    print(f"bearingcert: {message}", file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def _status(message: str) -> Iterator[None]:
+    """A transient spinner on a terminal's stderr while a long step runs (nothing otherwise)."""
+    if not sys.stderr.isatty():
+        yield
+        return
+    from bearingcert.cli.common import err_console
+
+    with err_console().status(message):
+        yield
 
 
 def render_report(report) -> None:
@@ -101,10 +124,21 @@ def register(app: typer.Typer) -> None:
         from bearingcert.rigidity import analyze_rigidity
         from bearingcert.spec import load_formation
 
-        formation = load_formation(spec)
-        with warnings.catch_warnings(record=True) as caught:
+        start = time.perf_counter()
+        with _status("loading the spec"):
+            formation = load_formation(spec)
+        loaded = time.perf_counter() - start
+        big = formation.n >= PROGRESS_MIN_ROBOTS or loaded > 2.0
+        if big:
+            _note(f"loaded {formation.name}: n = {formation.n}, m = {formation.m} in "
+                  f"{loaded:.1f} s; analysing B_ff ({formation.dimension * formation.n_followers}"
+                  " x same)")
+        with warnings.catch_warnings(record=True) as caught, \
+                _status(f"analysing {formation.name} (n = {formation.n})"):
             warnings.simplefilter("always", NumericalApproximationWarning)
             report = analyze_rigidity(formation, rigorous=rigorous)
+        if big:
+            _note(f"analysed in {time.perf_counter() - start - loaded:.1f} s")
         for w in caught:
             print(f"bearingcert: warning: {w.message}", file=sys.stderr)
         if json_:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import sys
 import time
+import warnings
 from typing import Annotated, Any
 
 import typer
 
 from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
+from bearingcert.errors import IntegrationError, NumericalApproximationWarning
 from bearingcert.fileio import read_positions
-from bearingcert.errors import IntegrationError
 
 __all__ = ["register", "simulation_summary", "summary_exit_code"]
 
@@ -64,26 +65,34 @@ def simulation_summary(traj: Any, report: Any) -> dict[str, Any]:
         "law": st.law,
         "regularization": st.regularization,
         "status": st.status,
+        "error_estimate": st.error_estimate,
+        "error_tolerance": st.error_tolerance,
+        "accuracy_warning": st.accuracy_warning or None,
         "step_source": traj.step_source,
         "per_robot_final_error": {str(i): float(e) for i, e in zip(traj.ids, traj.errors[-1])},
     }
 
 
-def summary_exit_code(report: Any) -> int:
+def summary_exit_code(report: Any, stats: Any = None) -> int:
     """Exit code of ``simulate``: 0 holds, 1 fails, 3 inconclusive.
 
     Parameters
     ----------
     report : TrajectoryReport
         The analysis.
+    stats : SolverStats, optional
+        The run's statistics: a fixed-step run whose estimated error exceeds its
+        tolerance (``stats.accuracy_warning``) is inconclusive (3) whatever it shows.
 
     Returns
     -------
     int
-        1 when an assumption fails or the run neither converged (fixed
-        leaders) nor stayed bounded (moving leaders); 3 when Assumption 1 is
-        inconclusive and nothing failed; else 0.
+        3 when the run is not accurate (``stats``); 1 when an assumption fails
+        or the run neither converged (fixed leaders) nor stayed bounded (moving
+        leaders); 3 when Assumption 1 is inconclusive and nothing failed; else 0.
     """
+    if stats is not None and getattr(stats, "accuracy_warning", ""):
+        return 3
     ok = report.bounded if report.moving_leaders else report.converged
     if not ok or not report.assumption2_holds or not report.assumption4_holds:
         return 1
@@ -95,27 +104,53 @@ def summary_exit_code(report: Any) -> int:
 
 
 class _Progress:
-    """A rich progress bar on stderr that appears only after one second."""
+    """Progress of a long simulation on stderr: simulated time reached, steps, rate.
 
-    def __init__(self) -> None:
+    On a terminal, a rich progress bar that appears after one second; otherwise
+    (a log, a pipe) a plain line every :attr:`LINE_EVERY` seconds, the first
+    after that long, so short runs print nothing. ``live`` is the simulator's
+    :attr:`~bearingcert.simulation.Simulator.live` (the steps taken so far).
+    """
+
+    #: Seconds between plain lines (and before the first).
+    LINE_EVERY = 5.0
+
+    def __init__(self, live: dict[str, float] | None = None) -> None:
         self.start = time.perf_counter()
+        self.live = live if live is not None else {}
         self.bar: Any = None
         self.task: Any = None
+        self.last_line = self.start
+        self.tty = sys.stderr.isatty()
+
+    def text(self, t: float, horizon: float) -> str:
+        """``t = 3.2 / 10, 12,345 steps, 4,100 steps/s, 0.8 s simulated per s``."""
+        wall = max(time.perf_counter() - self.start, 1e-9)
+        steps = int(self.live.get("steps", 0))
+        return (f"t = {t:.4g} / {horizon:.4g}, {steps:,} steps, {steps / wall:,.0f} steps/s, "
+                f"{t / wall:.3g} s simulated per s")
 
     def __call__(self, t: float, horizon: float) -> None:
+        now = time.perf_counter()
+        if not self.tty:
+            if now - self.last_line >= self.LINE_EVERY:
+                self.last_line = now
+                print(f"bearingcert: simulating: {self.text(t, horizon)}", file=sys.stderr,
+                      flush=True)
+            return
         if self.bar is None:
-            if time.perf_counter() - self.start < 1.0:
+            if now - self.start < 1.0:
                 return
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             from bearingcert.cli.common import err_console
 
             self.bar = Progress(TextColumn("simulating"), BarColumn(),
-                                TextColumn("t = {task.completed:.3g} / {task.total:.3g}"),
-                                TimeElapsedColumn(), console=err_console(), transient=True)
+                                TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
+                                console=err_console(), transient=True)
             self.bar.start()
-            self.task = self.bar.add_task("sim", total=horizon)
-        self.bar.update(self.task, completed=t)
+            self.task = self.bar.add_task("sim", total=horizon, info="")
+        self.bar.update(self.task, completed=t, info=self.text(t, horizon))
 
     def close(self) -> None:
         if self.bar is not None:
@@ -137,7 +172,8 @@ def register(app: typer.Typer) -> None:
         spec: Annotated[str, typer.Argument(help=SPEC_HELP)] = "paper-case1",
         horizon: Annotated[float | None, typer.Option(help="Final time.")] = None,
         integrator: Annotated[str | None, typer.Option(
-            help="cvodes (default), idas, rk or collocation.")] = None,
+            help="cvodes (default: CasADi's CVODES for small formations, scikit-sundae's "
+            "CVODE for large ones), casadi-cvodes, cvode, idas, rk or collocation.")] = None,
         law: Annotated[str | None, typer.Option(help="compensated (default) or plain (b = 0).")]
         = None,
         points: Annotated[int | None, typer.Option(help="Output grid points.")] = None,
@@ -163,7 +199,7 @@ def register(app: typer.Typer) -> None:
         """Simulate the closed loop; exit 0 converged with assumptions holding, 1 not,
         2 bad input, 3 integration failure or inconclusive check."""
         from bearingcert.checks.trajectory import analyze_trajectory
-        from bearingcert.simulation import simulate as run
+        from bearingcert.simulation import Simulator
         from bearingcert.spec import load_formation
 
         f = load_formation(spec)
@@ -183,11 +219,15 @@ def register(app: typer.Typer) -> None:
                     _print_summary(summary)
                     sys.stdout.write(res.text)
                 raise typer.Exit(summary_exit_code(res.report))
-        progress = _Progress()
+        sim = Simulator(f, horizon=horizon, integrator=integrator, law=law, points=points,
+                        rtol=rtol, atol=atol, regularization=regularization,
+                        max_steps=max_steps, newton=newton)
+        progress = _Progress(sim.live)
         try:
-            traj = run(f, x0=start, horizon=horizon, integrator=integrator, law=law,
-                       points=points, rtol=rtol, atol=atol, regularization=regularization,
-                       max_steps=max_steps, newton=newton, chunks=20, progress=progress)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", NumericalApproximationWarning)
+                traj = sim.run(start, chunks=20, progress=progress)
+            _print_warnings(caught)
         except IntegrationError as err:
             progress.close()
             partial = getattr(err, "partial", None)
@@ -204,12 +244,21 @@ def register(app: typer.Typer) -> None:
         if out:
             traj.save(out)
         summary = simulation_summary(traj, report)
-        code = summary_exit_code(report)
+        code = summary_exit_code(report, traj.stats)
         if json_:
             emit_json(summary)
         else:
             _print_summary(summary)
         raise typer.Exit(code)
+
+
+def _print_warnings(caught: list) -> None:
+    """Print the simulation's numerical warnings as one line each; re-issue any other."""
+    for w in caught:
+        if issubclass(w.category, NumericalApproximationWarning):
+            print(f"bearingcert: warning: {w.message}", file=sys.stderr)
+        else:  # pragma: no cover - passed on unchanged
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def _fmt(v: Any) -> str:
@@ -226,6 +275,8 @@ def _print_summary(s: dict[str, Any]) -> None:
         f"eps = {_fmt(s['regularization'])}: {s['status']}",
         f"  steps {s['steps']}, rhs {s['rhs_evaluations']}, jacobian "
         f"{s['jacobian_evaluations']}, integrator time {s['wall_time_s']:.3g} s",
+        *([f"  NOT ACCURATE: {s['accuracy_warning']}; the trajectory and the checks below "
+           "are not evidence"] if s.get("accuracy_warning") else []),
         f"  ||e||: final {_fmt(s['final_error'])}, max after transient "
         f"{_fmt(s['max_error_after_transient'])}, rate {_fmt(s['empirical_rate'])}, settling "
         f"{_fmt(s['settling_time'])}; "

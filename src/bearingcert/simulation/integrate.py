@@ -1,7 +1,18 @@
-"""Integrating the closed loop with CasADi: CVODES, IDAS, fixed-step RK4 and collocation.
+"""Integrating the closed loop: CVODES/CVODE, IDAS, fixed-step RK4 and collocation.
 
-CVODES (BDF with CasADi's exact, sparse Jacobian) is the default. The
-output grid has ``points`` times; on top of it the state is also recorded
+The default ``cvodes`` is SUNDIALS' BDF method with the exact sparse
+Jacobian, and the implementation is chosen by size (:func:`select_route`):
+CasADi's CVODES below :data:`CVODE_MIN_STATES` states, where it is fastest
+(paper-case1 in about 10 ms), and the ``cvode`` back end from there on
+(:mod:`bearingcert.simulation.cvode_backend`: scikit-sundae's CVODE on numba
+kernels, 4-5x faster on grid-1000, 7x on grid-4000). ``casadi-cvodes`` and
+``cvode`` pin one of them; ``idas``, ``rk`` and ``collocation`` are CasADi's.
+The fixed-step methods have no error control: each run is repeated with
+twice the step and its error estimated (Richardson), recorded in
+:class:`SolverStats` and warned about (:class:`NumericalApproximationWarning`)
+when it exceeds ``rtol max(1, max |x|) + atol``.
+
+The output grid has ``points`` times; on top of it the state is also recorded
 on a grid ``check_refine`` times finer (or, for the fixed-step methods, at
 every step), where the formation scale and the edge lengths are evaluated
 for the checks of Assumptions 2 and 4. For CVODES and IDAS that finer grid
@@ -12,6 +23,8 @@ The run may be split into ``chunks`` equal pieces (for a progress bar);
 one integrator object is built per chunk length and reused, with the start
 time as a parameter. Each chunk restarts the BDF method, so a few more
 steps are taken than in one call; the statistics are summed over chunks.
+(The ``cvode`` back end steps one step at a time and only reports progress
+at the chunks' ends: one run whatever ``chunks`` is.)
 
 Failures are :class:`~bearingcert.errors.IntegrationError` with the time
 (parsed from the SUNDIALS message when it gives one) and, as ``partial``,
@@ -24,6 +37,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import io
 import math
 import os
@@ -31,6 +45,7 @@ import re
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -38,7 +53,7 @@ import casadi as ca
 import numpy as np
 
 from bearingcert.dynamics.laws import LAWS, ControlLaw, get_law
-from bearingcert.errors import ArgumentError, IntegrationError
+from bearingcert.errors import ArgumentError, IntegrationError, NumericalApproximationWarning
 from bearingcert.rigidity.graph import collision_distance, edge_lengths, formation_scale
 from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation.closedloop import (
@@ -168,7 +183,7 @@ def assemble_trajectory(
 
     Parameters
     ----------
-    loop : ClosedLoop
+    loop : ClosedLoop or CompiledClosedLoop
         The closed loop that was integrated (its control function is
         evaluated along the trajectory).
     t : ndarray, shape (T,)
@@ -200,8 +215,11 @@ def assemble_trajectory(
     with np.errstate(invalid="ignore", divide="ignore"):
         z = y / lengths[..., None]
     xi = np.linalg.norm(z - target_bearings(f)[None], axis=-1) if f.m else np.zeros((t.size, 0))
-    u = np.asarray(loop.control.map(t.size)(t[None, :], x.reshape(t.size, -1).T))
-    u = u.reshape(f.dimension, t.size, f.n).transpose(1, 2, 0)
+    if hasattr(loop, "control_series"):  # the cvode back end's compiled loop
+        u = loop.control_series(t, x)
+    else:
+        u = np.asarray(loop.control.map(t.size)(t[None, :], x.reshape(t.size, -1).T))
+        u = u.reshape(f.dimension, t.size, f.n).transpose(1, 2, 0)
     return Trajectory(
         t=t,
         x=x,
@@ -228,8 +246,28 @@ def assemble_trajectory(
     )
 
 
+def casadi_plugin(integrator: str) -> str:
+    """The CasADi integrator plugin of a CasADi-run ``integrator`` setting.
+
+    Parameters
+    ----------
+    integrator : str
+        ``cvodes``, ``casadi-cvodes``, ``idas``, ``rk`` or ``collocation``.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> casadi_plugin("casadi-cvodes"), casadi_plugin("rk")
+    ('cvodes', 'rk')
+    """
+    return "cvodes" if integrator in ("cvodes", "casadi-cvodes") else integrator
+
+
 def _plugin_options(s: SimulationSettings) -> dict[str, Any]:
-    if s.integrator in ("cvodes", "idas"):
+    if casadi_plugin(s.integrator) in ("cvodes", "idas"):
         opts = {"abstol": s.atol, "reltol": s.rtol, "max_num_steps": s.max_steps}
         if s.newton == "gmres":
             opts.update(newton_scheme="gmres", use_preconditioner=False)
@@ -245,6 +283,7 @@ class _Runner:
 
     def __init__(self, loop: ClosedLoop, s: SimulationSettings, dt: float) -> None:
         self.loop, self.s, self.dt = loop, s, dt
+        self.plugin = casadi_plugin(s.integrator)
         tau, t0 = ca.SX.sym("tau"), ca.SX.sym("t0")
         ode = ca.substitute(loop.ode, loop.t, t0 + tau)
         self.perm = _state_ordering(loop, s)
@@ -276,7 +315,7 @@ class _Runner:
         if k not in self.cache:
             start = time.perf_counter()
             grid = (self.dt * np.arange(1, k + 1)).tolist()
-            self.cache[k] = ca.integrator(f"closed_loop_{k}", self.s.integrator, self.dae,
+            self.cache[k] = ca.integrator(f"closed_loop_{k}", self.plugin, self.dae,
                                           0.0, grid, self.options)
             self.build_time += time.perf_counter() - start
         return self.cache[k]
@@ -307,7 +346,7 @@ ORDERING_LEAF = 8
 
 def _state_ordering(loop: ClosedLoop, s: SimulationSettings) -> IntArray | None:
     """A fill-reducing state permutation for CVODES/IDAS with a direct solver, or None."""
-    if s.integrator not in ("cvodes", "idas") or s.newton != "direct":
+    if casadi_plugin(s.integrator) not in ("cvodes", "idas") or s.newton != "direct":
         return None
     if loop.n_states < ORDERING_MIN_STATES:
         return None
@@ -324,19 +363,73 @@ class _RunFailure(RuntimeError):
 
 
 def _failure_reason(text: str, s: SimulationSettings) -> tuple[str, float | None]:
+    name = casadi_plugin(s.integrator)
     code = re.search(r'returned "(?:CV_|IDA_)?([A-Z_]+)"', text)
     when = re.search(r"t = ([-+]?\d[\d.]*(?:[eE][-+]?\d+)?)", text)
     t_fail = float(when.group(1)) if when else None
     if code:
         key = code.group(1)
         template = _REASONS.get(key, key.lower().replace("_", " "))
-        reason = f"{template.format(max_steps=s.max_steps)} ({s.integrator.upper()}: {key})"
+        reason = f"{template.format(max_steps=s.max_steps)} ({name.upper()}: {key})"
     elif "rootfinder" in text or "Newton" in text:
-        reason = f"the implicit step's Newton iteration failed ({s.integrator})"
+        reason = f"the implicit step's Newton iteration failed ({name})"
     else:
         last = [ln for ln in text.strip().splitlines() if ln.strip()]
-        reason = f"{s.integrator} failed: {last[-1][:200] if last else 'unknown error'}"
+        reason = f"{name} failed: {last[-1][:200] if last else 'unknown error'}"
     return reason, t_fail
+
+
+#: The fixed-step methods (no error control: their error is estimated by step doubling).
+FIXED_STEP = ("rk", "collocation")
+#: Their orders: RK4, and CasADi's Radau collocation of degree 3 (``2 s - 1 = 5``).
+FIXED_STEP_ORDER = {"rk": 4, "collocation": 5}
+#: Smallest state dimension ``n p`` at which the default ``cvodes`` runs on the ``cvode``
+#: back end (scikit-sundae's CVODE on compiled kernels) instead of CasADi's CVODES.
+CVODE_MIN_STATES = 400
+
+
+def select_route(s: SimulationSettings, n_states: int) -> str:
+    """Which implementation integrates: ``"cvode"`` (scikit-sundae) or ``"casadi"``.
+
+    ``cvodes`` (the default) is SUNDIALS' BDF method with the exact Jacobian and
+    is run by CasADi's CVODES below :data:`CVODE_MIN_STATES` states and by the
+    ``cvode`` back end from there on (when scikit-sundae and numba are installed;
+    with ``newton = "gmres"`` it stays CasADi's Jacobian-free variant).
+    ``casadi-cvodes`` and ``cvode`` pin one implementation at any size;
+    ``idas``, ``rk`` and ``collocation`` are CasADi's.
+
+    Parameters
+    ----------
+    s : SimulationSettings
+        The resolved settings.
+    n_states : int
+        ``n p``.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ArgumentError
+        For ``cvode`` when its packages are missing.
+
+    Examples
+    --------
+    >>> from bearingcert.spec.model import SimulationSpec
+    >>> select_route(SimulationSpec(), 16), select_route(SimulationSpec(integrator="cvode"), 16)
+    ('casadi', 'cvode')
+    """
+    from bearingcert.simulation import cvode_backend
+
+    if s.integrator == "cvode":
+        if not cvode_backend.available():
+            raise ArgumentError("integrator 'cvode' needs scikit-sundae and numba "
+                                f"(pip install scikit-sundae numba): {cvode_backend.missing_reason()}")
+        return "cvode"
+    if s.integrator == "cvodes" and s.newton == "direct" and n_states >= CVODE_MIN_STATES:
+        return "cvode" if cvode_backend.available() else "casadi"
+    return "casadi"
 
 
 class Simulator:
@@ -393,14 +486,35 @@ class Simulator:
         self.formation = formation
         self.settings = resolve_settings(formation, settings, **overrides)
         self.law = control_law or get_law(self.settings.law)
-        self.loop = build_closed_loop(formation, law=self.law,
-                                      regularization=self.settings.regularization)
         s = self.settings
+        self.route = select_route(s, formation.n * formation.dimension)
+        self._loop: ClosedLoop | None = None
         self._n_int = s.points - 1
         self._per = s.steps_per_interval
         self._dt = s.horizon / (self._n_int * self._per)
-        self._runner = _Runner(self.loop, s, self._dt)
+        self.compiled: Any = None
+        self.compile_time_s = 0.0
+        self._runner: _Runner | None = None
+        self._check_runner: _Runner | None = None
+        if self.route == "cvode":
+            from bearingcert.simulation.cvode_backend import CompiledClosedLoop
+
+            start = time.perf_counter()
+            self.compiled = CompiledClosedLoop(formation, self.law, s.regularization)
+            self.compile_time_s = time.perf_counter() - start
+        else:
+            self._runner = _Runner(self.loop, s, self._dt)
+        #: What the running integration has reached (``t``, ``steps``, ``wall``), for progress.
+        self.live: dict[str, float] = {"t": 0.0, "steps": 0, "wall": 0.0}
         self.runs = 0
+
+    @property
+    def loop(self) -> ClosedLoop:
+        """The CasADi closed loop (built on first use by the ``cvode`` route)."""
+        if self._loop is None:
+            self._loop = build_closed_loop(self.formation, law=self.law,
+                                           regularization=self.settings.regularization)
+        return self._loop
 
     def run(self, x0: FloatArray | None = None, *, chunks: int = 1,
             progress: Callable[[float, float], None] | None = None) -> Trajectory:
@@ -430,7 +544,15 @@ class Simulator:
         """
         x_init = initial_state(self.formation, x0)
         self.runs += 1
-        return _integrate(self, x_init, chunks, progress)
+        self.live.update(t=0.0, steps=0, wall=0.0)
+        if self.route == "cvode":
+            from bearingcert.simulation.cvode_backend import integrate_cvode
+
+            return integrate_cvode(self, x_init, chunks, progress)
+        traj = _integrate(self, x_init, chunks, progress)
+        if self.settings.integrator in FIXED_STEP:
+            traj = _with_error_estimate(self, x_init, traj)
+        return traj
 
 
 def simulate(
@@ -499,6 +621,7 @@ def simulate(
 def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
                progress: Callable[[float, float], None] | None) -> Trajectory:
     formation, s, loop, runner = sim.formation, sim.settings, sim.loop, sim._runner
+    assert runner is not None
     n, p = formation.n, formation.dimension
     n_int, r, dt = sim._n_int, sim._per, sim._dt
     t_out = np.linspace(0.0, s.horizon, s.points)
@@ -526,12 +649,13 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
                 build_time_s=loop.build_time_s + runner.build_time, rtol=s.rtol, atol=s.atol,
                 regularization=s.regularization, law=s.law, status=status, horizon=s.horizon,
                 nonlinear_failures=None, max_steps=s.max_steps, messages="".join(messages)[-2000:])
-        name = s.integrator if s.newton == "direct" else f"{s.integrator}-{s.newton}"
+        plugin = runner.plugin
+        name = plugin if s.newton == "direct" else f"{plugin}-{s.newton}"
         return SolverStats(
             integrator=name, steps=tot["steps"], rejected_steps=tot["rej"],
             rhs_evaluations=tot["rhs"], jacobian_evaluations=tot["jac"],
             min_step=None if math.isinf(hmin) else hmin,
-            min_step_source=f"smallest of the first and last step sizes {s.integrator.upper()} "
+            min_step_source=f"smallest of the first and last step sizes {plugin.upper()} "
             "reports per call (the minimum over all steps is not exposed)",
             wall_time_s=tot["wall"], build_time_s=loop.build_time_s + runner.build_time,
             rtol=s.rtol, atol=s.atol, regularization=s.regularization, law=s.law,
@@ -593,16 +717,14 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
                      list(pos[r - 1: keep: r]), times[:j], scale[:j], mind[:j])
             if bad[j]:
                 raise fail("the state became NaN or infinite", float(times[j]), extra)
-            e = int(np.argmin(edge_lengths(pos[j], formation.edges)))
-            a, b = (formation.ids[i] for i in formation.edges[e])
-            raise fail(f"collision: robots {a!r} and {b!r} met (edge length "
-                       f"{mind[j]:.3g}): bearing undefined", float(times[j]), extra)
+            raise fail(collision_message(formation, pos[j], mind[j]), float(times[j]), extra)
         out_t.extend(float(v) for v in t_out[c0 + 1: c0 + 1 + nq])
         out_x.extend(pos[r - 1:: r])
         fine_t.append(times)
         fine_s.append(scale)
         fine_e.append(mind)
         x0 = xf[:, -1]
+        sim.live.update(t=float(t_out[c0 + nq]), steps=tot["steps"], wall=tot["wall"])
         if progress is not None:
             progress(float(t_out[c0 + nq]), s.horizon)
         if not fixed and tot["steps"] > s.max_steps and c0 + nq < n_int:
@@ -610,6 +732,72 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
                        f"max_steps = {s.max_steps}", float(t_out[c0 + nq]))
     return _finish(loop, out_t, out_x, fine_t, fine_s, fine_e, fixed, s, stats("success"))
 
+
+
+def _with_error_estimate(sim: Simulator, x_init: FloatArray, traj: Trajectory) -> Trajectory:
+    """Estimate a fixed-step run's error by step doubling; warn when it exceeds the tolerance.
+
+    The same run is repeated with twice the step (half the steps per output
+    interval; with one step per interval, with half the step instead) and the
+    largest difference ``D`` of any coordinate at the output times gives
+    Richardson's estimate of the run's error, ``D / (2^q - 1)`` (``D 2^q /
+    (2^q - 1)`` when the check run is the finer one), ``q`` the method's order
+    (RK4: 4; CasADi's Radau collocation of degree 3: 5). It assumes the
+    solution is smooth at the step's scale; where it is not (the chattering of
+    the exact law, ``eps = 0``) the two runs part ways and ``D`` itself is of
+    the order of the error, far above the tolerance, which is what a
+    variable-step method is asked for: ``rtol max(1, max |x|) + atol``.
+
+    Parameters
+    ----------
+    sim : Simulator
+        The simulator that ran (its coarse runner is cached).
+    x_init : ndarray, shape (n, p)
+        The start.
+    traj : Trajectory
+        The fixed-step run.
+
+    Returns
+    -------
+    Trajectory
+        ``traj`` with ``stats.error_estimate``, ``error_tolerance`` and
+        ``error_estimate_method`` set.
+
+    Warns
+    -----
+    NumericalApproximationWarning
+        When the estimate exceeds the tolerance (or the check run failed).
+    """
+    s, f = sim.settings, sim.formation
+    r = sim._per
+    r2 = r // 2 if r >= 2 else 2
+    dt2 = s.horizon / (sim._n_int * r2)
+    if sim._check_runner is None:
+        sim._check_runner = _Runner(sim.loop, s, dt2)
+    k = sim._n_int * r2
+    q = FIXED_STEP_ORDER[s.integrator]
+    factor = 1.0 / (2**q - 1) if r2 < r else 2**q / (2**q - 1)
+    how = "twice the step" if r2 < r else "half the step"
+    method = (f"step doubling: the same {s.integrator} run with {how} ({dt2:.3g}); the largest "
+              f"coordinate difference at the output times x {factor:.3g} (Richardson, order {q})")
+    try:
+        xf, _, _, _ = sim._check_runner.run(k, x_init.ravel().astype(float), 0.0)
+        other = np.asarray(xf).T.reshape(k, f.n, f.dimension)[r2 - 1:: r2]
+        with np.errstate(invalid="ignore"):
+            diff = float(np.abs(other - traj.x[1:]).max()) if traj.t.size > 1 else 0.0
+        estimate = diff * factor if math.isfinite(diff) else math.inf
+    except _RunFailure:
+        estimate = math.inf
+    tol = s.rtol * max(1.0, float(np.abs(traj.x).max())) + s.atol
+    stats = dataclasses.replace(traj.stats, error_estimate=estimate, error_tolerance=tol,
+                                error_estimate_method=method)
+    if not estimate <= tol:
+        warnings.warn(
+            f"{s.integrator} has no error control: its estimated error {estimate:.3g} (step "
+            f"doubling) exceeds the tolerance {tol:.3g} (rtol max(1, max|x|) + atol); this "
+            f"trajectory is not accurate (use cvodes, or a smaller step_size than "
+            f"{sim._dt:.3g})", NumericalApproximationWarning, stacklevel=3)
+    return dataclasses.replace(traj, stats=stats)
 
 
 def _recover(runner: _Runner, x0: FloatArray, c0: int, t_fail: float | None,
@@ -632,11 +820,35 @@ def _recover(runner: _Runner, x0: FloatArray, c0: int, t_fail: float | None,
             times, scale, mind)
 
 
-def _finish(loop: ClosedLoop, ts: list, xs: list, ft: list, fs: list, fe: list, fixed: bool,
-            s: SimulationSettings, stats: SolverStats) -> Trajectory:
-    source = ("integrator steps (fixed step)" if fixed else
-              f"dense output of {s.integrator.upper()} on a grid {s.steps_per_interval}x finer "
-              "than the output grid (internal step times are not exposed by CasADi)")
+def collision_message(formation: Formation, positions: FloatArray, length: float) -> str:
+    """The failure message of a collision: the closest neighbours, named by their spec ids.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    positions : ndarray, shape (n, p)
+        Positions at the collision.
+    length : float
+        The smallest edge length there.
+
+    Returns
+    -------
+    str
+    """
+    e = int(np.argmin(edge_lengths(positions, formation.edges)))
+    a, b = (formation.ids[i] for i in formation.edges[e])
+    return f"collision: robots {a!r} and {b!r} met (edge length {length:.3g}): bearing undefined"
+
+
+def _finish(loop: Any, ts: list, xs: list, ft: list, fs: list, fe: list, fixed: bool,
+            s: SimulationSettings, stats: SolverStats, step_source: str | None = None
+            ) -> Trajectory:
+    source = step_source or (
+        "integrator steps (fixed step)" if fixed else
+        f"dense output of {casadi_plugin(s.integrator).upper()} on a grid "
+        f"{s.steps_per_interval}x finer than the output grid (internal step times are not "
+        "exposed by CasADi)")
     return assemble_trajectory(
         loop, np.asarray(ts), np.stack(xs), np.concatenate(ft), np.concatenate(fs),
         np.concatenate(fe), source, stats)

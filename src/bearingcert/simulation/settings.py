@@ -121,6 +121,10 @@ def resolve_settings(
 
 
 def _check_consistent(s: SimulationSettings) -> None:
+    if s.integrator == "cvode" and s.newton != "direct":
+        raise ArgumentError("newton = 'gmres' (Jacobian-free) is CasADi's cvodes/idas variant; "
+                            "the cvode back end always uses the exact Jacobian (GMRES "
+                            "preconditioned by its factors): use integrator 'casadi-cvodes'")
     if s.integrator in ("rk", "collocation"):
         total = s.steps_per_interval * (s.points - 1)
         if total > s.max_steps:

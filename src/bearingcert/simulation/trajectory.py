@@ -26,7 +26,8 @@ class SolverStats:
     Attributes
     ----------
     integrator : str
-        ``cvodes``, ``idas`` (``-gmres`` appended for the Newton-Krylov
+        What ran: ``cvodes`` (CasADi's CVODES), ``cvode`` (scikit-sundae's CVODE
+        on compiled kernels), ``idas`` (``-gmres`` appended for the Newton-Krylov
         variant), ``rk``, ``collocation`` or ``scipy-<METHOD>``.
     steps : int
         Accepted steps.
@@ -63,7 +64,22 @@ class SolverStats:
     messages : str
         Text the solver printed (captured), if any.
     linear_solver : str
-        The Newton linear solver of CVODES/IDAS (empty for fixed-step methods).
+        The Newton linear solver of CVODES/IDAS/CVODE (empty for fixed-step methods).
+    factorizations : int or None
+        Factorisations of the Newton matrix (``cvode``: ILU(0) and SuperLU together;
+        None when not reported).
+    factorization_kinds : dict
+        ``cvode``: how many of each kind (``ilu0``, ``superlu``).
+    linear_iterations : int or None
+        ``cvode``: GMRES iterations (Jacobian-vector products).
+    error_estimate : float or None
+        Fixed-step methods: the estimated error (step doubling, the largest
+        coordinate difference at the output times); None for the variable-step
+        methods, which control their local error to ``rtol``/``atol``.
+    error_tolerance : float or None
+        What ``error_estimate`` is held against: ``rtol max(1, max |x|) + atol``.
+    error_estimate_method : str
+        How ``error_estimate`` was obtained.
     """
 
     integrator: str
@@ -85,6 +101,27 @@ class SolverStats:
     max_steps: int = 0
     messages: str = ""
     linear_solver: str = ""
+    factorizations: int | None = None
+    factorization_kinds: dict[str, int] = dataclasses.field(default_factory=dict)
+    linear_iterations: int | None = None
+    error_estimate: float | None = None
+    error_tolerance: float | None = None
+    error_estimate_method: str = ""
+
+    @property
+    def accuracy_warning(self) -> str:
+        """Empty, or why the run is not accurate (a fixed-step error estimate above tolerance).
+
+        Returns
+        -------
+        str
+        """
+        if self.error_estimate is None or self.error_tolerance is None:
+            return ""
+        if self.error_estimate <= self.error_tolerance:
+            return ""
+        return (f"estimated error {self.error_estimate:.3g} exceeds the tolerance "
+                f"{self.error_tolerance:.3g} ({self.error_estimate_method})")
 
     def to_dict(self) -> dict[str, Any]:
         """Return the statistics as JSON-ready data.

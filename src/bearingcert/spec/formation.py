@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from functools import cached_property
@@ -171,8 +172,8 @@ class Formation:
     @cached_property
     def targets_exact(self) -> sp.Matrix:
         """Target positions as an exact sympy matrix (n x p)."""
-        rows = [[parse_number(c)[0] for c in row] for row in self._target_text]
-        return sp.Matrix(rows)
+        flat = [_exact_number(c) for row in self._target_text for c in row]
+        return sp.Matrix(len(self._target_text), self.dimension, flat)
 
     @cached_property
     def psi_is_zero(self) -> bool:
@@ -238,6 +239,82 @@ def _vector(values: list, p: int, where: str, symbols=(), numeric: bool = False)
         except ExpressionError as err:
             raise err.with_context(field=f"{where}[{k}]") from None
     return out
+
+
+#: Integers up to this size are exact doubles (the fast path of :func:`_numbers`).
+_EXACT_INT = 2**53
+
+
+def _numbers(values: list, p: int, where: str) -> list[float]:
+    """A numeric vector of a spec as floats: plain numbers directly, expressions parsed.
+
+    A plain int or float is its own nearest double (what :func:`parse_number`
+    returns for it); anything else goes through the expression parser.
+    """
+    if len(values) == p and all(
+        (type(v) is float and math.isfinite(v)) or (type(v) is int and abs(v) < _EXACT_INT)
+        for v in values
+    ):
+        return [float(v) for v in values]
+    return [v for _, v in _vector(values, p, where, numeric=True)]
+
+
+def _exact_number(value: object) -> sp.Expr:
+    """The exact value of a spec coordinate (``parse_number(value)[0]``, plain numbers directly)."""
+    if type(value) is int:
+        return sp.Integer(value)
+    if type(value) is float and math.isfinite(value):
+        return sp.Rational(repr(value))  # the shortest decimal, as the expression parser reads it
+    return parse_number(value)[0]
+
+
+class FollowerDynamics(Sequence):
+    """The followers' ``psi_i``, robot by robot, with the robot id ``i`` substituted.
+
+    A read-only sequence (``formation.dynamics[pos]`` is the tuple of ``p``
+    sympy expressions of follower ``pos``); each row is substituted when first
+    read and kept, so a large spec does not pay one sympy substitution per
+    robot up front. Equal to the tuple of its rows.
+    """
+
+    __slots__ = ("_rows", "_ids", "_p", "_done")
+
+    def __init__(self, rows: list[tuple | None], ids: list[int], p: int) -> None:
+        self._rows, self._ids, self._p = rows, ids, p
+        self._done: dict[int, tuple[sp.Expr, ...]] = {}
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    def _row(self, pos: int) -> tuple[sp.Expr, ...]:
+        done = self._done.get(pos)
+        if done is None:
+            exprs = self._rows[pos]
+            if exprs is None:
+                done = tuple(sp.Integer(0) for _ in range(self._p))
+            else:
+                value = self._ids[pos]
+                done = tuple(e if not e.has(ROBOT_ID) else e.subs(ROBOT_ID, value)
+                             for e in (sp.sympify(x) for x in exprs))
+            self._done[pos] = done
+        return done
+
+    def __getitem__(self, index):  # type: ignore[override]
+        if isinstance(index, slice):
+            return tuple(self._row(k) for k in range(*index.indices(len(self))))
+        k = range(len(self))[index]  # IndexError and negative indices as for a tuple
+        return self._row(k)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, (tuple, FollowerDynamics)):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
+
+    def __repr__(self) -> str:
+        return repr(tuple(self))
 
 
 def _canonical_sha(spec: FormationSpec) -> str:
@@ -336,7 +413,11 @@ def check_initial_claims(spec: FormationSpec) -> None:
     moving = spec.leaders.velocity is not None
     index = {str(r.id): k for k, r in enumerate(spec.robots)}
     boxes: list[list[tuple[Fraction, Fraction]]] = []
+    # the enclosures of every robot are needed only for the S0 and sigma claims
+    everyone = spec.S0 is not None or (spec.sigma != "auto" and bool(spec.edges))
     for k, robot in enumerate(spec.robots):
+        if not everyone and robot.role != "leader":
+            continue
         target = [_enclosure(v) for v in robot.target]
         if robot.initial is None:
             boxes.append(target)
@@ -532,16 +613,14 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
     target_text = []
     for internal, k in enumerate(order):
         robot = spec.robots[k]
-        tvals = _vector(robot.target, p, f"robots[{k}].target", numeric=True)
-        targets[internal] = [v for _, v in tvals]
+        targets[internal] = _numbers(robot.target, p, f"robots[{k}].target")
         target_text.append(tuple(robot.target))
         if robot.initial is None:
             if robot.role == "follower":
                 raise SpecError("a follower needs an initial position", field=f"robots[{k}].initial")
             initial[internal] = targets[internal]
         else:
-            ivals = _vector(robot.initial, p, f"robots[{k}].initial", numeric=True)
-            initial[internal] = [v for _, v in ivals]
+            initial[internal] = _numbers(robot.initial, p, f"robots[{k}].initial")
 
     edges = np.empty((len(spec.edges), 2), dtype=np.int64)
     first: dict[frozenset, int] = {}
@@ -599,7 +678,8 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
             )
         overrides[skey] = [sp.sympify(e).subs(par_subs) if par_subs else e
                            for e in _vector(values, p, f"dynamics.{key}", field_symbols)]
-    dynamics = []
+    rows: list[tuple | None] = []
+    id_values: list[int] = []
     cols, ids, rest = [], [], []
     for pos, k in enumerate(followers):
         robot = spec.robots[k]
@@ -610,10 +690,12 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
         else:
             rest.append(pos)
         exprs = overrides.get(str(robot.id), default_expr)
-        if exprs is None:
-            dynamics.append(tuple(sp.Integer(0) for _ in range(p)))
-            continue
-        dynamics.append(tuple(sp.sympify(e).subs(ROBOT_ID, id_value) for e in exprs))
+        rows.append(None if exprs is None else tuple(exprs))
+        id_values.append(id_value)
+    # each follower's psi_i with its id substituted, computed when first read (a sympy
+    # substitution per robot is the cost of a large spec; the simulation and the checks
+    # evaluate the shared default vectorised from ``dynamics_groups``)
+    dynamics = FollowerDynamics(rows, id_values, p)
     groups = DynamicsGroups(
         default=None if default_expr is None else tuple(default_expr),
         default_followers=np.asarray(cols, dtype=np.int64),
@@ -639,7 +721,7 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
         targets=targets,
         initial=initial,
         edges=edges,
-        dynamics=tuple(dynamics),
+        dynamics=dynamics,
         bound=bound,
         leader_velocity=velocity,
         dynamics_groups=groups,
