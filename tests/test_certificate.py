@@ -284,3 +284,12 @@ def test_empirical_start_enters_the_certified_ball():
     assert e[k] < radius <= e[k - 1]  # the first output time inside the ball
     assert any("From t = " in n and "convergence is proven" in n for n in c.notes)
     assert "certified ball" in c.headline
+
+
+def test_certificate_files_hold_no_durations():
+    """Durations anywhere in the certificate (e.g. the exact null-vector proof's seconds) are
+    left out of the written file, so two runs give identical bytes."""
+    c = certify(load_formation("cycle"), horizon=1)
+    quiet = json.dumps(c.to_dict(timings=False))
+    assert "seconds_" not in quiet and "wall_time_s" not in quiet
+    assert "seconds_total" in json.dumps(c.to_dict())  # kept where timings are asked for

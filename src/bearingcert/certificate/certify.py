@@ -86,6 +86,7 @@ __all__ = [
     "certify",
     "environment_versions",
     "strip_timings",
+    "is_timing_key",
     "spec_summary",
 ]
 
@@ -496,6 +497,26 @@ class Certificate:
         return strip_timings(data)
 
 
+def is_timing_key(key: str) -> bool:
+    """True for a key that holds a wall-clock duration (left out of deterministic files).
+
+    Parameters
+    ----------
+    key : str
+        A JSON key.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_timing_key("wall_time_s"), is_timing_key("seconds_total"), is_timing_key("steps")
+    (True, True, False)
+    """
+    return key in TIMING_KEYS or key.startswith("seconds_") or key.endswith("_seconds")
+
+
 def strip_timings(data: Any) -> Any:
     """Drop wall-clock durations (keys in :data:`TIMING_KEYS`) from nested data.
 
@@ -515,7 +536,7 @@ def strip_timings(data: Any) -> Any:
     {'a': 1, 'stats': {'steps': 5}}
     """
     if isinstance(data, dict):
-        return {k: strip_timings(v) for k, v in data.items() if k not in TIMING_KEYS}
+        return {k: strip_timings(v) for k, v in data.items() if not is_timing_key(k)}
     if isinstance(data, list):
         return [strip_timings(v) for v in data]
     return data
