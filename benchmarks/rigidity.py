@@ -6,7 +6,12 @@ lambda_min by sparse shift-invert eigsh; then the rigorous-bound time
 (Rump's verified Cholesky test) at n = 2,000. Goal: n = 100,000 in under
 10 s for assembly + lambda_min on a 2-core machine.
 
-Run: ``python benchmarks/rigidity.py [--sizes 1000 10000 100000]``.
+With ``--end-to-end N`` it also times what ``bearingcert rigidity SPEC`` does on a
+generated N-robot Delaunay spec file (``bearingcert generate delaunay --n N``):
+``load_formation`` (goal: 5 s at N = 100,000), the exact targets, and
+``analyze_rigidity`` (goal for the whole command: 12 s).
+
+Run: ``python benchmarks/rigidity.py [--sizes 1000 10000 100000] [--end-to-end 100000]``.
 """
 
 from __future__ import annotations
@@ -58,12 +63,63 @@ def run(n: int, seed: int = 0) -> dict[str, float]:
             "layout": lay, "B_ff": Bff}
 
 
+def end_to_end(n: int, seed: int = 0) -> dict[str, float]:
+    """Time the ``rigidity`` command's steps on a generated Delaunay spec file of ``n`` robots.
+
+    Parameters
+    ----------
+    n : int
+        Number of robots.
+    seed : int
+        Generator seed.
+
+    Returns
+    -------
+    dict
+        Seconds: ``write`` (generate and write the YAML), ``load``
+        (``load_formation``), ``exact_targets``, ``analyze`` (the rest of
+        ``analyze_rigidity``), and the file's size in MB.
+    """
+    import tempfile
+    import warnings
+    from pathlib import Path
+
+    from bearingcert.design.generators import generate_spec, spec_to_yaml
+    from bearingcert.rigidity import analyze_rigidity
+    from bearingcert.spec import load_formation
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"delaunay-{n}.yaml"
+        t0 = time.perf_counter()
+        path.write_text(spec_to_yaml(generate_spec("delaunay", n, 2, seed=seed)))
+        t1 = time.perf_counter()
+        f = load_formation(path)
+        t2 = time.perf_counter()
+        f.targets_exact
+        t3 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            analyze_rigidity(f)
+        t4 = time.perf_counter()
+        size = path.stat().st_size / 1e6
+    return {"write": t1 - t0, "load": t2 - t1, "exact_targets": t3 - t2, "analyze": t4 - t3,
+            "mb": size}
+
+
 def main() -> None:
     """Run the benchmark and print a table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=[1_000, 10_000, 100_000])
     ap.add_argument("--rigorous-n", type=int, default=2_000)
+    ap.add_argument("--end-to-end", type=int, nargs="*", default=[],
+                    help="also time loading + analysing a generated spec file of these sizes")
     args = ap.parse_args()
+    for n in args.end_to_end:
+        r = end_to_end(n)
+        print(f"end to end, n = {n} ({r['mb']:.1f} MB of YAML): load_formation {r['load']:.2f} s, "
+              f"exact targets {r['exact_targets']:.2f} s, analyze_rigidity {r['analyze']:.2f} s "
+              f"(total {r['load'] + r['exact_targets'] + r['analyze']:.2f} s; writing the file "
+              f"{r['write']:.2f} s, not counted)")
     print(f"{'n':>8} {'m':>8} {'gen s':>7} {'asm s':>7} {'order s':>7} {'eigsh s':>7} "
           f"{'asm+lam s':>9}  lambda_min (residual)")
     for n in args.sizes:

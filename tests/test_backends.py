@@ -98,6 +98,24 @@ def test_generic_law_path_matches_casadi(square, cubic):
     assert abs(a.final_error - b.final_error) < 1e-6
 
 
+def test_cvode_with_overrides_and_named_ids(square_dict):
+    """Followers off the shared default (one walk each) and named robots (i = position)."""
+    spec = make_spec(square_dict, dynamics={"default": ["0.2*sin(i*x1)/(t+1)", "0.1*cos(x2)"],
+                                            "4": ["0.3*x2/(t+1)", "-0.1*x1**2/(t+2)"]},
+                     bound="1/(t+1)")
+    named = make_spec(spec)
+    for robot in named["robots"]:
+        robot["id"] = f"r{robot['id']}"
+    named["edges"] = [[f"r{u}", f"r{v}"] for u, v in named["edges"]]
+    named["dynamics"] = {"default": spec["dynamics"]["default"],
+                         "r4": spec["dynamics"]["4"]}
+    for data in (spec, named):
+        f = formation_from_dict(data)
+        a = simulate(f, horizon=3, points=31, integrator="casadi-cvodes")
+        b = simulate(f, horizon=3, points=31, integrator="cvode")
+        assert np.abs(a.x - b.x).max() < 1e-5 and abs(a.final_error - b.final_error) < 1e-6
+
+
 def test_back_ends_agree_on_grid100(grid100):
     """CasADi's CVODES and the cvode back end on the same system: final errors within 1e-6."""
     runs = {integ: simulate(grid100, horizon=2, points=21, integrator=integ)

@@ -24,10 +24,12 @@ hundreds to thousands of robots:
 Why: the stiffness of this loop lives on the edges whose bearing error is
 inside the regularisation layer ``||xi||^2 ~ eps``; each edge's entry into
 that layer costs a few steps of size ``~eps / c``, so the step count grows
-with the number of edges (about 14k steps for grid-1000, almost all within
-the first 0.1 s). With a factorisation per Newton setup (CasADi's CVODES),
-a 2,000-state sparse LU and its triangular solves are the bulk of the
-time; with ILU(0) on those tiny steps they cost 20-50 times less.
+with the number of edges (12-15k steps for grid-1000, almost all within
+the first 0.1 s, with steps below 1e-5). With a factorisation per Newton
+setup (CasADi's CVODES), a 2,000-state sparse LU (3-8 ms) and its
+triangular solves (0.2 ms) are the bulk of the time; on those tiny steps
+ILU(0) of the same matrix factors in 0.2 ms and solves in 0.03 ms, and
+GMRES needs 1.3 iterations per Newton iteration on average.
 
 Steps are taken one at a time (CVODE's one-step mode), so the step count,
 the smallest step and a progress report are exact; the fine check grid is
@@ -99,7 +101,8 @@ KRYLOV_DIM = 10
 #: When GMRES needed more than this many ``J v`` products per Newton iteration since the
 #: last factorisation, the next factorisation is the full LU whatever ``gamma``.
 ILU_MAX_ITERATIONS = 4.0
-#: BDF order cap (CVODE's maximum, 5: measured, a lower cap only adds steps).
+#: BDF order cap (measured: 3 takes the fewest steps here, 12.4k on grid-1000 against
+#: 16.8k at 5, 15.9k at 4 and 12.6k at 2; 7.3k against 7.7k on grid-250).
 MAX_ORDER = 3
 #: SuperLU's diagonal pivot threshold for the full LU (1.0 is partial pivoting; a small
 #: value keeps the nested-dissection order and its fill).
@@ -279,7 +282,17 @@ class CompiledClosedLoop:
         return [X[rows, k] for k in range(self.p)]
 
     def psitilde(self, t: float) -> float:
-        """``psitilde(t)``."""
+        """``psitilde(t)``.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+
+        Returns
+        -------
+        float
+        """
         return float(self._bound(t))
 
     def rhs(self, t: float, x: FloatArray, out: FloatArray) -> FloatArray:

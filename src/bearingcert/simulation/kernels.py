@@ -52,7 +52,15 @@ LAW_GENERIC, LAW_COMPENSATED, LAW_PLAIN = 0, 1, 2
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
 
 
-@nb.njit(**_JIT)
+def _jit(fn):
+    """``numba.njit`` with an on-disk cache when one can be written (else compiled per process)."""
+    try:
+        return nb.njit(**_JIT)(fn)
+    except RuntimeError:  # pragma: no cover - no writable cache location (read-only install)
+        return nb.njit(**{**_JIT, "cache": False})(fn)
+
+
+@_jit
 def edge_geometry(x, tails, heads, zstar, p, xi, z, inv_len):  # pragma: no cover - compiled
     """Bearings ``z`` (m, p), bearing errors ``xi`` (m, p) and ``1 / ||y||`` (m,) at ``x``."""
     m = tails.size
@@ -72,7 +80,7 @@ def edge_geometry(x, tails, heads, zstar, p, xi, z, inv_len):  # pragma: no cove
             xi[k, d] = zd - zstar[k, d]
 
 
-@nb.njit(**_JIT)
+@_jit
 def rhs_edges(x, tails, heads, zstar, p, nl, kind, a, c, eps, out):  # pragma: no cover
     """``out = U(x)`` (control of every robot, zero for leaders) for a built-in law kind."""
     out[:] = 0.0
@@ -106,7 +114,7 @@ def rhs_edges(x, tails, heads, zstar, p, nl, kind, a, c, eps, out):  # pragma: n
         out[q] = 0.0
 
 
-@nb.njit(**_JIT)
+@_jit
 def scatter_terms(term, tails, heads, p, nl, out):  # pragma: no cover
     """``out = U`` from per-edge terms (m, p) of a generic law."""
     out[:] = 0.0
@@ -120,7 +128,7 @@ def scatter_terms(term, tails, heads, p, nl, out):  # pragma: no cover
         out[q] = 0.0
 
 
-@nb.njit(**_JIT)
+@_jit
 def law_term_jacobian(xi, kind, a, c, eps, G):  # pragma: no cover
     """``G[k] = d term / d xi`` (p x p) of a built-in law at every edge."""
     m, p = xi.shape
@@ -142,7 +150,7 @@ def law_term_jacobian(xi, kind, a, c, eps, G):  # pragma: no cover
                 G[k, d, e] = v
 
 
-@nb.njit(**_JIT)
+@_jit
 def jacobian_edges(G, z, inv_len, pos, p, data, A):  # pragma: no cover
     """Write the edge blocks of ``dU/dx`` into the CSR data ``data`` (zeroed first).
 
@@ -175,7 +183,7 @@ def jacobian_edges(G, z, inv_len, pos, p, data, A):  # pragma: no cover
                     data[pos[k, 3, d, e]] -= v
 
 
-@nb.njit(**_JIT)
+@_jit
 def edge_matvec(A, D, tails, heads, p, nl, v, out):  # pragma: no cover
     """``out = J v`` from the edge blocks ``A`` (m, p, p) and the followers' ``psi`` blocks ``D``.
 
@@ -210,7 +218,7 @@ def edge_matvec(A, D, tails, heads, p, nl, v, out):  # pragma: no cover
                 out[hi + d] -= w[d]
 
 
-@nb.njit(**_JIT)
+@_jit
 def proportional(u, v, rtol):  # pragma: no cover
     """``alpha`` with ``u = alpha v`` to within ``rtol max|u|`` in every entry, or NaN."""
     n = u.size
@@ -236,7 +244,7 @@ def proportional(u, v, rtol):  # pragma: no cover
     return alpha
 
 
-@nb.njit(**_JIT)
+@_jit
 def newton_matrix(jdata, gamma, diag, out):  # pragma: no cover
     """CSR data of ``I - gamma J`` (``diag``: the data index of every diagonal entry)."""
     for q in range(jdata.size):
@@ -245,7 +253,7 @@ def newton_matrix(jdata, gamma, diag, out):  # pragma: no cover
         out[diag[i]] += 1.0
 
 
-@nb.njit(**_JIT)
+@_jit
 def ilu0(indptr, indices, diag, a):  # pragma: no cover
     """In-place ILU(0) of a CSR matrix with sorted indices (unit lower factor); False on a zero pivot."""
     n = indptr.size - 1
@@ -272,7 +280,7 @@ def ilu0(indptr, indices, diag, a):  # pragma: no cover
     return True
 
 
-@nb.njit(**_JIT)
+@_jit
 def ilu_solve(indptr, indices, diag, a, b, x):  # pragma: no cover
     """Solve ``L U x = b`` with the factors of :func:`ilu0`."""
     n = indptr.size - 1
@@ -288,7 +296,7 @@ def ilu_solve(indptr, indices, diag, a, b, x):  # pragma: no cover
         x[i] = s / a[diag[i]]
 
 
-@nb.njit(**_JIT)
+@_jit
 def min_edge_lengths(xs, tails, heads, p, out):  # pragma: no cover
     """Smallest edge length ``min_k ||y_k||`` of every row of ``xs`` (K, n p).
 
