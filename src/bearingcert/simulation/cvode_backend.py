@@ -111,6 +111,9 @@ LU_PIVOT_THRESHOLD = 0.01
 #: its preconditioner solve (rounding-level differences only).
 PROPORTIONAL_RTOL = 1e-13
 
+#: Within an output interval, progress is reported (at most every 0.25 s) every this many steps.
+PROGRESS_EVERY_STEPS = 200
+
 _FLAGS = {
     -1: "TOO_MUCH_WORK", -2: "TOO_MUCH_ACC", -3: "ERR_FAILURE", -4: "CONV_FAILURE",
     -5: "LINIT_FAIL", -6: "LSETUP_FAIL", -7: "LSOLVE_FAIL", -8: "RHSFUNC_FAIL",
@@ -692,6 +695,12 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
                     wall += time.perf_counter() - start
                     raise fail(_REASONS["TOO_MUCH_WORK"].format(max_steps=s.max_steps)
                                + " (CVODE: TOO_MUCH_WORK)", t_now)
+                if progress is not None and not steps % PROGRESS_EVERY_STEPS:
+                    now = time.perf_counter()
+                    if now - last_report > 0.25:  # inside a long output interval (the transient)
+                        last_report = now
+                        sim.live.update(t=t_now, steps=steps, wall=wall + now - start)
+                        progress(t_now, T)
             block[i] = solver.step(tf, method="normal").y if t_now > tf else last.y
             since_fine = 0
         # the output interval is complete: its fine checks, its output row
