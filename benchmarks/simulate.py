@@ -59,15 +59,16 @@ def time_route(f, route: str, horizon: float, repeat: int) -> dict:
            (lambda: simulate(f, horizon=horizon, integrator=route)))
     if not route.startswith("scipy:"):
         simulate(f, horizon=min(horizon, 1e-3), points=2, integrator=route)  # warm-up
-    walls, cpus, traj = [], [], None
+    walls, cpus, integ, traj = [], [], [], None
     for _ in range(repeat):
         c0, t0 = time.process_time(), time.perf_counter()
         out = run()
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
+        integ.append(out.stats.wall_time_s)
         traj = traj or out
     return {"route": route, "wall_min": min(walls), "wall_median": statistics.median(walls),
-            "cpu_min": min(cpus), "traj": traj, "runs": repeat}
+            "cpu_min": min(cpus), "integrator_min": min(integ), "traj": traj, "runs": repeat}
 
 
 def _row(r: dict, ref) -> str:
@@ -97,14 +98,14 @@ def main() -> None:
     if not args.no_paper:
         f = load_formation("paper-case1")
         res = [time_route(f, r, args.horizon, max(args.repeat, 5)) for r in ("cvodes", "cvode")]
-        res += [time_route(f, f"scipy:{m}", args.horizon, 1) for m in ("LSODA", "BDF")]
+        res += [time_route(f, f"scipy:{m}", args.horizon, 3) for m in ("LSODA", "BDF")]
         print(f"\npaper-case1 (n = {f.n}), horizon {args.horizon:g}:")
         for r in res:
             print(_row(r, res[0]["traj"]))
         lsoda = res[2]
-        print(f"  speed-up of cvodes (default) over SciPy LSODA: integrators "
-              f"{lsoda['traj'].stats.wall_time_s / res[0]['traj'].stats.wall_time_s:.1f}x, whole "
-              f"calls {lsoda['wall_min'] / res[0]['wall_min']:.1f}x")
+        print(f"  speed-up of cvodes (default) over SciPy LSODA: integrators (min over runs) "
+              f"{lsoda['integrator_min'] / res[0]['integrator_min']:.1f}x, whole calls "
+              f"{lsoda['wall_min'] / res[0]['wall_min']:.1f}x")
     for n in args.sizes:
         f = grid(n, args.horizon)
         print(f"\ngrid-{n}: n = {f.n}, m = {f.m}, {f.n * f.dimension} states, horizon "
