@@ -197,6 +197,10 @@ def test_cvode_failures_carry_partial(square):
     assert 0.45 <= info.value.time <= 0.5 + 1e-6
     partial = info.value.partial
     assert partial.t[-1] == pytest.approx(0.4) and np.isfinite(partial.x).all()
+    # a right-hand side outside its domain (NaN) is a failure with its time, not a warning
+    f = formation_from_dict(make_spec(dynamics={"default": ["sqrt(x1 - 1.05)", "0"]}))
+    with pytest.raises(IntegrationError, match="NaN or infinite at t = 0"):
+        simulate(f, horizon=2, points=11, integrator="cvode")
 
 
 def test_rk_error_estimate_flags_the_exact_law():

@@ -499,7 +499,8 @@ class _Newton:
               gamma: float) -> None:
         cl = self.cl
         if not jok or not self.have_jacobian:
-            cl.jacobian(t, y)
+            with np.errstate(all="ignore"):
+                cl.jacobian(t, y)
             self._have_last = False
             self.counts["jacobians"] += 1
             self.have_jacobian = True
@@ -621,7 +622,10 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
 
     def rhsfn(t: float, y: FloatArray, yp: FloatArray) -> None:
         newton.counts["rhs"] += 1
-        cl.rhs(t, y, yp)
+        with np.errstate(all="ignore"):
+            cl.rhs(t, y, yp)
+        if not np.isfinite(yp).all():
+            raise _NotFinite(t)
 
     solver = _sun.cvode.CVODE(
         rhsfn, method="BDF", rtol=s.rtol, atol=s.atol, linsolver="gmres",
@@ -671,7 +675,11 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
             while t_now < tf:
                 try:
                     last = res = solver.step(T, method="onestep", tstop=T)
-                except Exception as exc:  # a callback raised
+                except _NotFinite as exc:
+                    wall += time.perf_counter() - start
+                    raise fail(f"the right-hand side is NaN or infinite at t = {exc.t:.6g} "
+                               "(CVODE)", exc.t) from None
+                except Exception as exc:  # another callback failure
                     wall += time.perf_counter() - start
                     raise fail(f"the right-hand side or the linear solver failed: "
                                f"{type(exc).__name__}: {exc}", t_now) from None
@@ -737,6 +745,14 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
     wall += time.perf_counter() - start
     return _finish(cl, out_t, out_x, fine_t, fine_s, fine_e, False, s, stats("success"),
                    step_source=_STEP_SOURCE.format(r=r))
+
+
+class _NotFinite(ArithmeticError):
+    """The right-hand side was NaN or infinite (raised through the solver's callback)."""
+
+    def __init__(self, t: float) -> None:
+        super().__init__(f"not finite at t = {t}")
+        self.t = float(t)
 
 
 _STEP_SOURCE = ("dense output of CVODE on a grid {r}x finer than the output grid (the "
