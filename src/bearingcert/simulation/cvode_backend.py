@@ -350,6 +350,9 @@ class CompiledClosedLoop:
             term = np.ascontiguousarray(self.law.numpy_term(
                 self._xi, a=self.a, b=self.b, psitilde=self.psitilde(t), eps=self.eps), float)
             _k.scatter_terms(term, self.tails, self.heads, p, nl, out)
+        elif p == 2:
+            _k.rhs_edges_2d(x, self.tails, self.heads, self.zstar, nl, self.kind, self.a,
+                            self.b * self.psitilde(t) ** 2, self.eps, out)
         else:
             _k.rhs_edges(x, self.tails, self.heads, self.zstar, p, nl, self.kind, self.a,
                          self.b * self.psitilde(t) ** 2, self.eps, out)
@@ -418,8 +421,12 @@ class CompiledClosedLoop:
         ndarray
             ``out``.
         """
-        _k.edge_matvec(self.edge_blocks, self.psi_blocks, self.tails, self.heads, self.p,
-                       self.nl, v, out)
+        if self.p == 2:
+            _k.edge_matvec_2d(self.edge_blocks, self.psi_blocks, self.tails, self.heads, self.nl,
+                              v, out)
+        else:
+            _k.edge_matvec(self.edge_blocks, self.psi_blocks, self.tails, self.heads, self.p,
+                           self.nl, v, out)
         return out
 
     def jacobian_matrix(self, t: float, x: FloatArray) -> sps.csr_matrix:

@@ -38,6 +38,8 @@ __all__ = [
     "scatter_terms",
     "jacobian_edges",
     "edge_matvec",
+    "edge_matvec_2d",
+    "rhs_edges_2d",
     "proportional",
     "law_term_jacobian",
     "ilu0",
@@ -111,6 +113,35 @@ def rhs_edges(x, tails, heads, zstar, p, nl, kind, a, c, eps, out):  # pragma: n
             out[ti + d] += v
             out[hi + d] -= v
     for q in range(nl * p):
+        out[q] = 0.0
+
+
+@_jit
+def rhs_edges_2d(x, tails, heads, zstar, nl, kind, a, c, eps, out):  # pragma: no cover
+    """:func:`rhs_edges` for ``p = 2``, unrolled (the same arithmetic, bit for bit)."""
+    out[:] = 0.0
+    for k in range(tails.size):
+        ti = tails[k] * 2
+        hi = heads[k] * 2
+        y0 = x[hi] - x[ti]
+        y1 = x[hi + 1] - x[ti + 1]
+        il = 1.0 / np.sqrt(y0 * y0 + y1 * y1)
+        e0 = y0 * il - zstar[k, 0]
+        e1 = y1 * il - zstar[k, 1]
+        n2 = e0 * e0 + e1 * e1
+        f = a
+        if kind == LAW_COMPENSATED:
+            if eps > 0.0:
+                f += c / (n2 + eps)
+            elif n2 > 0.0:
+                f += c / n2
+        v0 = f * e0
+        v1 = f * e1
+        out[ti] += v0
+        out[hi] -= v0
+        out[ti + 1] += v1
+        out[hi + 1] -= v1
+    for q in range(nl * 2):
         out[q] = 0.0
 
 
@@ -216,6 +247,32 @@ def edge_matvec(A, D, tails, heads, p, nl, v, out):  # pragma: no cover
         if heads[k] >= nl:
             for d in range(p):
                 out[hi + d] -= w[d]
+
+
+@_jit
+def edge_matvec_2d(A, D, tails, heads, nl, v, out):  # pragma: no cover
+    """:func:`edge_matvec` for ``p = 2``, unrolled (the same arithmetic, bit for bit)."""
+    n = D.shape[0]
+    for i in range(2 * nl):
+        out[i] = 0.0
+    for i in range(nl, n):
+        a = v[2 * i]
+        b = v[2 * i + 1]
+        out[2 * i] = D[i, 0, 0] * a + D[i, 0, 1] * b
+        out[2 * i + 1] = D[i, 1, 0] * a + D[i, 1, 1] * b
+    for k in range(tails.size):
+        t = tails[k]
+        h = heads[k]
+        d0 = v[2 * h] - v[2 * t]
+        d1 = v[2 * h + 1] - v[2 * t + 1]
+        w0 = A[k, 0, 0] * d0 + A[k, 0, 1] * d1
+        w1 = A[k, 1, 0] * d0 + A[k, 1, 1] * d1
+        if t >= nl:
+            out[2 * t] += w0
+            out[2 * t + 1] += w1
+        if h >= nl:
+            out[2 * h] -= w0
+            out[2 * h + 1] -= w1
 
 
 @_jit
