@@ -5,7 +5,8 @@ Jacobian, and the implementation is chosen by size (:func:`select_route`):
 CasADi's CVODES below :data:`CVODE_MIN_STATES` states, where it is fastest
 (paper-case1 in about 10 ms), and the ``cvode`` back end from there on
 (:mod:`bearingcert.simulation.cvode_backend`: scikit-sundae's CVODE on numba
-kernels, 4-5x faster on grid-1000, 7x on grid-4000). ``casadi-cvodes`` and
+kernels: grid-1000 over 10 s in 5.1 s instead of 27.7 s, grid-4000 in 45 s instead
+of 356 s, on a 2-core machine). ``casadi-cvodes`` and
 ``cvode`` pin one of them; ``idas``, ``rk`` and ``collocation`` are CasADi's.
 The fixed-step methods have no error control: each run is repeated with
 twice the step and its error estimated (Richardson), recorded in
