@@ -97,7 +97,7 @@ TIMING_KEYS = frozenset({"wall_time_s", "time_s", "elapsed_s", "solve_time_s", "
                          "setup_time_s", "build_time_s", "timings"})
 #: Packages whose versions a certificate records.
 _VERSIONED = ("bearingcert", "casadi", "cvxpy", "clarabel", "numpy", "scipy", "sympy",
-              "matplotlib", "jinja2")
+              "matplotlib", "jinja2", "scikit-sundae", "numba")
 
 
 @dataclass(frozen=True)
