@@ -171,3 +171,16 @@ def test_cli_simulate_x0(tmp_path):
     bad.write_text("1, 2, 3\n")
     res = CliRunner().invoke(app, ["simulate", "square", "--x0", str(bad)])
     assert res.exit_code == 2 and "shape" in res.output and "Traceback" not in res.output
+
+
+def test_law_without_its_terms_error():
+    """A law that defines only one back end's term cannot be instantiated at all."""
+
+    class Half(ControlLaw):
+        name = "test-half"
+
+        def _numpy_term(self, xi, a, b, psitilde, eps):
+            return a * xi
+
+    with pytest.raises(TypeError, match="_casadi_term"):
+        Half()

@@ -36,6 +36,7 @@ array([[10.1,  0. ]])
 
 from __future__ import annotations
 
+import abc
 import difflib
 from typing import Any, ClassVar
 
@@ -56,7 +57,7 @@ __all__ = [
 ]
 
 
-class ControlLaw:
+class ControlLaw(abc.ABC):
     """A control law of the form ``u_i = sum_{j in N_i} term(xi_ij)``.
 
     Subclasses set :attr:`name`, :attr:`title`, :attr:`certifiable` and
@@ -158,12 +159,14 @@ class ControlLaw:
         return self._describe(eps)
 
     # the hooks a law implements (positional: xi, a, b, psitilde, eps) ---------------
+    @abc.abstractmethod
     def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
-        raise NotImplementedError(f"{type(self).__name__} must implement _casadi_term")
+        """The per-edge term in CasADi (a subclass defines it)."""
 
+    @abc.abstractmethod
     def _numpy_term(self, xi: FloatArray, a: float, b: float, psitilde: float,
                     eps: float) -> FloatArray:
-        raise NotImplementedError(f"{type(self).__name__} must implement _numpy_term")
+        """The per-edge term in NumPy (a subclass defines it)."""
 
     def _describe(self, eps: float) -> str:
         return self.title
