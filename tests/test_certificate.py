@@ -293,3 +293,16 @@ def test_certificate_files_hold_no_durations():
     quiet = json.dumps(c.to_dict(timings=False))
     assert "seconds_" not in quiet and "wall_time_s" not in quiet
     assert "seconds_total" in json.dumps(c.to_dict())  # kept where timings are asked for
+
+
+def test_is_not_certified_for_a_parameter_class_it_did_not_prove():
+    """psi = k sin(i x)/(t+1) with k in [0.01, 0.5]: the nominal k = 0.05 respects
+    psitilde = 0.1/(t+1), k = 0.5 does not; proving the nominal alone must not certify."""
+    spec = load_formation("square").spec.model_dump(exclude_none=True)
+    spec["dynamics"] = {"default": ["k*sin(i*x1)/(t+1)", "k*sin(i*x2)/(t+1)"]}
+    spec["parameters"] = {"k": {"range": [0.01, 0.5], "value": 0.05}}
+    c = certify(formation_from_dict(spec))
+    assert c.check("assumption1_all_time").status == "pass"  # the nominal system is fine
+    assert c.check("parameter_class").status == "fail" and c.verdict != "certified"
+    spec["parameters"] = {"k": {"range": [0.05, 0.05]}}  # a degenerate class is the nominal
+    assert certify(formation_from_dict(spec)).verdict == "certified"

@@ -672,6 +672,15 @@ def _proof_checks(f: Formation, proof: ProofReport) -> list[Check]:
                      PASS if proof.gain_limits_ok else FAIL,
                      proof.gain_limits_reason[0].upper() + proof.gain_limits_reason[1:] + ".",
                      "exact comparison", role="proof"))
+    free = {name: tuple(par.range) for name, par in (f.spec.parameters or {}).items()
+            if par.range[0] < par.range[1]}
+    if free:
+        ranges = ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in free.items())
+        out.append(Check(
+            "parameter_class", "The declared class of dynamics is covered", FAIL,
+            f"The proof is about the nominal parameter values only; the declared class ({ranges}) "
+            "is not proven (a campaign samples it).", "structure of the spec", role="proof",
+            values={"ranges": {k: list(v) for k, v in free.items()}}))
     inp = proof.inputs
     if inp.u_max is not None:
         out.append(Check("input_bound", "A-priori input bound below u_max", status_of(inp.holds),
