@@ -8,6 +8,9 @@ Routes (all the same system: law (3), eps, rtol and atol from the spec, 10 s):
   Jacobian preconditioned by ILU(0) (small steps) or SuperLU (large steps);
 - ``cvodes`` (the default) is ``casadi-cvodes`` below
   ``integrate.CVODE_MIN_STATES`` states and ``cvode`` from there on;
+- ``cvodes+vm``: the default with ``jit = "never"``: CasADi evaluates the
+  right-hand side and the Jacobian in its virtual machine instead of the
+  compiled C of :mod:`bearingcert.simulation.jit` (same numbers, bit for bit);
 - SciPy's LSODA and BDF (NumPy right-hand side) on paper-case1, for the
   speed-up ratio.
 
@@ -53,12 +56,21 @@ def grid(n: int, horizon: float):
 
 
 def time_route(f, route: str, horizon: float, repeat: int) -> dict:
-    """Run one route ``repeat`` times (after a short warm-up); wall and CPU times, stats."""
-    run = ((lambda: simulate_scipy(f, route.split(":")[1], horizon=horizon))
-           if route.startswith("scipy:") else
-           (lambda: simulate(f, horizon=horizon, integrator=route)))
-    if not route.startswith("scipy:"):
-        simulate(f, horizon=min(horizon, 1e-3), points=2, integrator=route)  # warm-up
+    """Run one route ``repeat`` times (after a short warm-up); wall and CPU times, stats.
+
+    ``ROUTE+vm`` is the route with ``jit = "never"`` (CasADi's virtual machine).
+    """
+    name, _, engine = route.partition("+")
+    jit = "never" if engine == "vm" else None
+    run = ((lambda: simulate_scipy(f, name.split(":")[1], horizon=horizon))
+           if name.startswith("scipy:") else
+           (lambda: simulate(f, horizon=horizon, integrator=name, jit=jit)))
+    if not name.startswith("scipy:"):
+        # warm-up: loads numba's cached kernels, and compiles CasADi's right-hand side or
+        # loads it from the disk cache (jit = "auto" does so itself once 0.5 s were spent
+        # on a closed loop, or in any later process; the timed runs use "auto")
+        simulate(f, horizon=min(horizon, 1e-3), points=2, integrator=name,
+                 jit=jit or "always")
     walls, cpus, integ, traj = [], [], [], None
     for _ in range(repeat):
         c0, t0 = time.process_time(), time.perf_counter()
@@ -97,15 +109,20 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()}, cores: {os.cpu_count()}")
     if not args.no_paper:
         f = load_formation("paper-case1")
-        res = [time_route(f, r, args.horizon, max(args.repeat, 5)) for r in ("cvodes", "cvode")]
+        res = [time_route(f, r, args.horizon, max(args.repeat, 5))
+               for r in ("cvodes", "cvodes+vm", "cvode")]
         res += [time_route(f, f"scipy:{m}", args.horizon, 3) for m in ("LSODA", "BDF")]
         print(f"\npaper-case1 (n = {f.n}), horizon {args.horizon:g}:")
         for r in res:
             print(_row(r, res[0]["traj"]))
-        lsoda = res[2]
-        print(f"  speed-up of cvodes (default) over SciPy LSODA: integrators (min over runs) "
-              f"{lsoda['integrator_min'] / res[0]['integrator_min']:.1f}x, whole calls "
-              f"{lsoda['wall_min'] / res[0]['wall_min']:.1f}x")
+            print(f"  {'':<16} evaluation: {r['traj'].stats.evaluation}")
+        same = all(np.array_equal(res[0]["traj"].x, r["traj"].x) for r in res[:2])
+        print(f"  cvodes compiled and in the virtual machine: trajectories bit-identical: {same}")
+        lsoda = res[3]
+        for r in res[:2]:
+            print(f"  speed-up of {r['route']} over SciPy LSODA: integrators (min over runs) "
+                  f"{lsoda['integrator_min'] / r['integrator_min']:.1f}x, whole calls "
+                  f"{lsoda['wall_min'] / r['wall_min']:.1f}x")
     for n in args.sizes:
         f = grid(n, args.horizon)
         print(f"\ngrid-{n}: n = {f.n}, m = {f.m}, {f.n * f.dimension} states, horizon "

@@ -40,6 +40,8 @@ __all__ = [
     "ROLES",
     "INTEGRATORS",
     "NEWTON_SCHEMES",
+    "JitPolicy",
+    "JIT_POLICIES",
     "OBJECTIVES",
     "VERDICTS",
     "CHECK_STATUSES",
@@ -73,6 +75,8 @@ Role: TypeAlias = Literal["leader", "follower"]
 Integrator: TypeAlias = Literal["cvodes", "idas", "rk", "collocation", "cvode", "casadi-cvodes"]
 #: Linear algebra of the implicit integrators' Newton iteration.
 Newton: TypeAlias = Literal["direct", "gmres"]
+#: When CasADi's right-hand side is compiled to C (see :mod:`bearingcert.simulation.jit`).
+JitPolicy: TypeAlias = Literal["auto", "always", "never"]
 #: A control law's registered name (see :mod:`bearingcert.dynamics.laws`; the
 #: registry is open, so any registered name is valid — these two are built in).
 Law: TypeAlias = str
@@ -96,6 +100,7 @@ AprioriCondition: TypeAlias = Literal["paper", "sharpened"]
 ROLES: tuple[str, ...] = get_args(Role)
 INTEGRATORS: tuple[str, ...] = get_args(Integrator)
 NEWTON_SCHEMES: tuple[str, ...] = get_args(Newton)
+JIT_POLICIES: tuple[str, ...] = get_args(JitPolicy)
 OBJECTIVES: tuple[str, ...] = get_args(Objective)
 VERDICTS: tuple[str, ...] = get_args(Verdict)
 CHECK_STATUSES: tuple[str, ...] = get_args(CheckStatus)

@@ -92,9 +92,11 @@ __all__ = [
 
 #: Version of the certificate's JSON layout (``schema/certificate.schema.json``).
 CERTIFICATE_SCHEMA_VERSION = 2
-#: Keys holding wall-clock durations; dropped from deterministic outputs.
+#: Keys holding wall-clock durations, and the evaluation engine of a simulation (which
+#: depends on this machine's compiler and cache, not on the numbers); dropped from
+#: deterministic outputs.
 TIMING_KEYS = frozenset({"wall_time_s", "time_s", "elapsed_s", "solve_time_s", "solve_time",
-                         "setup_time_s", "build_time_s", "timings"})
+                         "setup_time_s", "build_time_s", "timings", "evaluation"})
 #: Packages whose versions a certificate records.
 _VERSIONED = ("bearingcert", "casadi", "cvxpy", "clarabel", "numpy", "scipy", "sympy",
               "matplotlib", "jinja2", "scikit-sundae", "numba")

@@ -59,6 +59,7 @@ def simulation_summary(traj: Any, report: Any) -> dict[str, Any]:
         "jacobian_evaluations": st.jacobian_evaluations,
         "min_step": st.min_step,
         "wall_time_s": st.wall_time_s,
+        "evaluation": st.evaluation,
         "rtol": st.rtol,
         "atol": st.atol,
         "horizon": st.horizon,
@@ -184,6 +185,10 @@ def register(app: typer.Typer) -> None:
         max_steps: Annotated[int | None, typer.Option(help="Step limit.")] = None,
         newton: Annotated[str | None, typer.Option(
             help="CVODES/IDAS linear algebra: direct or gmres.")] = None,
+        jit: Annotated[str | None, typer.Option(
+            help="Compile the right-hand side to C (same numbers, cached on disk): auto "
+            "(default: when cached, or once this process has spent 0.5 s on the closed loop), "
+            "always or never.")] = None,
         x0: Annotated[str | None, typer.Option(
             "--x0", help="Initial positions replacing the spec's: a .json, .csv or .npy file "
             "with n or n_f rows of p coordinates.")] = None,
@@ -209,7 +214,8 @@ def register(app: typer.Typer) -> None:
 
             res = sampled_command(f, implementation, impl, x0=start, out=out, simulation=dict(
                 horizon=horizon, integrator=integrator, law=law, points=points, rtol=rtol,
-                atol=atol, regularization=regularization, max_steps=max_steps, newton=newton))
+                atol=atol, regularization=regularization, max_steps=max_steps, newton=newton,
+                jit=jit))
             if res is not None:
                 summary = {**simulation_summary(res.trajectory, res.report),
                            "implementation": res.figures}
@@ -221,7 +227,7 @@ def register(app: typer.Typer) -> None:
                 raise typer.Exit(summary_exit_code(res.report))
         sim = Simulator(f, horizon=horizon, integrator=integrator, law=law, points=points,
                         rtol=rtol, atol=atol, regularization=regularization,
-                        max_steps=max_steps, newton=newton)
+                        max_steps=max_steps, newton=newton, jit=jit)
         progress = _Progress(sim.live)
         try:
             with warnings.catch_warnings(record=True) as caught:

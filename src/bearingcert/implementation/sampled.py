@@ -836,7 +836,8 @@ def _stats(sim: SampledSimulator, impl: ImplementationSpec, exact: bool, sub: in
         wall_time_s=wall, build_time_s=sim.build_time_s, rtol=s.rtol, atol=s.atol,
         regularization=s.regularization, law=s.law, status=status, horizon=s.horizon,
         nonlinear_failures=None, max_steps=s.max_steps, messages=msg,
-        linear_solver="none (explicit, no linear solves)")
+        linear_solver="none (explicit, no linear solves)",
+        evaluation=f"{sim.controller.kernels.backend} kernels")
 
 
 def _trajectory(sim: SampledSimulator, t: FloatArray, xs: list, us: list, st: FloatArray,

@@ -666,7 +666,7 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
             nonlinear_failures=None, max_steps=s.max_steps, messages="".join(messages)[-2000:],
             linear_solver=newton.description, factorizations=c["ilu"] + c["lu"],
             factorization_kinds={"ilu0": c["ilu"], "superlu": c["lu"], "psolve": c["psolve"], "psolve_reused": c["reused"]},
-            linear_iterations=c["jtimes"])
+            linear_iterations=c["jtimes"], evaluation="numba-compiled kernels")
 
     def partial(reason: str) -> Any:
         return _finish(cl, list(out_t), list(out_x), list(fine_t), list(fine_s), list(fine_e),

@@ -57,6 +57,7 @@ from bearingcert.dynamics.laws import LAWS, ControlLaw, get_law
 from bearingcert.errors import ArgumentError, IntegrationError, NumericalApproximationWarning
 from bearingcert.rigidity.graph import collision_distance, edge_lengths, formation_scale
 from bearingcert.rigidity.laplacian import nested_dissection_order
+from bearingcert.simulation import jit
 from bearingcert.simulation.closedloop import (
     ClosedLoop,
     build_closed_loop,
@@ -297,6 +298,12 @@ class _Runner:
             x = ca.SX.sym("xs", loop.n_states)
             ode = ca.substitute(ode, loop.x, x[self.inverse.tolist()])[self.perm.tolist()]
         self.dae = {"t": tau, "x": x, "p": t0, "ode": ode}
+        #: How the right-hand side and the Jacobian are evaluated (see :mod:`.jit`).
+        self.evaluation = VM_EVALUATION
+        self._jit = (s.jit != "never" and self.plugin in ("cvodes", "idas")
+                     and s.newton == "direct" and loop.n_states < jit.JIT_MAX_STATES)
+        self._ode_fn: Any = None
+        self._key = ""
         self.options = _plugin_options(s)
         if s.integrator in ("rk", "collocation"):
             self.linear_solver = ""
@@ -311,6 +318,48 @@ class _Runner:
         self.cache: dict[int, Any] = {}
         self.build_time = 0.0
 
+    def prepare(self) -> None:
+        """Before a run: switch to the compiled right-hand side when ``jit`` says so.
+
+        ``auto``: when the cache holds it, or once this process has spent
+        :data:`~.jit.JIT_BREAK_EVEN_S` integrating this closed loop (then compiled
+        here); ``always``: compiled on a miss.
+        """
+        if not self._jit:
+            return
+        if self._ode_fn is None:
+            d = self.dae
+            self._ode_fn = ca.Function("ode", [d["t"], d["x"], d["p"]], [d["ode"]],
+                                       ["t", "x", "p"], ["ode"])
+            self._key = jit.ode_key(self._ode_fn)
+        got = jit.load_ode(self._ode_fn, self._key)
+        if got is None and (self.s.jit == "always"
+                            or jit.spend(self._key) >= jit.JIT_BREAK_EVEN_S):
+            if self.s.jit == "auto" and jit.c_compiler() is None:
+                self._jit = False
+                self.evaluation = f"{VM_EVALUATION} (no C compiler for jit = 'auto')"
+                return
+            try:
+                spent = jit.compile_ode(self._ode_fn, self._key)
+            except ArgumentError as exc:
+                if self.s.jit == "always":
+                    raise
+                self._jit = False
+                self.evaluation = f"{VM_EVALUATION} (compiling failed: {exc})"
+                return
+            self.build_time += spent
+            got = jit.load_ode(self._ode_fn, self._key, compile_time_s=spent)
+        if got is not None:
+            self.dae = got.dae
+            self.cache.clear()
+            self.evaluation = got.description
+            self._jit = False  # switched for good
+
+    def spent(self, seconds: float) -> None:
+        """Record a run's integrator time in the virtual machine (for ``jit = "auto"``)."""
+        if self._jit and self._key:
+            jit.spend(self._key, seconds)
+
     def get(self, k: int) -> Any:
         """The integrator over ``k`` fine intervals."""
         if k not in self.cache:
@@ -324,21 +373,34 @@ class _Runner:
     def run(self, k: int, x0: FloatArray, t0: float) -> tuple[FloatArray, dict, float, str]:
         """Integrate ``k`` fine intervals from ``(t0, x0)``; raise ``RuntimeError`` on failure."""
         F = self.get(k)
+        # CasADi's buffer interface: the integrator reads x0 and writes the k states
+        # straight into NumPy memory (column-major n_states x k is row-major k x n_states),
+        # no DM in between (converting a DM of 3000 x 16 costs 2 ms)
+        start_x = np.ascontiguousarray(x0 if self.perm is None else np.asarray(x0)[self.perm],
+                                       dtype=float)
+        start_t = np.array([t0], dtype=float)
+        res = np.empty((k, self.loop.n_states))
+        buf, trigger = F.buffer()
+        buf.set_arg(F.index_in("x0"), memoryview(start_x))
+        buf.set_arg(F.index_in("p"), memoryview(start_t))
+        buf.set_res(F.index_out("xf"), memoryview(res))
         failure = None
         with _captured_output() as box:
             start = time.perf_counter()
             try:
-                out = F(x0=x0 if self.perm is None else np.asarray(x0)[self.perm], p=t0)
+                trigger()
             except RuntimeError as exc:
                 failure = exc
             elapsed = time.perf_counter() - start
         text = box[0] if box else ""
         if failure is not None:
             raise _RunFailure(f"{failure}\n{text}") from None
-        xf = np.array(out["xf"])
-        return (xf if self.perm is None else xf[self.inverse]), F.stats(), elapsed, text
+        xf = res.T  # (n_states, k), a view
+        return (xf if self.perm is None else xf[self.inverse]), buf.stats(), elapsed, text
 
 
+#: :attr:`SolverStats.evaluation` of CasADi's own evaluation of the SX expressions.
+VM_EVALUATION = "CasADi SX virtual machine"
 #: Smallest state dimension at which the direct solvers integrate in nested-dissection order.
 ORDERING_MIN_STATES = 400
 #: Leaf size of that ordering (measured on grid-1000: leaf 8 halves the csparse LU time).
@@ -649,7 +711,8 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
                 min_step_source="fixed step", wall_time_s=tot["wall"],
                 build_time_s=loop.build_time_s + runner.build_time, rtol=s.rtol, atol=s.atol,
                 regularization=s.regularization, law=s.law, status=status, horizon=s.horizon,
-                nonlinear_failures=None, max_steps=s.max_steps, messages="".join(messages)[-2000:])
+                nonlinear_failures=None, max_steps=s.max_steps, messages="".join(messages)[-2000:],
+                evaluation=runner.evaluation)
         plugin = runner.plugin
         name = plugin if s.newton == "direct" else f"{plugin}-{s.newton}"
         return SolverStats(
@@ -662,7 +725,7 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
             rtol=s.rtol, atol=s.atol, regularization=s.regularization, law=s.law,
             status=status, horizon=s.horizon, nonlinear_failures=tot["ncf"],
             max_steps=s.max_steps, messages="".join(messages)[-2000:],
-            linear_solver=runner.linear_solver)
+            linear_solver=runner.linear_solver, evaluation=runner.evaluation)
 
     def partial(status: str, extra: tuple | None = None) -> Trajectory:
         ts, xs = list(out_t), list(out_x)
@@ -685,6 +748,7 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
     def fail(reason: str, t_fail: float | None, extra: tuple | None = None) -> IntegrationError:
         return IntegrationError(reason, t_fail, partial(reason, extra))
 
+    runner.prepare()
     for c0 in range(0, n_int, q):
         nq = min(q, n_int - c0)
         k = nq * r
@@ -731,6 +795,7 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
         if not fixed and tot["steps"] > s.max_steps and c0 + nq < n_int:
             raise fail(f"too much work: {tot['steps']} steps exceed the step limit "
                        f"max_steps = {s.max_steps}", float(t_out[c0 + nq]))
+    runner.spent(tot["wall"])
     return _finish(loop, out_t, out_x, fine_t, fine_s, fine_e, fixed, s, stats("success"))
 
 

@@ -251,7 +251,8 @@ def simulate_scipy(
         min_step=float(h.min()) if h.size else None, min_step_source="solve_ivp step times",
         wall_time_s=wall, build_time_s=build_time, rtol=s.rtol, atol=s.atol,
         regularization=s.regularization, law=s.law, status="success", horizon=s.horizon,
-        nonlinear_failures=None, max_steps=s.max_steps, messages=str(sol.message))
+        nonlinear_failures=None, max_steps=s.max_steps, messages=str(sol.message),
+        evaluation="NumPy (CasADi-free right-hand side)")
     return assemble_trajectory(loop, t_out, x_out, sol.t,
                                np.atleast_1d(formation_scale(steps_x)), step_min,
                                "integrator steps (solve_ivp)", stats)

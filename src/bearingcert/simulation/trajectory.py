@@ -65,6 +65,11 @@ class SolverStats:
         Text the solver printed (captured), if any.
     linear_solver : str
         The Newton linear solver of CVODES/IDAS/CVODE (empty for fixed-step methods).
+    evaluation : str
+        How the right-hand side and the Jacobian were evaluated (CasADi's SX
+        virtual machine, compiled C from :mod:`bearingcert.simulation.jit`,
+        numba kernels, NumPy). The same numbers either way; it depends on the
+        machine (compiler, cache), so certificates leave it out.
     factorizations : int or None
         Factorisations of the Newton matrix (``cvode``: ILU(0) and SuperLU together;
         None when not reported).
@@ -101,6 +106,7 @@ class SolverStats:
     max_steps: int = 0
     messages: str = ""
     linear_solver: str = ""
+    evaluation: str = ""
     factorizations: int | None = None
     factorization_kinds: dict[str, int] = dataclasses.field(default_factory=dict)
     linear_iterations: int | None = None

@@ -26,7 +26,7 @@ from pydantic import (
 
 from bearingcert.errors import ArgumentError
 from bearingcert.spec.expressions import PARAMETER_NAME_PATTERN
-from bearingcert.types import Integrator, Newton, ParameterSampling, StartSampling
+from bearingcert.types import Integrator, JitPolicy, Newton, ParameterSampling, StartSampling
 
 __all__ = [
     "RobotSpec",
@@ -170,6 +170,11 @@ class SimulationSpec(_Model):
     newton: Newton = Field(
         default="direct", description="Newton linear algebra of CVODES/IDAS: sparse direct "
         "factorisation of the exact Jacobian, or Jacobian-free GMRES."
+    )
+    jit: JitPolicy = Field(
+        default="auto", description="Compile CasADi's right-hand side and Jacobian to C "
+        "(same numbers, cached on disk): 'auto' when cached or once a process has spent "
+        "0.5 s integrating the closed loop, 'always', or 'never'."
     )
     check_refine: Annotated[int, Field(ge=1, le=1000)] = Field(
         default=10, description="Dense-output check grid: this many points per output interval."
