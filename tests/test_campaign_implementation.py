@@ -256,3 +256,50 @@ def test_duty_cycle_without_saturation_is_not_applicable():
     recs = [x for x in r.records if x["saturation"] == 0.3]
     assert by_sat[0.3].saturation_duty_cycle == pytest.approx(
         np.mean([x["saturation_duty_cycle"] for x in recs]), rel=1e-15)
+
+
+def test_the_plan_counts_steps_as_the_loop_does(tmp_path):
+    """psi = 0 but leaders on a path sympy cannot integrate: the loop takes RK4 substeps,
+    so the plan must count them too (it used to count one step per sample, then every
+    sample was refused by the loop)."""
+    from bearingcert.implementation.sampled import flow_is_exact
+
+    path = tmp_path / "moving.yaml"
+    path.write_text(_square_text(leaders={"velocity": ["0.01*exp(-t**2)*cos(t)", "0"]},
+                                 dynamics={"default": ["0", "0"]}, bound="0",
+                                 simulation={"horizon": 10, "max_steps": 2500}))
+    f = load_formation(str(path))
+    assert f.psi_is_zero and not flow_is_exact(f)
+    # 1000 samples of 4 substeps: 4000 steps > 2500, although 1000 samples < 2500
+    result = CliRunner().invoke(app, ["campaign", str(path), "--samples", "1", "--scheduler",
+                                      "none", "--out", str(tmp_path / "out"),
+                                      "--impl", "period=0.01", "--impl", "substeps=4"])
+    assert result.exit_code == 2, result.output
+    line, = result.stderr.strip().splitlines()
+    assert "1000 samples x 4 substeps = 4000 steps" in line and "max_steps = 2500" in line
+    # within the limit the plan passes and the loop runs the samples (none refused)
+    ok = CliRunner().invoke(app, ["campaign", str(path), "--samples", "2", "--radii", "0.2",
+                                  "--scheduler", "none", "--out", str(tmp_path / "ok"),
+                                  "--impl", "period=0.01", "--impl", "substeps=2", "--json"])
+    assert ok.exit_code in (0, 1), ok.output
+    assert "refused" not in ok.output
+
+
+def test_a_campaign_of_refused_samples_reports_them(tmp_path, monkeypatch):
+    """Every sample refused by the loop (here: the plan is made to miscount the steps):
+    the campaign still finishes, records each refusal and draws its figures without a
+    warning (filterwarnings = error)."""
+    import bearingcert.implementation.sampled as sampled
+
+    path = tmp_path / "moving.yaml"
+    path.write_text(_square_text(leaders={"velocity": ["0.01*exp(-t**2)*cos(t)", "0"]},
+                                 dynamics={"default": ["0", "0"]}, bound="0",
+                                 simulation={"horizon": 10, "max_steps": 2500}))
+    monkeypatch.setattr(sampled, "flow_is_exact", lambda f: True)
+    r = campaign(load_formation(str(path)), scheduler="none", samples=2, radii=[0.2],
+                 implementation={"period": [0.01], "substeps": 4, "continuous": False},
+                 out=tmp_path / "out")
+    recs = r.records
+    assert len(recs) == 2 and all("refused" in x["reason"] for x in recs), recs[0]["reason"]
+    figs = campaign_figures(r)
+    assert figs

@@ -192,9 +192,11 @@ def implementation_levels(formation: Formation, options: CampaignSpec,
                                        None if impl.saturation is None else float(impl.saturation),
                                        int(impl.substeps)))
     if settings is not None:
+        from bearingcert.implementation.sampled import flow_is_exact, sampled_steps
+
+        exact = flow_is_exact(formation)  # as the worker's loop will decide it
         for lv in out:
-            n = max(1, math.ceil(float(settings.horizon) / lv.period - 1e-9))
-            sub = 1 if formation.psi_is_zero else lv.substeps
+            n, sub = sampled_steps(float(settings.horizon), lv.period, lv.substeps, exact)
             if n * sub > settings.max_steps:
                 raise ArgumentError(
                     f"campaign option 'implementation': period {lv.period:g} takes {n} samples "

@@ -57,6 +57,13 @@ __all__ = [
 _BALL, _PAPER, _SHARP = "#1a7f37", "#d9822b", "#8250df"
 
 
+def _legend(ax: Any, **kwargs: Any) -> None:
+    """A legend when something is labelled (a campaign whose every sample was refused
+    draws no labelled artist; matplotlib would warn)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kwargs)
+
+
 def _success_label(result: Any) -> str:
     return "P(converged or bounded)" if result.plan.moving_leaders else "P(converged)"
 
@@ -148,7 +155,7 @@ def figure_convergence(result: Any) -> Figure:
     ax.set_xlabel("||e(0)|| (initial error of the followers)")
     ax.set_ylabel(_success_label(result))
     ax.set_title(f"{plan.name}: empirical basin (95 % Clopper-Pearson band) and certified radii")
-    ax.legend(fontsize=7, loc="lower left" if plan.nominal.holds else "center left")
+    _legend(ax, fontsize=7, loc="lower left" if plan.nominal.holds else "center left")
     return fig
 
 
@@ -241,7 +248,7 @@ def figure_speeds(result: Any) -> Figure | None:
     ax.set_xlabel("factor on the leaders' velocity")
     ax.set_ylabel(_success_label(result))
     ax.set_ylim(-0.03, 1.03)
-    ax.legend(fontsize=7)
+    _legend(ax, fontsize=7)
     ax.set_title("Leader speed")
     return fig
 
@@ -306,7 +313,7 @@ def figure_implementation(result: Any) -> Figure | None:
         ax.set_yscale("log")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("ultimate ||e|| (median, 5-95 %)")
-        ax.legend(fontsize=6)
+        _legend(ax, fontsize=6)
     ax_noise.set_title("Error floor against noise", fontsize=9)
     ax_h.set_title("Error floor against h", fontsize=9)
     lines_p: dict[str, list[Any]] = {}
@@ -330,7 +337,7 @@ def figure_implementation(result: Any) -> Figure | None:
     ax_p.set_xlabel("sample period h (ms)")
     ax_p.set_ylabel("probability (95 % interval)")
     ax_p.set_title("Convergence against h", fontsize=9)
-    ax_p.legend(fontsize=5.5)
+    _legend(ax_p, fontsize=5.5)
     fig.suptitle("Implemented controller (evidence, not part of the continuous law's "
                  "certificate)", fontsize=9)
     fig.tight_layout()

@@ -83,6 +83,8 @@ __all__ = [
     "SampledRun",
     "SampledSimulator",
     "simulate_sampled",
+    "flow_is_exact",
+    "sampled_steps",
     "USED_SETTINGS",
 ]
 
@@ -96,6 +98,51 @@ def _psi_is_zero(formation: Formation) -> bool:
     if g.default is not None and g.default_followers.size and any(e != 0 for e in g.default):
         return False
     return all(e == 0 for pos in g.override_followers.tolist() for e in formation.dynamics[pos])
+
+
+def flow_is_exact(formation: Formation) -> bool:
+    """True when the followers' flow between two samples is computed exactly.
+
+    That is when every ``psi_i = 0`` and the leaders are fixed or move along a
+    closed-form path (:func:`~bearingcert.spec.formation.leader_displacement`);
+    otherwise each sample period is integrated by ``substeps`` RK4 steps.
+
+    Parameters
+    ----------
+    formation : Formation
+
+    Returns
+    -------
+    bool
+    """
+    if not _psi_is_zero(formation):
+        return False
+    return not formation.moving_leaders or leader_displacement(formation) is not None
+
+
+def sampled_steps(horizon: float, period: float, substeps: int, exact: bool) -> tuple[int, int]:
+    """The samples over the horizon and the steps per sample of the sampled-data loop.
+
+    Parameters
+    ----------
+    horizon, period : float
+    substeps : int
+        RK4 steps per sample period when the flow is not exact.
+    exact : bool
+        :func:`flow_is_exact`.
+
+    Returns
+    -------
+    tuple of int
+        ``(N, sub)``: ``N`` samples, ``sub`` steps each (1 for the exact flow);
+        the loop takes ``N sub`` steps, held against ``max_steps``.
+
+    Examples
+    --------
+    >>> sampled_steps(10.0, 0.01, 4, False), sampled_steps(10.0, 0.01, 4, True)
+    ((1000, 4), (1000, 1))
+    """
+    return max(1, math.ceil(horizon / period - 1e-9)), (1 if exact else int(substeps))
 
 
 class _PsiField:
@@ -484,7 +531,7 @@ class SampledSimulator:
     def exact_flow(self) -> bool:
         """True when the followers' flow between samples is exact (every ``psi_i = 0``)."""
         return self.psi_zero and (not self.formation.moving_leaders
-                                  or self._displacement is not None)
+                                  or self._displacement is not None)  # = flow_is_exact
 
     def _velocity_at(self, t: float) -> FloatArray:
         return np.array([float(v(t)) for v in self._velocity])
@@ -603,9 +650,8 @@ def _run(sim: SampledSimulator, x_init: FloatArray, impl: ImplementationSpec,
     p, nl, nf = f.dimension, f.n_leaders, f.n_followers
     kern = ctl.kernels
     h, horizon = float(impl.period), float(s.horizon)
-    N = max(1, math.ceil(horizon / h - 1e-9))
     exact = sim.exact_flow
-    sub = 1 if exact else int(impl.substeps)
+    N, sub = sampled_steps(horizon, h, impl.substeps, exact)
     if N * sub > s.max_steps:
         raise ArgumentError(f"the sampled-data loop would take {N} samples x {sub} substeps = "
                             f"{N * sub} steps, more than max_steps = {s.max_steps} (raise "
