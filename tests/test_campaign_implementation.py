@@ -265,7 +265,7 @@ def test_the_plan_counts_steps_as_the_loop_does(tmp_path):
     from bearingcert.implementation.sampled import flow_is_exact
 
     path = tmp_path / "moving.yaml"
-    path.write_text(_square_text(leaders={"velocity": ["0.01*exp(-t**2)*cos(t)", "0"]},
+    path.write_text(_square_text(leaders={"velocity": ["0.01/(2 + sin(t**2))", "0"]},
                                  dynamics={"default": ["0", "0"]}, bound="0",
                                  simulation={"horizon": 10, "max_steps": 2500}))
     f = load_formation(str(path))
@@ -292,7 +292,7 @@ def test_a_campaign_of_refused_samples_reports_them(tmp_path, monkeypatch):
     import bearingcert.implementation.sampled as sampled
 
     path = tmp_path / "moving.yaml"
-    path.write_text(_square_text(leaders={"velocity": ["0.01*exp(-t**2)*cos(t)", "0"]},
+    path.write_text(_square_text(leaders={"velocity": ["0.01/(2 + sin(t**2))", "0"]},
                                  dynamics={"default": ["0", "0"]}, bound="0",
                                  simulation={"horizon": 10, "max_steps": 2500}))
     monkeypatch.setattr(sampled, "flow_is_exact", lambda f: True)

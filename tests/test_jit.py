@@ -282,3 +282,65 @@ def test_compiled_is_bit_identical_every_function(cache):
     assert cc.stats.evaluation.startswith("compiled C")
     assert vm.stats.steps > 100
     assert np.array_equal(vm.x, cc.x)
+
+
+def test_concurrent_compiles_of_one_closed_loop(cache):
+    # two processes missing the cache at once: each writes its own temporary file and
+    # renames it; the library is whole and loads
+    import threading
+
+    import casadi as ca
+
+    f = load_formation("paper-case1")
+    d = Simulator(f, horizon=1, jit="never")._runner.dae
+
+    fn = ca.Function("ode", [d["t"], d["x"], d["p"]], [d["ode"]], ["t", "x", "p"], ["ode"])
+    key = jit.ode_key(fn)
+    errors = []
+
+    def go():
+        try:
+            jit.compile_ode(fn, key)
+        except Exception as exc:  # noqa: BLE001 - collected for the assertion
+            errors.append(exc)
+
+    threads = [threading.Thread(target=go) for _ in range(3)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert errors == []
+    assert [p.name for p in cache.rglob("*") if p.is_file()] == [f"ode_{key}.so"]
+    assert jit.load_ode(fn, key) is not None
+
+
+def test_cache_info_and_clear(cache):
+    runner = CliRunner()
+    simulate(load_formation("square"), horizon=2, jit="always")
+    simulate(load_formation("paper-case1"), horizon=2, jit="always")
+    other = cache / "casadi-0.0-old-machine"
+    other.mkdir()
+    (other / "ode_x.so").write_bytes(b"old")
+    info = json.loads(runner.invoke(app, ["cache", "--json"]).stdout)
+    assert info["libraries"] == 2 and info["bytes"] == sum(
+        p.stat().st_size for p in jit.jit_cache_dir().glob("*.so"))
+    assert info["other_versions"] == [str(other)]
+    out = runner.invoke(app, ["cache", "--clear"])
+    assert out.exit_code == 0 and "removed 2 file(s)" in out.stdout
+    assert jit.cache_info()["libraries"] == 0 and (other / "ode_x.so").exists()
+    assert json.loads(runner.invoke(app, ["cache", "--clear", "--all-versions", "--json"]
+                                    ).stdout)["removed"] == 1
+    assert not other.exists()
+    # after a clear, the next run in the virtual machine gives the same numbers again
+    again = simulate(load_formation("square"), horizon=2, jit="auto")
+    assert again.stats.evaluation == VM_EVALUATION
+
+
+def test_compiler_that_cannot_run_error(cache, monkeypatch, tmp_path_factory):
+    bad = tmp_path_factory.mktemp("bin") / "cc"
+    bad.write_bytes(b"\x00\x01not a program")
+    bad.chmod(bad.stat().st_mode | stat.S_IEXEC)
+    monkeypatch.setenv("CC", str(bad))
+    with pytest.raises(ArgumentError, match="could not be run"):
+        simulate(load_formation("square"), horizon=1, jit="always")
+    assert [p for p in cache.rglob("*") if p.is_file()] == []

@@ -23,7 +23,7 @@ app = typer.Typer(
 )
 
 #: Modules of :mod:`bearingcert.cli` that each define ``register(app)``.
-COMMAND_MODULES: tuple[str, ...] = ("spec_cmds", "rigidity_cmds", "certify_cmds", "gains_cmds", "design_cmds", "simulate_cmds", "campaign_cmds", "animate_cmds")
+COMMAND_MODULES: tuple[str, ...] = ("spec_cmds", "rigidity_cmds", "certify_cmds", "gains_cmds", "design_cmds", "simulate_cmds", "campaign_cmds", "animate_cmds", "cache_cmds")
 
 for _name in COMMAND_MODULES:
     importlib.import_module(f"bearingcert.cli.{_name}").register(app)

@@ -41,7 +41,9 @@ what determines its code (the CasADi version, the serialised SX function, the
 compiler flags and this module's code-layout version) and written under a
 temporary name, then renamed, so concurrent processes never load half a file.
 A library that fails to load is deleted and rebuilt. The compiler is
-``$CC``, else ``cc`` or ``gcc`` on the PATH.
+``$CC``, else ``cc`` or ``gcc`` on the PATH. Nothing is ever evicted:
+``bearingcert cache`` shows the folder and its size, ``bearingcert cache
+--clear`` (:func:`clear_cache`) empties it.
 
 Examples
 --------
@@ -78,6 +80,8 @@ __all__ = [
     "load_ode",
     "spend",
     "JIT_BREAK_EVEN_S",
+    "cache_info",
+    "clear_cache",
 ]
 
 #: Formations with this many states ``n p`` or more are never compiled (their
@@ -259,9 +263,17 @@ def compile_ode(fn: ca.Function, key: str | None = None) -> float:
     tmp_so = tmp_c[:-2] + ".so"
     try:
         with os.fdopen(fd, "w") as fh:
-            fh.write(_source(fn, key))
-        done = subprocess.run([cc, *JIT_FLAGS, tmp_c, "-o", tmp_so, "-lm"],
-                              capture_output=True, text=True, check=False)
+            try:
+                fh.write(_source(fn, key))
+            except RuntimeError as exc:
+                raise ArgumentError("CasADi could not generate C for the closed loop: "
+                                    f"{str(exc).strip().splitlines()[-1]}") from None
+        try:
+            done = subprocess.run([cc, *JIT_FLAGS, tmp_c, "-o", tmp_so, "-lm"],
+                                  capture_output=True, text=True, check=False)
+        except OSError as exc:
+            raise ArgumentError(f"the C compiler {cc} could not be run: "
+                                f"{exc.strerror or exc}") from None
         if done.returncode != 0:
             last = (done.stderr or done.stdout).strip().splitlines()
             raise ArgumentError(f"the C compiler {cc} failed on the closed loop's code: "
@@ -313,3 +325,58 @@ def load_ode(fn: ca.Function, key: str | None = None, *, compile_time_s: float =
     flags = " ".join(f for f in JIT_FLAGS if f not in ("-fPIC", "-shared"))
     return CompiledOde(dae, path, f"compiled C ({flags}; CasADi code generation, cached)",
                        compile_time_s)
+
+
+def cache_info() -> dict[str, Any]:
+    """What the compiled-code cache holds.
+
+    Returns
+    -------
+    dict
+        ``folder`` (this CasADi version's), ``root``, ``libraries`` (count in
+        ``folder``), ``bytes`` (their size), and ``other_versions`` (folders of other
+        CasADi versions or machines under ``root``, which this one never reads).
+
+    Examples
+    --------
+    >>> sorted(cache_info())
+    ['bytes', 'folder', 'libraries', 'other_versions', 'root']
+    """
+    folder = jit_cache_dir()
+    libs = sorted(folder.glob("ode_*.so")) if folder.is_dir() else []
+    others = (sorted(str(d) for d in folder.parent.glob("casadi-*")
+                     if d.is_dir() and d != folder) if folder.parent.is_dir() else [])
+    return {"folder": str(folder), "root": str(folder.parent), "libraries": len(libs),
+            "bytes": sum(p.stat().st_size for p in libs), "other_versions": others}
+
+
+def clear_cache(*, all_versions: bool = False) -> int:
+    """Delete the compiled libraries (a running process keeps those it has loaded).
+
+    Parameters
+    ----------
+    all_versions : bool
+        Also the folders of other CasADi versions and machines.
+
+    Returns
+    -------
+    int
+        Files deleted.
+    """
+    folder = jit_cache_dir()
+    folders = [folder]
+    if all_versions and folder.parent.is_dir():
+        folders = [d for d in folder.parent.glob("casadi-*") if d.is_dir()]
+    removed = 0
+    for d in folders:
+        for path in list(d.glob("ode_*")) if d.is_dir() else []:
+            try:
+                path.unlink()
+                removed += 1
+            except OSError:
+                pass
+        try:
+            d.rmdir()
+        except OSError:
+            pass
+    return removed
