@@ -344,3 +344,19 @@ def test_compiler_that_cannot_run_error(cache, monkeypatch, tmp_path_factory):
     with pytest.raises(ArgumentError, match="could not be run"):
         simulate(load_formation("square"), horizon=1, jit="always")
     assert [p for p in cache.rglob("*") if p.is_file()] == []
+
+
+def test_library_that_does_not_load_error(cache, monkeypatch):
+    # compiled, but dlopen refuses it (as on a noexec file system): said, not hidden
+    import casadi as ca
+
+    def refuse(name, path):
+        raise RuntimeError(f"{path}: failed to map segment from shared object")
+
+    monkeypatch.setattr(ca, "external", refuse)
+    f = load_formation("square")
+    with pytest.raises(ArgumentError, match="does not load from .*noexec"):
+        simulate(f, horizon=1, jit="always")
+    monkeypatch.setattr(jit, "JIT_BREAK_EVEN_S", 0.0)
+    traj = simulate(f, horizon=1)
+    assert traj.stats.evaluation.startswith(f"{VM_EVALUATION} (the compiled library does not")

@@ -3,7 +3,9 @@
 The default ``cvodes`` is SUNDIALS' BDF method with the exact sparse
 Jacobian, and the implementation is chosen by size (:func:`select_route`):
 CasADi's CVODES below :data:`CVODE_MIN_STATES` states, where it is fastest
-(paper-case1 in about 10 ms), and the ``cvode`` back end from there on
+(paper-case1 over 10 s in about 11 ms of integrator time on the compiled
+right-hand side of :mod:`bearingcert.simulation.jit`, 17 ms in CasADi's virtual
+machine), and the ``cvode`` back end from there on
 (:mod:`bearingcert.simulation.cvode_backend`: scikit-sundae's CVODE on numba
 kernels: grid-1000 over 10 s in 5.1 s instead of 27.7 s, grid-4000 in 45 s instead
 of 356 s, on a 2-core machine). ``casadi-cvodes`` and
@@ -349,6 +351,15 @@ class _Runner:
                 return
             self.build_time += spent
             got = jit.load_ode(self._ode_fn, self._key, compile_time_s=spent)
+            if got is None:  # compiled, yet it does not load (a noexec cache folder ...)
+                reason = (f"the compiled library does not load from {jit.jit_cache_dir()} "
+                          "(is the folder on a noexec file system? set "
+                          "$BEARINGCERT_CACHE_DIR)")
+                if self.s.jit == "always":
+                    raise ArgumentError(f"simulation setting 'jit' = 'always': {reason}")
+                self._jit = False
+                self.evaluation = f"{VM_EVALUATION} ({reason})"
+                return
         if got is not None:
             self.dae = got.dae
             self.cache.clear()
