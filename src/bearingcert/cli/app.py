@@ -6,6 +6,7 @@ Exit codes of every command: 0 the property holds, 1 it does not,
 
 from __future__ import annotations
 
+import gc
 import importlib
 
 import typer
@@ -30,5 +31,14 @@ for _name in COMMAND_MODULES:
 
 
 def main() -> None:
-    """Run the command line (the ``bearingcert`` console script)."""
-    app()
+    """Run the command line (the ``bearingcert`` console script).
+
+    When the command is done the process exits: :func:`gc.freeze` first keeps
+    the interpreter's final collection from walking every object the command
+    made (0.5 s after analysing a 100,000-robot spec). Reference counting still
+    frees them, and the ``atexit`` handlers still run.
+    """
+    try:
+        app()
+    finally:
+        gc.freeze()

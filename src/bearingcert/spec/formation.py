@@ -664,6 +664,51 @@ def _edge_indices(spec: FormationSpec, seen: dict[str, int], position: dict[int,
     return edges
 
 
+def _plain(rows: list, p: int) -> FloatArray | None:
+    """``rows`` as an (len, p) float array when every entry is a plain number, else None.
+
+    The vectorised form of :func:`_numbers`' fast path (same test, same values):
+    a finite float or an int below 2^53 is its own nearest double.
+    """
+    if any(len(r) != p for r in rows):
+        return None
+    flat = [v for r in rows for v in r]
+    if not all(type(v) is float or (type(v) is int and abs(v) < _EXACT_INT) for v in flat):
+        return None
+    out = np.array(flat, dtype=float).reshape(len(rows), p)
+    return out if np.isfinite(out).all() else None
+
+
+def _positions(spec: FormationSpec, order: list[int], p: int
+               ) -> tuple[FloatArray, FloatArray, list[tuple]]:
+    """Targets and initial positions in internal order, and the targets as written.
+
+    Plain numbers in bulk (a 100,000-robot spec in a few hundredths of a second);
+    anything else (an expression, a missing follower start) robot by robot, which
+    names the first bad field.
+    """
+    robots = [spec.robots[k] for k in order]
+    target_text = [tuple(r.target) for r in robots]
+    targets = _plain(target_text, p)
+    starts = [r.initial if r.initial is not None else (None if r.role == "follower" else r.target)
+              for r in robots]
+    initial = None if any(x is None for x in starts) else _plain(starts, p)
+    if targets is not None and initial is not None:
+        return targets, initial, target_text
+    targets = np.empty((len(order), p))
+    initial = np.empty((len(order), p))
+    for internal, k in enumerate(order):
+        robot = spec.robots[k]
+        targets[internal] = _numbers(robot.target, p, f"robots[{k}].target")
+        if robot.initial is None:
+            if robot.role == "follower":
+                raise SpecError("a follower needs an initial position", field=f"robots[{k}].initial")
+            initial[internal] = targets[internal]
+        else:
+            initial[internal] = _numbers(robot.initial, p, f"robots[{k}].initial")
+    return targets, initial, target_text
+
+
 def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
     p = spec.dimension
     seen: dict[str, int] = {}
@@ -683,19 +728,7 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
     order = leaders + followers
     position = {spec_k: internal for internal, spec_k in enumerate(order)}
 
-    targets = np.empty((len(order), p))
-    initial = np.empty((len(order), p))
-    target_text = []
-    for internal, k in enumerate(order):
-        robot = spec.robots[k]
-        targets[internal] = _numbers(robot.target, p, f"robots[{k}].target")
-        target_text.append(tuple(robot.target))
-        if robot.initial is None:
-            if robot.role == "follower":
-                raise SpecError("a follower needs an initial position", field=f"robots[{k}].initial")
-            initial[internal] = targets[internal]
-        else:
-            initial[internal] = _numbers(robot.initial, p, f"robots[{k}].initial")
+    targets, initial, target_text = _positions(spec, order, p)
 
     edges = _edge_indices(spec, seen, position)
     if len(spec.edges):
