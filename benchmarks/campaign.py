@@ -17,7 +17,12 @@ Goals (issue 10): overhead per sample <= 20 % of the bare simulation; 2 workers
 CPU times (of this process and of every worker, ``getrusage``) are printed too;
 they do not depend on what else runs.
 
+With ``--impl KEY=V1,V2`` (as ``bearingcert campaign --impl``) the campaign has a
+sampled-data axis, and the bare runs are ``SampledSimulator.run`` with each
+level's controller and each sample's noise seed.
+
 Usage: python benchmarks/campaign.py [--samples 1000] [--horizon 10] [--spec paper-case1]
+    [--impl period=0.01 --impl noise=0,0.0175 ...]
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from pathlib import Path
 from bearingcert.campaigns import campaign
 from bearingcert.campaigns.runner import _warm, execute, local_cluster, plan_campaign
 from bearingcert.campaigns.sampling import sample_start
-from bearingcert.campaigns.spec import resolve_campaign
+from bearingcert.campaigns.spec import parse_implementation_axis, resolve_campaign
 from bearingcert.errors import IntegrationError
 from bearingcert.simulation import Simulator
 from bearingcert.spec import load_formation
@@ -45,22 +50,43 @@ def _cpu() -> float:
 
 
 def bare(plan, formation) -> tuple[float, float, int]:
-    """Sums of the wall and CPU times of ``Simulator.run`` over the plan's starts (same order)."""
+    """Sums of the wall and CPU times of the bare runs over the plan's starts (same order).
+
+    ``Simulator.run`` for the continuous levels; for the sampled-data levels
+    (``--impl``) ``SampledSimulator.run`` with the level's controller and the
+    sample's noise seed, one simulator per level, as the workers do.
+    """
     from bearingcert.campaigns.runner import level_formation
+    from bearingcert.campaigns.sampling import noise_seed
+    from bearingcert.implementation.sampled import SampledSimulator
 
     model = plan.models[0]
     f = level_formation(plan.spec, model.to_dict(), plan.settings.model_dump(), plan.source)
-    sim = Simulator(f)
-    sim.run(sample_start(f.targets, f.n_leaders, plan.radii[0], plan.options.sampling,
-                         plan.options.seed, 0, 0))  # build the integrator (done once per worker too)
+    seed, sampling = plan.options.seed, plan.options.sampling
+    sims: dict = {}
+
+    def run(lv, j: int, x0) -> None:
+        k = lv.implementation
+        if k is None:
+            sims[k].run(x0)
+        else:
+            impl = plan.implementations[k]
+            sims[k].run(x0, implementation=impl.implementation(
+                noise_seed(seed, lv.radius_index, j)))
+
     total, cpu, failures = 0.0, 0.0, 0
     for lv in plan.levels:
+        if lv.implementation not in sims:  # built once per level and worker, then warm
+            k = lv.implementation
+            sims[k] = (Simulator(f) if k is None else
+                       SampledSimulator(f, plan.implementations[k].implementation(0)))
+            run(lv, 0, sample_start(f.targets, f.n_leaders, plan.radii[0], sampling, seed, 0, 0))
         for j in range(lv.samples):
-            x0 = sample_start(f.targets, f.n_leaders, lv.radius, plan.options.sampling,
-                              plan.options.seed, lv.radius_index, j)
+            x0 = sample_start(f.targets, f.n_leaders, lv.radius, sampling, seed,
+                              lv.radius_index, j)
             start, c0 = time.perf_counter(), time.process_time()
             try:
-                sim.run(x0)
+                run(lv, j, x0)
             except IntegrationError:
                 failures += 1
             total += time.perf_counter() - start
@@ -93,9 +119,13 @@ def main() -> None:
     ap.add_argument("--spec", default="paper-case1")
     ap.add_argument("--samples", type=int, default=1000)
     ap.add_argument("--horizon", type=float, default=10.0)
+    ap.add_argument("--impl", action="append", default=None, metavar="KEY=V1,V2",
+                    help="a sampled-data axis, as bearingcert campaign --impl (repeatable); "
+                    "e.g. --impl period=0.01 --impl noise=0.0175")
     args = ap.parse_args()
     f = load_formation(args.spec)
-    opts = resolve_campaign(f, samples=args.samples, horizon=args.horizon)
+    axis = parse_implementation_axis(args.impl) if args.impl else None
+    opts = resolve_campaign(f, samples=args.samples, horizon=args.horizon, implementation=axis)
     t0 = time.perf_counter()
     plan = plan_campaign(f, opts)
     t_plan = time.perf_counter() - t0
@@ -104,7 +134,8 @@ def main() -> None:
           f"({plan.reference_kind}), horizon {args.horizon:g} s, {len(plan.batches)} batches; "
           f"planning {t_plan:.2f} s")
     t_bare, cpu_bare, fails = bare(plan, f)
-    print(f"  bare Simulator.run x {n}: {t_bare:8.2f} s  ({1e3 * t_bare / n:.2f} ms per run, "
+    what = "SampledSimulator.run" if axis else "Simulator.run"
+    print(f"  bare {what} x {n}: {t_bare:8.2f} s  ({1e3 * t_bare / n:.2f} ms per run, "
           f"CPU {1e3 * cpu_bare / n:.2f} ms per run; {fails} integration failures)")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -134,7 +165,7 @@ def main() -> None:
         print(f"  throughput 2 workers / 1 worker: {times[1] / times[2]:.2f}x")
         t0 = time.perf_counter()
         r = campaign(f, out=tmp / "full", scheduler="local", workers=2, samples=args.samples,
-                     horizon=args.horizon)
+                     horizon=args.horizon, implementation=axis)
         t_full = time.perf_counter() - t0
         print(f"  whole bearingcert.campaign (plan + 2-worker cluster + run + report): "
               f"{t_full:.2f} s; {r.headline}")
