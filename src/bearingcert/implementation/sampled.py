@@ -62,7 +62,7 @@ from bearingcert.implementation.model import (
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.rigidity.graph import collision_distance, formation_scale
 from bearingcert.simulation.closedloop import initial_state, target_bearings
-from bearingcert.simulation.integrate import target_trajectory
+from bearingcert.simulation.assemble import target_trajectory
 from bearingcert.simulation.settings import (
     SETTING_NAMES,
     SimulationSettings,

@@ -53,6 +53,12 @@ from bearingcert.dynamics.laws import CompensatedLaw, ControlLaw, PlainLaw
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.rigidity.graph import formation_scale
 from bearingcert.rigidity.laplacian import nested_dissection_order
+from bearingcert.simulation.assemble import (
+    REASONS,
+    collision_message,
+    finish_trajectory,
+    step_summary,
+)
 from bearingcert.simulation.closedloop import target_bearings
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
@@ -606,12 +612,6 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
         With ``partial`` the trajectory up to the last whole output interval.
     """
     from bearingcert.rigidity.graph import collision_distance
-    from bearingcert.simulation.integrate import (
-        _REASONS,
-        _finish,
-        _step_summary,
-        collision_message,
-    )
     from bearingcert.simulation.trajectory import SolverStats
 
     formation, s = sim.formation, sim.settings
@@ -645,7 +645,7 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
     build_time = time.perf_counter() - build_start
 
     out_t, out_x = [0.0], [x_init.copy()]
-    sc0, me0 = _step_summary(x_init[None], formation.edges)
+    sc0, me0 = step_summary(x_init[None], formation.edges)
     fine_t, fine_s, fine_e = [np.zeros(1)], [sc0], [me0]
     block = np.empty((r, n * p))
     steps, since_fine, hmin = 0, 0, math.inf
@@ -669,8 +669,8 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
             linear_iterations=c["jtimes"], evaluation="numba-compiled kernels")
 
     def partial(reason: str) -> Any:
-        return _finish(cl, list(out_t), list(out_x), list(fine_t), list(fine_s), list(fine_e),
-                       False, s, stats(reason), step_source=_STEP_SOURCE.format(r=r))
+        return finish_trajectory(cl, list(out_t), list(out_x), list(fine_t), list(fine_s),
+                                 list(fine_e), stats(reason), _STEP_SOURCE.format(r=r))
 
     def fail(reason: str, t_fail: float) -> IntegrationError:
         return IntegrationError(reason, t_fail, partial(reason))
@@ -694,7 +694,7 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
                     wall += time.perf_counter() - start
                     key = _FLAGS.get(int(res.status), str(res.status))
                     messages.append(str(res.message))
-                    template = _REASONS.get(key, key.lower().replace("_", " "))
+                    template = REASONS.get(key, key.lower().replace("_", " "))
                     raise fail(f"{template.format(max_steps=s.max_steps)} (CVODE: {key})",
                                float(res.t))
                 h = float(res.t) - t_now
@@ -708,7 +708,7 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
                     raise fail("the state became NaN or infinite", t_now)
                 if since_fine > s.max_steps:
                     wall += time.perf_counter() - start
-                    raise fail(_REASONS["TOO_MUCH_WORK"].format(max_steps=s.max_steps)
+                    raise fail(REASONS["TOO_MUCH_WORK"].format(max_steps=s.max_steps)
                                + " (CVODE: TOO_MUCH_WORK)", t_now)
                 if progress is not None and not steps % PROGRESS_EVERY_STEPS:
                     now = time.perf_counter()
@@ -750,8 +750,8 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
             raise fail(f"too much work: {steps} steps exceed the step limit "
                        f"max_steps = {s.max_steps}", float(t_out[j + 1]))
     wall += time.perf_counter() - start
-    return _finish(cl, out_t, out_x, fine_t, fine_s, fine_e, False, s, stats("success"),
-                   step_source=_STEP_SOURCE.format(r=r))
+    return finish_trajectory(cl, out_t, out_x, fine_t, fine_s, fine_e, stats("success"),
+                             _STEP_SOURCE.format(r=r))
 
 
 class _NotFinite(ArithmeticError):

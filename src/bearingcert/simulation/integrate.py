@@ -57,20 +57,21 @@ import numpy as np
 
 from bearingcert.dynamics.laws import LAWS, ControlLaw, get_law
 from bearingcert.errors import ArgumentError, IntegrationError, NumericalApproximationWarning
-from bearingcert.rigidity.graph import collision_distance, edge_lengths, formation_scale
+from bearingcert.rigidity.graph import collision_distance
 from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation import jit
-from bearingcert.simulation.closedloop import (
-    ClosedLoop,
-    build_closed_loop,
-    initial_state,
-    target_bearings,
+from bearingcert.simulation.assemble import (
+    REASONS as _REASONS,
+    assemble_trajectory,
+    collision_message,
+    finish_trajectory,
+    step_summary as _step_summary,
+    target_trajectory,
 )
+from bearingcert.simulation.closedloop import ClosedLoop, build_closed_loop, initial_state
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
-from bearingcert.spec.expressions import TIME
-from bearingcert.spec.formation import Formation, leader_displacement
-from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
+from bearingcert.spec.formation import Formation
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
@@ -80,19 +81,6 @@ __all__ = [
     "assemble_trajectory",
 ]
 
-_REASONS = {
-    "TOO_MUCH_WORK": "too much work: the step limit (max_steps = {max_steps} per output "
-    "interval) was reached",
-    "TOO_MUCH_ACC": "the requested accuracy cannot be reached",
-    "ERR_FAILURE": "error test failed repeatedly (step size collapsed)",
-    "CONV_FAILURE": "the Newton iteration failed to converge repeatedly",
-    "LSETUP_FAIL": "the linear solver setup failed",
-    "LSOLVE_FAIL": "the linear solve failed",
-    "RHSFUNC_FAIL": "the right-hand side failed",
-    "REPTD_RHSFUNC_ERR": "the right-hand side failed repeatedly",
-    "RES_FAIL": "the residual failed",
-    "REP_RES_ERR": "the residual failed repeatedly",
-}
 
 
 @contextlib.contextmanager
@@ -122,132 +110,6 @@ def _captured_output() -> Iterator[list[str]]:
             os.close(saved[1])
             tmp.seek(0)
             box.append(tmp.read().decode(errors="replace") + py_out.getvalue())
-
-
-def target_trajectory(
-    formation: Formation, t: FloatArray, positions: FloatArray
-) -> tuple[FloatArray, str]:
-    """Return the targets ``x*(t)`` along a trajectory.
-
-    Fixed leaders: ``x*`` is constant. Moving leaders: ``x*(t) = x*(0) + d(t)``
-    with ``d`` the closed-form integral of ``v`` when sympy finds one, else
-    the integrated displacement of the first leader.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-    t : ndarray, shape (T,)
-        Times.
-    positions : ndarray, shape (T, n, p)
-        Positions along the trajectory (used only for the fallback).
-
-    Returns
-    -------
-    targets : ndarray, shape (T, n, p)
-    method : str
-        How they were obtained.
-    """
-    t = np.asarray(t, dtype=float)
-    base = np.broadcast_to(formation.targets, (t.size, *formation.targets.shape))
-    if not formation.moving_leaders:
-        return np.array(base), "fixed leaders: constant targets"
-    d = leader_displacement(formation)
-    if d is not None:
-        cols = [np.broadcast_to(np.asarray(sympy_to_backend(e, {TIME: t}, NUMPY_OPS), float),
-                                t.shape) for e in d]
-        disp = np.stack(cols, axis=-1)
-        method = "x*(0) + closed-form integral of v(t) (sympy)"
-    else:
-        disp = positions[:, 0, :] - positions[0, 0, :]
-        method = "x*(0) + integrated displacement of the first leader"
-    return base + disp[:, None, :], method
-
-
-def _step_summary(positions: FloatArray, edges: np.ndarray) -> tuple[FloatArray, FloatArray]:
-    scale = np.atleast_1d(formation_scale(positions))
-    if edges.shape[0]:
-        lengths = edge_lengths(positions, edges).min(axis=-1)
-    else:
-        lengths = np.full(positions.shape[0], np.inf)
-    return scale, np.atleast_1d(lengths)
-
-
-def assemble_trajectory(
-    loop: ClosedLoop,
-    t: FloatArray,
-    positions: FloatArray,
-    step_times: FloatArray,
-    step_scale: FloatArray,
-    step_min_edge_length: FloatArray,
-    step_source: str,
-    stats: SolverStats,
-) -> Trajectory:
-    """Compute the derived series and build a :class:`Trajectory`.
-
-    Parameters
-    ----------
-    loop : ClosedLoop or CompiledClosedLoop
-        The closed loop that was integrated (its control function is
-        evaluated along the trajectory).
-    t : ndarray, shape (T,)
-        Output times.
-    positions : ndarray, shape (T, n, p)
-        Positions at ``t``.
-    step_times : ndarray, shape (K,)
-        Times of the fine checks.
-    step_scale : ndarray, shape (K,)
-        ``S`` at ``step_times``.
-    step_min_edge_length : ndarray, shape (K,)
-        Smallest edge length at ``step_times``.
-    step_source : str
-        What ``step_times`` are.
-    stats : SolverStats
-        Solver statistics.
-
-    Returns
-    -------
-    Trajectory
-    """
-    f = loop.formation
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(positions, dtype=float).reshape(t.size, f.n, f.dimension)
-    targets, method = target_trajectory(f, t, x)
-    err = np.linalg.norm(x - targets, axis=-1)
-    y = x[:, f.edges[:, 1], :] - x[:, f.edges[:, 0], :]
-    lengths = np.linalg.norm(y, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        z = y / lengths[..., None]
-    xi = np.linalg.norm(z - target_bearings(f)[None], axis=-1) if f.m else np.zeros((t.size, 0))
-    if hasattr(loop, "control_series"):  # the cvode back end's compiled loop
-        u = loop.control_series(t, x)
-    else:
-        u = np.asarray(loop.control.map(t.size)(t[None, :], x.reshape(t.size, -1).T))
-        u = u.reshape(f.dimension, t.size, f.n).transpose(1, 2, 0)
-    return Trajectory(
-        t=t,
-        x=x,
-        targets=targets,
-        errors=err,
-        error_norm=np.sqrt((err**2).sum(axis=1)),
-        scale=np.atleast_1d(formation_scale(x)),
-        min_edge_length=lengths.min(axis=1) if f.m else np.full(t.size, np.inf),
-        edge_lengths=lengths,
-        xi_norm=xi,
-        control=np.linalg.norm(u, axis=-1),
-        step_times=np.asarray(step_times, dtype=float),
-        step_scale=np.asarray(step_scale, dtype=float),
-        step_min_edge_length=np.asarray(step_min_edge_length, dtype=float),
-        step_source=step_source,
-        stats=stats,
-        ids=f.ids,
-        n_leaders=f.n_leaders,
-        edges=f.edges,
-        formation_name=f.name,
-        sha256=f.sha256,
-        moving_leaders=f.moving_leaders,
-        target_method=method,
-    )
 
 
 def casadi_plugin(integrator: str) -> str:
@@ -897,35 +759,11 @@ def _recover(runner: _Runner, x0: FloatArray, c0: int, t_fail: float | None,
             times, scale, mind)
 
 
-def collision_message(formation: Formation, positions: FloatArray, length: float) -> str:
-    """The failure message of a collision: the closest neighbours, named by their spec ids.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-    positions : ndarray, shape (n, p)
-        Positions at the collision.
-    length : float
-        The smallest edge length there.
-
-    Returns
-    -------
-    str
-    """
-    e = int(np.argmin(edge_lengths(positions, formation.edges)))
-    a, b = (formation.ids[i] for i in formation.edges[e])
-    return f"collision: robots {a!r} and {b!r} met (edge length {length:.3g}): bearing undefined"
-
-
 def _finish(loop: Any, ts: list, xs: list, ft: list, fs: list, fe: list, fixed: bool,
-            s: SimulationSettings, stats: SolverStats, step_source: str | None = None
-            ) -> Trajectory:
-    source = step_source or (
+            s: SimulationSettings, stats: SolverStats) -> Trajectory:
+    source = (
         "integrator steps (fixed step)" if fixed else
         f"dense output of {casadi_plugin(s.integrator).upper()} on a grid "
         f"{s.steps_per_interval}x finer than the output grid (internal step times are not "
         "exposed by CasADi)")
-    return assemble_trajectory(
-        loop, np.asarray(ts), np.stack(xs), np.concatenate(ft), np.concatenate(fs),
-        np.concatenate(fe), source, stats)
+    return finish_trajectory(loop, ts, xs, ft, fs, fe, stats, source)

@@ -28,7 +28,7 @@ from bearingcert.simulation.closedloop import (
     initial_state,
     target_bearings,
 )
-from bearingcert.simulation.integrate import assemble_trajectory
+from bearingcert.simulation.assemble import assemble_trajectory
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
