@@ -360,3 +360,17 @@ def test_library_that_does_not_load_error(cache, monkeypatch):
     monkeypatch.setattr(jit, "JIT_BREAK_EVEN_S", 0.0)
     traj = simulate(f, horizon=1)
     assert traj.stats.evaluation.startswith(f"{VM_EVALUATION} (the compiled library does not")
+
+
+def test_certificate_is_the_same_compiled(cache):
+    # the whole certificate (proof, simulation, corroboration, comparison runs) under the
+    # compiled right-hand side equals the virtual machine's, but for the setting itself
+    from bearingcert.certificate import certify
+
+    f = load_formation("paper-case2")  # moving leaders, an empirical verdict
+    a = certify(f, jit="never").to_dict(timings=False)
+    b = certify(f, jit="always").to_dict(timings=False)
+    for d in (a, b):
+        d["settings"]["simulation"].pop("jit")
+        d["simulation"]["settings"].pop("jit")
+    assert a == b
