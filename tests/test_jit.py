@@ -30,6 +30,7 @@ def cache(tmp_path, monkeypatch):
     """An empty cache folder and a fresh in-process run count."""
     monkeypatch.setenv("BEARINGCERT_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(jit, "_SPENT", {})
+    monkeypatch.setattr(jit, "_FAILED", {})
     return tmp_path
 
 
@@ -196,10 +197,16 @@ def test_compiler_failure_error(cache, monkeypatch, tmp_path_factory):
     assert _libraries(cache) == []  # nothing half-written
     assert [p for p in cache.rglob("*") if p.is_file()] == []
     monkeypatch.setattr(jit, "JIT_BREAK_EVEN_S", 0.0)
+    calls = []
+    real = jit.compile_ode
+    monkeypatch.setattr(jit, "compile_ode", lambda fn, key=None: calls.append(1) or real(fn, key))
+    jit._FAILED.clear()
     sim = Simulator(f, horizon=3)
     sim.run()
     second = sim.run()  # auto: falls back and says why
     assert second.stats.evaluation.startswith(f"{VM_EVALUATION} (compiling failed: ")
+    again = Simulator(f, horizon=3).run()  # a new simulator: the compiler is not run again
+    assert calls == [1] and again.stats.evaluation.startswith(f"{VM_EVALUATION} (not compiled: ")
 
 
 def test_unwritable_cache_error(cache, monkeypatch, tmp_path):
@@ -358,8 +365,11 @@ def test_library_that_does_not_load_error(cache, monkeypatch):
     with pytest.raises(ArgumentError, match="does not load from .*noexec"):
         simulate(f, horizon=1, jit="always")
     monkeypatch.setattr(jit, "JIT_BREAK_EVEN_S", 0.0)
+    jit._FAILED.clear()
     traj = simulate(f, horizon=1)
     assert traj.stats.evaluation.startswith(f"{VM_EVALUATION} (the compiled library does not")
+    again = simulate(f, horizon=1)  # not compiled again in this process
+    assert again.stats.evaluation.startswith(f"{VM_EVALUATION} (not compiled: the compiled")
 
 
 def test_certificate_is_the_same_compiled(cache):

@@ -203,9 +203,15 @@ class _Runner:
                 self._jit = False
                 self.evaluation = f"{VM_EVALUATION} (no C compiler for jit = 'auto')"
                 return
+            before = jit.failed(self._key)
+            if self.s.jit == "auto" and before is not None:  # not again in this process
+                self._jit = False
+                self.evaluation = f"{VM_EVALUATION} (not compiled: {before})"
+                return
             try:
                 spent = jit.compile_ode(self._ode_fn, self._key)
             except ArgumentError as exc:
+                jit.failed(self._key, str(exc))
                 if self.s.jit == "always":
                     raise
                 self._jit = False
@@ -217,6 +223,7 @@ class _Runner:
                 reason = (f"the compiled library does not load from {jit.jit_cache_dir()} "
                           "(is the folder on a noexec file system? set "
                           "$BEARINGCERT_CACHE_DIR)")
+                jit.failed(self._key, reason)
                 if self.s.jit == "always":
                     raise ArgumentError(f"simulation setting 'jit' = 'always': {reason}")
                 self._jit = False

@@ -29,7 +29,8 @@ is recorded in :attr:`SolverStats.evaluation`.
   are never compiled (their C takes minutes to compile; the ``cvode`` back end
   integrates them), nor are the fixed-step methods and the Jacobian-free
   ``newton = "gmres"`` (which needs directional derivatives the library does
-  not export).
+  not export). A closed loop whose compilation failed is not tried again in
+  the process; :attr:`SolverStats.evaluation` says why.
 - ``"always"``: compile on the first run when the cache misses (an
   ``ArgumentError`` when there is no C compiler).
 - ``"never"``: the virtual machine only.
@@ -82,6 +83,7 @@ __all__ = [
     "JIT_BREAK_EVEN_S",
     "cache_info",
     "clear_cache",
+    "failed",
 ]
 
 #: Formations with this many states ``n p`` or more are never compiled (their
@@ -100,6 +102,9 @@ _LAYOUT = "bearingcert-jit-1"
 JIT_BREAK_EVEN_S = 0.5
 #: Integrator time spent per closed loop (by key) in the virtual machine, this process.
 _SPENT: dict[str, float] = {}
+#: Closed loops (by key) whose compilation failed in this process, and why: ``auto``
+#: does not try again (a failing compiler would cost its time on every new simulator).
+_FAILED: dict[str, str] = {}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,6 +204,26 @@ def spend(key: str, seconds: float = 0.0) -> float:
     """
     _SPENT[key] = _SPENT.get(key, 0.0) + float(seconds)
     return _SPENT[key]
+
+
+def failed(key: str, reason: str | None = None) -> str | None:
+    """Record (with ``reason``) or read why compiling the closed loop ``key`` failed here.
+
+    Parameters
+    ----------
+    key : str
+        From :func:`ode_key`.
+    reason : str, optional
+        The failure, to record.
+
+    Returns
+    -------
+    str or None
+        The recorded reason, or None when it has not failed in this process.
+    """
+    if reason is not None:
+        _FAILED[key] = reason
+    return _FAILED.get(key)
 
 
 def _library(key: str) -> Path:
