@@ -31,6 +31,7 @@ def cache(tmp_path, monkeypatch):
     monkeypatch.setenv("BEARINGCERT_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(jit, "_SPENT", {})
     monkeypatch.setattr(jit, "_FAILED", {})
+    monkeypatch.setattr(jit, "_LOADED", {})
     return tmp_path
 
 
@@ -95,7 +96,8 @@ def test_cache_hit_does_not_compile(cache, compiles):
     f = load_formation("square")
     a = simulate(f, horizon=5, jit="always")
     assert len(compiles) == 1 and len(_libraries(cache)) == 1
-    jit._SPENT.clear()  # as a new process
+    jit._SPENT.clear()
+    jit._LOADED.clear()  # as a new process
     b = simulate(f, horizon=5, jit="auto")  # first run of the process: the cache holds it
     c = simulate(f, horizon=5, jit="always")
     assert len(compiles) == 1
@@ -161,8 +163,10 @@ def test_corrupt_library_is_rebuilt(cache, compiles):
     ref = simulate(f, horizon=5, jit="never")
     simulate(f, horizon=5, jit="always")
     (lib,) = list(cache.rglob("*.so"))
+    lib.unlink()  # a new file, not the loaded one overwritten in place (that one is mapped)
     lib.write_bytes(b"\x7fELF truncated")
     jit._SPENT.clear()
+    jit._LOADED.clear()
     again = simulate(f, horizon=5, jit="auto")  # fails to load: deleted, virtual machine
     assert again.stats.evaluation == VM_EVALUATION and not lib.exists()
     rebuilt = simulate(f, horizon=5, jit="always")

@@ -372,3 +372,29 @@ def test_large_formation_state_ordering_matches_natural_order(monkeypatch):
     assert natural.stats.linear_solver.startswith("qr")
     np.testing.assert_allclose(ordered.x, natural.x, atol=1e-4)
     assert ordered.error_norm[-1] < ordered.error_norm[0]
+
+
+def test_simulators_share_a_closed_loop():
+    """simulate() again on the same formation reuses its CasADi closed loop (same law and
+    eps), and the run is the one a freshly built loop gives."""
+    from bearingcert.design.generators import generate_spec
+    from bearingcert.simulation import Simulator
+    from bearingcert.simulation import integrate
+
+    f = formation_from_dict(make_spec())  # a new object: nothing cached for it yet
+    a, b = Simulator(f, horizon=2), Simulator(f, horizon=3, points=31)
+    assert a.loop is b.loop
+    assert a.loop_build_time_s > 0 and b.loop_build_time_s == 0.0
+    assert Simulator(f, regularization=1e-3).loop is not a.loop
+    assert Simulator(f, law="plain").loop is not a.loop
+    fresh = Simulator(formation_from_dict(make_spec()), horizon=2)  # equal spec, new object
+    assert fresh.loop is not a.loop
+    assert np.array_equal(fresh.run().x, Simulator(f, horizon=2).run().x)
+    # the cache is bounded, and large formations are not kept
+    for k in range(integrate.LOOP_CACHE_SIZE + 2):
+        Simulator(formation_from_dict(make_spec()), horizon=1).loop
+    assert len(integrate._LOOPS) == integrate.LOOP_CACHE_SIZE
+    big = formation_from_dict(generate_spec("grid", 200, 2, seed=0, perturbation=0.1))
+    s1 = Simulator(big, horizon=0.01, points=2, integrator="casadi-cvodes")
+    s2 = Simulator(big, horizon=0.01, points=2, integrator="casadi-cvodes")
+    assert s1.loop is not s2.loop

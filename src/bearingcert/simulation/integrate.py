@@ -49,6 +49,7 @@ import sys
 import tempfile
 import time
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -375,6 +376,35 @@ def select_route(s: SimulationSettings, n_states: int) -> str:
     return "casadi"
 
 
+#: Closed loops of small formations built recently in this process, by (formation, law,
+#: eps): building the SX expressions is a sixth of a paper-case1 ``simulate`` call, and a
+#: script calling ``simulate`` again on the same formation reuses them. Formations of
+#: ``jit.JIT_MAX_STATES`` states or more are not kept (their expressions are large).
+_LOOPS: OrderedDict[tuple[int, int, float], tuple[ClosedLoop, ControlLaw]] = OrderedDict()
+#: How many closed loops :data:`_LOOPS` keeps.
+LOOP_CACHE_SIZE = 4
+
+
+def _closed_loop(formation: Formation, law: ControlLaw, eps: float) -> tuple[ClosedLoop, bool]:
+    """The closed loop of ``formation`` under ``law`` and ``eps``, and whether it was reused.
+
+    An entry is keyed by the objects' identities and checked against them (the
+    cached loop holds its formation, so an identity cannot be reused while the
+    entry lives); formations and loops are immutable.
+    """
+    key = (id(formation), id(law), float(eps))
+    hit = _LOOPS.get(key)
+    if hit is not None and hit[0].formation is formation and hit[1] is law:
+        _LOOPS.move_to_end(key)
+        return hit[0], True
+    loop = build_closed_loop(formation, law=law, regularization=eps)
+    if formation.n * formation.dimension < jit.JIT_MAX_STATES:
+        _LOOPS[key] = (loop, law)
+        while len(_LOOPS) > LOOP_CACHE_SIZE:
+            _LOOPS.popitem(last=False)
+    return loop, False
+
+
 class Simulator:
     """A closed loop built once, integrated from any number of initial positions.
 
@@ -432,6 +462,8 @@ class Simulator:
         s = self.settings
         self.route = select_route(s, formation.n * formation.dimension)
         self._loop: ClosedLoop | None = None
+        #: Wall time this simulator spent building its closed loop (0 when reused).
+        self.loop_build_time_s = 0.0
         self._n_int = s.points - 1
         self._per = s.steps_per_interval
         self._dt = s.horizon / (self._n_int * self._per)
@@ -455,8 +487,10 @@ class Simulator:
     def loop(self) -> ClosedLoop:
         """The CasADi closed loop (built on first use by the ``cvode`` route)."""
         if self._loop is None:
-            self._loop = build_closed_loop(self.formation, law=self.law,
-                                           regularization=self.settings.regularization)
+            start = time.perf_counter()
+            self._loop, reused = _closed_loop(self.formation, self.law,
+                                              self.settings.regularization)
+            self.loop_build_time_s = 0.0 if reused else time.perf_counter() - start
         return self._loop
 
     def run(self, x0: FloatArray | None = None, *, chunks: int = 1,
@@ -589,7 +623,7 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
                 rhs_evaluations=4 * tot["steps"] if s.integrator == "rk" else None,
                 jacobian_evaluations=None, min_step=dt,
                 min_step_source="fixed step", wall_time_s=tot["wall"],
-                build_time_s=loop.build_time_s + runner.build_time, rtol=s.rtol, atol=s.atol,
+                build_time_s=sim.loop_build_time_s + runner.build_time, rtol=s.rtol, atol=s.atol,
                 regularization=s.regularization, law=s.law, status=status, horizon=s.horizon,
                 nonlinear_failures=None, max_steps=s.max_steps, messages="".join(messages)[-2000:],
                 evaluation=runner.evaluation)
@@ -601,7 +635,7 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
             min_step=None if math.isinf(hmin) else hmin,
             min_step_source=f"smallest of the first and last step sizes {plugin.upper()} "
             "reports per call (the minimum over all steps is not exposed)",
-            wall_time_s=tot["wall"], build_time_s=loop.build_time_s + runner.build_time,
+            wall_time_s=tot["wall"], build_time_s=sim.loop_build_time_s + runner.build_time,
             rtol=s.rtol, atol=s.atol, regularization=s.regularization, law=s.law,
             status=status, horizon=s.horizon, nonlinear_failures=tot["ncf"],
             max_steps=s.max_steps, messages="".join(messages)[-2000:],

@@ -102,6 +102,8 @@ _LAYOUT = "bearingcert-jit-1"
 JIT_BREAK_EVEN_S = 0.5
 #: Integrator time spent per closed loop (by key) in the virtual machine, this process.
 _SPENT: dict[str, float] = {}
+#: Compiled right-hand sides loaded in this process, by key (loaded once).
+_LOADED: dict[str, CompiledOde] = {}
 #: Closed loops (by key) whose compilation failed in this process, and why: ``auto``
 #: does not try again (a failing compiler would cost its time on every new simulator).
 _FAILED: dict[str, str] = {}
@@ -334,6 +336,8 @@ def load_ode(fn: ca.Function, key: str | None = None, *, compile_time_s: float =
     CompiledOde or None
     """
     key = key or ode_key(fn)
+    if key in _LOADED:  # loaded in this process already (still valid if the file went)
+        return dataclasses.replace(_LOADED[key], compile_time_s=compile_time_s)
     path = _library(key)
     if not path.is_file():
         return None
@@ -348,8 +352,9 @@ def load_ode(fn: ca.Function, key: str | None = None, *, compile_time_s: float =
     t, x, p = (ca.MX.sym(n, fn.sparsity_in(i)) for i, n in enumerate(("t", "x", "p")))
     dae = {"t": t, "x": x, "p": p, "ode": ext(t, x, p)}
     flags = " ".join(f for f in JIT_FLAGS if f not in ("-fPIC", "-shared"))
-    return CompiledOde(dae, path, f"compiled C ({flags}; CasADi code generation, cached)",
-                       compile_time_s)
+    _LOADED[key] = CompiledOde(dae, path, f"compiled C ({flags}; CasADi code generation, "
+                               "cached)", 0.0)
+    return dataclasses.replace(_LOADED[key], compile_time_s=compile_time_s)
 
 
 def cache_info() -> dict[str, Any]:
@@ -376,7 +381,7 @@ def cache_info() -> dict[str, Any]:
 
 
 def clear_cache(*, all_versions: bool = False) -> int:
-    """Delete the compiled libraries (a running process keeps those it has loaded).
+    """Delete the compiled libraries (simulators already built keep what they loaded).
 
     Parameters
     ----------
@@ -388,6 +393,7 @@ def clear_cache(*, all_versions: bool = False) -> int:
     int
         Files deleted.
     """
+    _LOADED.clear()  # later runs in this process start from an empty cache too
     folder = jit_cache_dir()
     folders = [folder]
     if all_versions and folder.parent.is_dir():
