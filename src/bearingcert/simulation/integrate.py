@@ -62,11 +62,11 @@ from bearingcert.rigidity.graph import collision_distance
 from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation import jit
 from bearingcert.simulation.assemble import (
-    REASONS as _REASONS,
+    REASONS,
     assemble_trajectory,
     collision_message,
     finish_trajectory,
-    step_summary as _step_summary,
+    step_summary,
     target_trajectory,
 )
 from bearingcert.simulation.closedloop import ClosedLoop, build_closed_loop, initial_state
@@ -197,44 +197,17 @@ class _Runner:
             self._ode_fn = ca.Function("ode", [d["t"], d["x"], d["p"]], [d["ode"]],
                                        ["t", "x", "p"], ["ode"])
             self._key = jit.ode_key(self._ode_fn)
-        got = jit.load_ode(self._ode_fn, self._key)
-        if got is None and (self.s.jit == "always"
-                            or jit.spend(self._key) >= jit.JIT_BREAK_EVEN_S):
-            if self.s.jit == "auto" and jit.c_compiler() is None:
-                self._jit = False
-                self.evaluation = f"{VM_EVALUATION} (no C compiler for jit = 'auto')"
-                return
-            before = jit.failed(self._key)
-            if self.s.jit == "auto" and before is not None:  # not again in this process
-                self._jit = False
-                self.evaluation = f"{VM_EVALUATION} (not compiled: {before})"
-                return
-            try:
-                spent = jit.compile_ode(self._ode_fn, self._key)
-            except ArgumentError as exc:
-                jit.failed(self._key, str(exc))
-                if self.s.jit == "always":
-                    raise
-                self._jit = False
-                self.evaluation = f"{VM_EVALUATION} (compiling failed: {exc})"
-                return
-            self.build_time += spent
-            got = jit.load_ode(self._ode_fn, self._key, compile_time_s=spent)
-            if got is None:  # compiled, yet it does not load (a noexec cache folder ...)
-                reason = (f"the compiled library does not load from {jit.jit_cache_dir()} "
-                          "(is the folder on a noexec file system? set "
-                          "$BEARINGCERT_CACHE_DIR)")
-                jit.failed(self._key, reason)
-                if self.s.jit == "always":
-                    raise ArgumentError(f"simulation setting 'jit' = 'always': {reason}")
-                self._jit = False
-                self.evaluation = f"{VM_EVALUATION} ({reason})"
-                return
-        if got is not None:
-            self.dae = got.dae
-            self.cache.clear()
-            self.evaluation = got.description
-            self._jit = False  # switched for good
+        got, why_not = jit.obtain(self._ode_fn, self._key, self.s.jit)
+        if got is None and not why_not:
+            return  # auto, before the break-even: the run is counted (spent) afterwards
+        self._jit = False  # decided for this simulator
+        if got is None:
+            self.evaluation = f"{VM_EVALUATION} ({why_not})"
+            return
+        self.build_time += got.compile_time_s
+        self.dae = got.dae
+        self.cache.clear()
+        self.evaluation = got.description
 
     def spent(self, seconds: float) -> None:
         """Record a run's integrator time in the virtual machine (for ``jit = "auto"``)."""
@@ -313,7 +286,7 @@ def _failure_reason(text: str, s: SimulationSettings) -> tuple[str, float | None
     t_fail = float(when.group(1)) if when else None
     if code:
         key = code.group(1)
-        template = _REASONS.get(key, key.lower().replace("_", " "))
+        template = REASONS.get(key, key.lower().replace("_", " "))
         reason = f"{template.format(max_steps=s.max_steps)} ({name.upper()}: {key})"
     elif "rootfinder" in text or "Newton" in text:
         reason = f"the implicit step's Newton iteration failed ({name})"
@@ -610,7 +583,7 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
     x0 = x_init.ravel().astype(float)
     out_x = [x_init.copy()]
     out_t = [0.0]
-    sc0, me0 = _step_summary(x_init[None], formation.edges)
+    sc0, me0 = step_summary(x_init[None], formation.edges)
     fine_t, fine_s, fine_e = [np.zeros(1)], [sc0], [me0]
     tot = {"steps": 0, "rej": 0, "rhs": 0, "jac": 0, "ncf": 0, "wall": 0.0}
     hmin = math.inf
@@ -656,7 +629,7 @@ def _integrate(sim: Simulator, x_init: FloatArray, chunks: int,
     def fine_block(xf: FloatArray, start: int, k: int):
         pos = xf.T.reshape(k, n, p)
         times = t_out[start] + dt * np.arange(1, k + 1)
-        scale, mind = _step_summary(pos, formation.edges)
+        scale, mind = step_summary(pos, formation.edges)
         return pos, times, scale, mind
 
     def fail(reason: str, t_fail: float | None, extra: tuple | None = None) -> IntegrationError:

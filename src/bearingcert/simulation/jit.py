@@ -79,6 +79,7 @@ __all__ = [
     "ode_key",
     "compile_ode",
     "load_ode",
+    "obtain",
     "spend",
     "JIT_BREAK_EVEN_S",
     "cache_info",
@@ -411,3 +412,60 @@ def clear_cache(*, all_versions: bool = False) -> int:
         except OSError:
             pass
     return removed
+
+
+def obtain(fn: ca.Function, key: str, policy: str) -> tuple[CompiledOde | None, str]:
+    """What the ``jit`` policy gives for the closed loop ``key`` before its next run.
+
+    The cached library when there is one; otherwise, under ``always`` or once
+    :data:`JIT_BREAK_EVEN_S` were spent on it (:func:`spend`) under ``auto``,
+    one compiled now. A failure is recorded (:func:`failed`) and ``auto`` does
+    not try again in this process.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        The SX function ``(t, x, p) -> ode``.
+    key : str
+        Its :func:`ode_key`.
+    policy : {'auto', 'always'}
+        The ``jit`` setting.
+
+    Returns
+    -------
+    compiled : CompiledOde or None
+    why_not : str
+        Empty when compiled, or when ``auto`` has not reached the break-even
+        yet (ask again before the next run); else why the virtual machine stays.
+
+    Raises
+    ------
+    ArgumentError
+        Under ``always``, when the code cannot be compiled or loaded.
+    """
+    got = load_ode(fn, key)
+    if got is not None:
+        return got, ""
+    if policy != "always" and spend(key) < JIT_BREAK_EVEN_S:
+        return None, ""
+    if policy != "always":
+        if c_compiler() is None:
+            return None, "no C compiler for jit = 'auto'"
+        if failed(key) is not None:
+            return None, f"not compiled: {failed(key)}"
+    try:
+        spent = compile_ode(fn, key)
+    except ArgumentError as exc:
+        failed(key, str(exc))
+        if policy == "always":
+            raise
+        return None, f"compiling failed: {exc}"
+    got = load_ode(fn, key, compile_time_s=spent)
+    if got is not None:
+        return got, ""
+    reason = (f"the compiled library does not load from {jit_cache_dir()} (is the folder on "
+              "a noexec file system? set $BEARINGCERT_CACHE_DIR)")
+    failed(key, reason)
+    if policy == "always":
+        raise ArgumentError(f"simulation setting 'jit' = 'always': {reason}")
+    return None, reason
