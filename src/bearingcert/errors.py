@@ -17,6 +17,7 @@ __all__ = [
     "ArgumentError",
     "IntegrationError",
     "SolverError",
+    "CasFailure",
     "NumericalApproximationWarning",
     "exit_code_for",
 ]
@@ -146,6 +147,32 @@ class SolverError(BearingCertError, RuntimeError):
         super().__init__(f"{solver} returned status '{status}': result inconclusive")
 
 
+class CasFailure(BearingCertError, ArithmeticError):
+    """A computer-algebra step (a sympy call) timed out or raised: the step is not proven.
+
+    Raised by :func:`bearingcert.symbolic.cas.cas_call`. A proof that meets one says
+    "not proven: <reason>" (an inconclusive verdict, CLI exit 3); it is never bad input.
+
+    Parameters
+    ----------
+    reason : str
+        What failed, e.g. ``"sympy.integrate timed out after 10 s"`` or
+        ``"sympy.limit raised AttributeError: ..."``.
+
+    Examples
+    --------
+    >>> str(CasFailure("sympy.limit timed out after 10 s"))
+    'sympy.limit timed out after 10 s'
+    """
+
+    def __init__(self, reason: str) -> None:
+        self.reason = reason
+        super().__init__(reason)
+
+    def __reduce__(self) -> tuple:
+        return (type(self), (self.reason,))
+
+
 class NumericalApproximationWarning(UserWarning):
     """A result is a floating-point approximation, not a rigorous bound."""
 
@@ -172,6 +199,6 @@ def exit_code_for(err: BaseException) -> int:
     """
     if isinstance(err, (SpecError, ArgumentError)):
         return 2
-    if isinstance(err, (IntegrationError, SolverError)):
+    if isinstance(err, (IntegrationError, SolverError, CasFailure)):
         return 3
     return 1

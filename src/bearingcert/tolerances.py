@@ -26,6 +26,7 @@ __all__ = [
     "PSI_BOUND_RTOL",
     "RK4_STABILITY_LIMIT",
     "ULTIMATE_WINDOW",
+    "CAS_BUDGET_S",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -79,3 +80,11 @@ RK4_STABILITY_LIMIT = 2.785
 #: The *ultimate* error of a run (implemented against continuous law): ``max ||e(t)||`` over
 #: the last ``ULTIMATE_WINDOW`` fraction of the horizon, where a noisy run sits on its floor.
 ULTIMATE_WINDOW = 0.1
+
+#: Wall-time budget (seconds) of one computer-algebra call a verdict depends on (sympy's
+#: ``limit``, ``integrate``, ``simplify``, exact null spaces, ``nsimplify``), enforced by
+#: :func:`bearingcert.symbolic.cas.cas_call`: a call that takes longer is a failed step
+#: ("not proven", inconclusive), never a hang. Overridden by ``cas_budget(seconds)`` or the
+#: environment variable ``BEARINGCERT_CAS_BUDGET_S``. It cannot certify anything: a step
+#: that ran out of time is simply not proven.
+CAS_BUDGET_S = 10.0
