@@ -847,7 +847,17 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
 def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
     """Return ``d(t) = integral_0^t v(s) ds`` of the moving leaders, symbolically.
 
-    The targets move with the leaders: ``x*(t) = x*(0) + d(t)``.
+    The targets move with the leaders: ``x*(t) = x*(0) + d(t)``. A closed
+    form is used only when it is checked: ``sympy.integrate`` runs under the
+    computer-algebra budget (:func:`bearingcert.symbolic.cas.cas_call`), and
+    its answer must be real (no ``I``, no ``Integral``, ``Piecewise``,
+    ``floor`` or ``ceiling``), with ``D(0) = 0`` and ``dD/dt - v = 0`` both
+    exactly, by a budgeted ``sympy.simplify``. Anything else (a timeout, an
+    exception, a complex or unchecked answer) gives no closed form: None.
+    Where a proof needs ``d``, :func:`leader_displacement_enclosure` encloses
+    it by validated quadrature instead. Results are cached per velocity and
+    budget (the integral is asked for by the proof, the simulation and the
+    reports).
 
     Parameters
     ----------
@@ -858,7 +868,7 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
     -------
     tuple of sympy.Expr or None
         One expression in ``t`` per coordinate; ``()`` for fixed leaders;
-        None when sympy finds no closed form (the caller then uses the
+        None when no checked closed form was found (the caller then uses the
         integrated leader positions instead).
 
     Examples
@@ -869,14 +879,62 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
     """
     if formation.leader_velocity is None:
         return ()
-    out = []
+    from bearingcert.symbolic.cas import current_budget
+
+    key = (tuple(formation.leader_velocity), current_budget())
+    if key not in _DISPLACEMENT_CACHE:
+        if len(_DISPLACEMENT_CACHE) >= _DISPLACEMENT_CACHE_SIZE:
+            _DISPLACEMENT_CACHE.pop(next(iter(_DISPLACEMENT_CACHE)))
+        out = []
+        for v in formation.leader_velocity:
+            d = _checked_integral(sp.sympify(v))
+            if d is None:
+                out = None
+                break
+            out.append(d)
+        _DISPLACEMENT_CACHE[key] = None if out is None else tuple(out)
+    return _DISPLACEMENT_CACHE[key]
+
+
+_DISPLACEMENT_CACHE: dict[tuple, tuple[sp.Expr, ...] | None] = {}
+_DISPLACEMENT_CACHE_SIZE = 32
+
+
+def _checked_integral(v: sp.Expr) -> sp.Expr | None:
+    """``integral_0^t v``, real and checked exactly (``D(0) = 0``, ``D' = v``), or None."""
+    from bearingcert.errors import CasFailure
+    from bearingcert.symbolic.cas import cas_call
+
+    if TIME not in v.free_symbols:
+        return v * TIME  # exact, no computer algebra needed
     s = sp.Symbol("s_", real=True)
-    for v in formation.leader_velocity:
-        try:
-            d = sp.integrate(v.subs(TIME, s), (s, 0, TIME))
-        except (ValueError, TypeError, NotImplementedError, RecursionError):
+    try:
+        d = cas_call(sp.integrate, v.subs(TIME, s), (s, 0, TIME), what="sympy.integrate")
+        d = sp.sympify(d)
+        if d.has(sp.Integral, sp.Piecewise, sp.I, sp.floor, sp.ceiling, sp.zoo, sp.nan,
+                 sp.oo, -sp.oo) or d.free_symbols - {TIME}:
             return None
-        if d.has(sp.Integral) or d.has(sp.Piecewise):
+        at0 = cas_call(sp.simplify, d.subs(TIME, 0), what="sympy.simplify (D(0) = 0)")
+        if at0 != 0:
             return None
-        out.append(sp.sympify(d))
-    return tuple(out)
+        residual = cas_call(sp.simplify, sp.diff(d, TIME) - v,
+                            what="sympy.simplify (dD/dt - v = 0)")
+        if residual != 0:
+            return None
+    except CasFailure:
+        return None
+    return d if _every_backend_compiles(d) else None
+
+
+def _every_backend_compiles(d: sp.Expr) -> bool:
+    """True when NumPy, CasADi and interval code can all be made from ``d`` (e.g. no ``erf``)."""
+    from bearingcert.symbolic.backends import CASADI_OPS, NUMPY_OPS, compile_expression
+    from bearingcert.symbolic.intervals import IntervalUnsupported, compile_interval
+
+    try:
+        for ops in (NUMPY_OPS, CASADI_OPS):
+            compile_expression(d, (TIME,), ops)
+        compile_interval(d, (TIME,))
+    except (ExpressionError, IntervalUnsupported):
+        return False
+    return True
