@@ -27,6 +27,13 @@ vector ``v != 0`` for which ``B_ff v = 0`` holds **exactly**:
     to nearby rationals. Only verified vectors count; their number is a
     lower bound on the nullity. Nothing verified, or irrational targets:
     undecided (the caller reports "inconclusive").
+
+Every sympy step here (forming the exact field, the exact elimination, reading the
+exact targets as fractions) runs under the computer-algebra budget
+(:func:`bearingcert.symbolic.cas.cas_call`): a timeout or an exception of sympy's
+(e.g. ``NotInvertible`` from an algebraic field that does not see that
+``cos(pi/7) - cos(2 pi/7) + cos(3 pi/7) - 1/2`` is 0) leaves the question
+undecided ("not proven: <reason>"), never raises.
 """
 
 from __future__ import annotations
@@ -41,11 +48,13 @@ import scipy.linalg as sla
 import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
+from bearingcert.errors import CasFailure
 from bearingcert.rigidity.verified import (
     LowerBound,
     exact_follower_block,
     lower_bound_lambda_min,
 )
+from bearingcert.symbolic.cas import cas_call
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
@@ -156,6 +165,8 @@ def rational_targets(targets: FloatArray, targets_exact: Any = None) -> list[lis
     Returns
     -------
     list of list of Fraction or None
+        None also when reading a coordinate failed or ran out of the computer-algebra
+        budget (the coordinate is then treated as not known to be rational).
 
     Examples
     --------
@@ -167,6 +178,13 @@ def rational_targets(targets: FloatArray, targets_exact: Any = None) -> list[lis
     if targets_exact is None:
         x = np.asarray(targets, dtype=float)
         return [[Fraction(float(v)) for v in row] for row in x]
+    try:
+        return cas_call(_rational_rows, targets_exact, what="reading the exact targets (sympy)")
+    except CasFailure:
+        return None
+
+
+def _rational_rows(targets_exact: Any) -> list[list[Fraction]] | None:
     n, p = targets_exact.shape
     out = []
     for i in range(n):
@@ -239,10 +257,10 @@ def exact_follower_matrix(
                 for b in range(p):
                     S[fi * p + a, fj * p + b] += sgn * P[a][b]
     try:
-        M = DomainMatrix.from_Matrix(S, extension=True)
-    except (sp.polys.polyerrors.PolificationFailed, sp.polys.polyerrors.CoercionFailed,
-            NotImplementedError, ValueError) as err:
-        return None, f"no exact field for the targets ({type(err).__name__})"
+        M = cas_call(DomainMatrix.from_Matrix, S, extension=True,
+                     what="sympy DomainMatrix.from_Matrix (the exact field of the targets)")
+    except CasFailure as err:
+        return None, f"no exact field for the targets: {err.reason}"
     K = M.domain
     if not (K.is_QQ or K.is_ZZ or K.is_AlgebraicField):
         return None, f"the targets are not algebraic numbers (sympy domain {K})"
@@ -283,7 +301,9 @@ def exact_null_space(
     SingularityProof
         ``singular`` True with an exact basis (re-verified ``B_ff v = 0``),
         False when the exact null space is trivial, None when there is no
-        exact field.
+        exact field or a sympy step failed or ran out of its budget
+        (:func:`bearingcert.symbolic.cas.cas_call`; the description then says
+        "not proven: <reason>").
 
     Examples
     --------
@@ -295,13 +315,24 @@ def exact_null_space(
     >>> exact_null_space(x, np.vstack([cycle, [[0, 2]]]), 2).singular
     False
     """
+    try:
+        return cas_call(_exact_null_space, targets, edges, n_leaders, targets_exact,
+                        what="the exact null space (sympy DomainMatrix)")
+    except CasFailure as err:
+        return SingularityProof(None, "none", f"exact null space not proven: {err.reason}",
+                                settings={"field": None, "failure": err.reason})
+
+
+def _exact_null_space(
+    targets: FloatArray, edges: IntArray, n_leaders: int, targets_exact: Any
+) -> SingularityProof:
     import time
 
     t0 = time.perf_counter()
     M, K = exact_follower_matrix(targets, edges, n_leaders, targets_exact)
     N = M.shape[0] if M is not None else 0
     if M is None:
-        return SingularityProof(None, "none", f"exact null space not computed: {K}",
+        return SingularityProof(None, "none", f"exact null space not proven: {K}",
                                 settings={"field": None})
     t1 = time.perf_counter()
     if N == 0:

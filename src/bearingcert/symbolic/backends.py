@@ -13,6 +13,12 @@ The table's keys: sympy function classes (``sp.sin`` ...), and
 ``"const"`` (a numeric leaf), ``"pow"`` (``b ** k`` for an integer ``k``),
 ``"inv"`` (``1 / b``), ``"sqrt"``, ``"pow_rational"`` (``b ** (p/q)``),
 ``"pow_real"`` (``b ** e``, ``e`` an expression).
+
+``floor`` and ``ceiling`` are not in the spec grammar, but sympy produces them
+(``integrate(atan(tan(t)))``); the NumPy and CasADi tables evaluate them (both
+exact on floats). A node a table lacks raises ``unsupported``: for the interval
+table that is :class:`~bearingcert.symbolic.intervals.IntervalUnsupported`, which
+the proofs report as "not enclosable" (not proven), never as bad input.
 """
 
 from __future__ import annotations
@@ -75,6 +81,7 @@ CASADI_OPS: Mapping[Any, Callable[..., Any]] = {
     sp.sinh: ca.sinh, sp.cosh: ca.cosh, sp.tanh: ca.tanh,
     sp.exp: ca.exp, sp.log: ca.log, sp.Abs: ca.fabs, sp.sign: ca.sign,
     sp.Min: _fold(ca.fmin), sp.Max: _fold(ca.fmax),
+    sp.floor: ca.floor, sp.ceiling: ca.ceil,
     "sqrt": ca.sqrt, "pow": lambda base, k: base**k, "const": float_constant,
 }
 
@@ -85,6 +92,7 @@ NUMPY_OPS: Mapping[Any, Callable[..., Any]] = {
     sp.sinh: np.sinh, sp.cosh: np.cosh, sp.tanh: np.tanh,
     sp.exp: np.exp, sp.log: np.log, sp.Abs: np.abs, sp.sign: np.sign,
     sp.Min: _fold(np.minimum), sp.Max: _fold(np.maximum),
+    sp.floor: np.floor, sp.ceiling: np.ceil,
     "sqrt": np.sqrt, "pow": lambda base, k: np.power(np.asarray(base, dtype=float), k),
     "const": float_constant,
 }
