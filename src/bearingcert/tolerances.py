@@ -27,6 +27,9 @@ __all__ = [
     "RK4_STABILITY_LIMIT",
     "ULTIMATE_WINDOW",
     "CAS_BUDGET_S",
+    "MULTIPRECISION_MIN_PREC",
+    "MULTIPRECISION_MAX_PREC",
+    "MULTIPRECISION_TIME_BUDGET_S",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -88,3 +91,14 @@ ULTIMATE_WINDOW = 0.1
 #: environment variable ``BEARINGCERT_CAS_BUDGET_S``. It cannot certify anything: a step
 #: that ran out of time is simply not proven.
 CAS_BUDGET_S = 10.0
+
+#: The multi-precision uniqueness test (:mod:`bearingcert.rigidity.multiprecision`: a ball
+#: Cholesky of ``B_ff - delta I`` in arb) starts at ``MULTIPRECISION_MIN_PREC`` bits and
+#: doubles the precision while a pivot ball still contains 0, up to
+#: ``MULTIPRECISION_MAX_PREC`` bits or until ``MULTIPRECISION_TIME_BUDGET_S`` seconds are
+#: spent (checked before each factorisation). Limits of effort only: a bound is proven by the
+#: ball arithmetic at whatever precision it resolves, and one that does not resolve is
+#: "not proven".
+MULTIPRECISION_MIN_PREC = 64
+MULTIPRECISION_MAX_PREC = 4096
+MULTIPRECISION_TIME_BUDGET_S = 30.0

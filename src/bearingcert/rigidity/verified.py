@@ -28,6 +28,13 @@ bound by choosing ``delta`` just below ``lam`` and proving
     of summation, so LAPACK's blocked ``dpotrf`` qualifies). The rounding
     errors in forming the float ``B_ff`` from the targets are bounded a
     priori (:func:`float_follower_block_error`) and added to ``delta``.
+
+``multiprecision`` (up to a few hundred unknowns, when the verified test fails)
+    Where Rump's shift (``~ N u tr(B_ff)``) is of the size of ``lambda_min``,
+    a Cholesky factorisation of ``B_ff - delta I`` in arb ball arithmetic, on
+    ``B_ff`` assembled in balls from enclosures of the exact targets, with the
+    precision doubled from 64 bits until every pivot ball is positive (or a
+    limit is reached): :mod:`bearingcert.rigidity.multiprecision`.
 """
 
 from __future__ import annotations
@@ -63,6 +70,7 @@ __all__ = [
     "is_positive_definite_verified_sparse",
     "sparse_structure",
     "VERIFIED_SPARSE_MAX",
+    "MULTIPRECISION_MAX",
     "float_follower_block_error",
     "lower_bound_lambda_min",
 ]
@@ -73,6 +81,9 @@ EXACT_MAX = 60
 VERIFIED_MAX = 6000
 #: Largest ``p n_f`` for the verified method with a sparse Cholesky (beyond ``VERIFIED_MAX``).
 VERIFIED_SPARSE_MAX = 2_000_000
+#: Largest ``p n_f`` for which the multi-precision ball Cholesky is tried when the verified
+#: test fails (Python loops over the envelope: a few seconds per precision at this size).
+MULTIPRECISION_MAX = 400
 #: Unit roundoff of IEEE double precision.
 UNIT_ROUNDOFF = 2.0**-53
 _ETA = 2.0**-1074  # smallest positive subnormal
@@ -94,7 +105,7 @@ class LowerBound:
     proven : bool
         True when ``value`` is a proven bound.
     method : str
-        ``"exact"``, ``"verified"`` or ``"none"``.
+        ``"exact"``, ``"verified"``, ``"verified-sparse"``, ``"multiprecision"`` or ``"none"``.
     description : str
         One line naming the method and its settings.
     lambda_float : float
@@ -699,6 +710,7 @@ def lower_bound_lambda_min(
     ordering: IntArray | None = None,
     target_error: FloatArray | None = None,
     factors: tuple[float, ...] = DELTA_FACTORS,
+    multiprecision_max: int = MULTIPRECISION_MAX,
 ) -> LowerBound:
     """Prove ``lambda_min(B_ff) > delta`` for ``delta`` just below a float estimate.
 
@@ -717,11 +729,15 @@ def lower_bound_lambda_min(
         A float estimate of ``lambda_min(B_ff)``.
     targets_exact : sympy.Matrix, optional
         Exact targets; when omitted the float targets are the exact data.
-    method : {'auto', 'exact', 'verified', 'verified-sparse'}
+    method : {'auto', 'exact', 'verified', 'verified-sparse', 'multiprecision'}
         'auto' uses 'exact' when ``p n_f <= exact_max``, 'verified' (dense
         Cholesky) when ``p n_f <= verified_max``, 'verified-sparse' (sparse
         Cholesky, :mod:`bearingcert.rigidity.cholesky`) when ``p n_f <=
         verified_sparse_max``, and otherwise gives up (``proven=False``).
+        When 'verified' does not prove the bound and ``p n_f <=
+        multiprecision_max``, the ball Cholesky in arb
+        (:mod:`bearingcert.rigidity.multiprecision`) is tried next;
+        'multiprecision' runs only that.
     B_ff : ndarray or sparse matrix, optional
         The float follower block, if already assembled.
     exact_max : int
@@ -739,6 +755,8 @@ def lower_bound_lambda_min(
         use it instead of enclosing ``targets_exact``.
     factors : tuple of float
         Fractions of ``lambda_float`` tried as ``delta``.
+    multiprecision_max : int
+        Size limit of the multi-precision fallback of the verified method.
 
     Returns
     -------
@@ -756,9 +774,9 @@ def lower_bound_lambda_min(
     n, p = x.shape
     N = p * (n - n_leaders)
     lam = float(lambda_float)
-    if method not in ("auto", "exact", "verified", "verified-sparse"):
-        raise ValueError(f"unknown method {method!r} (use auto, exact, verified or "
-                         "verified-sparse)")
+    if method not in ("auto", "exact", "verified", "verified-sparse", "multiprecision"):
+        raise ValueError(f"unknown method {method!r} (use auto, exact, verified, "
+                         "verified-sparse or multiprecision)")
     if method == "auto":
         method = ("exact" if N <= exact_max else "verified" if N <= verified_max
                   else "verified-sparse" if N <= verified_sparse_max else "none")
@@ -772,6 +790,11 @@ def lower_bound_lambda_min(
         return LowerBound(None, False, "none",
                           f"no rigorous bound attempted: float lambda_min = {lam:.3g} is not positive",
                           lam, None, {"N": N})
+    if method == "multiprecision":
+        from bearingcert.rigidity.multiprecision import multiprecision_lower_bound
+
+        return multiprecision_lower_bound(x, edges, n_leaders, lam, targets_exact=targets_exact,
+                                          factors=factors)
     if method == "verified-sparse":
         return _verified_sparse_bound(x, edges, n_leaders, lam, B_ff, ordering, factors,
                                       target_error if target_error is not None else
@@ -818,11 +841,12 @@ def lower_bound_lambda_min(
     resolution = (g / (1 - g) * float(diag.sum()) + UNIT_ROUNDOFF * float(diag.max(initial=0.0))
                   + data_err)
     if lam <= resolution:
-        return LowerBound(None, False, "verified",
+        return _after_double(LowerBound(None, False, "verified",
                           f"verified Cholesky test not attempted: float lambda_min {lam:.3g} is "
                           f"below its resolution {resolution:.2e} (Rump's shift for N = {N} plus "
                           "the data error bound)", lam, None,
-                          {"data_error": data_err, "resolution": resolution})
+                          {"data_error": data_err, "resolution": resolution}),
+            x, edges, n_leaders, targets_exact, factors, multiprecision_max)
     last: dict[str, Any] = {}
     for f in factors:
         delta = float(f * lam)
@@ -838,9 +862,30 @@ def lower_bound_lambda_min(
                 {"delta_factor": f, "data_error": data_err,
                  "target_error_max": 0.0 if rho is None else float(rho.max()), **info},
             )
-    return LowerBound(None, False, "verified",
-                      f"verified Cholesky test failed for delta >= {factors[-1]} * {lam:.6g}: "
-                      f"{last.get('reason', '')}", lam, None, {"data_error": data_err, **last})
+    return _after_double(LowerBound(None, False, "verified",
+                                    f"verified Cholesky test failed for delta >= {factors[-1]} * "
+                                    f"{lam:.6g}: {last.get('reason', '')}", lam, None,
+                                    {"data_error": data_err, **last}),
+                         x, edges, n_leaders, targets_exact, factors, multiprecision_max)
+
+
+def _after_double(failed: LowerBound, x: FloatArray, edges: IntArray, n_leaders: int,
+                  targets_exact: Any, factors: tuple[float, ...], limit: int) -> LowerBound:
+    """The multi-precision ball Cholesky after the double-precision test did not prove."""
+    N = x.shape[1] * (x.shape[0] - n_leaders)
+    if N > limit:
+        return failed
+    from bearingcert.rigidity.multiprecision import multiprecision_lower_bound
+
+    lb = multiprecision_lower_bound(x, edges, n_leaders, failed.lambda_float,
+                                    targets_exact=targets_exact, factors=factors)
+    settings = {**lb.settings, "double_precision": failed.description}
+    if lb.proven:
+        return LowerBound(lb.value, True, lb.method,
+                          f"{lb.description}; the double-precision test first: "
+                          f"{failed.description}", lb.lambda_float, lb.relative_gap, settings)
+    return LowerBound(None, False, lb.method, f"{failed.description}; then {lb.description}",
+                      lb.lambda_float, None, {**failed.settings, **settings})
 
 
 def _rho_from(x: FloatArray, mid: list[list[Fraction]], radius: list[Fraction]
