@@ -30,7 +30,7 @@ from bearingcert.gains import (
 from bearingcert.rigidity import analyze_rigidity
 from bearingcert.spec import formation_from_dict, load_formation
 from bearingcert.spec.expressions import TIME as t
-from bearingcert.spec.expressions import position_symbols
+from bearingcert.spec.expressions import ROBOT_ID, position_symbols
 from bearingcert.symbolic.alltime import (
     compactify,
     sup_norm_all_time,
@@ -206,7 +206,9 @@ def test_square_start_certified_by_sharpened_only():
     assert at.Sbar == pytest.approx(math.sqrt(0.5) + ap.e0_norm / 2)
     lam = ap.lambda_min
     rate = 20 * lam / at.Y - 2 / (2 * 5 * at.sigma)
-    assert at.rate <= rate and at.rate == pytest.approx(rate, rel=1e-12)
+    # at.Y, at.sigma are rounded outward, so the float formula may fall an ulp below the
+    # proven rate (which is a lower bound of the exact one)
+    assert at.rate <= rate * (1 + 1e-15) and at.rate == pytest.approx(rate, rel=1e-12)
     assert rate_apriori(data, ap.e0_norm, 20, 2, lam) == pytest.approx(rate, rel=1e-9)
     env = ap.envelope([0.0, 1.0])
     assert env[0] >= ap.e0_norm and env[1] == pytest.approx(ap.e0_upper * math.exp(-at.rate / 2))
@@ -264,7 +266,7 @@ def test_assumption1_holds_up_to_some_time_only():
 
 def test_assumption1_shipped_and_paper_case():
     x1, x2 = position_symbols(2)
-    i = sp.Symbol("i", integer=True, positive=True)
+    i = ROBOT_ID  # the parser's own id symbol (a look-alike would be a different symbol)
     psi = [(sp.sin(i * x1) / (2 * (t + 1)), sp.sin(i * x2) / (2 * (t + 1)))] * 6
     res = verify_psi_bound_all_time(psi, 1 / (t + 1), np.zeros((6, 2)), 30.0, ids=range(3, 9))
     assert res.holds is True and res.ratio_bound == pytest.approx(math.sqrt(0.5))

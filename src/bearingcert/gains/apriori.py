@@ -1079,15 +1079,22 @@ class AprioriCertificate:
         }
 
 
-def _follower_dynamics(formation) -> tuple[list[tuple], list[float]]:
-    """``psi`` per follower, the shared default kept with the symbol ``i``, and the ids."""
+def _follower_dynamics(formation) -> tuple[list[tuple], list[int]]:
+    """``psi`` per follower, the shared default kept with the symbol ``i``, and the ids.
+
+    The ids are exact integers (a follower whose id no double holds, ``|i| > 2^53``,
+    is not on the default group: its row has the id substituted exactly).
+    """
     dyn = [tuple(row) for row in formation.dynamics]
-    ids = [0.0] * formation.n_followers
+    ids = [0] * formation.n_followers
     groups = formation.dynamics_groups
     if groups.default is not None:
-        for pos, value in zip(groups.default_followers.tolist(), groups.default_ids.tolist()):
+        exact = (groups.default_id_values
+                 if len(groups.default_id_values) == groups.default_followers.size
+                 else [int(v) for v in groups.default_ids.tolist()])  # exact there (<= 2^53)
+        for pos, value in zip(groups.default_followers.tolist(), exact):
             dyn[pos] = tuple(groups.default)
-            ids[pos] = float(value)
+            ids[pos] = int(value)
     return dyn, ids
 
 
@@ -1127,17 +1134,23 @@ def _vtilde(formation):
     return _VT_CACHE[formation]
 
 
-def _e0_bounds(formation) -> tuple[float, float]:
-    """``||e(0)||`` over the followers (nearest float) and a proven upper bound."""
-    mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
+def _e0_bounds(formation) -> tuple[float, float, str | None]:
+    """``||e(0)||`` over the followers (nearest float), a proven upper bound, and why not.
+
+    The bound is taken from rigorous enclosures of the exact start and targets
+    (:func:`bearingcert.gains.ball.start_error_bounds`); when the start cannot be
+    used by a proof, the float value stands in for the bound and the reason is
+    returned (a blocker of the certificate).
+    """
+    from bearingcert.gains.ball import start_error_bounds
+
     nl = formation.n_leaders
     x0 = formation.initial
-    sq = Fraction(0)
-    for i in range(nl, formation.n):
-        for c in range(formation.dimension):
-            sq += (abs(Fraction(float(x0[i, c])) - mid[i][c]) + rad[i]) ** 2
     e0 = float(np.linalg.norm(x0[nl:] - formation.targets[nl:]))
-    return e0, _up(_sqrt_up(sq))
+    _, hi, problem = start_error_bounds(formation)
+    if hi is None:
+        return e0, e0, problem
+    return e0, _up(hi), None
 
 
 def _leaders_at_targets(formation) -> bool:
@@ -1201,7 +1214,7 @@ def apriori_certificate(
     theorem = 2 if formation.moving_leaders else 1
     data = ball_edge_data(formation.targets, formation.edges, formation.n_leaders,
                           targets_exact=formation.targets_exact)
-    e0, e0_hi = _e0_bounds(formation)
+    e0, e0_hi, start_problem = _e0_bounds(formation)
     at_targets = _leaders_at_targets(formation)
     vt_rec = _vtilde(formation) if theorem == 2 else None
     vt = 0.0 if vt_rec is None else (vt_rec.value if vt_rec.proven else math.inf)
@@ -1226,6 +1239,8 @@ def apriori_certificate(
                         f"({lambda_method})")
     if not at_targets:
         blockers.append("a leader does not start at its target (e_l(0) != 0)")
+    if start_problem is not None:
+        blockers.append(f"||e(0)|| is not proven: {start_problem}")
     if theorem == 2 and not math.isfinite(vt):
         blockers.append("vtilde on [0, inf) is not proven: " + (vt_rec.reason if vt_rec
                                                                  else "no velocity"))

@@ -61,6 +61,7 @@ __all__ = [
     "BALL_METHOD",
     "follower_edges",
     "edge_length_bounds",
+    "start_error_bounds",
     "compensation_free_certificate",
     "minimal_gain",
     "ball_envelope",
@@ -136,6 +137,53 @@ def follower_edges(formation: Formation) -> tuple[np.ndarray, np.ndarray]:
     return np.flatnonzero(keep), follower_end.all(axis=1)[keep]
 
 
+def start_error_bounds(formation: Formation, x0: FloatArray | None = None
+                       ) -> tuple[Fraction, Fraction | None, str | None]:
+    """Proven bounds ``lo <= ||e_f(0)|| <= hi`` of the followers' start error.
+
+    The start is enclosed rigorously (:meth:`Formation.start_enclosure`: the
+    spec's exact start, which the simulated float start must match up to one
+    rounding; floats given as ``x0`` exactly as given), the targets too
+    (:func:`bearingcert.rigidity.verified.target_enclosure`); the bounds are
+    exact rational arithmetic on those boxes, square roots rounded outward.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    x0 : ndarray, shape (n, p), optional
+        A start given as floats; default the spec's.
+
+    Returns
+    -------
+    lo : Fraction
+        A lower bound (0 when not proven).
+    hi : Fraction or None
+        An upper bound, None when the start is not proven.
+    problem : str or None
+        Why the start may not be used by a proof (then ``hi`` is None).
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> lo, hi, why = start_error_bounds(load_formation("square"))
+    >>> float(lo) <= 0.38 ** 0.5 <= float(hi), why
+    (True, None)
+    """
+    start = formation.start_enclosure(x0)
+    if start.problem is not None:
+        return Fraction(0), None, start.problem
+    mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
+    lo2 = hi2 = Fraction(0)
+    for i in range(formation.n_leaders, formation.n):
+        for c in range(formation.dimension):
+            t_lo, t_hi = mid[i][c] - rad[i], mid[i][c] + rad[i]
+            x_lo, x_hi = start.lo[i][c], start.hi[i][c]
+            hi2 += max(x_hi - t_lo, t_hi - x_lo) ** 2           # >= |x - x*| on the boxes
+            lo2 += max(Fraction(0), x_lo - t_hi, t_lo - x_hi) ** 2  # <= |x - x*|
+    return _sqrt_down(lo2), _sqrt_up(hi2), None
+
+
 def edge_length_bounds(formation: Formation, index: np.ndarray) -> list[tuple[Fraction, Fraction]]:
     """Proven rational bounds ``lo <= ||y*_k|| <= hi`` of target edge lengths.
 
@@ -200,6 +248,10 @@ class BallCertificate:
         Followers and edges with a follower.
     method : str
         How it was decided.
+    e0_lower, e0_upper : float
+        Proven bounds of ``||e(0)||`` over the followers, from rigorous
+        enclosures of the exact start and targets (:func:`start_error_bounds`);
+        ``e0_upper`` is nan when the start is not proven.
     """
 
     holds: bool
@@ -217,6 +269,8 @@ class BallCertificate:
     n_f: int
     m_f: int
     method: str = BALL_METHOD
+    e0_lower: float = 0.0
+    e0_upper: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """Return the certificate as JSON-ready data.
@@ -265,8 +319,12 @@ def compensation_free_certificate(
     e0 = float(np.linalg.norm(x_init - formation.targets))
     index, both = follower_edges(formation)
     mf = int(index.size)
+    # ||e(0)|| from rigorous enclosures of the start and of the targets (never from floats
+    # taken as the exact start): the start the proof covers is the spec's exact one
+    e0_lo, e0_hi, start_problem = start_error_bounds(formation, x0)
     base = dict(e0_norm=e0, n_f=nf, m_f=mf, psitilde_sup=math.nan if psitilde_sup is None
-                else float(psitilde_sup), vtilde=math.nan if vtilde is None else float(vtilde))
+                else float(psitilde_sup), vtilde=math.nan if vtilde is None else float(vtilde),
+                e0_lower=_down(e0_lo), e0_upper=math.nan if e0_hi is None else _up(e0_hi))
 
     def no(reason: str, radius: float = math.nan, **extra: Any) -> BallCertificate:
         fields = dict(r_min=None, r=None, beta=None, sigma=None, Y=None,
@@ -277,16 +335,12 @@ def compensation_free_certificate(
     if mf == 0:
         return no("no sensing edge has a follower: the followers are not controlled")
     lengths = edge_length_bounds(formation, index)
-    mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
-    e0_sq = Fraction(0)  # an upper bound of ||e(0)||^2 (the start as given, in floats)
-    for i in range(nl, formation.n):
-        for c in range(formation.dimension):
-            e0_sq += (abs(Fraction(float(x_init[i, c])) - mid[i][c]) + rad[i]) ** 2
-    e0_hi = _sqrt_up(e0_sq)
     c_hi = [(_SQRT2_HI if b else Fraction(1)) for b in both.tolist()]
     # largest r with sigma(r) > 0, rounded down: min lo_k / c_hi_k
     r_sigma = min(lo / c for (lo, _), c in zip(lengths, c_hi))
     radius = _down(r_sigma)
+    if start_problem is not None or e0_hi is None:
+        return no(f"||e(0)|| is not proven: {start_problem}", radius)
     if lambda_lower is None or not (lambda_lower > 0):
         return no("no proven lower bound of lambda_min(B_ff) > 0", radius)
     if psitilde_sup is None or not math.isfinite(psitilde_sup):

@@ -25,7 +25,7 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.dynamics.laws import ControlLaw
-from bearingcert.gains.ball import BallCertificate, compensation_free_certificate
+from bearingcert.gains.ball import BallCertificate, _down, _up, compensation_free_certificate
 from bearingcert.rigidity.verified import target_enclosure
 from bearingcert.spec.expressions import TIME
 from bearingcert.spec.formation import Formation, leader_displacement
@@ -271,6 +271,17 @@ def _gain_limits(formation: Formation) -> tuple[bool, str]:
     return (not bad), ("; ".join(bad) if bad else "the gains lie in the spec's gain_limits")
 
 
+def _exact_default_ids(formation: Formation) -> list[int]:
+    """The robot id ``i`` of each follower on the shared default, as an exact int (0 elsewhere)."""
+    g = formation.dynamics_groups
+    exact = (g.default_id_values if len(g.default_id_values) == g.default_followers.size
+             else [int(v) for v in g.default_ids.tolist()])  # floats there are exact (<= 2^53)
+    ids = [0] * formation.n_followers
+    for pos, value in zip(g.default_followers.tolist(), exact):
+        ids[pos] = int(value)
+    return ids
+
+
 def prove_start(
     formation: Formation,
     lambda_lower: float | None,
@@ -312,12 +323,13 @@ def prove_start(
         ball.radius * _INSIDE if math.isfinite(ball.radius) else None)
     if radius is not None and radius > 0:
         g = formation.dynamics_groups
-        ids = np.zeros(formation.n_followers)
-        if g.default_followers.size:
-            ids[g.default_followers] = g.default_ids
+        # the ids as exact integers (a float would turn an odd id above 2^53 even); a
+        # follower whose id no double holds is not on the default group: its psi is
+        # formation.dynamics[pos], the id substituted exactly
+        ids = _exact_default_ids(formation)
         mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
         nl = formation.n_leaders
-        centres = np.array([[[float(mid[i][c] - rad[i]), float(mid[i][c] + rad[i])]
+        centres = np.array([[[_down(mid[i][c] - rad[i]), _up(mid[i][c] + rad[i])]
                              for c in range(formation.dimension)]
                             for i in range(nl, formation.n)])
         disp = leader_displacement(formation) if formation.moving_leaders else ()
@@ -325,7 +337,7 @@ def prove_start(
         dyn = [g.default if pos in on_default else formation.dynamics[pos]
                for pos in range(formation.n_followers)]
         a1 = verify_psi_bound_all_time(
-            dyn, formation.bound, centres, float(radius), ids=ids.tolist(),
+            dyn, formation.bound, centres, float(radius), ids=ids,
             labels=list(formation.follower_ids), displacement=disp)
         cls = formation.dynamics_class
         if cls is not None:
@@ -333,7 +345,7 @@ def prove_start(
             cdyn = [cls.default if cls.default is not None and pos in on_default
                     else cls.rows[pos] for pos in range(formation.n_followers)]
             a1_class = verify_psi_bound_all_time(
-                cdyn, formation.bound, centres, float(radius), ids=ids.tolist(),
+                cdyn, formation.bound, centres, float(radius), ids=ids,
                 labels=list(formation.follower_ids), displacement=disp,
                 parameters=cls.ranges)
     ok, why = _gain_limits(formation)

@@ -128,6 +128,12 @@ def initial_state(formation: Formation, x0: FloatArray | None = None) -> FloatAr
         if x0 is not None:
             raise ArgumentError(f"x0: {message}")
         row = next(k for k, r in enumerate(formation.spec.robots) if r.id == ids[j])
+        box = formation.start_enclosure()
+        lo, hi = box.exact_lo, box.exact_hi
+        if box.exact and lo and any(hi[i][c] < lo[j][c] or hi[j][c] < lo[i][c] for c in range(p)):
+            message = (f"robots {ids[i]!r} and {ids[j]!r} start at distinct positions (exactly) "
+                       "that round to the same doubles: the simulated start puts them together "
+                       "and the bearing between them is undefined in floating point")
         raise SpecError(message, field=f"robots[{row}].initial", file=formation.source)
     return x
 

@@ -15,6 +15,7 @@ import keyword
 import math
 import re
 from collections.abc import Iterable, Mapping
+from fractions import Fraction
 
 import sympy as sp
 
@@ -65,8 +66,11 @@ _MAX_EXPONENT = 1000
 
 #: The time symbol of dynamics, bounds and leader velocities.
 TIME = sp.Symbol("t", real=True)
-#: The robot-id symbol of dynamics.
-ROBOT_ID = sp.Symbol("i", integer=True, positive=True)
+#: The robot-id symbol of dynamics. It carries only what the schema guarantees: an
+#: id is an integer (0 and negative ids are allowed; a named robot's ``i`` is its
+#: 1-based position), so sympy may use integrality (``sin(pi*i) -> 0``) but never a
+#: sign (``sign(i)`` and ``abs(i) - i`` stay as written).
+ROBOT_ID = sp.Symbol("i", integer=True)
 
 
 #: What a dynamics parameter's name looks like: a letter, then letters, digits or ``_``.
@@ -366,7 +370,46 @@ def parse_number(text: str | int | float) -> tuple[sp.Expr, float]:
     expr = parse_expression(text, ())
     if expr.free_symbols:
         raise ExpressionError("must be a constant")
+    if expr.is_Rational:
+        try:
+            return expr, float(Fraction(int(expr.p), int(expr.q)))  # correctly rounded
+        except OverflowError:
+            raise ExpressionError(f"'{text}' is not a finite real number") from None
     value = complex(sp.N(expr, 30))
     if value.imag != 0.0 or not math.isfinite(value.real):
         raise ExpressionError(f"'{text}' is not a finite real number")
-    return expr, float(value.real)
+    enclosed = _enclosed_float(expr)
+    return expr, float(value.real) if enclosed is None else enclosed
+
+
+#: Working precisions (bits) of the enclosure a constant's float is taken from.
+_FLOAT_PRECISIONS = (200, 1200)
+
+
+def _enclosed_float(expr: sp.Expr) -> float | None:
+    """The double of a real constant, taken from a rigorous enclosure, or None.
+
+    ``sympy.N`` is not a proof: ``N(10**50*log(1 + 1/10**50))`` is 0 although
+    the value is ``1 - 5e-51``. The constant is enclosed instead by
+    outward-rounded interval arithmetic
+    (:func:`bearingcert.rigidity.verified.interval_of`), the precision raised
+    until both ends round to one double (which is then the correctly rounded
+    value); when they never do (a value on a rounding boundary, or one the
+    enclosure cannot resolve), the double nearest the midpoint, which lies in
+    the enclosure up to one rounding. None when the expression cannot be
+    enclosed (the caller's float stands; no proof uses it).
+    """
+    from bearingcert.rigidity.verified import interval_of  # the spec layer sits below rigidity
+
+    lo = hi = None
+    for prec in _FLOAT_PRECISIONS:
+        try:
+            lo, hi = interval_of(expr, prec)
+            if float(lo) == float(hi):
+                return float(lo)
+        except (ValueError, TypeError, ArithmeticError, RecursionError):
+            return None
+    try:
+        return float((lo + hi) / 2)
+    except OverflowError:
+        return None

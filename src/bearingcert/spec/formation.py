@@ -30,8 +30,14 @@ from bearingcert.spec.expressions import (
 from bearingcert.spec.model import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId
 
-__all__ = ["DynamicsClass", "DynamicsGroups", "Formation", "build_formation", "leader_displacement", "check_initial_claims",
-           "parameter_values", "check_campaign"]
+__all__ = ["DynamicsClass", "DynamicsGroups", "Formation", "StartEnclosure", "build_formation",
+           "leader_displacement", "check_initial_claims",
+           "parameter_values", "check_campaign",
+           "EXACT_ID_LIMIT"]
+
+#: Robot ids up to this magnitude are exact doubles: only they are evaluated vectorised
+#: with ``i`` a float row vector; a larger id is substituted exactly, robot by robot.
+EXACT_ID_LIMIT = 2**53
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,9 +56,16 @@ class DynamicsGroups:
         Follower positions (0 .. n_f-1) that use the default.
     default_ids : ndarray of float
         The value of ``i`` for each of them (the integer id, or the 1-based
-        position in the spec for named robots).
+        position in the spec for named robots), for numeric evaluation: each
+        is exact (``|i| <= 2^53``, :data:`EXACT_ID_LIMIT`).
     override_followers : ndarray of int
-        Follower positions with their own expressions (or no dynamics).
+        Follower positions with their own expressions (or no dynamics), and
+        those on the default whose id is not an exact double (``|i| > 2^53``):
+        their ``psi`` is the default with the id substituted exactly
+        (``formation.dynamics[pos]``), so numeric evaluation and the proof
+        see the same function.
+    default_id_values : tuple of int
+        The same ids as exact integers (what every proof substitutes).
 
     Examples
     --------
@@ -66,6 +79,35 @@ class DynamicsGroups:
     default_followers: IntArray
     default_ids: FloatArray
     override_followers: IntArray
+    default_id_values: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class StartEnclosure:
+    """Rigorous rational bounds of a start ``x(0)``, per robot and coordinate.
+
+    Attributes
+    ----------
+    lo, hi : list of list of Fraction
+        ``lo[i][c] <= x_i,c(0) <= hi[i][c]`` (internal robot order, ``n x p``),
+        for the exact start and the simulated (float) one alike.
+    exact : bool
+        True when taken from the spec's exact start; False when floats given
+        as the start were taken exactly as given.
+    problem : str or None
+        Why no proof may use the start (the simulated start is not the exact
+        one, or an expression could not be enclosed); None when it may.
+    exact_lo, exact_hi : list of list of Fraction
+        The enclosure of the spec's exact start alone (without the float
+        start), when ``exact``; else empty.
+    """
+
+    lo: list[list[Fraction]]
+    hi: list[list[Fraction]]
+    exact: bool
+    problem: str | None
+    exact_lo: list[list[Fraction]] = field(default_factory=list)
+    exact_hi: list[list[Fraction]] = field(default_factory=list)
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,6 +182,8 @@ class Formation:
     _target_text: tuple[tuple[object, ...], ...] = field(repr=False)
     parameters: dict[str, float] = field(default_factory=dict)
     dynamics_class: DynamicsClass | None = field(default=None, repr=False)
+    _initial_text: tuple[tuple[object, ...], ...] | None = field(default=None, repr=False)
+    _initial_float: FloatArray | None = field(default=None, repr=False)
 
     @property
     def name(self) -> str:
@@ -196,6 +240,102 @@ class Formation:
         """Target positions as an exact sympy matrix (n x p)."""
         flat = [_exact_number(c) for row in self._target_text for c in row]
         return sp.Matrix(len(self._target_text), self.dimension, flat)
+
+    @cached_property
+    def initial_exact(self) -> sp.Matrix | None:
+        """Initial positions as an exact sympy matrix (n x p), or None.
+
+        The spec's start as written (leaders without ``initial`` at their
+        targets). None when ``initial`` no longer is the start the spec gave
+        (a formation copied with other floats, as campaigns do): those floats
+        are then exact as given (:meth:`start_enclosure`).
+        """
+        if self._initial_text is None or self.initial is not self._initial_float:
+            return None
+        flat = [_exact_number(c) for row in self._initial_text for c in row]
+        return sp.Matrix(len(self._initial_text), self.dimension, flat)
+
+    def start_enclosure(self, x0: FloatArray | None = None) -> StartEnclosure:
+        """A rigorous enclosure of the start a proof must cover, checked against the simulated one.
+
+        With ``x0`` given (floats from the user: ``simulate --x0``, a
+        campaign's start), or when ``initial`` is not the spec's own start,
+        the floats are the start, exactly as given. Otherwise the spec's exact
+        start is enclosed exactly as the targets are (rationals exactly,
+        expressions by outward-rounded interval arithmetic), and the simulated
+        start ``initial`` (floats) must lie in that enclosure up to one
+        rounding (one ulp); the box returned is the hull of both, so a bound
+        from it covers the exact start and the simulated one. When a float
+        lies further away, :attr:`StartEnclosure.problem` says which.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n, p), optional
+            Initial positions as floats (exact as given).
+
+        Returns
+        -------
+        StartEnclosure
+
+        Examples
+        --------
+        >>> from bearingcert.spec import load_formation
+        >>> box = load_formation("square").start_enclosure()
+        >>> box.exact, box.problem, box.exact_lo[2], box.hi[2][0] - box.lo[2][0] < 2**-50
+        (True, None, [Fraction(13, 10), Fraction(7, 5)], True)
+        """
+        if x0 is not None or self.initial_exact is None:
+            arr = np.asarray(self.initial if x0 is None else x0, dtype=float)
+            if arr.shape != (self.n, self.dimension):
+                raise ValueError(f"x0 must have shape {(self.n, self.dimension)}, got {arr.shape}")
+            if not np.isfinite(arr).all():
+                return StartEnclosure([], [], False, "the start x(0) is not finite")
+            cells = [[Fraction(float(v)) for v in row] for row in arr.tolist()]
+            return StartEnclosure(cells, cells, False, None)
+        return self._spec_start
+
+    @cached_property
+    def _spec_start(self) -> StartEnclosure:
+        lo_all, hi_all, problem = [], [], None
+        exact_lo, exact_hi = [], []
+        for i, row in enumerate(self._initial_text or ()):
+            lo_row, hi_row = [], []
+            exact_lo.append([])
+            exact_hi.append([])
+            for c, text in enumerate(row):
+                try:
+                    lo, hi = _enclosure(text)
+                except (SpecError, ExpressionError, ValueError, TypeError, ArithmeticError,
+                        RecursionError) as err:
+                    return StartEnclosure([], [], True, f"the start of robot {self.ids[i]!r} "
+                                          f"(coordinate {c + 1}) cannot be enclosed: {err}")
+                f = float(self.initial[i, c])
+                if not math.isfinite(f):
+                    return StartEnclosure([], [], True, "the simulated start is not finite")
+                q = Fraction(f)
+                below = Fraction(math.nextafter(f, -math.inf))
+                above = Fraction(math.nextafter(f, math.inf))
+                if problem is None and (below > hi or above < lo):
+                    problem = (f"the simulated start of robot {self.ids[i]!r} (coordinate "
+                               f"{c + 1}), {f!r}, is not the spec's exact start "
+                               f"{text!r}, enclosed in [{float(lo)!r}, {float(hi)!r}]")
+                lo_row.append(min(lo, q))
+                hi_row.append(max(hi, q))
+                exact_lo[-1].append(lo)
+                exact_hi[-1].append(hi)
+            lo_all.append(lo_row)
+            hi_all.append(hi_row)
+        for i in range(self.n_leaders):  # Theorem 1 and 2 need e_i(0) = 0 for the leaders
+            if problem is not None:
+                break
+            for c, (a, b) in enumerate(zip(self._initial_text[i], self._target_text[i])):
+                if a is b or a == b or _exact_number(a) == _exact_number(b):
+                    continue  # the same number, or the same exact expression (structurally)
+                problem = (f"leader {self.ids[i]!r} is not proven to start at its target: "
+                           f"coordinate {c + 1} is {a!r}, the target {b!r} (their enclosures "
+                           "do not separate them, and they are not the same exact value)")
+                break
+        return StartEnclosure(lo_all, hi_all, True, problem, exact_lo, exact_hi)
 
     def float_target_error(self) -> FloatArray | None:
         """A proven bound per robot on ``|x*_float - x*_exact|`` per coordinate, or None.
@@ -305,7 +445,7 @@ def _exact_number(value: object) -> sp.Expr:
         return sp.Integer(value)
     if type(value) is float and math.isfinite(value):
         return sp.Rational(repr(value))  # the shortest decimal, as the expression parser reads it
-    return parse_number(value)[0]
+    return parse_expression(value, ())  # validated by parse_number when the spec was built
 
 
 class FollowerDynamics(Sequence):
@@ -366,7 +506,9 @@ def _enclosure(value: object) -> tuple[Fraction, Fraction]:
 
     Numbers are taken as written (a float by its shortest decimal, as the
     expression parser does); expressions are parsed and, when irrational,
-    enclosed by outward-rounded interval arithmetic (200 bits).
+    enclosed by outward-rounded interval arithmetic (200 bits, raised to
+    1200 when the enclosure is wider than ``2^-100`` relative: cancellation,
+    as in ``10**50*log(1 + 1/10**50)``).
     """
     if isinstance(value, bool):  # pragma: no cover - rejected by the model
         raise SpecError("a coordinate must be a number")
@@ -382,7 +524,10 @@ def _enclosure(value: object) -> tuple[Fraction, Fraction]:
         return q, q
     from bearingcert.rigidity.verified import interval_of
 
-    return interval_of(expr)
+    lo, hi = interval_of(expr)
+    if hi - lo > Fraction(1, 2**100) * max(abs(lo), abs(hi), Fraction(1, 2**900)):
+        lo, hi = interval_of(expr, 1200)
+    return lo, hi
 
 
 def _square(iv: tuple[Fraction, Fraction]) -> tuple[Fraction, Fraction]:
@@ -680,8 +825,8 @@ def _plain(rows: list, p: int) -> FloatArray | None:
 
 
 def _positions(spec: FormationSpec, order: list[int], p: int
-               ) -> tuple[FloatArray, FloatArray, list[tuple]]:
-    """Targets and initial positions in internal order, and the targets as written.
+               ) -> tuple[FloatArray, FloatArray, list[tuple], list[tuple] | None]:
+    """Targets and initial positions in internal order, and the targets and starts as written.
 
     Plain numbers in bulk (a 100,000-robot spec in a few hundredths of a second);
     anything else (an expression, a missing follower start) robot by robot, which
@@ -693,8 +838,9 @@ def _positions(spec: FormationSpec, order: list[int], p: int
     starts = [r.initial if r.initial is not None else (None if r.role == "follower" else r.target)
               for r in robots]
     initial = None if any(x is None for x in starts) else _plain(starts, p)
+    start_text = None if any(x is None for x in starts) else [tuple(x) for x in starts]
     if targets is not None and initial is not None:
-        return targets, initial, target_text
+        return targets, initial, target_text, start_text
     targets = np.empty((len(order), p))
     initial = np.empty((len(order), p))
     for internal, k in enumerate(order):
@@ -706,7 +852,7 @@ def _positions(spec: FormationSpec, order: list[int], p: int
             initial[internal] = targets[internal]
         else:
             initial[internal] = _numbers(robot.initial, p, f"robots[{k}].initial")
-    return targets, initial, target_text
+    return targets, initial, target_text, start_text
 
 
 def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
@@ -728,7 +874,7 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
     order = leaders + followers
     position = {spec_k: internal for internal, spec_k in enumerate(order)}
 
-    targets, initial, target_text = _positions(spec, order, p)
+    targets, initial, target_text, start_text = _positions(spec, order, p)
 
     edges = _edge_indices(spec, seen, position)
     if len(spec.edges):
@@ -784,11 +930,12 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
     cols, ids, rest = [], [], []
     for pos, k in enumerate(followers):
         robot = spec.robots[k]
-        id_value = robot.id if isinstance(robot.id, int) else k + 1
-        if default_expr is not None and str(robot.id) not in overrides:
+        id_value = int(robot.id) if isinstance(robot.id, int) else k + 1
+        if (default_expr is not None and str(robot.id) not in overrides
+                and abs(id_value) <= EXACT_ID_LIMIT):
             cols.append(pos)
-            ids.append(float(id_value))
-        else:
+            ids.append(id_value)
+        else:  # own expressions, or an id no double holds: substituted exactly, robot by robot
             rest.append(pos)
         exprs = overrides.get(str(robot.id), default_expr)
         rows.append(None if exprs is None else tuple(exprs))
@@ -814,6 +961,7 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
         default_followers=np.asarray(cols, dtype=np.int64),
         default_ids=np.asarray(ids, dtype=float),
         override_followers=np.asarray(rest, dtype=np.int64),
+        default_id_values=tuple(ids),
     )
 
     try:
@@ -841,6 +989,8 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
         _target_text=tuple(target_text),
         parameters={name: float(v) for name, v in nominal.items()},
         dynamics_class=dynamics_class,
+        _initial_text=None if start_text is None else tuple(start_text),
+        _initial_float=initial,
     )
 
 
