@@ -167,8 +167,9 @@ def test_corrupt_library_is_rebuilt(cache, compiles):
     lib.write_bytes(b"\x7fELF truncated")
     jit._SPENT.clear()
     jit._LOADED.clear()
-    again = simulate(f, horizon=5, jit="auto")  # fails to load: deleted, virtual machine
-    assert again.stats.evaluation == VM_EVALUATION and not lib.exists()
+    again = simulate(f, horizon=5, jit="auto")  # refused (its SHA-256): deleted, the VM
+    assert again.stats.evaluation.startswith(f"{VM_EVALUATION} (cached library refused")
+    assert "SHA-256" in again.stats.evaluation and not lib.exists()
     rebuilt = simulate(f, horizon=5, jit="always")
     assert len(compiles) == 2 and lib.exists()
     assert np.array_equal(ref.x, rebuilt.x) and np.array_equal(ref.x, again.x)
@@ -321,7 +322,10 @@ def test_concurrent_compiles_of_one_closed_loop(cache):
     for th in threads:
         th.join()
     assert errors == []
-    assert [p.name for p in cache.rglob("*") if p.is_file()] == [f"ode_{key}.so"]
+    # the builds agree to the bit (a fixed source name), so the library matches its digest
+    assert sorted(p.name for p in cache.rglob("*") if p.is_file()) == [
+        f"ode_{key}.so", f"ode_{key}.so.sha256"]
+    assert jit.library_problem(jit.jit_cache_dir() / f"ode_{key}.so") is None
     assert jit.load_ode(fn, key) is not None
 
 
@@ -337,7 +341,7 @@ def test_cache_info_and_clear(cache):
         p.stat().st_size for p in jit.jit_cache_dir().glob("*.so"))
     assert info["other_versions"] == [str(other)]
     out = runner.invoke(app, ["cache", "--clear"])
-    assert out.exit_code == 0 and "removed 2 file(s)" in out.stdout
+    assert out.exit_code == 0 and "removed 4 file(s)" in out.stdout  # 2 libraries, 2 digests
     assert jit.cache_info()["libraries"] == 0 and (other / "ode_x.so").exists()
     assert json.loads(runner.invoke(app, ["cache", "--clear", "--all-versions", "--json"]
                                     ).stdout)["removed"] == 1
@@ -388,3 +392,135 @@ def test_certificate_is_the_same_compiled(cache):
         d["settings"]["simulation"].pop("jit")
         d["simulation"]["settings"].pop("jit")
     assert a == b
+
+
+# --------------------------------------------------------------------------- trust (issue 18)
+
+
+def _tamper(lib, how):
+    if how == "bytes":  # a new file with one byte changed (the loaded one stays mapped)
+        data = bytearray(lib.read_bytes())
+        data[len(data) // 2] ^= 0xFF
+        lib.unlink()
+        lib.write_bytes(bytes(data))
+        lib.chmod(0o755)
+    elif how in ("g+w", "o+w"):
+        lib.chmod(lib.stat().st_mode | (stat.S_IWGRP if how == "g+w" else stat.S_IWOTH))
+    elif how == "no digest":
+        jit.digest_path(lib).unlink()
+    elif how == "digest o+w":
+        digest = jit.digest_path(lib)
+        digest.chmod(digest.stat().st_mode | stat.S_IWOTH)
+
+
+@pytest.mark.parametrize("how, why", [
+    ("bytes", "does not match the SHA-256 recorded"),
+    ("g+w", "is writable by group (mode 0775)"),
+    ("o+w", "is writable by others (mode 0757)"),
+    ("no digest", "has no SHA-256 file beside it"),
+    ("digest o+w", "its SHA-256 file ode_"),
+])
+def test_untrusted_library_is_refused_and_rebuilt(cache, compiles, how, why):
+    f = load_formation("square")
+    ref = simulate(f, horizon=2, jit="never")
+    simulate(f, horizon=2, jit="always")
+    (lib,) = list(cache.rglob("*.so"))
+    assert stat.S_IMODE(lib.stat().st_mode) & 0o022 == 0
+    assert jit.library_problem(lib) is None
+    _tamper(lib, how)
+    assert why in jit.library_problem(lib)
+    jit._SPENT.clear()
+    jit._LOADED.clear()  # as a new process
+    auto = simulate(f, horizon=2, jit="auto")  # refused: deleted, the virtual machine, why
+    assert auto.stats.evaluation.startswith(f"{VM_EVALUATION} (cached library refused")
+    assert why in auto.stats.evaluation
+    assert not lib.exists() and not jit.digest_path(lib).exists()
+    assert np.array_equal(ref.x, auto.x)
+    fresh = simulate(f, horizon=2, jit="always")  # a miss now: compiled afresh
+    assert fresh.stats.evaluation.startswith("compiled C") and len(compiles) == 2
+    assert np.array_equal(ref.x, fresh.x) and jit.library_problem(lib) is None
+    # under always a refused library is rebuilt at once, and the evaluation says why
+    _tamper(lib, how)
+    jit._LOADED.clear()
+    rebuilt = simulate(f, horizon=2, jit="always")
+    assert rebuilt.stats.evaluation.startswith("compiled C") and len(compiles) == 3
+    assert "rebuilt: cached library refused and deleted" in rebuilt.stats.evaluation
+    assert why in rebuilt.stats.evaluation
+    assert np.array_equal(ref.x, rebuilt.x) and jit.library_problem(lib) is None
+
+
+def test_symlinked_library_is_refused(cache, tmp_path_factory):
+    f = load_formation("square")
+    simulate(f, horizon=1, jit="always")
+    (lib,) = list(cache.rglob("*.so"))
+    elsewhere = tmp_path_factory.mktemp("other") / "lib.so"
+    elsewhere.write_bytes(lib.read_bytes())
+    lib.unlink()
+    lib.symlink_to(elsewhere)
+    assert "is not a regular file" in jit.library_problem(lib)
+
+
+def test_cache_folders_are_created_private(cache):
+    root = cache / "fresh"
+    os.environ["BEARINGCERT_CACHE_DIR"] = str(root)  # restored by the fixture's monkeypatch
+    simulate(load_formation("square"), horizon=1, jit="always")
+    folder = jit.jit_cache_dir()
+    assert stat.S_IMODE(root.stat().st_mode) == 0o700
+    assert stat.S_IMODE(folder.stat().st_mode) == 0o700
+    digest = jit.digest_path(next(folder.glob("*.so")))
+    assert stat.S_IMODE(digest.stat().st_mode) == 0o600
+    info = jit.cache_info()
+    assert info["trusted"] and info["mode"] == "0700" and info["owner"] == os.geteuid()
+
+
+@pytest.mark.parametrize("which", ["folder", "root"])
+def test_world_writable_cache_folder_is_not_used(cache, compiles, which):
+    f = load_formation("square")
+    ref = simulate(f, horizon=2, jit="never")
+    simulate(f, horizon=2, jit="always")
+    folder = jit.jit_cache_dir()
+    target = folder if which == "folder" else folder.parent
+    target.chmod(0o777)
+    try:
+        problem = jit.cache_problem()
+        assert problem == (f"the cache {which} {target} is writable by group and others "
+                           "(mode 0777)")
+        jit._SPENT.clear()
+        jit._LOADED.clear()
+        auto = simulate(f, horizon=2, jit="auto")
+        assert auto.stats.evaluation == (f"{VM_EVALUATION} (the compiled-code cache is not "
+                                         f"used: {problem})")
+        assert np.array_equal(ref.x, auto.x) and len(compiles) == 1
+        with pytest.raises(ArgumentError, match="'jit' = 'always': the compiled-code cache is "
+                                                "not used: .*mode 0777"):
+            simulate(f, horizon=2, jit="always")
+        res = CliRunner().invoke(app, ["cache"])
+        assert res.exit_code == 0 and "NOT USED" in res.stdout and "0777" in res.stdout
+        assert json.loads(CliRunner().invoke(app, ["cache", "--json"]).stdout)["trusted"] is False
+        if which == "root":  # a world-writable root with the sticky bit (as /tmp) is fine
+            target.chmod(0o1777)
+            assert jit.cache_problem() is None
+            again = simulate(f, horizon=2, jit="auto")
+            assert again.stats.evaluation.startswith("compiled C")
+            assert np.array_equal(ref.x, again.x)
+    finally:
+        target.chmod(0o700)
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0,
+                    reason="needs root to give a folder to another user")
+def test_cache_folder_of_another_user_is_not_used(cache):
+    f = load_formation("square")
+    ref = simulate(f, horizon=1, jit="never")
+    simulate(f, horizon=1, jit="always")
+    folder = jit.jit_cache_dir()
+    (lib,) = list(folder.glob("*.so"))
+    os.chown(lib, 4242, -1)
+    assert "owned by another user (uid 4242" in jit.library_problem(lib)
+    os.chown(folder, 4242, -1)
+    assert "owned by another user (uid 4242" in jit.cache_problem()
+    jit._LOADED.clear()
+    auto = simulate(f, horizon=1, jit="auto")
+    assert "the compiled-code cache is not used: the cache folder" in auto.stats.evaluation
+    assert np.array_equal(ref.x, auto.x)
+    os.chown(folder, 0, -1)

@@ -39,12 +39,29 @@ is recorded in :attr:`SolverStats.evaluation`.
 ``$XDG_CACHE_HOME/bearingcert``, else ``~/.cache/bearingcert``, in a folder
 per CasADi version and machine type. A library is named by the SHA-256 of
 what determines its code (the CasADi version, the serialised SX function, the
-compiler flags and this module's code-layout version) and written under a
-temporary name, then renamed, so concurrent processes never load half a file.
-A library that fails to load is deleted and rebuilt. The compiler is
+compiler flags and this module's code-layout version) and compiled in a
+private temporary folder under a fixed name (so the bytes do not depend on
+the build), then renamed into place, so concurrent processes never load half
+a file. A library that fails to load is deleted and rebuilt. The compiler is
 ``$CC``, else ``cc`` or ``gcc`` on the PATH. Nothing is ever evicted:
 ``bearingcert cache`` shows the folder and its size, ``bearingcert cache
 --clear`` (:func:`clear_cache`) empties it.
+
+**The cache is code we load, so it is trusted only when nobody else can have
+written it** (:func:`cache_problem`, :func:`library_problem`). The root and the
+per-version folder are created private to the user (mode 0700). An existing
+folder owned by another user, or writable by group or others (the root may
+be world-writable only with the sticky bit, as ``/tmp``), is not used: under
+``auto`` the run stays in the virtual machine and
+:attr:`SolverStats.evaluation` says why; under ``always`` it is an
+``ArgumentError``. A library is loaded only when it is a regular file owned by
+the user, not writable by group or others, and its SHA-256 equals the one
+written beside it (``ode_<key>.so.sha256``, written after the library, by an
+atomic rename, with the same ownership rule). Otherwise it is deleted and the
+reason is given: ``always`` rebuilds it at once (the evaluation says
+``rebuilt: ...``), ``auto`` integrates this run in the virtual machine and
+compiles again at the break-even. On systems without POSIX ownership
+(Windows) only the hash is checked.
 
 Examples
 --------
@@ -59,6 +76,7 @@ import hashlib
 import os
 import platform
 import shutil
+import stat
 import subprocess
 import sys
 import tempfile
@@ -75,6 +93,9 @@ __all__ = [
     "JIT_FLAGS",
     "CompiledOde",
     "jit_cache_dir",
+    "cache_problem",
+    "library_problem",
+    "digest_path",
     "c_compiler",
     "ode_key",
     "compile_ode",
@@ -108,6 +129,10 @@ _LOADED: dict[str, CompiledOde] = {}
 #: Closed loops (by key) whose compilation failed in this process, and why: ``auto``
 #: does not try again (a failing compiler would cost its time on every new simulator).
 _FAILED: dict[str, str] = {}
+#: Mode of the folders this module creates: private to the user.
+_PRIVATE = 0o700
+#: Permission bits that let the group or others write.
+_GO_WRITE = stat.S_IWGRP | stat.S_IWOTH
 
 
 @dataclasses.dataclass(frozen=True)
@@ -152,6 +177,169 @@ def jit_cache_dir() -> Path:
         root = os.path.join(xdg, "bearingcert") if xdg else os.path.join(
             os.path.expanduser("~"), ".cache", "bearingcert")
     return Path(root) / f"casadi-{ca.__version__}-{sys.platform}-{platform.machine()}"
+
+
+def _euid() -> int | None:
+    """This process's effective user id (None where there is no POSIX ownership)."""
+    geteuid = getattr(os, "geteuid", None)
+    return None if geteuid is None else geteuid()
+
+
+def _writers(mode: int) -> str:
+    who = [w for w, bit in (("group", stat.S_IWGRP), ("others", stat.S_IWOTH)) if mode & bit]
+    return " and ".join(who)
+
+
+def cache_problem(folder: Path | None = None) -> str | None:
+    """Why the compiled-code cache must not be used, or None when it can be.
+
+    The root (``$BEARINGCERT_CACHE_DIR`` ...) must be owned by this user (or by
+    root) and not writable by group or others unless it has the sticky bit;
+    the per-version folder must be owned by this user and not writable by group
+    or others. A folder that does not exist yet is no problem (it is created
+    private, mode 0700, when something is compiled).
+
+    Parameters
+    ----------
+    folder : pathlib.Path, optional
+        The per-version folder; default :func:`jit_cache_dir`.
+
+    Returns
+    -------
+    str or None
+        One sentence, e.g. ``"the cache folder /x is writable by group and others
+        (mode 0777)"``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> cache_problem(Path(tempfile.mkdtemp()) / "casadi-x") is None
+    True
+    """
+    folder = jit_cache_dir() if folder is None else Path(folder)
+    uid = _euid()
+    if uid is None:
+        return None
+    for path, what in ((folder.parent, "the cache root"), (folder, "the cache folder")):
+        try:
+            st = path.stat()
+        except FileNotFoundError:
+            continue
+        except OSError as exc:
+            return f"{what} {path} cannot be examined: {exc.strerror or exc}"
+        if not stat.S_ISDIR(st.st_mode):
+            return None  # not a trust question: nothing can be written there (compile says so)
+        mode = stat.S_IMODE(st.st_mode)
+        owners = (uid, 0) if path == folder.parent else (uid,)
+        if st.st_uid not in owners:
+            return f"{what} {path} is owned by another user (uid {st.st_uid}, not {uid})"
+        sticky = path == folder.parent and mode & stat.S_ISVTX
+        if mode & _GO_WRITE and not sticky:
+            return f"{what} {path} is writable by {_writers(mode)} (mode {mode:04o})"
+    return None
+
+
+def digest_path(library: Path) -> Path:
+    """The file beside a library that holds its SHA-256 (``<library>.sha256``).
+
+    Parameters
+    ----------
+    library : pathlib.Path
+        The shared library.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return library.with_name(library.name + ".sha256")
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _file_problem(path: Path, what: str) -> str | None:
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return f"{what} {path.name} is missing"
+    if not stat.S_ISREG(st.st_mode):
+        return f"{what} {path.name} is not a regular file"
+    uid = _euid()
+    if uid is None:
+        return None
+    mode = stat.S_IMODE(st.st_mode)
+    if st.st_uid != uid:
+        return f"{what} {path.name} is owned by another user (uid {st.st_uid}, not {uid})"
+    if mode & _GO_WRITE:
+        return f"{what} {path.name} is writable by {_writers(mode)} (mode {mode:04o})"
+    return None
+
+
+def library_problem(path: Path) -> str | None:
+    """Why a cached library must not be loaded, or None when it may.
+
+    It must be a regular file owned by this user and not writable by group or
+    others, with a SHA-256 file beside it (:func:`digest_path`, the same rule)
+    whose digest equals the library's.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The library.
+
+    Returns
+    -------
+    str or None
+        One sentence.
+    """
+    path = Path(path)
+    problem = _file_problem(path, "the library")
+    if problem is not None:
+        return problem
+    digest = digest_path(path)
+    if not os.path.lexists(digest):
+        return f"the library {path.name} has no SHA-256 file beside it ({digest.name})"
+    problem = _file_problem(digest, "its SHA-256 file")
+    if problem is not None:
+        return problem
+    try:
+        recorded = digest.read_text(encoding="ascii").split()
+        actual = _sha256(path)
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"the library {path.name} or its SHA-256 cannot be read: {exc}"
+    if not recorded or recorded[0].lower() != actual:
+        return (f"the library {path.name} does not match the SHA-256 recorded when it was "
+                "compiled (its bytes changed)")
+    return None
+
+
+def _remove(*paths: Path) -> None:
+    for path in paths:
+        try:
+            path.unlink()
+        except OSError:
+            pass
+
+
+def _private_folder(folder: Path) -> None:
+    """Create the root and ``folder`` private to the user (0700); raise if untrusted."""
+    for d in (folder.parent, folder):
+        if not d.exists():
+            d.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                d.mkdir(mode=_PRIVATE)
+            except FileExistsError:
+                pass  # created concurrently: checked below like any existing folder
+            else:
+                os.chmod(d, _PRIVATE)  # the mode given to mkdir is masked by the umask
+    problem = cache_problem(folder)
+    if problem is not None:
+        raise ArgumentError(f"the compiled-code cache is not used: {problem}")
 
 
 def c_compiler() -> str | None:
@@ -272,8 +460,9 @@ def compile_ode(fn: ca.Function, key: str | None = None) -> float:
     Raises
     ------
     ArgumentError
-        When there is no C compiler, the cache folder cannot be written, or the
-        compiler fails (its last message line included).
+        When there is no C compiler, the cache folder cannot be written or is
+        not trusted (:func:`cache_problem`), or the compiler fails (its last
+        message line included).
     """
     start = time.perf_counter()
     cc = c_compiler()
@@ -283,22 +472,25 @@ def compile_ode(fn: ca.Function, key: str | None = None) -> float:
     key = key or ode_key(fn)
     target = _library(key)
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_c = tempfile.mkstemp(suffix=".c", prefix=f"ode_{key}.", dir=target.parent)
+        _private_folder(target.parent)
+        build = Path(tempfile.mkdtemp(prefix=f".build-{key}-", dir=target.parent))
     except OSError as exc:
         raise ArgumentError(f"cannot write the compiled-code cache {target.parent}: "
                             f"{exc.strerror or exc}") from None
-    tmp_so = tmp_c[:-2] + ".so"
+    # a fixed source name in a private folder: the library's bytes (and SHA-256) do not
+    # depend on the build, so concurrent builds of one key agree
+    tmp_c, tmp_so = build / f"ode_{key}.c", build / f"ode_{key}.so"
+    tmp_digest = build / f"ode_{key}.so.sha256"
     try:
-        with os.fdopen(fd, "w") as fh:
-            try:
-                fh.write(_source(fn, key))
-            except RuntimeError as exc:
-                raise ArgumentError("CasADi could not generate C for the closed loop: "
-                                    f"{str(exc).strip().splitlines()[-1]}") from None
         try:
-            done = subprocess.run([cc, *JIT_FLAGS, tmp_c, "-o", tmp_so, "-lm"],
-                                  capture_output=True, text=True, check=False)
+            source = _source(fn, key)
+        except RuntimeError as exc:
+            raise ArgumentError("CasADi could not generate C for the closed loop: "
+                                f"{str(exc).strip().splitlines()[-1]}") from None
+        tmp_c.write_text(source)
+        try:
+            done = subprocess.run([cc, *JIT_FLAGS, tmp_c.name, "-o", tmp_so.name, "-lm"],
+                                  capture_output=True, text=True, check=False, cwd=build)
         except OSError as exc:
             raise ArgumentError(f"the C compiler {cc} could not be run: "
                                 f"{exc.strerror or exc}") from None
@@ -306,13 +498,13 @@ def compile_ode(fn: ca.Function, key: str | None = None) -> float:
             last = (done.stderr or done.stdout).strip().splitlines()
             raise ArgumentError(f"the C compiler {cc} failed on the closed loop's code: "
                                 f"{last[-1] if last else f'exit {done.returncode}'}")
-        os.replace(tmp_so, target)
+        os.chmod(tmp_so, stat.S_IMODE(os.stat(tmp_so).st_mode) & ~_GO_WRITE)
+        tmp_digest.write_text(_sha256(tmp_so) + "\n", encoding="ascii")
+        os.chmod(tmp_digest, 0o600)
+        os.replace(tmp_so, target)  # the library first, then its digest (both atomic)
+        os.replace(tmp_digest, digest_path(target))
     finally:
-        for leftover in (tmp_c, tmp_so):
-            try:
-                os.unlink(leftover)
-            except FileNotFoundError:
-                pass
+        shutil.rmtree(build, ignore_errors=True)
     return time.perf_counter() - start
 
 
@@ -320,8 +512,9 @@ def load_ode(fn: ca.Function, key: str | None = None, *, compile_time_s: float =
              ) -> CompiledOde | None:
     """Load the cached library of ``fn`` as the DAE of an integrator, or None on a miss.
 
-    A library that exists but does not load (truncated, another machine's) is
-    deleted, and None returned.
+    A library that is not trusted (:func:`library_problem`: owner, mode,
+    SHA-256) or exists but does not load (another machine's) is deleted with
+    its SHA-256 file, and None returned (:func:`obtain` says why).
 
     Parameters
     ----------
@@ -336,26 +529,32 @@ def load_ode(fn: ca.Function, key: str | None = None, *, compile_time_s: float =
     -------
     CompiledOde or None
     """
-    key = key or ode_key(fn)
+    return _load(fn, key or ode_key(fn), compile_time_s)[0]
+
+
+def _load(fn: ca.Function, key: str, compile_time_s: float = 0.0
+          ) -> tuple[CompiledOde | None, str]:
+    """:func:`load_ode`, and why a library that was there was refused ("" on a plain miss)."""
     if key in _LOADED:  # loaded in this process already (still valid if the file went)
-        return dataclasses.replace(_LOADED[key], compile_time_s=compile_time_s)
+        return dataclasses.replace(_LOADED[key], compile_time_s=compile_time_s), ""
     path = _library(key)
-    if not path.is_file():
-        return None
+    if not os.path.lexists(path):
+        return None, ""
+    problem = library_problem(path)
+    if problem is not None:
+        _remove(path, digest_path(path))
+        return None, problem
     try:
         ext = ca.external(_symbol(key), str(path))
     except RuntimeError:
-        try:
-            path.unlink()
-        except OSError:
-            pass
-        return None
+        _remove(path, digest_path(path))
+        return None, f"the library {path.name} does not load"
     t, x, p = (ca.MX.sym(n, fn.sparsity_in(i)) for i, n in enumerate(("t", "x", "p")))
     dae = {"t": t, "x": x, "p": p, "ode": ext(t, x, p)}
     flags = " ".join(f for f in JIT_FLAGS if f not in ("-fPIC", "-shared"))
     _LOADED[key] = CompiledOde(dae, path, f"compiled C ({flags}; CasADi code generation, "
-                               "cached)", 0.0)
-    return dataclasses.replace(_LOADED[key], compile_time_s=compile_time_s)
+                               "cached, owner, mode and SHA-256 checked)", 0.0)
+    return dataclasses.replace(_LOADED[key], compile_time_s=compile_time_s), ""
 
 
 def cache_info() -> dict[str, Any]:
@@ -365,20 +564,31 @@ def cache_info() -> dict[str, Any]:
     -------
     dict
         ``folder`` (this CasADi version's), ``root``, ``libraries`` (count in
-        ``folder``), ``bytes`` (their size), and ``other_versions`` (folders of other
-        CasADi versions or machines under ``root``, which this one never reads).
+        ``folder``), ``bytes`` (their size), ``other_versions`` (folders of other
+        CasADi versions or machines under ``root``, which this one never reads),
+        ``trusted`` (False when :func:`cache_problem` refuses the folder), ``problem``
+        (its reason, or None) and ``mode``/``owner`` of the folder (None when it
+        does not exist).
 
     Examples
     --------
-    >>> sorted(cache_info())
-    ['bytes', 'folder', 'libraries', 'other_versions', 'root']
+    >>> sorted(cache_info())  # doctest: +NORMALIZE_WHITESPACE
+    ['bytes', 'folder', 'libraries', 'mode', 'other_versions', 'owner', 'problem', 'root',
+     'trusted']
     """
     folder = jit_cache_dir()
     libs = sorted(folder.glob("ode_*.so")) if folder.is_dir() else []
     others = (sorted(str(d) for d in folder.parent.glob("casadi-*")
                      if d.is_dir() and d != folder) if folder.parent.is_dir() else [])
+    problem = cache_problem(folder)
+    try:
+        st = folder.stat()
+        mode, owner = f"{stat.S_IMODE(st.st_mode):04o}", st.st_uid
+    except OSError:
+        mode = owner = None
     return {"folder": str(folder), "root": str(folder.parent), "libraries": len(libs),
-            "bytes": sum(p.stat().st_size for p in libs), "other_versions": others}
+            "bytes": sum(p.stat().st_size for p in libs), "other_versions": others,
+            "trusted": problem is None, "problem": problem, "mode": mode, "owner": owner}
 
 
 def clear_cache(*, all_versions: bool = False) -> int:
@@ -392,7 +602,7 @@ def clear_cache(*, all_versions: bool = False) -> int:
     Returns
     -------
     int
-        Files deleted.
+        Files deleted (a library and its SHA-256 file are two).
     """
     _LOADED.clear()  # later runs in this process start from an empty cache too
     folder = jit_cache_dir()
@@ -401,6 +611,8 @@ def clear_cache(*, all_versions: bool = False) -> int:
         folders = [d for d in folder.parent.glob("casadi-*") if d.is_dir()]
     removed = 0
     for d in folders:
+        for build in list(d.glob(".build-*")) if d.is_dir() else []:
+            shutil.rmtree(build, ignore_errors=True)  # a build that was interrupted
         for path in list(d.glob("ode_*")) if d.is_dir() else []:
             try:
                 path.unlink()
@@ -417,10 +629,15 @@ def clear_cache(*, all_versions: bool = False) -> int:
 def obtain(fn: ca.Function, key: str, policy: str) -> tuple[CompiledOde | None, str]:
     """What the ``jit`` policy gives for the closed loop ``key`` before its next run.
 
-    The cached library when there is one; otherwise, under ``always`` or once
-    :data:`JIT_BREAK_EVEN_S` were spent on it (:func:`spend`) under ``auto``,
-    one compiled now. A failure is recorded (:func:`failed`) and ``auto`` does
-    not try again in this process.
+    The cached library when there is one and it is trusted; otherwise, under
+    ``always`` or once :data:`JIT_BREAK_EVEN_S` were spent on it
+    (:func:`spend`) under ``auto``, one compiled now. A failure is recorded
+    (:func:`failed`) and ``auto`` does not try again in this process. A cache
+    folder that is not trusted (:func:`cache_problem`) is not used: ``auto``
+    stays in the virtual machine and says why. A cached library that is
+    refused (:func:`library_problem`) is deleted: ``always`` rebuilds it (its
+    description says why), ``auto`` says why and stays in the virtual machine
+    for this simulator.
 
     Parameters
     ----------
@@ -441,12 +658,24 @@ def obtain(fn: ca.Function, key: str, policy: str) -> tuple[CompiledOde | None, 
     Raises
     ------
     ArgumentError
-        Under ``always``, when the code cannot be compiled or loaded.
+        Under ``always``, when the code cannot be compiled or loaded, or the cache
+        folder is not trusted.
     """
-    got = load_ode(fn, key)
+    if key not in _LOADED:
+        problem = cache_problem()
+        if problem is not None:
+            why = f"the compiled-code cache is not used: {problem}"
+            if policy == "always":
+                raise ArgumentError(f"simulation setting 'jit' = 'always': {why}")
+            return None, why
+    got, refused = _load(fn, key)
     if got is not None:
         return got, ""
-    if policy != "always" and spend(key) < JIT_BREAK_EVEN_S:
+    if refused:
+        refused = f"cached library refused and deleted: {refused}"
+        if policy != "always":
+            return None, f"{refused}; compiled again at the break-even"
+    elif policy != "always" and spend(key) < JIT_BREAK_EVEN_S:
         return None, ""
     if policy != "always":
         if c_compiler() is None:
@@ -460,11 +689,14 @@ def obtain(fn: ca.Function, key: str, policy: str) -> tuple[CompiledOde | None, 
         if policy == "always":
             raise
         return None, f"compiling failed: {exc}"
-    got = load_ode(fn, key, compile_time_s=spent)
+    got, why = _load(fn, key, compile_time_s=spent)
     if got is not None:
+        if refused:
+            got = dataclasses.replace(got, description=f"{got.description}; rebuilt: {refused}")
         return got, ""
     reason = (f"the compiled library does not load from {jit_cache_dir()} (is the folder on "
-              "a noexec file system? set $BEARINGCERT_CACHE_DIR)")
+              "a noexec file system? set $BEARINGCERT_CACHE_DIR)"
+              + ("" if why.endswith("does not load") or not why else f": {why}"))
     failed(key, reason)
     if policy == "always":
         raise ArgumentError(f"simulation setting 'jit' = 'always': {reason}")
