@@ -139,3 +139,148 @@ def test_off_the_main_thread_a_forked_child_is_bounded():
     assert out["ok"] == t**2 / 2
     assert out["reason"] == "slow timed out after 0.5 s" and out["spent"] < 1.5
     assert out["div"].startswith("div raised ZeroDivisionError")
+
+
+# --------------------------------------------------------------------------- the cases of item 4
+
+import json  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import mpmath  # noqa: E402
+import numpy as np  # noqa: E402
+
+from bearingcert.spec import load_formation  # noqa: E402
+from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+SQUARE_YAML = (REPO / "formations" / "square.yaml").read_text()
+CASE2_YAML = (REPO / "formations" / "paper-case2.yaml").read_text()
+CASE2_VELOCITY = 'velocity: ["0.1", "0.1*sin(pi*t/80) + 0.01*cos(pi*t/50)**5"]'
+ZERO = "cos(pi/7) - cos(2*pi/7) + cos(3*pi/7) - 1/2"  # exactly 0
+# sympy.limit(Abs(.), t, oo) runs for minutes on this bound (then a TypeError deep in
+# gruntz); the proof no longer takes limits, so the whole certify must stay well bounded
+SLOW_LIMIT_BOUND = "0.1*(t+1)**(-sin(t)**2 - 1)"
+
+
+def _replace(text: str, old: str, new: str) -> str:
+    assert text.count(old) == 1, old
+    return text.replace(old, new)
+
+
+def _square_bound(bound: str) -> str:
+    return _replace(SQUARE_YAML, 'bound: "0.1/(t+1)"', f'bound: "{bound}"')
+
+
+def _case2_velocity(v: str) -> str:
+    return _replace(CASE2_YAML, CASE2_VELOCITY, f'velocity: ["{v}", "0"]')
+
+
+def _square_exact_zero_cycle() -> str:
+    """The square without diagonals (singular: the exact route runs), a target x = ZERO."""
+    text = _replace(SQUARE_YAML, "target: [0, 1], initial", f'target: ["{ZERO}", 1], initial')
+    return _replace(text, "  - [1, 3]\n  - [2, 4]\n", "")
+
+
+CASES = {
+    "a-limit-attributeerror": lambda: _square_bound("0.1*exp(-t)*cosh(t*sin(t))"),
+    "b-exact-zero-target": _square_exact_zero_cycle,
+    "c-complex-integral": lambda: _case2_velocity("0.1/(2 + sin(t)*cos(t))"),
+    "d-floor-integral": lambda: _case2_velocity("0.01*atan(tan(t))"),
+    "e-slow-limit": lambda: _square_bound(SLOW_LIMIT_BOUND),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_certify_cli_never_exit_2_never_a_traceback(case, tmp_path):
+    spec = tmp_path / f"{case}.yaml"
+    spec.write_text(CASES[case]())
+    env = {**os.environ, BUDGET_ENV: "2"}
+    start = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-m", "bearingcert", "certify", str(spec), "--json", "--format", "json",
+         "--out", str(tmp_path / "reports"), "-q"],
+        capture_output=True, text=True, env=env, timeout=150, cwd=tmp_path)
+    spent = time.monotonic() - start
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    assert proc.returncode in (1, 3), (proc.returncode, proc.stderr[-2000:])
+    assert spent < 120, spent
+    cert = json.loads(proc.stdout)
+    assert cert["verdict"] != "certified"
+
+
+# ------------------------------------------- no closed form of d(t): validated quadrature
+
+
+def _case2_with(velocity: str, default: str | None = None) -> dict:
+    import yaml
+
+    data = yaml.safe_load(_case2_velocity(velocity))
+    if default is not None:
+        data["dynamics"] = {"default": [default, "0"]}
+    return data
+
+
+def test_no_closed_form_displacement_is_enclosed_by_quadrature():
+    """d(t) of 0.01 atan(tan t) has no checked closed form (floor): the proof of
+    Assumption 1 on the moving ball runs slab by slab on the quadrature enclosure, and
+    proves it when psi is bounded by psitilde whatever the position (sin)."""
+    from bearingcert.dynamics.laws import get_law
+    from bearingcert.gains.proof import prove_start
+    from bearingcert.spec import formation_from_dict
+    from bearingcert.spec.formation import leader_displacement
+
+    f = formation_from_dict(_case2_with("0.01*atan(tan(t))"))
+    assert leader_displacement(f) is None
+    pr = prove_start(f, 0.05, get_law(f.spec.simulation.law), 1e-6)
+    a1 = pr.assumption1
+    assert a1 is not None and a1.holds is True, a1
+    assert "validated quadrature" in a1.reason and "slabs" in a1.reason
+
+
+def test_quadrature_tail_cannot_prove_what_depends_on_an_unbounded_position():
+    """psi = x1 exp(-t)/4 is bounded by 1/(t+1) only near a bounded target: the leaders
+    drift without bound (v_x = 0.01 atan(tan t) >= 0 on average), so the tail slab's box is
+    unbounded and the claim stays "not proven" (never True)."""
+    from bearingcert.dynamics.laws import get_law
+    from bearingcert.gains.proof import prove_start
+    from bearingcert.spec import formation_from_dict
+
+    f = formation_from_dict(_case2_with("0.01*atan(tan(t))", default="x1*exp(-t)/4"))
+    pr = prove_start(f, 0.05, get_law(f.spec.simulation.law), 1e-6)
+    a1 = pr.assumption1
+    assert a1 is not None and a1.holds is not True
+    assert "validated quadrature" in a1.reason
+
+
+def test_cas_call_inside_a_search_keeps_to_the_search_deadline():
+    from bearingcert.symbolic.cas import search_time_budget
+
+    start = time.monotonic()
+    with search_time_budget(0.5):
+        with pytest.raises(CasFailure, match="timed out after 0.5"):
+            cas_call(_slow_sympy, what="slow", budget=30.0)
+        time.sleep(0.6)
+        with pytest.raises(CasFailure, match="search time budget ran out"):
+            cas_call(lambda: 1, what="late")
+    assert time.monotonic() - start < 2.0
+
+
+def test_trigonometry_of_a_huge_argument_is_bounded_not_reduced():
+    """sin(cosh(2^53 + 1)) would need pi to 10^16 bits: enclosed by [-1, 1] at once, and
+    a moderate argument still reduced exactly (sin(2^100) is far from +-1)."""
+    from mpmath import iv
+
+    from bearingcert.symbolic.intervals import compile_interval
+
+    big = sp.Integer(2**53 + 1)
+    start = time.monotonic()
+    f = compile_interval(sp.sin(sp.cosh(big)) + sp.cos(sp.cosh(big)) * t, [t])
+    val = f([iv.mpf(1)])
+    assert time.monotonic() - start < 2.0
+    assert float(val.a) >= -2 and float(val.b) <= 2
+    g = compile_interval(sp.sin(sp.Integer(2) ** 100) + t, [t])([iv.mpf(0)])
+    ref = float(mpmath.sin(mpmath.mpf(2) ** 100))
+    assert float(g.a) <= ref <= float(g.b) and float(g.b - g.a) < 1e-10

@@ -24,7 +24,7 @@ import sympy as sp
 import bearingcert
 from bearingcert.checks.trajectory import psi_along_trajectory
 from bearingcert.gains import proof as proof_module
-from bearingcert.gains.apriori import _e0_bounds, _follower_dynamics
+from bearingcert.gains.apriori import _e0_bounds, follower_psi_rows
 from bearingcert.gains.ball import compensation_free_certificate, start_error_bounds
 from bearingcert.spec import formation_from_dict, load_formation
 from bearingcert.spec.expressions import ROBOT_ID, parse_expression, parse_number
@@ -110,7 +110,7 @@ def test_proof_and_simulation_see_one_psi(monkeypatch, dynamics, values, robot_i
                                         ids=[ids[pos]], labels=[robot_id])
         assert res.holds is holds, res.reason
     # apriori's path: exact ids too
-    adyn, aids = _follower_dynamics(f)
+    adyn, aids = follower_psi_rows(f)
     aexpr = sp.sympify(adyn[pos][0])
     aexpr = aexpr.subs(ROBOT_ID, _id_value(aids[pos])) if aexpr.has(ROBOT_ID) else aexpr
     assert aexpr == want

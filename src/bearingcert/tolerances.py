@@ -30,6 +30,9 @@ __all__ = [
     "MULTIPRECISION_MIN_PREC",
     "MULTIPRECISION_MAX_PREC",
     "MULTIPRECISION_TIME_BUDGET_S",
+    "PROOF_MAX_EVALUATIONS",
+    "PROOF_SEARCH_TIME_S",
+    "PROOF_TIME_BUDGET_S",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -102,3 +105,21 @@ CAS_BUDGET_S = 10.0
 MULTIPRECISION_MIN_PREC = 64
 MULTIPRECISION_MAX_PREC = 4096
 MULTIPRECISION_TIME_BUDGET_S = 30.0
+
+#: Budget of interval box evaluations of one all-time branch and bound
+#: (:mod:`bearingcert.symbolic.alltime`: Assumption 1 per follower group, and per follower
+#: when a group is not proved at once). Settable per spec (``proof: {max_evaluations: N}``)
+#: and per run (``bearingcert certify --proof-budget N``). A limit of effort only: a box is
+#: proved by outward-rounded interval arithmetic whatever the budget, and a proof that does
+#: not finish within it is "not proven" (inconclusive), never certified.
+PROOF_MAX_EVALUATIONS = 4000
+
+#: Wall time (seconds) of one rigorous search (an all-time branch and bound, a rigorous
+#: sup over t >= 0, a verified tail majorant) and of all of one certificate's searches
+#: together (:func:`bearingcert.symbolic.cas.search_time_budget`). Limits of effort,
+#: as PROOF_MAX_EVALUATIONS: a box is proved whatever the budget; a search cut short by
+#: the clock is "not proven" (a sup is then only looser, still rigorous), never certified.
+#: They bound the cost of expressions whose every interval evaluation is expensive
+#: (e.g. a bound 0.1*exp(-t)*cosh(t*sin(t))), which an evaluation count cannot.
+PROOF_SEARCH_TIME_S = 20.0
+PROOF_TIME_BUDGET_S = 60.0

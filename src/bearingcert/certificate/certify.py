@@ -73,6 +73,8 @@ from bearingcert.simulation.settings import (
     split_overrides,
 )
 from bearingcert.spec.formation import Formation
+from bearingcert.symbolic.cas import search_time_budget
+from bearingcert.tolerances import PROOF_TIME_BUDGET_S
 from bearingcert.types import FloatArray, Objective, Verdict
 
 __all__ = [
@@ -858,23 +860,26 @@ def certify(
     checks.append(_uniqueness_check(rig, rig_error))
     lam_lower = None if rig is None or rig.status != "unique" else rig.lambda_min_lower_bound
 
-    # 2. the a-priori proof -------------------------------------------------------
-    say("proof: invariant ball, Assumption 1 for all t, sups on [0, inf)")
-    t0 = time.perf_counter()
-    proof = prove_start(formation, lam_lower, law, eps)
-    timings["proof_s"] = time.perf_counter() - t0
-    checks.extend(_proof_checks(formation, proof))
+    # 2-3. every rigorous search of the proof and the gain analysis together within
+    # PROOF_TIME_BUDGET_S (a limit of effort: what runs out is "not proven")
+    with search_time_budget(PROOF_TIME_BUDGET_S):
+        # 2. the a-priori proof -------------------------------------------------------
+        say("proof: invariant ball, Assumption 1 for all t, sups on [0, inf)")
+        t0 = time.perf_counter()
+        proof = prove_start(formation, lam_lower, law, eps)
+        timings["proof_s"] = time.perf_counter() - t0
+        checks.extend(_proof_checks(formation, proof))
 
-    # 3. the paper's conditions and the gain design -------------------------------
-    say("gains: the paper's conditions, admissible region (cvxpy + Clarabel)")
-    t0 = time.perf_counter()
-    gains = gain_error = None
-    try:
-        gains = analyze_gains(formation, rigidity=rig, objective=settings.objective,
-                              margin=settings.margin)
-    except (SolverError, ArithmeticError) as err:
-        gain_error = err
-    timings["gains_s"] = time.perf_counter() - t0
+        # 3. the paper's conditions and the gain design -------------------------------
+        say("gains: the paper's conditions, admissible region (cvxpy + Clarabel)")
+        t0 = time.perf_counter()
+        gains = gain_error = None
+        try:
+            gains = analyze_gains(formation, rigidity=rig, objective=settings.objective,
+                                  margin=settings.margin, proof=proof)
+        except (SolverError, ArithmeticError) as err:
+            gain_error = err
+        timings["gains_s"] = time.perf_counter() - t0
 
     # 4. simulation -----------------------------------------------------------------
     say(f"simulation: {sim_settings.integrator} over [0, {sim_settings.horizon:g}]")

@@ -10,7 +10,7 @@ import gc
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -339,6 +339,10 @@ def register(app: typer.Typer) -> None:
             help="Override the simulation horizon.")] = None,
         regularization: Annotated[float | None, typer.Option(
             help="Override eps of the compensation term (0: the paper's exact law).")] = None,
+        proof_budget: Annotated[int | None, typer.Option(
+            "--proof-budget", help="Override the spec's proof.max_evaluations: interval box "
+            "evaluations of the all-time branch and bound per follower group (default 4000; "
+            "effort only: a proof that does not finish is inconclusive).")] = None,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress lines.")] = False,
     ) -> None:
         """Certify formations: one verdict each, with HTML, PDF and JSON reports.
@@ -355,12 +359,15 @@ def register(app: typer.Typer) -> None:
                 fail(f"{name}: must be a finite non-negative number, got {value}", 2)
         if horizon is not None and horizon <= 0:
             fail(f"--horizon: must be positive, got {horizon}", 2)
+        if proof_budget is not None and proof_budget < 1:
+            fail(f"--proof-budget: must be an integer >= 1, got {proof_budget}", 2)
         overrides = {"horizon": horizon, "regularization": regularization}
         if all_:
             if specs:
                 fail("--all certifies every shipped formation: give no SPEC with it", 2)
-            if horizon is not None or regularization is not None:
-                fail("--all uses each spec's own settings: no --horizon/--regularization", 2)
+            if horizon is not None or regularization is not None or proof_budget is not None:
+                fail("--all uses each spec's own settings: no --horizon/--regularization/"
+                     "--proof-budget", 2)
             try:
                 code, certs = regenerate_shipped_reports(out, formats, quiet=quiet)
             except KeyboardInterrupt:
@@ -372,14 +379,21 @@ def register(app: typer.Typer) -> None:
                     print(f"{c['name']}: {c['verdict'].upper()} — {c['reasons'][0]}")
             raise typer.Exit(code)
         worst, certs = 0, []
+        budget: Any = nullcontext()
+        if proof_budget is not None:  # imported only then: a cold run forks its writer first
+            from bearingcert.symbolic.alltime import proof_budget as proof_budget_context
+
+            budget = proof_budget_context(proof_budget)
         try:
-            for spec in specs or [None]:
-                code, cert = run_certify(spec, out, formats, quiet=quiet, overrides=overrides)
-                worst = max(worst, code)
-                if cert is not None:
-                    certs.append(cert)
-                    if not json_:
-                        print(f"{cert.name}: {cert.verdict.upper()} — {cert.headline}")
+            with budget:
+                for spec in specs or [None]:
+                    code, cert = run_certify(spec, out, formats, quiet=quiet,
+                                             overrides=overrides)
+                    worst = max(worst, code)
+                    if cert is not None:
+                        certs.append(cert)
+                        if not json_:
+                            print(f"{cert.name}: {cert.verdict.upper()} — {cert.headline}")
         except KeyboardInterrupt:
             fail("interrupted", 130)
         if json_:

@@ -39,6 +39,7 @@ import numpy as np
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import SolverError, SpecError
 from bearingcert.gains.apriori import (
+    B_ZERO_REASON,
     AprioriCertificate,
     apriori_certificate,
     check_condition,
@@ -47,6 +48,8 @@ from bearingcert.gains.ball import minimal_gain
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
 from bearingcert.gains.proof import ProofReport, apriori_section, prove_start
+from bearingcert.symbolic.cas import search_time_budget
+from bearingcert.tolerances import PROOF_TIME_BUDGET_S
 from bearingcert.gains.region import (
     DEFAULT_GAIN_LIMITS,
     AdmissibleRegion,
@@ -474,6 +477,7 @@ def analyze_gains(
     sigma_source: str | None = None,
     S0_source: str | None = None,
     solver_options: dict[str, Any] | None = None,
+    proof: ProofReport | None = None,
 ) -> GainReport:
     """Certify a formation's start and gains a priori, quote the paper's conditions, recommend gains.
 
@@ -518,6 +522,10 @@ def analyze_gains(
         How an overriding ``S0`` was obtained.
     solver_options : dict, optional
         Passed to Clarabel through cvxpy.
+    proof : ProofReport, optional
+        The a-priori proof of this formation's start under its simulated law
+        (:func:`bearingcert.gains.proof.prove_start`), when the caller has it
+        (``certify`` does): it is not proved a second time.
 
     Returns
     -------
@@ -575,12 +583,14 @@ def analyze_gains(
     e0 = float(np.linalg.norm(formation.initial - formation.targets))
     used = (f"sigma = {sigma_used:.6g} ({sigma_src}), S0 = {S0_used:.6g} ({S0_src}), "
             f"m = {m} (all edges), lambda = {lam:.6g}")
+    # b = 0 (the plain law): the paper's conditions say nothing (not an error)
+    na = "" if b > 0 else f"b = 0: {B_ZERO_REASON}; "
     th1 = PaperCondition(
         theorem=1, satisfied=bool(a * b > k1),
         margin=(a * b / k1) if math.isfinite(k1) else 0.0, kappa=k1, applicable=theorem == 1,
         rigorous=lam_rigorous, rate=rate, e0=e0,
         envelope="||e(t)|| <= e0 exp(-rate t / 2)" if rate > 0 else None,
-        method=(f"the paper's condition (8) evaluated with {used}; hypotheses "
+        method=(f"{na}the paper's condition (8) evaluated with {used}; hypotheses "
                 "(Assumptions 1, 2, 4 for all t) not proven"))
     bound_coeff_paper = 2.0 * m * sigma_used * vt / math.sqrt(n)
     th2 = PaperCondition(
@@ -588,16 +598,20 @@ def analyze_gains(
         margin=(a * b / k2) if math.isfinite(k2) else 0.0, kappa=k2, applicable=theorem == 2,
         rigorous=lam_rigorous and vtilde.rigorous,
         bound_radius=bound_coeff_paper * b, vtilde=vt, vtilde_method=vtilde.method,
-        method=(f"the paper's condition (18) evaluated with {used}, vtilde over "
+        method=(f"{na}the paper's condition (18) evaluated with {used}, vtilde over "
                 f"[0, {horizon:g}]; hypotheses (Assumptions 1, 2, 4 and ||v|| <= vtilde "
                 "for all t) not proven"))
 
     # the a-priori proof (the verdict), the paper-style radii, the region and the design
     law = get_law(spec.simulation.law)
-    proof = prove_start(formation, lam if lam_rigorous else None, law,
-                        spec.simulation.regularization)
-    apriori = apriori_certificate(formation, lambda_min=lam, lambda_rigorous=lam_rigorous,
-                                  lambda_method=lam_method)
+    # the rigorous searches of the proof and the paper-style radii together within
+    # PROOF_TIME_BUDGET_S (a limit of effort: what runs out is "not proven")
+    with search_time_budget(PROOF_TIME_BUDGET_S):
+        if proof is None:
+            proof = prove_start(formation, lam if lam_rigorous else None, law,
+                                spec.simulation.regularization)
+        apriori = apriori_certificate(formation, lambda_min=lam, lambda_rigorous=lam_rigorous,
+                                      lambda_method=lam_method)
     limits = spec.gain_limits
     a_lim = tuple(limits.a) if limits is not None and limits.a is not None else DEFAULT_GAIN_LIMITS["a"]
     b_lim = tuple(limits.b) if limits is not None and limits.b is not None else DEFAULT_GAIN_LIMITS["b"]
@@ -684,6 +698,10 @@ def analyze_gains(
                           if formation.moving_leaders else 0.0)
     notes.append(f"The invariant-ball proof needs a > {a_ball:.6g} (any b >= 0); the region "
                  f"asks a >= {a_ball * (1 + margin):.6g} (margin {margin:g}).")
+    if not b > 0:
+        notes.append(f"The spec's b = 0 (the plain law): the paper's conditions (8)/(18) and "
+                     f"the paper-style radii are {B_ZERO_REASON}. The admissible region and "
+                     "the recommended gains (b > 0) are those of the law with compensation.")
     if math.isfinite(a_ball) and a_ball > 0:
         floor_a = a_ball * (1 + margin)
         if floor_a > a_lim[1] and infeasible is None:

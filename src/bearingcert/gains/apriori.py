@@ -63,6 +63,7 @@ from bearingcert.types import APRIORI_CONDITIONS, AprioriCondition, FloatArray
 __all__ = [
     "APRIORI_METHOD",
     "LAW_COVERED",
+    "B_ZERO_REASON",
     "BallEdgeData",
     "ConditionAtRadius",
     "CertifiedRadius",
@@ -75,6 +76,8 @@ __all__ = [
     "certified_radius",
     "minimal_ball_radius",
     "apriori_certificate",
+    "follower_psi_rows",
+    "target_boxes",
 ]
 
 #: How the a-priori certificate is decided (quoted in reports).
@@ -95,8 +98,6 @@ _SQRT_BITS = 80
 _BISECTION_STEPS = 200
 # Relative shrink factors tried when the float root does not verify (closest first).
 _SHRINK = tuple(2.0**-k for k in (52, 48, 44, 40, 36, 32, 28, 24, 20, 16, 12, 8))
-# Budget of the all-time Assumption 1 proof per follower group (evaluations).
-_A1_MAX_EVALUATIONS = 4000
 
 # per-formation caches of the all-time proofs (analyze_gains runs twice under certify)
 _A1_CACHE: WeakKeyDictionary = WeakKeyDictionary()
@@ -120,14 +121,31 @@ def _sqrt_up(q: Fraction) -> Fraction:
     return Fraction(math.isqrt(-(-q.numerator * scale // q.denominator)) + 1, 2**_SQRT_BITS)
 
 
+#: The largest float, as a rational: beyond it a rounded bound is +-inf (or +-max).
+_FLOAT_MAX = Fraction(1.7976931348623157e308)
+
+#: Why the paper-style conditions say nothing about ``b = 0`` (the plain law).
+B_ZERO_REASON = ("not applicable: the paper's conditions (8)/(18) and the paper-style radii "
+                 "need b > 0 (they cancel the disturbance with the b-term); with b = 0 only "
+                 "the compensation-free invariant ball can certify the start")
+
+
 def _down(q: Fraction) -> float:
-    """The largest float <= q."""
+    """The largest float <= q; never an OverflowError."""
+    if q > _FLOAT_MAX:
+        return 1.7976931348623157e308
+    if q < -_FLOAT_MAX:
+        return -math.inf
     f = float(q)
     return math.nextafter(f, -math.inf) if Fraction(f) > q else f
 
 
 def _up(q: Fraction) -> float:
-    """The smallest float >= q."""
+    """The smallest float >= q (``inf`` above the largest float); never an OverflowError."""
+    if q > _FLOAT_MAX:
+        return math.inf
+    if q < -_FLOAT_MAX:
+        return -1.7976931348623157e308
     f = float(q)
     return math.nextafter(f, math.inf) if Fraction(f) < q else f
 
@@ -416,8 +434,9 @@ def kappa_apriori(data: BallEdgeData, r: float, lambda_min: float, *,
         return math.inf
     factor = 1.0 if theorem == 1 else 2.0
     if condition == "paper":
-        return factor * 2.0 * data.n**2 * data.Sbar(r) / (data.m_f * sig * lambda_min)
-    return factor * data.n_followers * data.Y(r) / (data.m_f * sig * lambda_min)
+        # divided one factor at a time: a product of tiny numbers must not underflow to 0
+        return factor * 2.0 * data.n**2 * data.Sbar(r) / data.m_f / sig / lambda_min
+    return factor * data.n_followers * data.Y(r) / data.m_f / sig / lambda_min
 
 
 def rate_apriori(data: BallEdgeData, r: float, a: float, b: float, lambda_min: float, *,
@@ -631,7 +650,7 @@ def check_condition(
 
     def out(holds, kappa, sig, Y, Sb, rate, rho, offset, reason, kappa_holds=False, fits=None):
         return ConditionAtRadius(condition, theorem, float(r), bool(holds), bool(kappa_holds),
-                                 fits, kappa, float(ab), sig, Y, Sb, rate, rho, offset, reason)
+                                 fits, kappa, _down(ab), sig, Y, Sb, rate, rho, offset, reason)
 
     if mf == 0:
         return out(False, math.inf, -math.inf, math.inf, math.inf, -math.inf, None, None,
@@ -647,6 +666,9 @@ def check_condition(
     if lam <= 0:
         return out(False, math.inf, sig_f, Y_f, Sb_f, -math.inf, None, None,
                    "lambda_min(B_ff) <= 0: Assumption 3 fails")
+    if B <= 0:
+        return out(False, math.inf, sig_f, Y_f, Sb_f, -math.inf, None, None,
+                   f"{th}, {name} condition at r = {_fmt(float(r), 6)}: {B_ZERO_REASON}")
     factor = 1 if theorem == 1 else 2
     if condition == "paper":
         kappa = factor * 2 * n * n * Sb / (mf * sig * lam)
@@ -855,6 +877,8 @@ def certified_radius(
 
     if data.m_f == 0:
         return none("no edge has a follower")
+    if not float(b) > 0:
+        return none(f"the {label} condition is {B_ZERO_REASON}")
     if not lambda_min > 0:
         return none("lambda_min(B_ff) <= 0 (or no lower bound): no condition can hold")
     if theorem == 2 and not (math.isfinite(vtilde) and vtilde >= 0):
@@ -1011,7 +1035,7 @@ class AprioriCertificate:
             return self.e0_upper * np.exp(-rate * t / 2)
         decay = np.exp(-rate * t)
         c = at.offset or 0.0
-        return np.sqrt(self.e0_upper**2 * decay + (2 * c / rate) * (1 - decay))
+        return np.sqrt(self.e0_upper * self.e0_upper * decay + (2 * c / rate) * (1 - decay))
 
     def envelope_dict(self) -> dict[str, Any] | None:
         """Return the envelope's parameters (None when no condition certifies the start).
@@ -1079,11 +1103,23 @@ class AprioriCertificate:
         }
 
 
-def _follower_dynamics(formation) -> tuple[list[tuple], list[int]]:
+def follower_psi_rows(formation) -> tuple[list[tuple], list[int]]:
     """``psi`` per follower, the shared default kept with the symbol ``i``, and the ids.
 
     The ids are exact integers (a follower whose id no double holds, ``|i| > 2^53``,
     is not on the default group: its row has the id substituted exactly).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    dyn : list of tuple
+        ``psi`` of each follower (sympy expressions).
+    ids : list of int
+        The id ``i`` of each follower on the shared default (0 elsewhere).
     """
     dyn = [tuple(row) for row in formation.dynamics]
     ids = [0] * formation.n_followers
@@ -1098,8 +1134,19 @@ def _follower_dynamics(formation) -> tuple[list[tuple], list[int]]:
     return dyn, ids
 
 
-def _target_boxes(formation) -> np.ndarray:
-    """Rigorous per-coordinate enclosures ``[lo, hi]`` of the followers' targets."""
+def target_boxes(formation) -> np.ndarray:
+    """Rigorous per-coordinate enclosures ``[lo, hi]`` of the followers' targets.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    ndarray, shape (n_f, d, 2)
+        Outward-rounded ``[lo, hi]`` per follower and coordinate.
+    """
     mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
     nl, p = formation.n_leaders, formation.dimension
     out = np.empty((formation.n_followers, p, 2))
@@ -1111,17 +1158,20 @@ def _target_boxes(formation) -> np.ndarray:
 
 
 def _assumption1(formation, radius: float):
-    from bearingcert.spec.formation import leader_displacement
+    from bearingcert.gains.proof import proof_budget_of
+    from bearingcert.spec.formation import leader_displacement, leader_displacement_enclosure
     from bearingcert.symbolic.alltime import verify_psi_bound_all_time
 
     cache = _A1_CACHE.setdefault(formation, {})
     if radius in cache:
         return cache[radius]
-    dyn, ids = _follower_dynamics(formation)
+    dyn, ids = follower_psi_rows(formation)
     disp = leader_displacement(formation) if formation.moving_leaders else ()
-    res = verify_psi_bound_all_time(dyn, formation.bound, _target_boxes(formation), radius,
+    enclose = leader_displacement_enclosure(formation) if disp is None else None
+    res = verify_psi_bound_all_time(dyn, formation.bound, target_boxes(formation), radius,
                                     ids=ids, labels=list(formation.follower_ids),
-                                    displacement=disp, max_evaluations=_A1_MAX_EVALUATIONS)
+                                    displacement=disp, enclose_displacement=enclose,
+                                    max_evaluations=proof_budget_of(formation))
     cache[radius] = res
     return res
 
@@ -1195,7 +1245,9 @@ def apriori_certificate(
     Raises
     ------
     SpecError
-        If the spec's gains are not positive.
+        If the spec's gains are not finite with ``a > 0`` and ``b >= 0``. With
+        ``b = 0`` (the plain law) the paper-style conditions are reported as not
+        applicable (:data:`B_ZERO_REASON`), never proven.
 
     Examples
     --------
@@ -1207,9 +1259,9 @@ def apriori_certificate(
     (True, True)
     """
     a, b = (float(v) for v in formation.gains)
-    if not (a > 0 and b > 0):
-        raise SpecError(f"the gains must be positive for the a-priori certificate, got a = {a}, "
-                        f"b = {b}", field="gains")
+    if not (a > 0 and b >= 0 and math.isfinite(a) and math.isfinite(b)):
+        raise SpecError(f"the a-priori certificate needs finite gains a > 0 and b >= 0, got "
+                        f"a = {a}, b = {b}", field="gains")
     lam = float(lambda_min)
     theorem = 2 if formation.moving_leaders else 1
     data = ball_edge_data(formation.targets, formation.edges, formation.n_leaders,
@@ -1231,6 +1283,9 @@ def apriori_certificate(
                                          theorem=theorem, vtilde=vt)
 
     blockers = []
+    if not b > 0:
+        blockers.append("b = 0 (the plain law): the paper-style conditions are "
+                        + B_ZERO_REASON)
     if not lam > 0:
         blockers.append("lambda_min(B_ff) <= 0: the target formation is not unique "
                         "(Assumption 3 fails)")

@@ -95,14 +95,26 @@ def _sqrt_up(q: Fraction) -> Fraction:
 _SQRT2_LO, _SQRT2_HI = _sqrt_down(Fraction(2)), _sqrt_up(Fraction(2))
 
 
+#: The largest float, as a rational (beyond it a rounded bound is +-inf or +-max).
+_FLOAT_MAX = Fraction(1.7976931348623157e308)
+
+
 def _down(q: Fraction) -> float:
-    """The largest float <= q (a proven lower bound stays one)."""
+    """The largest float <= q (a proven lower bound stays one); never an OverflowError."""
+    if q > _FLOAT_MAX:
+        return 1.7976931348623157e308
+    if q < -_FLOAT_MAX:
+        return -math.inf
     f = float(q)
     return math.nextafter(f, -math.inf) if Fraction(f) > q else f
 
 
 def _up(q: Fraction) -> float:
-    """The smallest float >= q."""
+    """The smallest float >= q (``inf`` above the largest float); never an OverflowError."""
+    if q > _FLOAT_MAX:
+        return math.inf
+    if q < -_FLOAT_MAX:
+        return -1.7976931348623157e308
     f = float(q)
     return math.nextafter(f, math.inf) if Fraction(f) < q else f
 
@@ -363,8 +375,8 @@ def compensation_free_certificate(
     # beta(r) r is increasing in r: find the smallest invariant radius by bisection
     if margin(r_sigma) <= 0:
         return no(f"no invariant ball: even at the geometric limit r = {radius:.6g} the decay "
-                  f"a lambda r / (2 Y(r)) = {float(margin(r_sigma) + dist):.4g} does not exceed "
-                  f"the disturbance sqrt(n_f)(sup psitilde + vtilde) = {float(dist):.4g}",
+                  f"a lambda r / (2 Y(r)) = {_down(margin(r_sigma) + dist):.4g} does not exceed "
+                  f"the disturbance sqrt(n_f)(sup psitilde + vtilde) = {_up(dist):.4g}",
                   radius, disturbance=_up(dist))
     if dist == 0:  # no disturbance: every ball inside the geometric limit is invariant
         r_min = Fraction(0)
@@ -376,7 +388,8 @@ def compensation_free_certificate(
                 hi = mid
             else:
                 lo = mid
-            lo, hi = Fraction(float(lo)), Fraction(float(hi))  # keep the numbers small
+            if hi <= _FLOAT_MAX:  # keep the numbers small (outward: lo stays out, hi in)
+                lo, hi = Fraction(_down(lo)), Fraction(_up(hi))
         r_min = hi
     r_min_f = _up(r_min)
     if e0_hi >= r_sigma:
@@ -387,14 +400,14 @@ def compensation_free_certificate(
     if r == 0:  # a start on the target with no disturbance: any ball inside the limit
         r = r_sigma / 2
     if not (r < r_sigma and sigma(r) > 0 and margin(r) > 0):
-        return no(f"the smallest invariant ball, r = {float(r):.6g}, reaches the geometric "
+        return no(f"the smallest invariant ball, r = {_up(r):.6g}, reaches the geometric "
                   f"limit {radius:.6g}", radius, r_min=r_min_f, disturbance=_up(dist))
     beta = ag * lam / (2 * Y(r))
     return BallCertificate(
         holds=True,
-        reason=(f"||e(0)|| = {e0:.6g} lies in the invariant ball of radius r = {float(r):.6g} "
+        reason=(f"||e(0)|| = {e0:.6g} lies in the invariant ball of radius r = {_up(r):.6g} "
                 f"(geometric limit {radius:.6g}, smallest invariant radius {r_min_f:.4g}); "
-                f"decay rate beta = {float(beta):.6g}"),
+                f"decay rate beta = {_down(beta):.6g}"),
         radius=radius, r_min=r_min_f, r=_up(r), beta=_down(beta), sigma=_down(sigma(r)),
         Y=_up(Y(r)), disturbance=_up(dist), **base)
 

@@ -46,7 +46,9 @@ def kappa_threshold(n: int, m: int, S0: float, sigma: float, lambda_min: float,
         raise ValueError(f"theorem must be 1 or 2, got {theorem}")
     if lambda_min <= 0 or sigma <= 0 or m <= 0:
         return math.inf
-    return (2.0 if theorem == 1 else 4.0) * n**2 * S0 / (m * sigma * lambda_min)
+    # one factor at a time: a product of tiny numbers must not underflow to 0 (floats:
+    # beyond the largest float the threshold is inf, never an exception)
+    return (2.0 if theorem == 1 else 4.0) * n * n * S0 / m / sigma / lambda_min
 
 
 def convergence_rate(a, b, n: int, m: int, S0: float, sigma: float, lambda_min: float):

@@ -18,26 +18,35 @@ Nothing here looks at a simulation.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
 import sympy as sp
 
 from bearingcert.dynamics.laws import ControlLaw
-from bearingcert.gains.ball import BallCertificate, _down, _up, compensation_free_certificate
-from bearingcert.rigidity.verified import target_enclosure
-from bearingcert.spec.expressions import TIME
-from bearingcert.spec.formation import Formation, leader_displacement
+from bearingcert.gains.apriori import follower_psi_rows, target_boxes
+from bearingcert.gains.ball import BallCertificate, compensation_free_certificate
+from bearingcert.spec.formation import (
+    Formation,
+    leader_displacement,
+    leader_displacement_enclosure,
+)
 from bearingcert.symbolic.alltime import (
     AllTimeBound,
     AllTimeSupNorm,
+    current_proof_budget,
     sup_norm_all_time,
+    vanishing_majorant,
     verify_psi_bound_all_time,
 )
+from bearingcert.symbolic.cas import search_time_budget
+from bearingcert.tolerances import PROOF_TIME_BUDGET_S
 
 __all__ = ["ProofReport", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
-           "input_bound", "apriori_section"]
+           "proof_budget_of", "input_bound", "apriori_section"]
 
 #: The ball's radius is kept this far inside the geometric limit when Assumption 1 is
 #: proven for the "enters the ball" statement (a start on the limit has sigma = 0).
@@ -51,11 +60,13 @@ class LimitCheck:
     Attributes
     ----------
     vanishes : bool or None
-        True proven, False disproven, None undecided.
+        True proven (a verified majorant ``C (1+t)^-q``), False disproven (a
+        tail bounded away from 0, or a nonzero constant), None not proven.
     limit : str
-        The limit as sympy prints it.
+        ``"0"`` when proven; the constant, or ``"not 0 (|psitilde(t)| >= c for
+        every t >= T)"``, when disproven; ``"undetermined"`` otherwise.
     method : str
-        How it was decided.
+        How it was decided, in words (when not proven: why not).
     """
 
     vanishes: bool | None
@@ -79,8 +90,10 @@ class InputBound:
     Attributes
     ----------
     bound : float
-        ``max_i deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))`` (``inf`` for
-        ``eps = 0`` with ``b > 0``, or an unproven sup).
+        ``max_i deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))``, rounded up
+        (``inf``: no finite bound, for ``eps = 0`` with ``b > 0``, an unproven
+        sup, or a bound beyond the largest float; in JSON ``null`` with
+        ``unbounded: true``).
     u_max : float or None
         The spec's limit.
     holds : bool or None
@@ -102,7 +115,7 @@ class InputBound:
         dict
         """
         return {"bound": self.bound, "u_max": self.u_max, "holds": self.holds,
-                "max_degree": self.max_degree,
+                "max_degree": self.max_degree, "unbounded": not math.isfinite(self.bound),
                 "formula": "max_i deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))"}
 
 
@@ -188,7 +201,18 @@ class ProofReport:
 
 
 def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
-    """Decide ``lim_{t -> inf} expr = 0`` symbolically (sympy's ``limit``, exact).
+    """Prove ``lim_{t -> inf} expr = 0`` with a verified majorant (never sympy's ``limit``).
+
+    ``|expr(t)| <= C (1 + t)^-q`` is proved for all ``t >= 0`` for the first
+    ``q`` in :data:`bearingcert.symbolic.alltime.MAJORANT_EXPONENTS` (1, 1/2,
+    1/4, 1/8) for which ``sup_{t >= 0} |expr(t)| (1 + t)^q`` has a finite
+    rigorous bound (interval branch and bound on compactified time,
+    :func:`bearingcert.symbolic.alltime.vanishing_majorant`); that proves the
+    limit is 0. It is disproved (False) by a tail ``[T, inf)`` on which
+    ``|expr| >= c > 0`` is proved, or by a nonzero constant. Otherwise it is
+    not proven (``vanishes`` None, the reason in ``method``), never True:
+    ``sympy.limit`` returns 0 for ``0.1/(1 + t sin(t)^2)``, which is 0.1 at
+    every ``t = k pi``, so no computer-algebra limit is a proof step here.
 
     Parameters
     ----------
@@ -198,31 +222,84 @@ def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
     Returns
     -------
     LimitCheck
+        ``limit`` is ``"0"`` when proved, the constant or ``"not 0 (...)"``
+        when disproved, ``"undetermined"`` otherwise; ``method`` says how
+        (and, when not proven, why).
 
     Examples
     --------
     >>> from bearingcert.spec.expressions import TIME as t
     >>> vanishes_at_infinity(1 / (t + 1)).vanishes, vanishes_at_infinity(sp.Integer(1)).vanishes
     (True, False)
+    >>> vanishes_at_infinity(1 / (1 + t * sp.sin(t) ** 2)).vanishes is None
+    True
     """
-    method = "exact symbolic limit t -> oo (sympy.limit)"
-    expr = sp.sympify(expr)
-    if expr == 0:
-        return LimitCheck(True, "0", "identically zero")
-    try:
-        lim = sp.limit(sp.Abs(expr), TIME, sp.oo)
-    except (NotImplementedError, ValueError, TypeError, RecursionError) as err:
-        return LimitCheck(None, "undetermined", f"{method}: {type(err).__name__}")
-    if lim == 0:
-        return LimitCheck(True, "0", method)
-    if lim.is_number and lim.is_extended_real and lim.is_positive:
-        return LimitCheck(False, str(lim), method)
-    return LimitCheck(None, str(lim), method)
+    verdict = vanishing_majorant(sp.sympify(expr))
+    if verdict.vanishes is None:
+        return LimitCheck(None, verdict.limit, f"{verdict.method}: {verdict.reason}")
+    return LimitCheck(verdict.vanishes, verdict.limit, verdict.method)
+
+
+def proof_budget_of(formation: Formation) -> int:
+    """The all-time branch and bound's evaluation budget for a formation.
+
+    ``bearingcert certify --proof-budget N`` (the
+    :func:`bearingcert.symbolic.alltime.proof_budget` context), else the spec's
+    ``proof.max_evaluations``, else
+    :data:`bearingcert.tolerances.PROOF_MAX_EVALUATIONS`.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
+    >>> proof_budget_of(load_formation("square")) == PROOF_MAX_EVALUATIONS
+    True
+    """
+    spec = getattr(formation, "spec", None)
+    proof = getattr(spec, "proof", None)
+    return current_proof_budget(None if proof is None else proof.max_evaluations)
+
+
+def _sqrt_up_rel(q: Fraction, bits: int = 64) -> Fraction:
+    """An upper bound of ``sqrt(q)`` within a relative ``2**-bits``, at any magnitude."""
+    if q <= 0:
+        return Fraction(0)
+    n, d = q.numerator, q.denominator
+    k = max(0, bits + 2 - (n.bit_length() - d.bit_length()) // 2)
+    return Fraction(math.isqrt(n * 4**k // d) + 1, 2**k)
+
+
+def _float_up(q: Fraction) -> float:
+    """The smallest float ``>= q``; ``inf`` above the largest float (never an OverflowError)."""
+    if q > _FLOAT_MAX:
+        return math.inf
+    f = float(q)
+    return math.nextafter(f, math.inf) if Fraction(f) < q else f
+
+
+_FLOAT_MAX = Fraction(sys.float_info.max)
 
 
 def input_bound(formation: Formation, a: float, b: float, eps: float,
                 psitilde_sup: float | None) -> InputBound:
     """The a-priori bound of the regularised law's input (``||xi|| <= 2``, ``s/(s^2+eps) <= 1/(2 sqrt eps)``).
+
+    The bound ``deg_max (2 a + b sup psitilde^2 / (2 sqrt(eps)))`` is computed in
+    exact rational arithmetic (the square root rounded up), compared with
+    ``u_max`` exactly, and reported as the smallest float above it. A bound
+    beyond the largest float, or one that does not exist (``eps = 0`` with
+    ``b > 0``, an unproven or infinite sup), is ``inf``: no finite bound, which
+    never holds against a ``u_max``. No input, however large or small, makes
+    it raise.
 
     Parameters
     ----------
@@ -242,21 +319,32 @@ def input_bound(formation: Formation, a: float, b: float, eps: float,
     Examples
     --------
     >>> from bearingcert.spec import load_formation
-    >>> input_bound(load_formation("square"), 20.0, 2.0, 1e-6, 0.1).bound   # deg 3
-    150.0
+    >>> ib = input_bound(load_formation("square"), 20.0, 2.0, 1e-6, 0.1)   # deg 3
+    >>> ib.bound, ib.bound >= 150      # the float 0.1 is above 1/10: rounded up
+    (150.00000000000003, True)
+    >>> input_bound(load_formation("square"), 20.0, 2.0, 1e-6, 1e300).bound
+    inf
     """
     deg = np.bincount(formation.edges.ravel(), minlength=formation.n)[formation.n_leaders:]
     dmax = int(deg.max()) if deg.size else 0
-    if b == 0:
-        per = 2 * a
-    elif eps <= 0 or psitilde_sup is None:
-        per = math.inf
+    def finite(v: float | None) -> bool:
+        return v is not None and math.isfinite(float(v))
+
+    per: Fraction | None  # None: no finite bound
+    if b == 0 and finite(a):
+        per = 2 * Fraction(float(a))
+    elif not all(finite(v) for v in (a, b, eps, psitilde_sup)) or eps <= 0:
+        per = None
     else:
-        per = 2 * a + b * psitilde_sup**2 / (2 * math.sqrt(eps))
-    bound = dmax * per
+        # b psitilde^2 / (2 sqrt(eps)) = sqrt((b psitilde^2 / 2)^2 / eps), rounded up
+        half = Fraction(float(b)) * Fraction(float(psitilde_sup)) ** 2 / 2
+        per = 2 * Fraction(float(a)) + _sqrt_up_rel(half * half / Fraction(float(eps)))
+    exact = None if per is None else dmax * per
+    bound = math.inf if exact is None else _float_up(exact)
     u_max = formation.spec.u_max
-    return InputBound(bound=bound, u_max=u_max,
-                      holds=None if u_max is None else bool(bound <= u_max), max_degree=dmax)
+    holds = None if u_max is None else bool(
+        exact is not None and (math.isinf(float(u_max)) or exact <= Fraction(float(u_max))))
+    return InputBound(bound=bound, u_max=u_max, holds=holds, max_degree=dmax)
 
 
 def _gain_limits(formation: Formation) -> tuple[bool, str]:
@@ -269,17 +357,6 @@ def _gain_limits(formation: Formation) -> tuple[bool, str]:
         if box is not None and not (box[0] <= value <= box[1]):
             bad.append(f"gain {name} = {value:g} is outside gain_limits.{name} = [{box[0]:g}, {box[1]:g}]")
     return (not bad), ("; ".join(bad) if bad else "the gains lie in the spec's gain_limits")
-
-
-def _exact_default_ids(formation: Formation) -> list[int]:
-    """The robot id ``i`` of each follower on the shared default, as an exact int (0 elsewhere)."""
-    g = formation.dynamics_groups
-    exact = (g.default_id_values if len(g.default_id_values) == g.default_followers.size
-             else [int(v) for v in g.default_ids.tolist()])  # floats there are exact (<= 2^53)
-    ids = [0] * formation.n_followers
-    for pos, value in zip(g.default_followers.tolist(), exact):
-        ids[pos] = int(value)
-    return ids
 
 
 def prove_start(
@@ -305,6 +382,14 @@ def prove_start(
     -------
     ProofReport
     """
+    # every rigorous search of this certificate together within PROOF_TIME_BUDGET_S
+    # (each also within its own PROOF_SEARCH_TIME_S): a limit of effort, never of rigour
+    with search_time_budget(PROOF_TIME_BUDGET_S):
+        return _prove_start(formation, lambda_lower, law, eps)
+
+
+def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlLaw,
+                 eps: float) -> ProofReport:
     a, b = law.effective_gains(*formation.gains)
     psup = sup_norm_all_time([formation.bound])
     vt = None
@@ -322,23 +407,19 @@ def prove_start(
     radius = ball.r if ball.holds else (
         ball.radius * _INSIDE if math.isfinite(ball.radius) else None)
     if radius is not None and radius > 0:
-        g = formation.dynamics_groups
-        # the ids as exact integers (a float would turn an odd id above 2^53 even); a
-        # follower whose id no double holds is not on the default group: its psi is
-        # formation.dynamics[pos], the id substituted exactly
-        ids = _exact_default_ids(formation)
-        mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
-        nl = formation.n_leaders
-        centres = np.array([[[_down(mid[i][c] - rad[i]), _up(mid[i][c] + rad[i])]
-                             for c in range(formation.dimension)]
-                            for i in range(nl, formation.n)])
+        # psi per follower with the ids as exact integers (a float would turn an odd id
+        # above 2^53 even), and the targets enclosed rigorously
+        dyn, ids = follower_psi_rows(formation)
+        centres = target_boxes(formation)
         disp = leader_displacement(formation) if formation.moving_leaders else ()
+        # no checked closed form of d(t): validated quadrature encloses it, slab by slab
+        enclose = leader_displacement_enclosure(formation) if disp is None else None
+        g = formation.dynamics_groups
         on_default = set(g.default_followers.tolist()) if g.default is not None else set()
-        dyn = [g.default if pos in on_default else formation.dynamics[pos]
-               for pos in range(formation.n_followers)]
         a1 = verify_psi_bound_all_time(
             dyn, formation.bound, centres, float(radius), ids=ids,
-            labels=list(formation.follower_ids), displacement=disp)
+            labels=list(formation.follower_ids), displacement=disp,
+            enclose_displacement=enclose, max_evaluations=proof_budget_of(formation))
         cls = formation.dynamics_class
         if cls is not None:
             # the class the spec declares: the same ball, every parameter value in its range
@@ -347,7 +428,8 @@ def prove_start(
             a1_class = verify_psi_bound_all_time(
                 cdyn, formation.bound, centres, float(radius), ids=ids,
                 labels=list(formation.follower_ids), displacement=disp,
-                parameters=cls.ranges)
+                enclose_displacement=enclose, parameters=cls.ranges,
+                max_evaluations=proof_budget_of(formation))
     ok, why = _gain_limits(formation)
     inputs = input_bound(formation, a, b, eps, psup.value if psup.proven else None)
     return ProofReport(law=law.name, law_covered=law.certifiable, eps=float(eps),

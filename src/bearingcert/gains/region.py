@@ -285,7 +285,9 @@ def admissible_region(
     coeff = 0.0
     if has_effort and psitilde_max > 0:
         eps = regularization or 0.0
-        coeff = math.inf if eps <= 0 else psitilde_max**2 / (2 * math.sqrt(eps))
+        # float products and quotients (no **): beyond the largest float the coefficient is
+        # inf, never an OverflowError
+        coeff = math.inf if eps <= 0 else psitilde_max * psitilde_max / (2 * math.sqrt(eps))
     rhs = u_max / max_degree if has_effort else math.inf
     fields = dict(kappa=kappa, margin=float(margin), a_limits=a_lim, b_limits=b_lim,
                   limits_source=limits_source, u_max=u_max,
@@ -301,9 +303,12 @@ def admissible_region(
             f"{b_max_source or 'the certificate'} needs b <= {_fmt(b_max)}, but the limits "
             f"require b >= {_fmt(b_lim[0])}"))
     if has_effort and math.isinf(coeff):
+        why = ("with regularization eps = 0: the compensation term ||Psi|| = psitilde^2/||xi|| "
+               "is unbounded" if not (regularization or 0.0) > 0 else
+               "the bound psitilde_max^2 / (2 sqrt(eps)) of the compensation term exceeds the "
+               "largest float")
         return AdmissibleRegion(**fields, max_product=-math.inf, _reason=(
-            f"u_max = {_fmt(u_max)} with regularization eps = 0: the compensation term "
-            f"||Psi|| = psitilde^2/||xi|| is unbounded, so only b = 0 meets the control-effort "
+            f"u_max = {_fmt(u_max)} {why}, so only b = 0 meets the control-effort "
             f"limit, but b >= {_fmt(b_lim[0])} is required"))
     best = _max_product(a_lim, b_lim, coeff, rhs)
     box = f"a <= {_fmt(a_lim[1])} and b <= {_fmt(b_lim[1])}"

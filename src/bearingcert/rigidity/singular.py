@@ -38,6 +38,7 @@ undecided ("not proven: <reason>"), never raises.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -257,7 +258,7 @@ def exact_follower_matrix(
                 for b in range(p):
                     S[fi * p + a, fj * p + b] += sgn * P[a][b]
     try:
-        M = cas_call(DomainMatrix.from_Matrix, S, extension=True,
+        M = cas_call(functools.partial(DomainMatrix.from_Matrix, extension=True), S,
                      what="sympy DomainMatrix.from_Matrix (the exact field of the targets)")
     except CasFailure as err:
         return None, f"no exact field for the targets: {err.reason}"

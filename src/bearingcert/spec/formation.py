@@ -31,7 +31,7 @@ from bearingcert.spec.model import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId
 
 __all__ = ["DynamicsClass", "DynamicsGroups", "Formation", "StartEnclosure", "build_formation",
-           "leader_displacement", "check_initial_claims",
+           "leader_displacement", "leader_displacement_enclosure", "check_initial_claims",
            "parameter_values", "check_campaign",
            "EXACT_ID_LIMIT"]
 
@@ -1029,25 +1029,63 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
     """
     if formation.leader_velocity is None:
         return ()
+    out = _closed_forms(formation.leader_velocity)
+    return None if any(d is None for d in out) else tuple(out)
+
+
+def leader_displacement_enclosure(formation: Formation):
+    """A rigorous enclosure of the leaders' displacement ``d`` on time boxes, or None.
+
+    Coordinates with a checked closed form (:func:`leader_displacement`) are
+    enclosed by interval evaluation of it, the others by validated quadrature
+    (:func:`bearingcert.symbolic.quadrature.displacement_enclosure`).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    callable or None
+        ``enclose(t_lo, t_hi) -> [(lo, hi), ...]`` per coordinate (``t_hi`` may be
+        ``inf``); None for fixed leaders.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> enc = leader_displacement_enclosure(load_formation("paper-case2"))
+    >>> (lo, hi), _ = enc(10.0, 10.0)
+    >>> lo <= 1.0 <= hi and hi - lo < 1e-12
+    True
+    """
+    if formation.leader_velocity is None:
+        return None
+    from bearingcert.symbolic.quadrature import displacement_enclosure
+
+    velocity = tuple(formation.leader_velocity)
+    return displacement_enclosure(velocity, _closed_forms(velocity))
+
+
+_INTEGRAL_CACHE: dict[tuple, sp.Expr | None] = {}
+_INTEGRAL_CACHE_SIZE = 64
+
+
+def _closed_forms(velocity) -> list[sp.Expr | None]:
+    """The checked closed form of every coordinate (None where there is none), cached."""
     from bearingcert.symbolic.cas import current_budget
 
-    key = (tuple(formation.leader_velocity), current_budget())
-    if key not in _DISPLACEMENT_CACHE:
-        if len(_DISPLACEMENT_CACHE) >= _DISPLACEMENT_CACHE_SIZE:
-            _DISPLACEMENT_CACHE.pop(next(iter(_DISPLACEMENT_CACHE)))
-        out = []
-        for v in formation.leader_velocity:
-            d = _checked_integral(sp.sympify(v))
-            if d is None:
-                out = None
-                break
-            out.append(d)
-        _DISPLACEMENT_CACHE[key] = None if out is None else tuple(out)
-    return _DISPLACEMENT_CACHE[key]
-
-
-_DISPLACEMENT_CACHE: dict[tuple, tuple[sp.Expr, ...] | None] = {}
-_DISPLACEMENT_CACHE_SIZE = 32
+    budget = current_budget()
+    out = []
+    for v in velocity:
+        v = sp.sympify(v)
+        key = (v, budget)
+        if key not in _INTEGRAL_CACHE:
+            if len(_INTEGRAL_CACHE) >= _INTEGRAL_CACHE_SIZE:
+                _INTEGRAL_CACHE.pop(next(iter(_INTEGRAL_CACHE)))
+            _INTEGRAL_CACHE[key] = _checked_integral(v)
+        out.append(_INTEGRAL_CACHE[key])
+    return out
 
 
 def _checked_integral(v: sp.Expr) -> sp.Expr | None:

@@ -26,6 +26,7 @@ from pydantic import (
 
 from bearingcert.errors import ArgumentError
 from bearingcert.spec.expressions import PARAMETER_NAME_PATTERN
+from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
 from bearingcert.types import Integrator, JitPolicy, Newton, ParameterSampling, StartSampling
 
 __all__ = [
@@ -39,6 +40,7 @@ __all__ = [
     "CampaignImplementationSpec",
     "CampaignSpec",
     "ImplementationSpec",
+    "ProofSpec",
     "FormationSpec",
     "spec_json_schema",
 ]
@@ -438,6 +440,19 @@ class ImplementationSpec(_Model):
         default=1, description="Fixed RK4 steps per sample period (psi_i between samples).")
 
 
+class ProofSpec(_Model):
+    """Settings of the proof (``proof:``): limits of effort, never of rigour.
+
+    A proof that does not finish within them is "not proven" (inconclusive);
+    no setting can make an unproven claim certified.
+    """
+
+    max_evaluations: Annotated[StrictInt, Field(ge=1, le=100_000_000)] = Field(
+        default=PROOF_MAX_EVALUATIONS, description="Budget of interval box evaluations of the "
+        "all-time branch and bound per follower group (Assumption 1 on the ball for every "
+        "t >= 0); 'bearingcert certify --proof-budget N' overrides it.")
+
+
 class FormationSpec(_Model):
     """A formation spec: robots, sensing graph, dynamics, bound, leaders, gains."""
 
@@ -474,6 +489,9 @@ class FormationSpec(_Model):
     implementation: ImplementationSpec | None = Field(
         default=None, description="The digital controller (sample period, bearing noise and "
         "bias, delay, saturation): 'bearingcert simulate --implementation sampled'.")
+    proof: ProofSpec | None = Field(
+        default=None, description="Settings of the proof: the evaluation budget of the "
+        "all-time branch and bound (limits of effort only).")
 
     _intervals = field_validator("sigma", "S0")(_check_interval)
 

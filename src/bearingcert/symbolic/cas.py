@@ -59,9 +59,10 @@ from typing import Any, TypeVar
 
 from bearingcert.errors import CasFailure
 from bearingcert.processes import can_fork, fork_child, wait_child
-from bearingcert.tolerances import CAS_BUDGET_S
+from bearingcert.tolerances import CAS_BUDGET_S, PROOF_SEARCH_TIME_S
 
-__all__ = ["BUDGET_ENV", "CasFailure", "cas_budget", "cas_call", "current_budget"]
+__all__ = ["BUDGET_ENV", "CasFailure", "cas_budget", "cas_call", "current_budget",
+           "out_of_search_time", "search_time_budget", "search_time_left"]
 
 #: Environment variable overriding :data:`~bearingcert.tolerances.CAS_BUDGET_S` (seconds).
 BUDGET_ENV = "BEARINGCERT_CAS_BUDGET_S"
@@ -72,6 +73,74 @@ _BUDGET: contextvars.ContextVar[float | None] = contextvars.ContextVar("cas_budg
 
 #: The least delay a timer is re-armed with (seconds) when it fell due during an inner call.
 _MIN_DELAY_S = 1e-4
+
+
+_DEADLINE: contextvars.ContextVar[float | None] = contextvars.ContextVar("proof_deadline",
+                                                                          default=None)
+
+
+@contextlib.contextmanager
+def search_time_budget(seconds: float | None = None) -> Iterator[float]:
+    """Bound the wall time of the rigorous searches inside a ``with`` block.
+
+    The deadline is ``now + seconds`` (default
+    :data:`bearingcert.tolerances.PROOF_SEARCH_TIME_S`), or the enclosing
+    block's when that is earlier: an inner search never outlives its caller's
+    budget. A search that reaches it stops as when its evaluation budget runs
+    out (undecided, "not proven"; a sup only looser). A limit of effort, never
+    of rigour.
+
+    Parameters
+    ----------
+    seconds : float or None
+        The budget (positive); None: ``PROOF_SEARCH_TIME_S``.
+
+    Yields
+    ------
+    float
+        The seconds left in force inside the block.
+
+    Examples
+    --------
+    >>> with search_time_budget(30.0):
+    ...     with search_time_budget(1000.0):
+    ...         search_time_left() <= 30.0
+    True
+    >>> search_time_left()
+    inf
+    """
+    budget = PROOF_SEARCH_TIME_S if seconds is None else float(seconds)
+    if not budget > 0:
+        raise ValueError(f"a search time budget must be positive, not {seconds!r}")
+    mine = time.monotonic() + budget
+    outer = _DEADLINE.get()
+    token = _DEADLINE.set(mine if outer is None else min(outer, mine))
+    try:
+        yield search_time_left()
+    finally:
+        _DEADLINE.reset(token)
+
+
+def search_time_left() -> float:
+    """Seconds left before the innermost :func:`search_time_budget` deadline (``inf``: none).
+
+    Returns
+    -------
+    float
+    """
+    deadline = _DEADLINE.get()
+    return math.inf if deadline is None else max(0.0, deadline - time.monotonic())
+
+
+def out_of_search_time() -> bool:
+    """True when the innermost :func:`search_time_budget` deadline has passed.
+
+    Returns
+    -------
+    bool
+    """
+    deadline = _DEADLINE.get()
+    return deadline is not None and time.monotonic() >= deadline
 
 
 class _CasTimeout(BaseException):
@@ -237,8 +306,12 @@ def _in_child(fn: Callable[..., T], args: tuple, kwargs: dict, what: str, budget
 
 
 def cas_call(fn: Callable[..., T], *args: Any, what: str, budget: float | None = None,
-             **kwargs: Any) -> T:
-    """``fn(*args, **kwargs)`` under a wall-time budget; a timeout or any exception is a CasFailure.
+             within_search: bool = True) -> T:
+    """``fn(*args)`` under a wall-time budget; a timeout or any exception is a CasFailure.
+
+    Keyword arguments of ``fn`` are bound beforehand (``functools.partial``): a
+    keyword given to ``cas_call`` itself is one of its own, so a misspelt one
+    is a ``TypeError`` here, not a failure of ``fn`` reported as "not proven".
 
     Parameters
     ----------
@@ -250,8 +323,10 @@ def cas_call(fn: Callable[..., T], *args: Any, what: str, budget: float | None =
         What is called, for the reason (``"sympy.limit"``).
     budget : float, optional
         Seconds; default :func:`current_budget`. ``math.inf`` runs without a limit.
-    **kwargs
-        Its keyword arguments.
+    within_search : bool
+        Keep to the deadline of the enclosing :func:`search_time_budget` as well
+        (default). False only for a figure that is not a proof step (a value
+        printed with a refutation), which then keeps to ``budget`` alone.
 
     Returns
     -------
@@ -270,9 +345,15 @@ def cas_call(fn: Callable[..., T], *args: Any, what: str, budget: float | None =
     Off the main thread the call runs in a forked child (its result must pickle); where
     neither a timer nor a fork is available it runs with no time limit.
     """
+    kwargs: dict[str, Any] = {}
     seconds = current_budget() if budget is None else float(budget)
     if not seconds > 0:
         raise CasFailure(f"{what} was given no time (budget {seconds!r} s)")
+    # inside a rigorous search, no longer than the search's own deadline
+    left = search_time_left() if within_search else math.inf
+    if left <= 0:
+        raise CasFailure(f"{what} was not run: the search time budget ran out")
+    seconds = min(seconds, left)
     if math.isinf(seconds):
         return _unbounded(fn, args, kwargs, what)
     if _can_alarm():

@@ -36,6 +36,7 @@ from mpmath import iv, mp
 
 from bearingcert.errors import ExpressionError
 from bearingcert.symbolic.backends import compile_expression
+from bearingcert.symbolic.cas import out_of_search_time, search_time_budget, search_time_left
 from bearingcert.spec.expressions import TIME, position_symbols
 
 __all__ = [
@@ -47,6 +48,8 @@ __all__ = [
     "enclose",
     "verify_psi_bound",
     "sup_norm",
+    "search_time_budget",
+    "search_time_left",
     "INTERVAL_METHOD",
     "SAMPLING_METHOD",
 ]
@@ -146,6 +149,28 @@ _sinh = _monotone(lambda x: (iv.exp(x) - iv.exp(-x)) / 2, True)
 _tanh = _monotone(lambda x: 1 - 2 / (iv.exp(2 * x) + 1), True)
 
 
+#: Beyond this magnitude a trigonometric argument is not reduced: the reduction needs pi
+#: to about as many bits as the argument's exponent (sin(cosh(2^53)) would compute pi to
+#: 10^16 bits), so sin and cos are enclosed by [-1, 1] and tan by the whole line.
+_TRIG_MAX_MAGNITUDE = mp.mpf(2) ** 4096
+
+
+def _huge(x: _Interval) -> bool:
+    return not (abs(_lo(x)) < _TRIG_MAX_MAGNITUDE and abs(_hi(x)) < _TRIG_MAX_MAGNITUDE)
+
+
+def _sin(x: _Interval) -> _Interval:
+    return _make(mp.mpf(-1), mp.mpf(1)) if _huge(x) else iv.sin(x)
+
+
+def _cos(x: _Interval) -> _Interval:
+    return _make(mp.mpf(-1), mp.mpf(1)) if _huge(x) else iv.cos(x)
+
+
+def _tan(x: _Interval) -> _Interval:
+    return _entire() if _huge(x) else iv.tan(x)
+
+
 def _cosh(x: _Interval) -> _Interval:
     lo, hi = _lo(x), _hi(x)
     point = lambda v: (iv.exp(_make(v, v)) + iv.exp(-_make(v, v))) / 2  # noqa: E731
@@ -215,9 +240,9 @@ def _pow_general(base: _Interval, expo: _Interval) -> _Interval:
 
 
 _UNARY: Mapping[type, Callable[[_Interval], _Interval]] = {
-    sp.sin: iv.sin,
-    sp.cos: iv.cos,
-    sp.tan: iv.tan,
+    sp.sin: _sin,
+    sp.cos: _cos,
+    sp.tan: _tan,
     sp.exp: iv.exp,
     sp.log: _log,
     sp.asin: _asin,
@@ -477,13 +502,23 @@ def _grid(box: np.ndarray, total: int) -> list[np.ndarray]:
 
 @dataclass
 class _Forms:
-    """Compiled forms of ||psi||^2 - psitilde^2 (and the ratio form)."""
+    """Compiled forms of ||psi||^2 - psitilde^2 (and the ratio form).
+
+    ``refine``, when given, returns a second rigorous upper end of ``diff`` on
+    a box (monotonicity and mean-value forms from derivatives; ``+inf`` when
+    it has none); the branch and bound uses the smaller. It may leave a list
+    ``contributions`` (per coordinate, how much of the enclosure's width that
+    coordinate causes) on ``refine.__self__`` for the choice of the coordinate
+    to split.
+    """
 
     diff: _Evaluator
     ratio: _Evaluator | None
     bound: _Evaluator
     depends: tuple[bool, ...]
     evaluations: int = 0
+    refine: Callable[[Sequence[_Interval]], Any] | None = None
+    contributions: list[float] | None = None
 
 
 def _box_env(box: Sequence[tuple[float, float]]) -> list[_Interval]:
@@ -502,6 +537,18 @@ def _box_bounds(forms: _Forms, box) -> tuple[Any, Any, Any]:
         gh = _safe_eval(forms.ratio, env)
         ups.append(_hi(gh))
         lows.append(_lo(gh))
+    forms.contributions = None
+    if forms.refine is not None and min(ups) > 0:
+        forms.evaluations += 1
+        sharper = forms.refine(env)
+        # both are rigorous, so sharper >= lo(g) whenever the form is defined on the box;
+        # anything else is not trusted (the plain enclosure alone is used)
+        if _lo(g) <= sharper:
+            ups.append(sharper)
+            if sharper < _hi(g):
+                g = _make(_lo(g), sharper)  # the same value, a rigorous smaller upper end
+        forms.contributions = getattr(getattr(forms.refine, "__self__", None),
+                                      "contributions", None)
     return (g, gh, s), min(ups), max(lows)
 
 
@@ -540,43 +587,66 @@ def _point_value(forms: _Forms, point: Sequence[float]) -> tuple[Any, Any]:
 
 
 def _branch_and_bound(forms: _Forms, box: list[tuple[float, float]], max_evaluations: int,
-                      psi_norm: Callable[[Sequence[float]], float]) -> dict[str, Any]:
-    """Prove ``form <= 0`` on a box by best-first bisection; refute at a point."""
+                      psi_norm: Callable[[Sequence[float]], float],
+                      open_above: float | None = None) -> dict[str, Any]:
+    """Prove ``form <= 0`` on a box by best-first bisection; refute at a point.
+
+    ``open_above``: the last coordinate's values ``>= open_above`` are not points of the
+    problem (compactified time ``s = 1`` is ``t = inf``): a counterexample is taken only
+    below it.
+    """
     start = forms.evaluations
     encl, up, low = _box_bounds(forms, box)
     counter = 0
-    heap = [(-float(up), counter, box, encl, up, low)]
+    heap = [(-float(up), counter, box, encl, up, low, forms.contributions)]
     proved_worst = -math.inf
     leaves = 0
     while heap:
-        _, _, b, encl, up, low = heapq.heappop(heap)
+        _, _, b, encl, up, low, contrib = heapq.heappop(heap)
         if up <= 0:
             proved_worst = max(proved_worst, _worst_on_box(encl))
             leaves += 1
             continue
         mid = [0.5 * (lo + hi) for lo, hi in b]
-        if low > 0:
+        admissible = True
+        if open_above is not None and mid[-1] >= open_above:
+            mid[-1] = math.nextafter(open_above, -math.inf)
+            admissible = mid[-1] >= b[-1][0]
+        if not admissible:
+            point_low = -math.inf
+        elif low > 0:
             point_low = low
         else:
             point_low, _ = _point_value(forms, mid)
         if point_low > 0:
             return {"holds": False, "counterexample": mid,
                     "worst": psi_norm(mid), "evaluations": forms.evaluations - start}
-        if forms.evaluations - start >= max_evaluations:
+        timed_out = out_of_search_time()
+        if forms.evaluations - start >= max_evaluations or timed_out:
             rest = [encl] + [item[3] for item in heap]
-            return {"holds": None, "worst": max(_worst_on_box(e) for e in rest),
-                    "evaluations": forms.evaluations - start, "unresolved_boxes": len(rest),
-                    "proved_boxes": leaves}
+            out = {"holds": None, "worst": max(_worst_on_box(e) for e in rest),
+                   "evaluations": forms.evaluations - start, "unresolved_boxes": len(rest),
+                   "proved_boxes": leaves}
+            if timed_out:
+                out["timed_out"] = True
+                out["reason"] = "the search time budget ran out"
+            return out
         best = None
-        for d, (lo, hi) in enumerate(b):
-            if hi <= lo or not forms.depends[d]:
-                continue
+        splittable = [d for d, (lo, hi) in enumerate(b) if hi > lo and forms.depends[d]]
+        if contrib is not None and splittable:
+            # the derivative refinement said how much of the width each coordinate causes:
+            # split the largest contributor only (two evaluations instead of two per coordinate)
+            top = max(contrib[d] for d in splittable)
+            if top > 0 and math.isfinite(top):
+                splittable = [max(splittable, key=lambda d: contrib[d])]
+        for d in splittable:
+            lo, hi = b[d]
             c = 0.5 * (lo + hi)
             kids = []
             for part in ((lo, c), (c, hi)):
                 kb = list(b)
                 kb[d] = part
-                kids.append((kb, *_box_bounds(forms, kb)))
+                kids.append((kb, *_box_bounds(forms, kb), forms.contributions))
             # lowest worst child; ties (common: the worst corner is shared) by the sum
             score = (max(k[2] for k in kids), kids[0][2] + kids[1][2])
             if best is None or score < best[0]:
@@ -586,9 +656,9 @@ def _branch_and_bound(forms: _Forms, box: list[tuple[float, float]], max_evaluat
             return {"holds": None, "worst": max(_worst_on_box(e) for e in rest),
                     "evaluations": forms.evaluations - start, "unresolved_boxes": len(rest),
                     "proved_boxes": leaves}
-        for kb, kencl, kup, klow in best[1]:
+        for kb, kencl, kup, klow, kcontrib in best[1]:
             counter += 1
-            heapq.heappush(heap, (-float(kup), counter, kb, kencl, kup, klow))
+            heapq.heappush(heap, (-float(kup), counter, kb, kencl, kup, klow, kcontrib))
     return {"holds": True, "worst": proved_worst, "evaluations": forms.evaluations - start,
             "proved_boxes": leaves}
 
@@ -620,7 +690,7 @@ def _bound_sign(bound_fn: _Evaluator, t_range: tuple[float, float],
         if _hi(ps) < 0:
             return {"positive": False, "nonnegative": False,
                     "min_lower": _float_down(_lo(ps)), "negative_at": c, "evaluations": evals}
-        if evals >= max_evaluations or not a < c < b:
+        if evals >= max_evaluations or not a < c < b or out_of_search_time():
             positive, nonneg = False, None
             continue
         stack.extend([(a, c), (c, b)])
