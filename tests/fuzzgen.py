@@ -442,18 +442,26 @@ def compile_mp(exprs, syms):
     return ev
 
 
+#: Seconds the oracle's exact evaluation at a point may take.
+EXACT_VALUE_S = 5.0
+
+
 def exact_value(expr: sp.Expr, subs: dict) -> Any:
     """sympy's adaptive 60-digit value at an exact point (None when not real)."""
+    from bearingcert.symbolic.cas import CasFailure, cas_call
+
     try:
-        v = sp.sympify(expr).subs(subs)
-        v = sp.N(v, 60)
+        # bounded: N(exp(cosh(2^53 + 1))) would run for ever (the sample is then not taken)
+        v = cas_call(lambda: sp.N(sp.sympify(expr).subs(subs), 60), what="oracle N",
+                     budget=EXACT_VALUE_S, within_search=False)
         if v.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
             return None
         c = complex(v)
         if c.imag != 0:
             return None
         return mp.mpf(str(sp.re(v))) if not isinstance(v, sp.Float) else mp.mpf(str(v))
-    except (TypeError, ValueError, ZeroDivisionError, OverflowError, ArithmeticError):
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError, ArithmeticError,
+            CasFailure, MemoryError):
         return None
 
 
@@ -738,6 +746,11 @@ class Checker:
                 k = labels.index(cx["robot"])
             except ValueError:
                 self.contradict("assumption1.refuted", {"why": "unknown robot", "cex": cx})
+                return
+            if not all(math.isfinite(float(c)) for c in [cx["t"], *cx["x"]]):
+                self.contradict("assumption1.refuted", {
+                    "why": "the counterexample is not a finite point", "robot": cx["robot"],
+                    "t": cx["t"], "x": cx["x"]})
                 return
             tq = sp.Rational(repr(float(cx["t"])))
             xq = [sp.Rational(repr(float(c))) for c in cx["x"]]

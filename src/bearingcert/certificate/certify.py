@@ -659,8 +659,10 @@ def _proof_checks(f: Formation, proof: ProofReport) -> list[Check]:
                          status_of(lim.vanishes),
                          "psitilde(t) -> 0 as t -> inf: the proven bound tends to 0."
                          if lim.vanishes else
-                         f"psitilde(t) tends to {lim.limit}, not 0: the proof gives an ultimate "
-                         "bound, not convergence.", lim.method, role="proof",
+                         (f"psitilde(t) tends to {lim.limit}, not 0: the proof gives an ultimate "
+                          "bound, not convergence." if lim.vanishes is False else
+                          f"psitilde(t) -> 0 is not proven ({lim.method}): the proof gives an "
+                          "ultimate bound, not convergence."), lim.method, role="proof",
                          values={"limit": lim.limit}))
     a1 = proof.assumption1
     if a1 is None:

@@ -145,8 +145,24 @@ def _acos(x: _Interval) -> _Interval:
 
 
 _atan = _monotone(lambda x: iv.atan2(x, iv.mpf(1)), True)
-_sinh = _monotone(lambda x: (iv.exp(x) - iv.exp(-x)) / 2, True)
-_tanh = _monotone(lambda x: 1 - 2 / (iv.exp(2 * x) + 1), True)
+#: Beyond this magnitude exp is not evaluated: exp(cosh(2^53)) has an exponent of some
+#: 10^16 bits (a MemoryError). Above it, exp is enclosed by [exp(lower end), +inf]; below
+#: its negative, by [0, exp(upper end)] (exp is increasing; exp(+-2^40) is cheap).
+_EXP_MAX_ARGUMENT = mp.mpf(2) ** 40
+
+
+def _exp(x: _Interval) -> _Interval:
+    lo, hi = _lo(x), _hi(x)
+    if -_EXP_MAX_ARGUMENT <= lo and hi <= _EXP_MAX_ARGUMENT:
+        return iv.exp(x)
+    cap = _EXP_MAX_ARGUMENT
+    bottom = mp.mpf(0) if lo < -cap else _lo(iv.exp(_make(min(lo, cap), min(lo, cap))))
+    top = mp.inf if hi > cap else _hi(iv.exp(_make(max(hi, -cap), max(hi, -cap))))
+    return _make(bottom, top)
+
+
+_sinh = _monotone(lambda x: (_exp(x) - _exp(-x)) / 2, True)
+_tanh = _monotone(lambda x: 1 - 2 / (_exp(2 * x) + 1), True)
 
 
 #: Beyond this magnitude a trigonometric argument is not reduced: the reduction needs pi
@@ -173,7 +189,7 @@ def _tan(x: _Interval) -> _Interval:
 
 def _cosh(x: _Interval) -> _Interval:
     lo, hi = _lo(x), _hi(x)
-    point = lambda v: (iv.exp(_make(v, v)) + iv.exp(-_make(v, v))) / 2  # noqa: E731
+    point = lambda v: (_exp(_make(v, v)) + _exp(-_make(v, v))) / 2  # noqa: E731
     top = _hull(point(lo), point(hi))
     if lo <= 0 <= hi:
         return _make(mp.mpf(1), _hi(top))
@@ -227,7 +243,7 @@ def _pow_rational(base: _Interval, p: int, q: int) -> _Interval:
         pv = _make(v, v)
         if q == 2:
             return iv.sqrt(pv) ** p
-        return iv.exp(iv.mpf(p) / q * iv.log(pv))
+        return _exp(iv.mpf(p) / q * iv.log(pv))
 
     a, b = point(lo), point(hi)
     return _hull(a, b) if r > 0 else _hull(b, a)
@@ -236,14 +252,14 @@ def _pow_rational(base: _Interval, p: int, q: int) -> _Interval:
 def _pow_general(base: _Interval, expo: _Interval) -> _Interval:
     if _lo(base) <= 0:
         raise _DomainError("real power of a non-positive number")
-    return iv.exp(expo * iv.log(base))
+    return _exp(expo * iv.log(base))
 
 
 _UNARY: Mapping[type, Callable[[_Interval], _Interval]] = {
     sp.sin: _sin,
     sp.cos: _cos,
     sp.tan: _tan,
-    sp.exp: iv.exp,
+    sp.exp: _exp,
     sp.log: _log,
     sp.asin: _asin,
     sp.acos: _acos,
