@@ -284,3 +284,25 @@ def test_trigonometry_of_a_huge_argument_is_bounded_not_reduced():
     g = compile_interval(sp.sin(sp.Integer(2) ** 100) + t, [t])([iv.mpf(0)])
     ref = float(mpmath.sin(mpmath.mpf(2) ** 100))
     assert float(g.a) <= ref <= float(g.b) and float(g.b - g.a) < 1e-10
+
+
+def test_exp_of_a_huge_argument_is_enclosed_not_evaluated():
+    """exp(cosh(2^53 + 1)) has an exponent of ~10^16 bits (a MemoryError): beyond 2^40
+    the enclosure is [exp(lower end), inf] (exp increasing), and [0, exp(upper end)] below
+    -2^40; within, the plain enclosure (checked against mpmath at 50 digits)."""
+    from mpmath import iv
+
+    from bearingcert.symbolic.intervals import _exp, compile_interval
+
+    big = sp.Integer(2**53 + 1)
+    start = time.monotonic()
+    f = compile_interval(sp.exp(sp.cosh(big)) * t + sp.tanh(sp.sinh(big)) + sp.exp(-sp.cosh(big)), [t])
+    val = f([iv.mpf(1)])
+    assert time.monotonic() - start < 2.0
+    assert val.b == mpmath.inf and val.a > mpmath.mpf(10) ** 10**9
+    low = _exp(iv.mpf([-(2.0**60), -(2.0**50)]))
+    assert low.a == 0 and 0 < low.b < mpmath.mpf(10) ** -10**6
+    with mpmath.workdps(50):
+        ref = mpmath.exp(mpmath.mpf(3))
+    mid = _exp(iv.mpf(3))
+    assert mid.a <= ref <= mid.b and float(mid.b - mid.a) < 1e-12
