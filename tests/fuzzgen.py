@@ -435,7 +435,8 @@ def compile_mp(exprs, syms):
         with mp.workdps(DPS):
             try:
                 vals = f(*args)
-            except (ZeroDivisionError, ValueError, TypeError, OverflowError, ArithmeticError):
+            except (ZeroDivisionError, ValueError, TypeError, OverflowError, ArithmeticError,
+                    AttributeError):  # mpmath's atan2 of a complex (acos(t), t > 1)
                 return [None] * len(exprs)
             return [_real(v) for v in vals]
 
