@@ -8,8 +8,6 @@ checked along the trajectory (:mod:`bearingcert.checks`), certified
 See ``docs/architecture.md``.
 """
 
-from __future__ import annotations
-
 from importlib.metadata import PackageNotFoundError, version
 
 from bearingcert.errors import (

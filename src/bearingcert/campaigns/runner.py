@@ -151,7 +151,6 @@ __all__ = [
     "plan_campaign",
     "level_formation",
     "run_batch",
-    "run_sample",
     "simulate_sample",
     "model_runtime",
     "runtime_cache_info",
@@ -896,26 +895,6 @@ def _proof_check(rt: _Runtime, e0: float, outcome: str, reason: str, m: dict[str
                              f"({reason}); the proof allows it: its bound at T is "
                              f"{bound[-1]:.3g} > the threshold {threshold:.3g}")
     return "consistent", ""
-
-
-def run_sample(rt: Any, job: dict[str, Any], index: int) -> dict[str, Any]:
-    """Simulate one sample and return its record.
-
-    Parameters
-    ----------
-    rt : object
-        The worker's runtime of the sample's model (:func:`model_runtime`).
-    job : dict
-        The batch's plain data.
-    index : int
-        The sample's index at its level.
-
-    Returns
-    -------
-    dict
-        The record (:data:`RECORD_FIELDS`).
-    """
-    return simulate_sample(rt, job, index)[0]
 
 
 def model_runtime(spec: dict[str, Any], job: dict[str, Any]) -> Any:

@@ -56,7 +56,7 @@ from weakref import WeakKeyDictionary
 
 import numpy as np
 
-from bearingcert.errors import SpecError
+from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.rigidity.verified import target_enclosure
 from bearingcert.types import APRIORI_CONDITIONS, AprioriCondition, FloatArray
 
@@ -160,13 +160,13 @@ def _fmt(v: float | None, digits: int = 4) -> str:
 
 def _check_condition_name(condition: str) -> None:
     if condition not in APRIORI_CONDITIONS:
-        raise ValueError(f"condition must be one of {', '.join(APRIORI_CONDITIONS)}, "
-                         f"got {condition!r}")
+        raise ArgumentError(f"condition must be one of {', '.join(APRIORI_CONDITIONS)}, "
+                            f"got {condition!r}")
 
 
 def _check_theorem(theorem: int) -> None:
     if theorem not in (1, 2):
-        raise ValueError(f"theorem must be 1 or 2, got {theorem}")
+        raise ArgumentError(f"theorem must be 1 or 2, got {theorem}")
 
 
 # --------------------------------------------------------------------------- edge data
@@ -639,7 +639,7 @@ def check_condition(
     _check_condition_name(condition)
     _check_theorem(theorem)
     if not (r >= 0 and math.isfinite(r)):
-        raise ValueError(f"r must be finite and >= 0, got {r}")
+        raise ArgumentError(f"r must be finite and >= 0, got {r}")
     R = Fraction(float(r))
     A, B = Fraction(float(a)), Fraction(float(b))
     lam = Fraction(float(lambda_min)) if lambda_min > 0 else Fraction(0)

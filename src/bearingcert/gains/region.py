@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from bearingcert.errors import ArgumentError
 from bearingcert.types import FloatArray
 
 __all__ = ['DEFAULT_GAIN_LIMITS', 'AdmissibleRegion', 'admissible_region']
@@ -270,11 +271,11 @@ def admissible_region(
     'needs a·b >= 35, but a <= 5 and b <= 5 give at most 25'
     """
     if not margin >= 0:
-        raise ValueError(f"margin must be >= 0, got {margin}")
+        raise ArgumentError(f"margin must be >= 0, got {margin}")
     a_lim = (float(a_limits[0]), float(a_limits[1]))
     b_lim = (float(b_limits[0]), float(b_limits[1]))
     if not (0 < a_lim[0] <= a_lim[1] and 0 < b_lim[0] <= b_lim[1]):
-        raise ValueError(f"gain limits must be positive intervals, got a {a_lim}, b {b_lim}")
+        raise ArgumentError(f"gain limits must be positive intervals, got a {a_lim}, b {b_lim}")
     threshold = kappa * (1 + margin)
     capped = ""
     if b_max is not None and b_max < b_lim[1] and b_max >= b_lim[0]:

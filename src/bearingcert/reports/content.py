@@ -187,14 +187,6 @@ def _n(x: Any, digits: int = 4) -> str:
     return f"{v:.{digits}g}"
 
 
-def _sentence(text: str) -> str:
-    text = text.strip()
-    if not text:
-        return text
-    text = text[0].upper() + text[1:]
-    return text if text.endswith((".", "!", "?")) else text + "."
-
-
 def _point(values: Sequence[Any]) -> str:
     return "(" + ", ".join(_n(v) if isinstance(v, (int, float)) and not isinstance(v, bool)
                            else str(v) for v in values) + ")"

@@ -74,9 +74,8 @@ __all__ = [
 ]
 
 #: Report formats and their file names.
-REPORT_FILES: dict[str, str] = {"html": "report.html", "pdf": "report.pdf",
-                                "json": "certificate.json"}
-assert tuple(REPORT_FILES) == REPORT_FORMATS  # one list of formats (types.ReportFormat)
+_FILE_NAMES = {"html": "report.html", "pdf": "report.pdf", "json": "certificate.json"}
+REPORT_FILES: dict[str, str] = {fmt: _FILE_NAMES[fmt] for fmt in REPORT_FORMATS}
 #: Formats written by default.
 FORMATS: tuple[str, ...] = ("html", "pdf", "json")
 #: The manifest of a reports directory.

@@ -1,0 +1,50 @@
+"""Issue 21 (house, step two), what is dead or stray stays gone."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import bearingcert
+
+REPO = Path(__file__).resolve().parents[1]
+SRC = REPO / "src" / "bearingcert"
+
+
+def test_no_future_import_leaks_into_the_public_namespace():
+    assert not hasattr(bearingcert, "annotations")
+    assert "annotations" not in dir(bearingcert)
+
+
+def test_no_wheel_is_committed_at_the_root():
+    assert not list(REPO.glob("*.whl"))
+
+
+def test_no_module_level_assert_in_the_package():
+    """A module-level assert vanishes under ``python -O``: an invariant is built in, or tested."""
+    offenders = []
+    for path in SRC.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        offenders += [f"{path.relative_to(SRC)}:{n.lineno}" for n in tree.body
+                      if isinstance(n, ast.Assert)]
+    assert not offenders, offenders
+
+
+def test_report_files_follow_the_report_formats():
+    from bearingcert.reports.writer import REPORT_FILES
+    from bearingcert.types import REPORT_FORMATS
+
+    assert tuple(REPORT_FILES) == tuple(REPORT_FORMATS)
+
+
+def test_gains_raise_the_package_argument_error():
+    import pytest
+
+    from bearingcert.errors import ArgumentError
+    from bearingcert.gains.apriori import _check_theorem
+    from bearingcert.gains.region import admissible_region
+
+    with pytest.raises(ArgumentError, match="theorem must be 1 or 2"):
+        _check_theorem(3)
+    with pytest.raises(ArgumentError, match="margin must be >= 0"):
+        admissible_region(1.0, -1.0, (1, 5), (1, 5))
