@@ -878,9 +878,9 @@ class _Rejected(Exception):
 
 
 def _dispatch(case: Case, prof: Profile, rng, res: Result) -> None:
-    from bearingcert.gains.proof import vanishes_at_infinity
+    from bearingcert.proofs.start import vanishes_at_infinity
     from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-    from bearingcert.symbolic.alltime import sup_norm_all_time, verify_psi_bound_all_time
+    from bearingcert.proofs.alltime import sup_norm_all_time, verify_psi_bound_all_time
 
     d = case.data
     if case.kind in ("sup", "limit", "vel"):
@@ -923,7 +923,7 @@ def _dispatch(case: Case, prof: Profile, rng, res: Result) -> None:
 
 def _formation(case: Case, prof: Profile, rng, res: Result) -> None:
     from bearingcert.dynamics.laws import get_law
-    from bearingcert.gains.proof import prove_start
+    from bearingcert.proofs.start import prove_start
     from bearingcert.rigidity import analyze_rigidity
     from bearingcert.spec import formation_from_dict
     from bearingcert.spec.formation import leader_displacement

@@ -31,7 +31,7 @@ from bearingcert.rigidity import analyze_rigidity
 from bearingcert.spec import formation_from_dict, load_formation
 from bearingcert.spec.expressions import TIME as t
 from bearingcert.spec.expressions import ROBOT_ID, position_symbols
-from bearingcert.symbolic.alltime import (
+from bearingcert.proofs.alltime import (
     compactify,
     sup_norm_all_time,
     time_interval,

@@ -1,4 +1,4 @@
-"""The compensation-free invariant-ball certificate (bearingcert.gains.ball)."""
+"""The compensation-free invariant-ball certificate (bearingcert.proofs.ball)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from bearingcert.gains.ball import (
+from bearingcert.proofs.ball import (
     ball_envelope,
     compensation_free_certificate,
     edge_length_bounds,

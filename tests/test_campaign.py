@@ -35,7 +35,7 @@ from bearingcert.campaigns.stats import clopper_pearson
 from bearingcert.cli.app import app
 from bearingcert.errors import ArgumentError, NumericalApproximationWarning
 from bearingcert.fileio import read_positions
-from bearingcert.gains.ball import compensation_free_certificate
+from bearingcert.proofs.ball import compensation_free_certificate
 from bearingcert.simulation import Simulator
 from bearingcert.spec import load_formation, loads_formation
 

@@ -228,7 +228,7 @@ def test_no_closed_form_displacement_is_enclosed_by_quadrature():
     Assumption 1 on the moving ball runs slab by slab on the quadrature enclosure, and
     proves it when psi is bounded by psitilde whatever the position (sin)."""
     from bearingcert.dynamics.laws import get_law
-    from bearingcert.gains.proof import prove_start
+    from bearingcert.proofs.start import prove_start
     from bearingcert.spec import formation_from_dict
     from bearingcert.spec.formation import leader_displacement
 
@@ -245,7 +245,7 @@ def test_quadrature_tail_cannot_prove_what_depends_on_an_unbounded_position():
     drift without bound (v_x = 0.01 atan(tan t) >= 0 on average), so the tail slab's box is
     unbounded and the claim stays "not proven" (never True)."""
     from bearingcert.dynamics.laws import get_law
-    from bearingcert.gains.proof import prove_start
+    from bearingcert.proofs.start import prove_start
     from bearingcert.spec import formation_from_dict
 
     f = formation_from_dict(_case2_with("0.01*atan(tan(t))", default="x1*exp(-t)/4"))

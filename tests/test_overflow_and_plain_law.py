@@ -1,7 +1,7 @@
 """Issue 18, items 5 and 6: proof arithmetic cannot overflow into a traceback, and the
 plain law ``b = 0`` (allowed by the schema) is accepted by loader and proof alike.
 
-Item 5: ``bound: "1e300"`` ended in ``OverflowError`` in ``gains/proof.input_bound``.
+Item 5: ``bound: "1e300"`` ended in ``OverflowError`` in ``proofs/start.input_bound``.
 The bound of the input is now exact rational arithmetic: huge is ``inf`` (no finite
 bound), never an exception, and a ``u_max`` is never "respected" by an infinite bound.
 
@@ -23,8 +23,9 @@ from typer.testing import CliRunner
 
 from bearingcert.cli.app import app
 from bearingcert.gains.apriori import B_ZERO_REASON
-from bearingcert.gains.ball import _down, _up
-from bearingcert.gains.proof import input_bound
+from bearingcert.rounding import float_down as _down
+from bearingcert.rounding import float_up as _up
+from bearingcert.proofs.start import input_bound
 from bearingcert.spec import formation_from_dict
 
 runner = CliRunner()

@@ -118,8 +118,8 @@ def test_oracle_catches_a_false_sup() -> None:
     """The oracle is not vacuous: a wrong sup, a wrong limit and a wrong ball are caught."""
     from dataclasses import replace
 
-    from bearingcert.symbolic.alltime import sup_norm_all_time
-    from bearingcert.gains.proof import LimitCheck
+    from bearingcert.proofs.alltime import sup_norm_all_time
+    from bearingcert.proofs.start import LimitCheck
 
     res = F.Result(F.Case("sup", 0, {}))
     ck = F.Checker(res, F.FAST, F.np.random.default_rng(0))

@@ -25,15 +25,15 @@ from conftest import make_spec
 from mpmath import iv
 from typer.testing import CliRunner
 
-import bearingcert.symbolic.alltime as alltime
+import bearingcert.proofs.alltime as alltime
 from bearingcert.cli.app import app
 from bearingcert.errors import CasFailure
 from bearingcert.gains import analyze_gains
-from bearingcert.gains.proof import LimitCheck, proof_budget_of, vanishes_at_infinity
+from bearingcert.proofs.start import LimitCheck, proof_budget_of, vanishes_at_infinity
 from bearingcert.spec import formation_from_dict
 from bearingcert.spec.expressions import TIME as t
 from bearingcert.spec.expressions import position_symbols
-from bearingcert.symbolic.alltime import (
+from bearingcert.proofs.alltime import (
     SimplificationDisagrees,
     current_proof_budget,
     proof_budget,

@@ -27,16 +27,16 @@ THEORY = REPO / "docs" / "theory.md"
 PROOF_MODULES = (
     "spec/expressions.py",
     "spec/formation.py",
-    "symbolic/alltime.py",
+    "proofs/alltime.py",
     "symbolic/intervals.py",
-    "symbolic/quadrature.py",
+    "proofs/quadrature.py",
     "symbolic/cas.py",
     "rigidity/verified.py",
     "rigidity/multiprecision.py",
     "rigidity/singular.py",
     "rigidity/analyze.py",
-    "gains/ball.py",
-    "gains/proof.py",
+    "proofs/ball.py",
+    "proofs/start.py",
     "certificate/verdict.py",
 )
 

@@ -23,12 +23,13 @@ import sympy as sp
 
 import bearingcert
 from bearingcert.checks.trajectory import psi_along_trajectory
-from bearingcert.gains import proof as proof_module
-from bearingcert.gains.apriori import _e0_bounds, follower_psi_rows
-from bearingcert.gains.ball import compensation_free_certificate, start_error_bounds
+from bearingcert.proofs import start as proof_module
+from bearingcert.gains.apriori import _e0_bounds
+from bearingcert.proofs.start import follower_psi_rows
+from bearingcert.proofs.ball import compensation_free_certificate, start_error_bounds
 from bearingcert.spec import formation_from_dict, load_formation
 from bearingcert.spec.expressions import ROBOT_ID, parse_expression, parse_number
-from bearingcert.symbolic.alltime import _id_value, verify_psi_bound_all_time
+from bearingcert.proofs.alltime import _id_value, verify_psi_bound_all_time
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)
 BIG = 2**53 + 1  # odd; its nearest double 2^53 is even

@@ -2,7 +2,7 @@
 
 None of these can turn an unproven claim into a certified one: the proofs
 (:mod:`bearingcert.rigidity.verified`, :mod:`bearingcert.gains.apriori`,
-:mod:`bearingcert.symbolic.alltime`) use exact or outward-rounded arithmetic
+:mod:`bearingcert.proofs.alltime`) use exact or outward-rounded arithmetic
 and no tolerance. These thresholds classify *numerical evidence* (a
 simulation, a float eigenvalue) and refuse degenerate input.
 
@@ -68,7 +68,7 @@ CORROBORATION_MAX_RTOL = 1e-3
 
 #: A campaign decides whether a start lies in the certified ball from floats when
 #: ``||e(0)||`` is farther than this relative margin from the ball's radius, and calls
-#: the exact rational certificate (:func:`bearingcert.gains.ball.compensation_free_certificate`)
+#: the exact rational certificate (:func:`bearingcert.proofs.ball.compensation_free_certificate`)
 #: inside the margin; the float shortcut is then never the deciding step near the boundary.
 CAMPAIGN_CERTIFIED_RTOL = 1e-9
 
@@ -107,7 +107,7 @@ MULTIPRECISION_MAX_PREC = 4096
 MULTIPRECISION_TIME_BUDGET_S = 30.0
 
 #: Budget of interval box evaluations of one all-time branch and bound
-#: (:mod:`bearingcert.symbolic.alltime`: Assumption 1 per follower group, and per follower
+#: (:mod:`bearingcert.proofs.alltime`: Assumption 1 per follower group, and per follower
 #: when a group is not proved at once). Settable per spec (``proof: {max_evaluations: N}``)
 #: and per run (``bearingcert certify --proof-budget N``). A limit of effort only: a box is
 #: proved by outward-rounded interval arithmetic whatever the budget, and a proof that does

@@ -1,7 +1,7 @@
 """Which campaign starts a proof covers, and what it promises them.
 
 The proof is the one ``certify`` decides (:func:`bearingcert.certificate.proof.prove_start`):
-the compensation-free invariant ball (:mod:`bearingcert.gains.ball`), with
+the compensation-free invariant ball (:mod:`bearingcert.proofs.ball`), with
 Assumption 1 on the ball for all ``t >= 0``, ``sup psitilde`` (and, for
 moving leaders, ``sup ||v||``) on ``[0, inf)`` proven, a law of the ball's
 form and, for fixed leaders, ``psitilde -> 0`` (convergence). Its parts split
@@ -53,10 +53,10 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.gains.proof import prove_start
+from bearingcert.proofs.start import prove_start
 from bearingcert.dynamics.laws import ControlLaw
 from bearingcert.gains.apriori import BallEdgeData, ball_edge_data, certified_radius, kappa_apriori
-from bearingcert.gains.ball import ball_envelope, compensation_free_certificate, follower_edges
+from bearingcert.proofs.ball import ball_envelope, compensation_free_certificate, follower_edges
 from bearingcert.spec.formation import Formation
 from bearingcert.tolerances import CAMPAIGN_CERTIFIED_RTOL
 from bearingcert.types import FloatArray
@@ -75,7 +75,7 @@ __all__ = [
 ]
 
 #: The ball a start uses has radius ``max(||e(0)||, r_min (1 + R_MIN_MARGIN))``
-#: (the margin of :func:`bearingcert.gains.ball.compensation_free_certificate`).
+#: (the margin of :func:`bearingcert.proofs.ball.compensation_free_certificate`).
 R_MIN_MARGIN = 1e-6
 
 
@@ -418,7 +418,7 @@ def proven_envelope(cert: LevelCertificate, t: FloatArray, e0: float,
 
     ``exp(-beta t) e0 + int_0^t exp(-beta (t - s)) sqrt(n_f) (psitilde(s) + vtilde) ds``
     with ``beta = a lambda / (2 Y(r))`` on the start's ball ``r = max(e0, r_min)``
-    (:func:`bearingcert.gains.ball.ball_envelope`).
+    (:func:`bearingcert.proofs.ball.ball_envelope`).
 
     Parameters
     ----------

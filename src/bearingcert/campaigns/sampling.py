@@ -16,7 +16,7 @@ split into batches, how many workers run it, or in which order:
   standard normals, and two periods draw from the same stream).
 
 The followers' initial error ``e_f(0) = x_f(0) - x*_f`` (``n_f p`` numbers,
-the stacked norm of :mod:`bearingcert.gains.ball`) is drawn uniformly on
+the stacked norm of :mod:`bearingcert.proofs.ball`) is drawn uniformly on
 the sphere ``||e_f(0)|| = r`` (a normalised Gaussian vector) or in the
 ball ``||e_f(0)|| <= r`` (that direction times ``r U^(1/d)``, ``d = n_f p``).
 Leaders start at their targets.

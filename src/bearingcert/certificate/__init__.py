@@ -21,7 +21,7 @@ from bearingcert.certificate.certify import (
 from bearingcert.certificate.checks import Check
 from bearingcert.certificate.promise import Corroboration
 from bearingcert.certificate.verdict import decide_verdict
-from bearingcert.gains.proof import ProofReport, prove_start
+from bearingcert.proofs.start import ProofReport, prove_start
 
 __all__ = [
     "Certificate",

@@ -1,7 +1,7 @@
 """The certificate: one verdict with its evidence, decided on typed results.
 
 :func:`certify` runs the rigidity analysis, the a-priori proof
-(:mod:`bearingcert.gains.proof`), the paper's gain conditions, the
+(:mod:`bearingcert.proofs.start`), the paper's gain conditions, the
 simulation and the trajectory checks on one formation, and decides:
 
 ``certified``
@@ -64,7 +64,7 @@ from bearingcert.errors import (
     IntegrationError,
     SolverError,
 )
-from bearingcert.gains.proof import ProofReport, apriori_section, prove_start
+from bearingcert.proofs.start import ProofReport, apriori_section, prove_start
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import (
     SETTING_NAMES,

@@ -23,8 +23,8 @@ from bearingcert.certificate.checks import (
     Check,
     fmt,
 )
-from bearingcert.gains.ball import ball_envelope
-from bearingcert.gains.proof import ProofReport
+from bearingcert.proofs.ball import ball_envelope
+from bearingcert.proofs.start import ProofReport
 from bearingcert.rigidity.graph import collision_distance
 from bearingcert.simulation.settings import SimulationSettings
 from bearingcert.spec.expressions import TIME

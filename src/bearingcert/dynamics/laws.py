@@ -73,7 +73,7 @@ class ControlLaw(abc.ABC):
         One line for reports.
     certifiable : bool
         True when the compensation-free invariant-ball certificate
-        (:mod:`bearingcert.gains.ball`) covers the law: its term is
+        (:mod:`bearingcert.proofs.ball`) covers the law: its term is
         ``a xi + phi xi`` with ``phi >= 0``.
     paper_conditions : bool
         True when the paper's conditions (8)/(18) and their corrected forms

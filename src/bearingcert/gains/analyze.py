@@ -44,10 +44,10 @@ from bearingcert.gains.apriori import (
     apriori_certificate,
     check_condition,
 )
-from bearingcert.gains.ball import minimal_gain
+from bearingcert.proofs.ball import minimal_gain
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
-from bearingcert.gains.proof import ProofReport, apriori_section, prove_start
+from bearingcert.proofs.start import ProofReport, apriori_section, prove_start
 from bearingcert.symbolic.cas import search_time_budget
 from bearingcert.tolerances import PROOF_TIME_BUDGET_S
 from bearingcert.gains.region import (
@@ -310,7 +310,7 @@ class GainReport:
         """``"certified"``, ``"not certified"`` or ``"inconclusive (...)"``: the a-priori proof.
 
         ``certified``: the compensation-free invariant-ball proof
-        (:func:`bearingcert.gains.proof.prove_start`) covers the spec's start —
+        (:func:`bearingcert.proofs.start.prove_start`) covers the spec's start —
         proven ``lambda``, the start in an invariant ball, Assumption 1 on it for
         all ``t``, the sups on ``[0, inf)``, gain limits and ``u_max`` — and the
         design did not fail. The paper-style radii (:attr:`apriori`) assume no
@@ -524,7 +524,7 @@ def analyze_gains(
         Passed to Clarabel through cvxpy.
     proof : ProofReport, optional
         The a-priori proof of this formation's start under its simulated law
-        (:func:`bearingcert.gains.proof.prove_start`), when the caller has it
+        (:func:`bearingcert.proofs.start.prove_start`), when the caller has it
         (``certify`` does): it is not proved a second time.
 
     Returns
@@ -632,7 +632,7 @@ def analyze_gains(
          "trajectory) are not proven."),
     ]
     if spec.u_max is not None:
-        from bearingcert.symbolic.alltime import sup_norm_all_time
+        from bearingcert.proofs.alltime import sup_norm_all_time
 
         deg = np.bincount(formation.edges.ravel(), minlength=n)[formation.n_leaders:]
         max_degree = int(deg.max()) if deg.size else 0

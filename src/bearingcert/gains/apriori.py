@@ -58,6 +58,7 @@ import numpy as np
 
 from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.rigidity.verified import target_enclosure
+from bearingcert.rounding import float_down, float_up, sqrt_down, sqrt_up
 from bearingcert.types import APRIORI_CONDITIONS, AprioriCondition, FloatArray
 
 __all__ = [
@@ -76,8 +77,6 @@ __all__ = [
     "certified_radius",
     "minimal_ball_radius",
     "apriori_certificate",
-    "follower_psi_rows",
-    "target_boxes",
 ]
 
 #: How the a-priori certificate is decided (quoted in reports).
@@ -91,8 +90,6 @@ APRIORI_METHOD = (
 LAW_COVERED = ("law (3) exactly (eps = 0), on time intervals with no xi_k = 0 on E_f "
                "(docs/theory.md 9a); the simulated law is the regularised one")
 
-# Bits of the rational square-root bounds (outward rounded): far below float resolution.
-_SQRT_BITS = 80
 # Bisection steps of the float root (a float interval halves 64 times from [0, r_sigma]:
 # more steps than needed to reach adjacent floats).
 _BISECTION_STEPS = 200
@@ -107,47 +104,11 @@ _VT_CACHE: WeakKeyDictionary = WeakKeyDictionary()
 # --------------------------------------------------------------------------- rational helpers
 
 
-def _sqrt_down(q: Fraction) -> Fraction:
-    if q <= 0:
-        return Fraction(0)
-    scale = 4**_SQRT_BITS
-    return Fraction(math.isqrt(q.numerator * scale // q.denominator), 2**_SQRT_BITS)
-
-
-def _sqrt_up(q: Fraction) -> Fraction:
-    if q <= 0:
-        return Fraction(0)
-    scale = 4**_SQRT_BITS
-    return Fraction(math.isqrt(-(-q.numerator * scale // q.denominator)) + 1, 2**_SQRT_BITS)
-
-
-#: The largest float, as a rational: beyond it a rounded bound is +-inf (or +-max).
-_FLOAT_MAX = Fraction(1.7976931348623157e308)
 
 #: Why the paper-style conditions say nothing about ``b = 0`` (the plain law).
 B_ZERO_REASON = ("not applicable: the paper's conditions (8)/(18) and the paper-style radii "
                  "need b > 0 (they cancel the disturbance with the b-term); with b = 0 only "
                  "the compensation-free invariant ball can certify the start")
-
-
-def _down(q: Fraction) -> float:
-    """The largest float <= q; never an OverflowError."""
-    if q > _FLOAT_MAX:
-        return 1.7976931348623157e308
-    if q < -_FLOAT_MAX:
-        return -math.inf
-    f = float(q)
-    return math.nextafter(f, -math.inf) if Fraction(f) > q else f
-
-
-def _up(q: Fraction) -> float:
-    """The smallest float >= q (``inf`` above the largest float); never an OverflowError."""
-    if q > _FLOAT_MAX:
-        return math.inf
-    if q < -_FLOAT_MAX:
-        return -1.7976931348623157e308
-    f = float(q)
-    return math.nextafter(f, math.inf) if Fraction(f) < q else f
 
 
 def _fmt(v: float | None, digits: int = 4) -> str:
@@ -303,7 +264,7 @@ class BallEdgeData:
         -------
         Fraction
         """
-        return self.S_star_bounds[1] + Fraction(r) / _sqrt_down(Fraction(self.n))
+        return self.S_star_bounds[1] + Fraction(r) / sqrt_down(Fraction(self.n))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the data as JSON-ready values (floats; bounds rounded outward).
@@ -319,7 +280,7 @@ class BallEdgeData:
                 "S_star": self.S_star, "r_sigma": self.r_sigma}
 
 
-_SQRT2 = (_sqrt_down(Fraction(2)), _sqrt_up(Fraction(2)))
+_SQRT2 = (sqrt_down(Fraction(2)), sqrt_up(Fraction(2)))
 
 
 def ball_edge_data(
@@ -377,14 +338,14 @@ def ball_edge_data(
             d = abs(mid[j][c] - mid[i][c])
             lo2 += max(Fraction(0), d - rho) ** 2
             hi2 += (d + rho) ** 2
-        bounds.append((_sqrt_down(lo2), _sqrt_up(hi2)))
+        bounds.append((sqrt_down(lo2), sqrt_up(hi2)))
         lengths.append(float(np.linalg.norm(X[j] - X[i])))
     # S* = ||Pi x*|| / sqrt(n) is 1/sqrt(n)-Lipschitz in x*: S*(mid) +- ||x* - mid|| / sqrt(n)
     cen = [sum(mid[i][c] for i in range(n)) / n for c in range(p)]
     s2 = sum((mid[i][c] - cen[c]) ** 2 for i in range(n) for c in range(p)) / n
     dev2 = sum(p * rad[i] ** 2 for i in range(n)) / n
-    s_lo = max(Fraction(0), _sqrt_down(s2) - _sqrt_up(dev2))
-    s_hi = _sqrt_up(s2) + _sqrt_up(dev2)
+    s_lo = max(Fraction(0), sqrt_down(s2) - sqrt_up(dev2))
+    s_hi = sqrt_up(s2) + sqrt_up(dev2)
     S = float(np.sqrt(((X - X.mean(axis=0)) ** 2).sum() / n))
     return BallEdgeData(n=n, n_followers=n - nl, m=int(E.shape[0]), m_f=len(keep),
                         edges=tuple(keep), both_followers=tuple(both), lengths=tuple(lengths),
@@ -650,7 +611,7 @@ def check_condition(
 
     def out(holds, kappa, sig, Y, Sb, rate, rho, offset, reason, kappa_holds=False, fits=None):
         return ConditionAtRadius(condition, theorem, float(r), bool(holds), bool(kappa_holds),
-                                 fits, kappa, _down(ab), sig, Y, Sb, rate, rho, offset, reason)
+                                 fits, kappa, float_down(ab), sig, Y, Sb, rate, rho, offset, reason)
 
     if mf == 0:
         return out(False, math.inf, -math.inf, math.inf, math.inf, -math.inf, None, None,
@@ -658,7 +619,7 @@ def check_condition(
     sig = data.sigma_lower(R)
     Y = data.Y_upper(R)
     Sb = data.Sbar_upper(R)
-    sig_f, Y_f, Sb_f = _down(sig), _up(Y), _up(Sb)
+    sig_f, Y_f, Sb_f = float_down(sig), float_up(Y), float_up(Sb)
     if sig <= 0:
         return out(False, math.inf, sig_f, Y_f, Sb_f, -math.inf, None, None,
                    f"sigma(r) = min ||y*_k|| - c_k r <= 0 at r = {_fmt(float(r))}: the ball "
@@ -674,17 +635,17 @@ def check_condition(
         kappa = factor * 2 * n * n * Sb / (mf * sig * lam)
         weight = Fraction(n) / (B * mf * sig)
         first = A * lam / (2 * n * Sb)
-        root_lo = _sqrt_down(Fraction(n))
+        root_lo = sqrt_down(Fraction(n))
     else:
         kappa = factor * nf * Y / (mf * sig * lam)
         weight = Fraction(nf) / (B * mf * sig)
         first = A * lam / Y
-        root_lo = _sqrt_down(Fraction(nf))
+        root_lo = sqrt_down(Fraction(nf))
     rate = first - weight - (weight / 2 if theorem == 2 else 0)
     holds = kappa_holds = kappa < ab
     rho = offset = fits = None
     parts = [(f"{th}, {name} condition at r = {_fmt(float(r), 6)}: a·b = {_fmt(float(ab))} "
-              f"{'>' if holds else '<='} kappa = {_fmt(_up(kappa))} (sigma = {_fmt(sig_f)}, "
+              f"{'>' if holds else '<='} kappa = {_fmt(float_up(kappa))} (sigma = {_fmt(sig_f)}, "
               f"Y = {_fmt(Y_f)}, Sbar = {_fmt(Sb_f)})")]
     if theorem == 2:
         V = Fraction(float(vtilde)) if math.isfinite(vtilde) else None
@@ -693,11 +654,11 @@ def check_condition(
             parts.append("vtilde is not a proven finite bound")
         else:
             rho_q = 2 * B * mf * sig * V / root_lo
-            rho, offset = _up(rho_q), _up(B * mf * sig * V * V)
+            rho, offset = float_up(rho_q), float_up(B * mf * sig * V * V)
             fits = rho_q <= R
             parts.append(f"set radius rho = {_fmt(rho)} {'<=' if fits else '>'} r")
             holds = holds and fits
-    return out(holds, _up(kappa), sig_f, Y_f, Sb_f, _down(rate), rho, offset,
+    return out(holds, float_up(kappa), sig_f, Y_f, Sb_f, float_down(rate), rho, offset,
                "; ".join(parts), kappa_holds, fits)
 
 
@@ -806,7 +767,7 @@ def minimal_ball_radius(data: BallEdgeData, b: float, vtilde: float, *,
         return 0.0
     rs = data.r_sigma
     r0 = _bisect(lambda r: r - K * data.sigma(r), 0.0, rs)
-    root_lo = _sqrt_down(Fraction(data.n if condition == "paper" else data.n_followers))
+    root_lo = sqrt_down(Fraction(data.n if condition == "paper" else data.n_followers))
     B, V = Fraction(float(b)), Fraction(float(vtilde))
     for eps in (0.0, *_SHRINK):
         r = r0 * (1 + eps) if r0 > 0 else eps
@@ -1103,64 +1064,11 @@ class AprioriCertificate:
         }
 
 
-def follower_psi_rows(formation) -> tuple[list[tuple], list[int]]:
-    """``psi`` per follower, the shared default kept with the symbol ``i``, and the ids.
-
-    The ids are exact integers (a follower whose id no double holds, ``|i| > 2^53``,
-    is not on the default group: its row has the id substituted exactly).
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-
-    Returns
-    -------
-    dyn : list of tuple
-        ``psi`` of each follower (sympy expressions).
-    ids : list of int
-        The id ``i`` of each follower on the shared default (0 elsewhere).
-    """
-    dyn = [tuple(row) for row in formation.dynamics]
-    ids = [0] * formation.n_followers
-    groups = formation.dynamics_groups
-    if groups.default is not None:
-        exact = (groups.default_id_values
-                 if len(groups.default_id_values) == groups.default_followers.size
-                 else [int(v) for v in groups.default_ids.tolist()])  # exact there (<= 2^53)
-        for pos, value in zip(groups.default_followers.tolist(), exact):
-            dyn[pos] = tuple(groups.default)
-            ids[pos] = int(value)
-    return dyn, ids
-
-
-def target_boxes(formation) -> np.ndarray:
-    """Rigorous per-coordinate enclosures ``[lo, hi]`` of the followers' targets.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-
-    Returns
-    -------
-    ndarray, shape (n_f, d, 2)
-        Outward-rounded ``[lo, hi]`` per follower and coordinate.
-    """
-    mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
-    nl, p = formation.n_leaders, formation.dimension
-    out = np.empty((formation.n_followers, p, 2))
-    for k, i in enumerate(range(nl, formation.n)):
-        for c in range(p):
-            out[k, c, 0] = _down(mid[i][c] - rad[i])
-            out[k, c, 1] = _up(mid[i][c] + rad[i])
-    return out
-
-
 def _assumption1(formation, radius: float):
-    from bearingcert.gains.proof import proof_budget_of
-    from bearingcert.spec.formation import leader_displacement, leader_displacement_enclosure
-    from bearingcert.symbolic.alltime import verify_psi_bound_all_time
+    from bearingcert.proofs.start import follower_psi_rows, proof_budget_of, target_boxes
+    from bearingcert.proofs.quadrature import leader_displacement_enclosure
+    from bearingcert.spec.formation import leader_displacement
+    from bearingcert.proofs.alltime import verify_psi_bound_all_time
 
     cache = _A1_CACHE.setdefault(formation, {})
     if radius in cache:
@@ -1177,7 +1085,7 @@ def _assumption1(formation, radius: float):
 
 
 def _vtilde(formation):
-    from bearingcert.symbolic.alltime import sup_norm_all_time
+    from bearingcert.proofs.alltime import sup_norm_all_time
 
     if formation not in _VT_CACHE:
         _VT_CACHE[formation] = sup_norm_all_time(formation.leader_velocity)
@@ -1188,11 +1096,11 @@ def _e0_bounds(formation) -> tuple[float, float, str | None]:
     """``||e(0)||`` over the followers (nearest float), a proven upper bound, and why not.
 
     The bound is taken from rigorous enclosures of the exact start and targets
-    (:func:`bearingcert.gains.ball.start_error_bounds`); when the start cannot be
+    (:func:`bearingcert.proofs.ball.start_error_bounds`); when the start cannot be
     used by a proof, the float value stands in for the bound and the reason is
     returned (a blocker of the certificate).
     """
-    from bearingcert.gains.ball import start_error_bounds
+    from bearingcert.proofs.ball import start_error_bounds
 
     nl = formation.n_leaders
     x0 = formation.initial
@@ -1200,7 +1108,7 @@ def _e0_bounds(formation) -> tuple[float, float, str | None]:
     _, hi, problem = start_error_bounds(formation)
     if hi is None:
         return e0, e0, problem
-    return e0, _up(hi), None
+    return e0, float_up(hi), None
 
 
 def _leaders_at_targets(formation) -> bool:

@@ -31,7 +31,7 @@ from bearingcert.spec.model import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId
 
 __all__ = ["DynamicsClass", "DynamicsGroups", "Formation", "StartEnclosure", "build_formation",
-           "leader_displacement", "leader_displacement_enclosure", "check_initial_claims",
+           "leader_displacement", "checked_integrals", "check_initial_claims",
            "parameter_values", "check_campaign",
            "EXACT_ID_LIMIT"]
 
@@ -1004,7 +1004,8 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
     ``floor`` or ``ceiling``), with ``D(0) = 0`` and ``dD/dt - v = 0`` both
     exactly, by a budgeted ``sympy.simplify``. Anything else (a timeout, an
     exception, a complex or unchecked answer) gives no closed form: None.
-    Where a proof needs ``d``, :func:`leader_displacement_enclosure` encloses
+    Where a proof needs ``d``,
+    :func:`bearingcert.proofs.quadrature.leader_displacement_enclosure` encloses
     it by validated quadrature instead. Results are cached per velocity and
     budget (the integral is asked for by the proof, the simulation and the
     reports).
@@ -1029,50 +1030,29 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
     """
     if formation.leader_velocity is None:
         return ()
-    out = _closed_forms(formation.leader_velocity)
+    out = checked_integrals(formation.leader_velocity)
     return None if any(d is None for d in out) else tuple(out)
-
-
-def leader_displacement_enclosure(formation: Formation):
-    """A rigorous enclosure of the leaders' displacement ``d`` on time boxes, or None.
-
-    Coordinates with a checked closed form (:func:`leader_displacement`) are
-    enclosed by interval evaluation of it, the others by validated quadrature
-    (:func:`bearingcert.symbolic.quadrature.displacement_enclosure`).
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-
-    Returns
-    -------
-    callable or None
-        ``enclose(t_lo, t_hi) -> [(lo, hi), ...]`` per coordinate (``t_hi`` may be
-        ``inf``); None for fixed leaders.
-
-    Examples
-    --------
-    >>> from bearingcert.spec import load_formation
-    >>> enc = leader_displacement_enclosure(load_formation("paper-case2"))
-    >>> (lo, hi), _ = enc(10.0, 10.0)
-    >>> lo <= 1.0 <= hi and hi - lo < 1e-12
-    True
-    """
-    if formation.leader_velocity is None:
-        return None
-    from bearingcert.symbolic.quadrature import displacement_enclosure
-
-    velocity = tuple(formation.leader_velocity)
-    return displacement_enclosure(velocity, _closed_forms(velocity))
 
 
 _INTEGRAL_CACHE: dict[tuple, sp.Expr | None] = {}
 _INTEGRAL_CACHE_SIZE = 64
 
 
-def _closed_forms(velocity) -> list[sp.Expr | None]:
-    """The checked closed form of every coordinate (None where there is none), cached."""
+def checked_integrals(velocity) -> list[sp.Expr | None]:
+    """The checked closed form of ``integral_0^t v_k`` of every coordinate, cached.
+
+    Each is :func:`leader_displacement`'s check applied to one coordinate (None where
+    there is no checked closed form); cached per velocity and computer-algebra budget.
+
+    Parameters
+    ----------
+    velocity : sequence of sympy.Expr
+        ``v(t)`` per coordinate.
+
+    Returns
+    -------
+    list of (sympy.Expr or None)
+    """
     from bearingcert.symbolic.cas import current_budget
 
     budget = current_budget()

@@ -35,6 +35,7 @@ import sympy as sp
 from mpmath import iv, mp
 
 from bearingcert.errors import ExpressionError
+from bearingcert.rounding import float_down, float_up
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.symbolic.cas import out_of_search_time, search_time_budget, search_time_left
 from bearingcert.spec.expressions import TIME, position_symbols
@@ -389,17 +390,7 @@ def enclose(expr: sp.Expr, box: Mapping[sp.Symbol, tuple[float, float]]) -> tupl
     symbols = list(box)
     f = compile_interval(expr, symbols)
     out = _safe_eval(f, [iv.mpf([float(a), float(b)]) for a, b in box.values()])
-    return _float_down(_lo(out)), _float_up(_hi(out))
-
-
-def _float_down(v) -> float:
-    x = float(v)
-    return x if mp.mpf(x) <= v else math.nextafter(x, -math.inf)
-
-
-def _float_up(v) -> float:
-    x = float(v)
-    return x if mp.mpf(x) >= v else math.nextafter(x, math.inf)
+    return float_down(_lo(out)), float_up(_hi(out))
 
 
 # ---------------------------------------------------------------------------
@@ -581,13 +572,13 @@ def _worst_on_box(encl) -> float:
         sv = _make(sstar, sstar)
         inner = sv * sv + _make(G, G)
         inner = _make(max(mp.mpf(0), _lo(inner)), max(mp.mpf(0), _hi(inner)))
-        best = min(best, _float_up(_hi(iv.sqrt(inner) - sv)))
+        best = min(best, float_up(_hi(iv.sqrt(inner) - sv)))
     if gh is not None and mp.isfinite(_hi(gh)) and pl > 0:
         H = _hi(gh)
         sstar = pl if H <= 0 else ph
         inner = 1 + _make(H, H)
         inner = _make(max(mp.mpf(0), _lo(inner)), max(mp.mpf(0), _hi(inner)))
-        best = min(best, _float_up(_hi(_make(sstar, sstar) * (iv.sqrt(inner) - 1))))
+        best = min(best, float_up(_hi(_make(sstar, sstar) * (iv.sqrt(inner) - 1))))
     return best
 
 
@@ -705,12 +696,12 @@ def _bound_sign(bound_fn: _Evaluator, t_range: tuple[float, float],
         evals += 1
         if _hi(ps) < 0:
             return {"positive": False, "nonnegative": False,
-                    "min_lower": _float_down(_lo(ps)), "negative_at": c, "evaluations": evals}
+                    "min_lower": float_down(_lo(ps)), "negative_at": c, "evaluations": evals}
         if evals >= max_evaluations or not a < c < b or out_of_search_time():
             positive, nonneg = False, None
             continue
         stack.extend([(a, c), (c, b)])
-    return {"positive": positive, "nonnegative": nonneg, "min_lower": _float_down(min_lower),
+    return {"positive": positive, "nonnegative": nonneg, "min_lower": float_down(min_lower),
             "evaluations": evals}
 
 
@@ -1069,10 +1060,10 @@ def sup_norm(
         heapq.heappush(heap, item(a, c))
         heapq.heappush(heap, item(c, b))
     top_exact = max(entry[3] for entry in heap)
-    value = _float_up(_hi(iv.sqrt(_make(mp.mpf(0), top_exact)))) if mp.isfinite(top_exact) \
+    value = float_up(_hi(iv.sqrt(_make(mp.mpf(0), top_exact)))) if mp.isfinite(top_exact) \
         else math.inf
     settings.update({"rtol": rtol, "atol": atol, "max_evaluations": int(max_evaluations),
                      "evaluations": evals, "converged": converged,
-                     "lower_bound": _float_down(mp.sqrt(lower)),
+                     "lower_bound": float_down(mp.sqrt(lower)),
                      "precision_bits": int(iv.prec)})
     return value, SupNormBound(value, sampled, INTERVAL_METHOD, settings)

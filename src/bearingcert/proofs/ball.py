@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from bearingcert.rigidity.verified import target_enclosure
+from bearingcert.rounding import FLOAT_MAX_VALUE, float_down, float_up, sqrt_down, sqrt_up
 from bearingcert.spec.formation import Formation
 from bearingcert.types import FloatArray
 
@@ -72,51 +73,11 @@ BALL_METHOD = ("compensation-free invariant ball, all t >= 0: D+||e|| <= -beta(r
                "sqrt(n_f)(psitilde + vtilde) with beta(r) = a lambda / (2 Y(r)); exact rational "
                "arithmetic on proven enclosures of ||y*_k||, lambda_min(B_ff) and the sups")
 
-#: Bits of the rational square roots (outward rounded).
-_SQRT_BITS = 80
 #: Relative margin by which the radius used exceeds the smallest invariant radius.
 _R_MIN_MARGIN = Fraction(1, 10**6)
 
 
-def _sqrt_down(q: Fraction) -> Fraction:
-    if q <= 0:
-        return Fraction(0)
-    scale = 4**_SQRT_BITS
-    return Fraction(math.isqrt(q.numerator * scale // q.denominator), 2**_SQRT_BITS)
-
-
-def _sqrt_up(q: Fraction) -> Fraction:
-    if q <= 0:
-        return Fraction(0)
-    scale = 4**_SQRT_BITS
-    return Fraction(math.isqrt(-(-q.numerator * scale // q.denominator)) + 1, 2**_SQRT_BITS)
-
-
-_SQRT2_LO, _SQRT2_HI = _sqrt_down(Fraction(2)), _sqrt_up(Fraction(2))
-
-
-#: The largest float, as a rational (beyond it a rounded bound is +-inf or +-max).
-_FLOAT_MAX = Fraction(1.7976931348623157e308)
-
-
-def _down(q: Fraction) -> float:
-    """The largest float <= q (a proven lower bound stays one); never an OverflowError."""
-    if q > _FLOAT_MAX:
-        return 1.7976931348623157e308
-    if q < -_FLOAT_MAX:
-        return -math.inf
-    f = float(q)
-    return math.nextafter(f, -math.inf) if Fraction(f) > q else f
-
-
-def _up(q: Fraction) -> float:
-    """The smallest float >= q (``inf`` above the largest float); never an OverflowError."""
-    if q > _FLOAT_MAX:
-        return math.inf
-    if q < -_FLOAT_MAX:
-        return -1.7976931348623157e308
-    f = float(q)
-    return math.nextafter(f, math.inf) if Fraction(f) < q else f
+_SQRT2_LO, _SQRT2_HI = sqrt_down(Fraction(2)), sqrt_up(Fraction(2))
 
 
 def follower_edges(formation: Formation) -> tuple[np.ndarray, np.ndarray]:
@@ -193,7 +154,7 @@ def start_error_bounds(formation: Formation, x0: FloatArray | None = None
             x_lo, x_hi = start.lo[i][c], start.hi[i][c]
             hi2 += max(x_hi - t_lo, t_hi - x_lo) ** 2           # >= |x - x*| on the boxes
             lo2 += max(Fraction(0), x_lo - t_hi, t_lo - x_hi) ** 2  # <= |x - x*|
-    return _sqrt_down(lo2), _sqrt_up(hi2), None
+    return sqrt_down(lo2), sqrt_up(hi2), None
 
 
 def edge_length_bounds(formation: Formation, index: np.ndarray) -> list[tuple[Fraction, Fraction]]:
@@ -220,7 +181,7 @@ def edge_length_bounds(formation: Formation, index: np.ndarray) -> list[tuple[Fr
             d = abs(mid[j][c] - mid[i][c])
             lo2 += max(Fraction(0), d - rho) ** 2
             hi2 += (d + rho) ** 2
-        out.append((_sqrt_down(lo2), _sqrt_up(hi2)))
+        out.append((sqrt_down(lo2), sqrt_up(hi2)))
     return out
 
 
@@ -336,7 +297,7 @@ def compensation_free_certificate(
     e0_lo, e0_hi, start_problem = start_error_bounds(formation, x0)
     base = dict(e0_norm=e0, n_f=nf, m_f=mf, psitilde_sup=math.nan if psitilde_sup is None
                 else float(psitilde_sup), vtilde=math.nan if vtilde is None else float(vtilde),
-                e0_lower=_down(e0_lo), e0_upper=math.nan if e0_hi is None else _up(e0_hi))
+                e0_lower=float_down(e0_lo), e0_upper=math.nan if e0_hi is None else float_up(e0_hi))
 
     def no(reason: str, radius: float = math.nan, **extra: Any) -> BallCertificate:
         fields = dict(r_min=None, r=None, beta=None, sigma=None, Y=None,
@@ -350,7 +311,7 @@ def compensation_free_certificate(
     c_hi = [(_SQRT2_HI if b else Fraction(1)) for b in both.tolist()]
     # largest r with sigma(r) > 0, rounded down: min lo_k / c_hi_k
     r_sigma = min(lo / c for (lo, _), c in zip(lengths, c_hi))
-    radius = _down(r_sigma)
+    radius = float_down(r_sigma)
     if start_problem is not None or e0_hi is None:
         return no(f"||e(0)|| is not proven: {start_problem}", radius)
     if lambda_lower is None or not (lambda_lower > 0):
@@ -360,7 +321,7 @@ def compensation_free_certificate(
     if vtilde is None or not math.isfinite(vtilde):
         return no("sup ||v(t)|| over [0, inf) is not proven", radius)
     lam = Fraction(float(lambda_lower))
-    dist = _sqrt_up(Fraction(nf)) * (Fraction(float(psitilde_sup)) + Fraction(float(vtilde)))
+    dist = sqrt_up(Fraction(nf)) * (Fraction(float(psitilde_sup)) + Fraction(float(vtilde)))
     ag = Fraction(a_gain)
 
     def Y(r: Fraction) -> Fraction:
@@ -375,9 +336,9 @@ def compensation_free_certificate(
     # beta(r) r is increasing in r: find the smallest invariant radius by bisection
     if margin(r_sigma) <= 0:
         return no(f"no invariant ball: even at the geometric limit r = {radius:.6g} the decay "
-                  f"a lambda r / (2 Y(r)) = {_down(margin(r_sigma) + dist):.4g} does not exceed "
-                  f"the disturbance sqrt(n_f)(sup psitilde + vtilde) = {_up(dist):.4g}",
-                  radius, disturbance=_up(dist))
+                  f"a lambda r / (2 Y(r)) = {float_down(margin(r_sigma) + dist):.4g} does not exceed "
+                  f"the disturbance sqrt(n_f)(sup psitilde + vtilde) = {float_up(dist):.4g}",
+                  radius, disturbance=float_up(dist))
     if dist == 0:  # no disturbance: every ball inside the geometric limit is invariant
         r_min = Fraction(0)
     else:
@@ -388,28 +349,28 @@ def compensation_free_certificate(
                 hi = mid
             else:
                 lo = mid
-            if hi <= _FLOAT_MAX:  # keep the numbers small (outward: lo stays out, hi in)
-                lo, hi = Fraction(_down(lo)), Fraction(_up(hi))
+            if hi <= FLOAT_MAX_VALUE:  # keep the numbers small (outward: lo stays out, hi in)
+                lo, hi = Fraction(float_down(lo)), Fraction(float_up(hi))
         r_min = hi
-    r_min_f = _up(r_min)
+    r_min_f = float_up(r_min)
     if e0_hi >= r_sigma:
         return no(f"the start is too far for the invariant ball: ||e(0)|| = {e0:.6g} >= the "
                   f"geometric limit min ||y*_k|| / c_k = {radius:.6g}", radius, r_min=r_min_f,
-                  disturbance=_up(dist))
+                  disturbance=float_up(dist))
     r = max(e0_hi, r_min * (1 + _R_MIN_MARGIN))
     if r == 0:  # a start on the target with no disturbance: any ball inside the limit
         r = r_sigma / 2
     if not (r < r_sigma and sigma(r) > 0 and margin(r) > 0):
-        return no(f"the smallest invariant ball, r = {_up(r):.6g}, reaches the geometric "
-                  f"limit {radius:.6g}", radius, r_min=r_min_f, disturbance=_up(dist))
+        return no(f"the smallest invariant ball, r = {float_up(r):.6g}, reaches the geometric "
+                  f"limit {radius:.6g}", radius, r_min=r_min_f, disturbance=float_up(dist))
     beta = ag * lam / (2 * Y(r))
     return BallCertificate(
         holds=True,
-        reason=(f"||e(0)|| = {e0:.6g} lies in the invariant ball of radius r = {_up(r):.6g} "
+        reason=(f"||e(0)|| = {e0:.6g} lies in the invariant ball of radius r = {float_up(r):.6g} "
                 f"(geometric limit {radius:.6g}, smallest invariant radius {r_min_f:.4g}); "
-                f"decay rate beta = {_down(beta):.6g}"),
-        radius=radius, r_min=r_min_f, r=_up(r), beta=_down(beta), sigma=_down(sigma(r)),
-        Y=_up(Y(r)), disturbance=_up(dist), **base)
+                f"decay rate beta = {float_down(beta):.6g}"),
+        radius=radius, r_min=r_min_f, r=float_up(r), beta=float_down(beta), sigma=float_down(sigma(r)),
+        Y=float_up(Y(r)), disturbance=float_up(dist), **base)
 
 
 def minimal_gain(formation: Formation, lambda_lower: float | None, *,
@@ -452,9 +413,9 @@ def minimal_gain(formation: Formation, lambda_lower: float | None, *,
     c_hi = [(_SQRT2_HI if b else Fraction(1)) for b in both.tolist()]
     r_sigma = min(lo / c for (lo, _), c in zip(lengths, c_hi))
     Y = max(hi + c * r_sigma for (_, hi), c in zip(lengths, c_hi))
-    dist = _sqrt_up(Fraction(formation.n_followers)) * (Fraction(float(psitilde_sup))
+    dist = sqrt_up(Fraction(formation.n_followers)) * (Fraction(float(psitilde_sup))
                                                         + Fraction(float(vtilde)))
-    return _up(2 * dist * Y / (Fraction(float(lambda_lower)) * r_sigma))
+    return float_up(2 * dist * Y / (Fraction(float(lambda_lower)) * r_sigma))
 
 
 def ball_envelope(t: FloatArray, e0: float, beta: float, disturbance: FloatArray | float,

@@ -38,10 +38,12 @@ import sympy as sp
 from mpmath import iv, mp
 
 from bearingcert.spec.expressions import TIME
+from bearingcert.spec.formation import Formation, checked_integrals
 from bearingcert.symbolic.intervals import IntervalUnsupported, _hi, _lo, compile_interval
 
 __all__ = ["QUADRATURE_STEP", "QUADRATURE_MAX_CELLS", "QUADRATURE_METHOD",
-           "DisplacementEnclosure", "displacement_enclosure", "verify_on_time_slabs"]
+           "DisplacementEnclosure", "displacement_enclosure", "leader_displacement_enclosure",
+           "verify_on_time_slabs"]
 
 #: Grid step ``h`` of the interval Riemann sums (a power of two: grid points are exact floats).
 QUADRATURE_STEP = 2.0**-4
@@ -182,6 +184,38 @@ def displacement_enclosure(
     return enclose
 
 
+def leader_displacement_enclosure(formation: Formation) -> DisplacementEnclosure | None:
+    """A rigorous enclosure of the leaders' displacement ``d`` on time boxes, or None.
+
+    Coordinates with a checked closed form (:func:`leader_displacement`) are
+    enclosed by interval evaluation of it, the others by validated quadrature
+    (:func:`displacement_enclosure`).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    callable or None
+        ``enclose(t_lo, t_hi) -> [(lo, hi), ...]`` per coordinate (``t_hi`` may be
+        ``inf``); None for fixed leaders.
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> enc = leader_displacement_enclosure(load_formation("paper-case2"))
+    >>> (lo, hi), _ = enc(10.0, 10.0)
+    >>> lo <= 1.0 <= hi and hi - lo < 1e-12
+    True
+    """
+    if formation.leader_velocity is None:
+        return None
+    velocity = tuple(formation.leader_velocity)
+    return displacement_enclosure(velocity, checked_integrals(velocity))
+
+
 def _add_down(a: float, b: float) -> float:
     s = a + b
     return s if math.isinf(s) else math.nextafter(s, -math.inf)
@@ -214,7 +248,7 @@ def verify_on_time_slabs(
     halved, up to ``max_slabs`` in all). On a slab, ``d(t)`` lies in the box ``D`` that
     ``enclose`` gives for its time range, so every ``x*_i(t) = x*_i(0) + d(t)`` lies in the
     enclosure of ``x*_i(0)`` shifted by ``D``, and
-    :func:`bearingcert.symbolic.alltime.verify_psi_bound_all_time` is run with these fixed
+    :func:`bearingcert.proofs.alltime.verify_psi_bound_all_time` is run with these fixed
     centres on that slab. A proof on every slab is a proof for all ``t`` in the range. A
     point violating the bound on a slab lies in the enlarged box, possibly outside the
     moving ball: it refutes nothing, and the result is then "not proved".
@@ -222,7 +256,7 @@ def verify_on_time_slabs(
     Parameters
     ----------
     dynamics, bound, centres, radius
-        As for :func:`~bearingcert.symbolic.alltime.verify_psi_bound_all_time`
+        As for :func:`~bearingcert.proofs.alltime.verify_psi_bound_all_time`
         (``centres`` of shape ``(n_f, p, 2)``).
     enclose : callable
         ``enclose(t_lo, t_hi) -> [(lo, hi), ...]`` (:func:`displacement_enclosure`).
@@ -235,7 +269,7 @@ def verify_on_time_slabs(
     max_total_evaluations : int
         Interval evaluations over all slabs; beyond, the rest is "not proved".
     ids, labels, parameters, max_evaluations
-        Passed on to :func:`~bearingcert.symbolic.alltime.verify_psi_bound_all_time`.
+        Passed on to :func:`~bearingcert.proofs.alltime.verify_psi_bound_all_time`.
 
     Returns
     -------
@@ -243,7 +277,7 @@ def verify_on_time_slabs(
     """
     import numpy as np
 
-    from bearingcert.symbolic.alltime import (
+    from bearingcert.proofs.alltime import (
         ASSUMPTION1_METHOD,
         AllTimeBound,
         time_interval,

@@ -49,6 +49,7 @@ import numpy as np
 import sympy as sp
 from mpmath import iv, mp
 
+from bearingcert.rounding import float_down, float_up
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.symbolic.cas import (
     CasFailure,
@@ -517,30 +518,6 @@ class AllTimeSupNorm:
 # --------------------------------------------------------------------------- helpers
 
 
-def _down(q: Fraction) -> float:
-    x = float(q)
-    return x if Fraction(x) <= q else math.nextafter(x, -math.inf)
-
-
-def _up(q: Fraction) -> float:
-    x = float(q)
-    return x if Fraction(x) >= q else math.nextafter(x, math.inf)
-
-
-def _float_up(v) -> float:
-    if not mp.isfinite(v):
-        return math.inf if v > 0 else -math.inf
-    x = float(v)
-    return x if mp.mpf(x) >= v else math.nextafter(x, math.inf)
-
-
-def _float_down(v) -> float:
-    if not mp.isfinite(v):
-        return -math.inf if v < 0 else math.inf
-    x = float(v)
-    return x if mp.mpf(x) <= v else math.nextafter(x, -math.inf)
-
-
 def _t_of(s: float) -> float:
     return math.inf if s >= 1 else s / (1.0 - s)
 
@@ -864,8 +841,8 @@ def _box_around(centres: np.ndarray, radius: float) -> np.ndarray:
     for i in range(centres.shape[0]):
         for k in range(centres.shape[1]):
             lo, hi = float(centres[i, k, 0]), float(centres[i, k, 1])
-            out[i, k, 0] = lo if math.isinf(lo) else _down(Fraction(lo) - r)
-            out[i, k, 1] = hi if math.isinf(hi) else _up(Fraction(hi) + r)
+            out[i, k, 0] = lo if math.isinf(lo) else float_down(Fraction(lo) - r)
+            out[i, k, 1] = hi if math.isinf(hi) else float_up(Fraction(hi) + r)
     return out
 
 
@@ -933,8 +910,8 @@ def verify_psi_bound_all_time(
     enclose_displacement : callable, optional
         Used when ``displacement`` is None: ``enclose(t_lo, t_hi) -> [(lo, hi), ...]``, a
         rigorous enclosure of ``d(t)`` on a time box (validated quadrature,
-        :func:`bearingcert.spec.formation.leader_displacement_enclosure`); the check then
-        runs slab by slab in time (:func:`bearingcert.symbolic.quadrature.verify_on_time_slabs`).
+        :func:`bearingcert.proofs.quadrature.leader_displacement_enclosure`); the check then
+        runs slab by slab in time (:func:`bearingcert.proofs.quadrature.verify_on_time_slabs`).
     s_range : tuple of float
         The compactified times ``s = t / (1 + t)`` checked (default ``(0, 1)``: all ``t >= 0``).
 
@@ -1001,7 +978,7 @@ def verify_psi_bound_all_time(
                             {**settings, **extra})
 
     if displacement is None and enclose_displacement is not None:
-        from bearingcert.symbolic.quadrature import verify_on_time_slabs
+        from bearingcert.proofs.quadrature import verify_on_time_slabs
 
         return verify_on_time_slabs(dynamics, bound, arr, radius, enclose_displacement,
                                     s_range=s_range, ids=ids, labels=labels,
@@ -1049,8 +1026,8 @@ def verify_psi_bound_all_time(
             # the group at once: i as an interval over the hull of the boxes (a proof there
             # covers every member; a refutation there may be at no member, so it is not used)
             # the id interval rounded outward (an id above 2^53 is not a float)
-            idv = [float(_down(Fraction(int(ids[k])))) for k in members] \
-                + [float(_up(Fraction(int(ids[k])))) for k in members]
+            idv = [float(float_down(Fraction(int(ids[k])))) for k in members] \
+                + [float(float_up(Fraction(int(ids[k])))) for k in members]
             hull = [(float(boxes[members, j, 0].min()), float(boxes[members, j, 1].max()))
                     for j in range(p)]
             try:
@@ -1201,7 +1178,7 @@ def _ratio_upper(prob: _Problem, box) -> float:
     if not mp.isfinite(h):
         return math.nan
     top = _hi(iv.mpf(1) + _make(h, h))
-    return _float_up(_hi(iv.sqrt(_make(mp.mpf(0), max(mp.mpf(0), top)))))
+    return float_up(_hi(iv.sqrt(_make(mp.mpf(0), max(mp.mpf(0), top)))))
 
 
 def _report_norm(values: Sequence[float]) -> float:
@@ -1335,7 +1312,7 @@ def _sup_norm_search(f: _SquareSum, rtol: float, atol: float, max_evaluations: i
         heapq.heappush(heap, item(a, c))
         heapq.heappush(heap, item(c, b))
     top_exact = max(entry[3] for entry in heap)
-    lo_f = _float_down(mp.sqrt(lower))
+    lo_f = float_down(mp.sqrt(lower))
     settings.update({"evaluations": evals, "converged": converged, "timed_out": timed_out})
     if not mp.isfinite(top_exact):
         worst = max(heap, key=lambda e: e[3])
@@ -1344,7 +1321,7 @@ def _sup_norm_search(f: _SquareSum, rtol: float, atol: float, max_evaluations: i
                               f"[{_t_of(worst[1]):.6g}, {_t_of(worst[2]):.6g}] (at least "
                               f"{lo_f:.6g} is reached; v may be unbounded)", ALLTIME_METHOD,
                               evals, settings)
-    value = _float_up(_hi(iv.sqrt(_make(mp.mpf(0), top_exact))))
+    value = float_up(_hi(iv.sqrt(_make(mp.mpf(0), top_exact))))
     return AllTimeSupNorm(value, True, lo_f,
                           f"sup_(t >= 0) ||v(t)|| <= {value:.6g} (and >= {lo_f:.6g})",
                           ALLTIME_METHOD, evals, settings)
@@ -1410,7 +1387,7 @@ def _tail_lower(expr: sp.Expr) -> tuple[float, float] | None:
         lo, hi = _lo(v), _hi(v)
         c = lo if lo > 0 else (-hi if hi < 0 else None)
         if c is not None and mp.isfinite(c):
-            return _float_down(c), float(_lo(time_interval(iv.mpf(s0))))
+            return float_down(c), float(_lo(time_interval(iv.mpf(s0))))
     return None
 
 

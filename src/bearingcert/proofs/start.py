@@ -1,13 +1,13 @@
 """The a-priori proof of a formation's start, for all t >= 0: its parts, each proven or not.
 
-The proof is the compensation-free invariant ball (:mod:`bearingcert.gains.ball`)
+The proof is the compensation-free invariant ball (:mod:`bearingcert.proofs.ball`)
 together with what it needs and what the spec asks for:
 
 * ``psitilde`` bounded on ``[0, inf)`` (a proven sup), and for fixed leaders
   ``psitilde(t) -> 0`` (convergence; an exact symbolic limit);
 * moving leaders: ``sup ||v(t)||`` on ``[0, inf)`` proven;
 * Assumption 1 on the ball around ``x*_i(t)`` for every follower and every
-  ``t >= 0`` (:func:`bearingcert.symbolic.alltime.verify_psi_bound_all_time`);
+  ``t >= 0`` (:func:`bearingcert.proofs.alltime.verify_psi_bound_all_time`);
 * the spec's gains inside ``gain_limits``;
 * with ``u_max``: the a-priori input bound of the simulated (regularised) law,
   ``||u_i|| <= deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))``, below it.
@@ -18,7 +18,6 @@ Nothing here looks at a simulation.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -27,14 +26,12 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.dynamics.laws import ControlLaw
-from bearingcert.gains.apriori import follower_psi_rows, target_boxes
-from bearingcert.gains.ball import BallCertificate, compensation_free_certificate
-from bearingcert.spec.formation import (
-    Formation,
-    leader_displacement,
-    leader_displacement_enclosure,
-)
-from bearingcert.symbolic.alltime import (
+from bearingcert.rigidity.verified import target_enclosure
+from bearingcert.proofs.ball import BallCertificate, compensation_free_certificate
+from bearingcert.rounding import float_down, float_up, sqrt_up_relative
+from bearingcert.proofs.quadrature import leader_displacement_enclosure
+from bearingcert.spec.formation import Formation, leader_displacement
+from bearingcert.proofs.alltime import (
     AllTimeBound,
     AllTimeSupNorm,
     current_proof_budget,
@@ -46,7 +43,8 @@ from bearingcert.symbolic.cas import search_time_budget
 from bearingcert.tolerances import PROOF_TIME_BUDGET_S
 
 __all__ = ["ProofReport", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
-           "proof_budget_of", "input_bound", "apriori_section"]
+           "proof_budget_of", "input_bound", "apriori_section", "follower_psi_rows",
+           "target_boxes"]
 
 #: The ball's radius is kept this far inside the geometric limit when Assumption 1 is
 #: proven for the "enters the ball" statement (a start on the limit has sigma = 0).
@@ -204,10 +202,10 @@ def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
     """Prove ``lim_{t -> inf} expr = 0`` with a verified majorant (never sympy's ``limit``).
 
     ``|expr(t)| <= C (1 + t)^-q`` is proved for all ``t >= 0`` for the first
-    ``q`` in :data:`bearingcert.symbolic.alltime.MAJORANT_EXPONENTS` (1, 1/2,
+    ``q`` in :data:`bearingcert.proofs.alltime.MAJORANT_EXPONENTS` (1, 1/2,
     1/4, 1/8) for which ``sup_{t >= 0} |expr(t)| (1 + t)^q`` has a finite
     rigorous bound (interval branch and bound on compactified time,
-    :func:`bearingcert.symbolic.alltime.vanishing_majorant`); that proves the
+    :func:`bearingcert.proofs.alltime.vanishing_majorant`); that proves the
     limit is 0. It is disproved (False) by a tail ``[T, inf)`` on which
     ``|expr| >= c > 0`` is proved, or by a nonzero constant. Otherwise it is
     not proven (``vanishes`` None, the reason in ``method``), never True:
@@ -244,7 +242,7 @@ def proof_budget_of(formation: Formation) -> int:
     """The all-time branch and bound's evaluation budget for a formation.
 
     ``bearingcert certify --proof-budget N`` (the
-    :func:`bearingcert.symbolic.alltime.proof_budget` context), else the spec's
+    :func:`bearingcert.proofs.alltime.proof_budget` context), else the spec's
     ``proof.max_evaluations``, else
     :data:`bearingcert.tolerances.PROOF_MAX_EVALUATIONS`.
 
@@ -269,24 +267,6 @@ def proof_budget_of(formation: Formation) -> int:
     return current_proof_budget(None if proof is None else proof.max_evaluations)
 
 
-def _sqrt_up_rel(q: Fraction, bits: int = 64) -> Fraction:
-    """An upper bound of ``sqrt(q)`` within a relative ``2**-bits``, at any magnitude."""
-    if q <= 0:
-        return Fraction(0)
-    n, d = q.numerator, q.denominator
-    k = max(0, bits + 2 - (n.bit_length() - d.bit_length()) // 2)
-    return Fraction(math.isqrt(n * 4**k // d) + 1, 2**k)
-
-
-def _float_up(q: Fraction) -> float:
-    """The smallest float ``>= q``; ``inf`` above the largest float (never an OverflowError)."""
-    if q > _FLOAT_MAX:
-        return math.inf
-    f = float(q)
-    return math.nextafter(f, math.inf) if Fraction(f) < q else f
-
-
-_FLOAT_MAX = Fraction(sys.float_info.max)
 
 
 def input_bound(formation: Formation, a: float, b: float, eps: float,
@@ -338,9 +318,9 @@ def input_bound(formation: Formation, a: float, b: float, eps: float,
     else:
         # b psitilde^2 / (2 sqrt(eps)) = sqrt((b psitilde^2 / 2)^2 / eps), rounded up
         half = Fraction(float(b)) * Fraction(float(psitilde_sup)) ** 2 / 2
-        per = 2 * Fraction(float(a)) + _sqrt_up_rel(half * half / Fraction(float(eps)))
+        per = 2 * Fraction(float(a)) + sqrt_up_relative(half * half / Fraction(float(eps)))
     exact = None if per is None else dmax * per
-    bound = math.inf if exact is None else _float_up(exact)
+    bound = math.inf if exact is None else float_up(exact)
     u_max = formation.spec.u_max
     holds = None if u_max is None else bool(
         exact is not None and (math.isinf(float(u_max)) or exact <= Fraction(float(u_max))))
@@ -357,6 +337,60 @@ def _gain_limits(formation: Formation) -> tuple[bool, str]:
         if box is not None and not (box[0] <= value <= box[1]):
             bad.append(f"gain {name} = {value:g} is outside gain_limits.{name} = [{box[0]:g}, {box[1]:g}]")
     return (not bad), ("; ".join(bad) if bad else "the gains lie in the spec's gain_limits")
+
+
+def follower_psi_rows(formation) -> tuple[list[tuple], list[int]]:
+    """``psi`` per follower, the shared default kept with the symbol ``i``, and the ids.
+
+    The ids are exact integers (a follower whose id no double holds, ``|i| > 2^53``,
+    is not on the default group: its row has the id substituted exactly).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    dyn : list of tuple
+        ``psi`` of each follower (sympy expressions).
+    ids : list of int
+        The id ``i`` of each follower on the shared default (0 elsewhere).
+    """
+    dyn = [tuple(row) for row in formation.dynamics]
+    ids = [0] * formation.n_followers
+    groups = formation.dynamics_groups
+    if groups.default is not None:
+        exact = (groups.default_id_values
+                 if len(groups.default_id_values) == groups.default_followers.size
+                 else [int(v) for v in groups.default_ids.tolist()])  # exact there (<= 2^53)
+        for pos, value in zip(groups.default_followers.tolist(), exact):
+            dyn[pos] = tuple(groups.default)
+            ids[pos] = int(value)
+    return dyn, ids
+
+
+def target_boxes(formation) -> np.ndarray:
+    """Rigorous per-coordinate enclosures ``[lo, hi]`` of the followers' targets.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    ndarray, shape (n_f, d, 2)
+        Outward-rounded ``[lo, hi]`` per follower and coordinate.
+    """
+    mid, rad = target_enclosure(formation.targets_exact, formation.targets.shape)
+    nl, p = formation.n_leaders, formation.dimension
+    out = np.empty((formation.n_followers, p, 2))
+    for k, i in enumerate(range(nl, formation.n)):
+        for c in range(p):
+            out[k, c, 0] = float_down(mid[i][c] - rad[i])
+            out[k, c, 1] = float_up(mid[i][c] + rad[i])
+    return out
 
 
 def prove_start(

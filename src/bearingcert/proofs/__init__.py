@@ -1,0 +1,63 @@
+"""The proofs a ``certified`` verdict rests on, in one package (docs/theory.md section 14).
+
+- :mod:`~bearingcert.proofs.ball`: the compensation-free invariant ball (section 9b),
+  exact rational arithmetic on proven enclosures.
+- :mod:`~bearingcert.proofs.alltime`: Assumption 1 on a ball and sup norms for all
+  ``t >= 0`` (interval branch and bound on compactified time), verified tail majorants.
+- :mod:`~bearingcert.proofs.quadrature`: the leaders' displacement by validated
+  quadrature where no checked closed form exists.
+- :mod:`~bearingcert.proofs.start`: ``prove_start``, every part of the proof for the
+  spec's start assembled into a ``ProofReport``.
+
+Certificates still to come (the sliding-pattern certificate, the validated prefix of a
+far start) belong here too.
+"""
+
+from bearingcert.proofs.alltime import (
+    AllTimeBound,
+    AllTimeSupNorm,
+    SimplificationDisagrees,
+    proof_budget,
+    sup_norm_all_time,
+    vanishing_majorant,
+    verify_psi_bound_all_time,
+)
+from bearingcert.proofs.ball import (
+    BALL_METHOD,
+    BallCertificate,
+    compensation_free_certificate,
+    minimal_gain,
+    start_error_bounds,
+)
+from bearingcert.proofs.quadrature import displacement_enclosure, verify_on_time_slabs
+from bearingcert.proofs.start import (
+    InputBound,
+    LimitCheck,
+    ProofReport,
+    input_bound,
+    prove_start,
+    vanishes_at_infinity,
+)
+
+__all__ = [
+    "AllTimeBound",
+    "AllTimeSupNorm",
+    "SimplificationDisagrees",
+    "proof_budget",
+    "sup_norm_all_time",
+    "vanishing_majorant",
+    "verify_psi_bound_all_time",
+    "BALL_METHOD",
+    "BallCertificate",
+    "compensation_free_certificate",
+    "minimal_gain",
+    "start_error_bounds",
+    "displacement_enclosure",
+    "verify_on_time_slabs",
+    "InputBound",
+    "LimitCheck",
+    "ProofReport",
+    "input_bound",
+    "prove_start",
+    "vanishes_at_infinity",
+]
