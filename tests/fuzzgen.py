@@ -880,7 +880,8 @@ class _Rejected(Exception):
 def _dispatch(case: Case, prof: Profile, rng, res: Result) -> None:
     from bearingcert.proofs.start import vanishes_at_infinity
     from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-    from bearingcert.proofs.alltime import sup_norm_all_time, verify_psi_bound_all_time
+    from bearingcert.proofs.alltime import verify_psi_bound_all_time
+    from bearingcert.proofs.sups import sup_norm_all_time
 
     d = case.data
     if case.kind in ("sup", "limit", "vel"):

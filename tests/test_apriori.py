@@ -31,12 +31,9 @@ from bearingcert.rigidity import analyze_rigidity
 from bearingcert.spec import formation_from_dict, load_formation
 from bearingcert.spec.expressions import TIME as t
 from bearingcert.spec.expressions import ROBOT_ID, position_symbols
-from bearingcert.proofs.alltime import (
-    compactify,
-    sup_norm_all_time,
-    time_interval,
-    verify_psi_bound_all_time,
-)
+from bearingcert.proofs.alltime import verify_psi_bound_all_time
+from bearingcert.proofs.forms import compactify, time_interval
+from bearingcert.proofs.sups import sup_norm_all_time
 
 r_ = sp.Symbol("r", nonnegative=True)
 runner = CliRunner()

@@ -118,7 +118,7 @@ def test_oracle_catches_a_false_sup() -> None:
     """The oracle is not vacuous: a wrong sup, a wrong limit and a wrong ball are caught."""
     from dataclasses import replace
 
-    from bearingcert.proofs.alltime import sup_norm_all_time
+    from bearingcert.proofs.sups import sup_norm_all_time
     from bearingcert.proofs.start import LimitCheck
 
     res = F.Result(F.Case("sup", 0, {}))

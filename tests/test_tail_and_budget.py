@@ -26,6 +26,7 @@ from mpmath import iv
 from typer.testing import CliRunner
 
 import bearingcert.proofs.alltime as alltime
+import bearingcert.proofs.forms as forms
 from bearingcert.cli.app import app
 from bearingcert.errors import CasFailure
 from bearingcert.gains import analyze_gains
@@ -33,14 +34,13 @@ from bearingcert.proofs.start import LimitCheck, proof_budget_of, vanishes_at_in
 from bearingcert.spec import formation_from_dict
 from bearingcert.spec.expressions import TIME as t
 from bearingcert.spec.expressions import position_symbols
-from bearingcert.proofs.alltime import (
+from bearingcert.proofs.alltime import verify_psi_bound_all_time
+from bearingcert.proofs.forms import (
     SimplificationDisagrees,
     current_proof_budget,
     proof_budget,
-    sup_norm_all_time,
-    vanishing_majorant,
-    verify_psi_bound_all_time,
 )
+from bearingcert.proofs.sups import sup_norm_all_time, vanishing_majorant
 from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
 
 R = sp.Rational(1, 10)
@@ -122,8 +122,8 @@ def test_cas_failure_is_not_proven_never_a_traceback(monkeypatch):
     def fail(*args, what="", **kwargs):
         raise CasFailure(f"{what} timed out after 0 s")
 
-    monkeypatch.setattr(alltime, "cas_call", fail)
-    assert alltime._simplified((t + 1) / (t + 1) ** 2) == (t + 1) / (t + 1) ** 2
+    monkeypatch.setattr(forms, "cas_call", fail)
+    assert forms._simplified((t + 1) / (t + 1) ** 2) == (t + 1) / (t + 1) ** 2
     assert vanishes_at_infinity(SYMPY_WRONG[0]).vanishes is None
     assert vanishes_at_infinity(R * sp.exp(-t)).vanishes in (True, None)
 
@@ -133,7 +133,7 @@ def test_cas_failure_is_not_proven_never_a_traceback(monkeypatch):
 
 def test_disjoint_enclosures_stop_the_proof():
     """A 'simplified' form that is not the function written: disjoint enclosures raise."""
-    dual = alltime._Dual(2 * x1 + 5, (x1, x2), raw=x1)
+    dual = forms._Dual(2 * x1 + 5, (x1, x2), raw=x1)
     with pytest.raises(SimplificationDisagrees, match="simplification disagrees"):
         dual([iv.mpf([0, 1]), iv.mpf([0, 1]), iv.mpf([0, 0.5])])
 
@@ -141,13 +141,14 @@ def test_disjoint_enclosures_stop_the_proof():
 def test_wrong_simplification_is_caught_on_finite_boxes(monkeypatch):
     """psi/psitilde = 1.5 > 1; a (simulated) wrong simplification halving every ratio would
     prove it; the ratio as written, enclosed beside it, makes it 'not proven'."""
-    real = alltime._simplified
+    real = forms._simplified
 
     def wrong(expr):
         out = real(expr)
         return out / 2 if x1 in out.free_symbols else out
 
-    monkeypatch.setattr(alltime, "_simplified", wrong)
+    monkeypatch.setattr(alltime, "_simplified", wrong)   # the ratio psi/psitilde
+    monkeypatch.setattr(forms, "_simplified", wrong)     # the derivative forms
     psi = [(sp.Rational(3, 2) * sp.cos(x1 / 100) / (t + 1), sp.Integer(0))]
     res = verify_psi_bound_all_time(psi, 1 / (t + 1), np.zeros((1, 2)), 0.5)
     assert res.holds is not True
@@ -156,15 +157,15 @@ def test_wrong_simplification_is_caught_on_finite_boxes(monkeypatch):
 
 def test_cancel_is_verified_before_use(monkeypatch):
     """A wrong answer of sympy.cancel is not used (multiplying out does not give 0)."""
-    real = alltime.cas_call
+    real = forms.cas_call
 
     def lying(fn, *args, what="", **kwargs):
         out = real(fn, *args, what=what, **kwargs)
         return out * 2 if fn is sp.cancel else out
 
-    monkeypatch.setattr(alltime, "cas_call", lying)
+    monkeypatch.setattr(forms, "cas_call", lying)
     expr = (t + 1) / (t ** 2 + 2 * t + 1)
-    assert alltime._simplified(expr) == expr
+    assert forms._simplified(expr) == expr
 
 
 @pytest.mark.parametrize("expr", [
@@ -175,7 +176,7 @@ def test_cancel_is_verified_before_use(monkeypatch):
 ])
 def test_derivative_refinement_is_sound(expr):
     """The refined upper end of sum f^2 - 1 is never below a sampled value (60 digits)."""
-    form = alltime._SquareSum([(1, alltime._simplified(expr), expr)], -1, (x1, x2))
+    form = forms._SquareSum([(1, forms._simplified(expr), expr)], -1, (x1, x2))
     rng = np.random.default_rng(18)
     f = sp.lambdify((x1, x2, t), expr ** 2 - 1, modules="mpmath")
     with mpmath.workdps(60):
@@ -186,7 +187,7 @@ def test_derivative_refinement_is_sound(expr):
             s_hi = 1.0 if rng.random() < 0.3 else float(min(1.0, s_lo + wid[2] / 3))
             env = [iv.mpf([lo[0], lo[0] + wid[0]]), iv.mpf([lo[1], lo[1] + wid[1]]),
                    iv.mpf([s_lo, s_hi])]
-            up = min(alltime._hi(form(env)), form.upper(env))
+            up = min(forms._hi(form(env)), form.upper(env))
             for _ in range(25):
                 a = lo[0] + wid[0] * rng.random()
                 b = lo[1] + wid[1] * rng.random()
@@ -197,7 +198,7 @@ def test_derivative_refinement_is_sound(expr):
 
 def test_no_derivative_refinement_across_jumps_and_kinks():
     for expr in (sp.atan2(x2, x1) / (t + 1), sp.Abs(x1) * sp.exp(-t), sp.sign(x1) / (t + 1)):
-        form = alltime._SquareSum([(1, expr, None)], -1, (x1, x2))
+        form = forms._SquareSum([(1, expr, None)], -1, (x1, x2))
         assert form.upper([iv.mpf([-1, 1]), iv.mpf([-1, 1]), iv.mpf([0, 0.5])]) == mpmath.inf
 
 

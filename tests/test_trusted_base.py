@@ -28,6 +28,8 @@ PROOF_MODULES = (
     "spec/expressions.py",
     "spec/formation.py",
     "proofs/alltime.py",
+    "proofs/forms.py",
+    "proofs/sups.py",
     "symbolic/intervals.py",
     "proofs/quadrature.py",
     "symbolic/cas.py",

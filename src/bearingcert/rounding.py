@@ -15,6 +15,9 @@ True
 (inf, True)
 >>> sqrt_down(Fraction(2)) ** 2 <= 2 <= sqrt_up(Fraction(2)) ** 2
 True
+>>> from mpmath import mp
+>>> float_down(-mp.mpf(2) ** -1100), float_up(-mp.mpf(2) ** -1100), float_up(mp.mpf("-0.5"))
+(-5e-324, -0.0, -0.5)
 """
 
 from __future__ import annotations
@@ -46,8 +49,9 @@ def _exact(v: Any) -> Fraction | None:
         return Fraction(v) if math.isfinite(v) else None
     if not mp.isfinite(v):
         return None
-    man, exp = mp.mpf(v).man_exp
-    return Fraction(int(man) * 2**exp) if exp >= 0 else Fraction(int(man), 2**-exp)
+    sign, man, exp, _ = mp.mpf(v)._mpf_  # value = (-1)^sign man 2^exp, man >= 0
+    q = Fraction(int(man) * 2**exp) if exp >= 0 else Fraction(int(man), 2**-exp)
+    return -q if sign else q
 
 
 def float_down(v: Any) -> float:

@@ -381,7 +381,7 @@ def register(app: typer.Typer) -> None:
         worst, certs = 0, []
         budget: Any = nullcontext()
         if proof_budget is not None:  # imported only then: a cold run forks its writer first
-            from bearingcert.proofs.alltime import proof_budget as proof_budget_context
+            from bearingcert.proofs.forms import proof_budget as proof_budget_context
 
             budget = proof_budget_context(proof_budget)
         try:

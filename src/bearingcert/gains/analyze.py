@@ -632,7 +632,7 @@ def analyze_gains(
          "trajectory) are not proven."),
     ]
     if spec.u_max is not None:
-        from bearingcert.proofs.alltime import sup_norm_all_time
+        from bearingcert.proofs.sups import sup_norm_all_time
 
         deg = np.bincount(formation.edges.ravel(), minlength=n)[formation.n_leaders:]
         max_degree = int(deg.max()) if deg.size else 0

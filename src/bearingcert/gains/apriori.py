@@ -1085,7 +1085,7 @@ def _assumption1(formation, radius: float):
 
 
 def _vtilde(formation):
-    from bearingcert.proofs.alltime import sup_norm_all_time
+    from bearingcert.proofs.sups import sup_norm_all_time
 
     if formation not in _VT_CACHE:
         _VT_CACHE[formation] = sup_norm_all_time(formation.leader_velocity)

@@ -2,8 +2,9 @@
 
 - :mod:`~bearingcert.proofs.ball`: the compensation-free invariant ball (section 9b),
   exact rational arithmetic on proven enclosures.
-- :mod:`~bearingcert.proofs.alltime`: Assumption 1 on a ball and sup norms for all
-  ``t >= 0`` (interval branch and bound on compactified time), verified tail majorants.
+- :mod:`~bearingcert.proofs.alltime`: Assumption 1 on a ball for all ``t >= 0``
+  (interval branch and bound on compactified time, :mod:`~bearingcert.proofs.forms`);
+- :mod:`~bearingcert.proofs.sups`: sups over ``[0, inf)`` and verified tail majorants.
 - :mod:`~bearingcert.proofs.quadrature`: the leaders' displacement by validated
   quadrature where no checked closed form exists.
 - :mod:`~bearingcert.proofs.start`: ``prove_start``, every part of the proof for the
@@ -13,15 +14,11 @@ Certificates still to come (the sliding-pattern certificate, the validated prefi
 far start) belong here too.
 """
 
-from bearingcert.proofs.alltime import (
-    AllTimeBound,
-    AllTimeSupNorm,
-    SimplificationDisagrees,
-    proof_budget,
-    sup_norm_all_time,
-    vanishing_majorant,
-    verify_psi_bound_all_time,
-)
+from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
+
+from bearingcert.proofs.forms import SimplificationDisagrees, proof_budget
+
+from bearingcert.proofs.sups import AllTimeSupNorm, sup_norm_all_time, vanishing_majorant
 from bearingcert.proofs.ball import (
     BALL_METHOD,
     BallCertificate,

@@ -277,12 +277,9 @@ def verify_on_time_slabs(
     """
     import numpy as np
 
-    from bearingcert.proofs.alltime import (
-        ASSUMPTION1_METHOD,
-        AllTimeBound,
-        time_interval,
-        verify_psi_bound_all_time,
-    )
+    from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
+
+    from bearingcert.proofs.forms import ASSUMPTION1_METHOD, time_interval
 
     arr = np.asarray(centres, dtype=float)
     s0, s1 = (float(v) for v in s_range)

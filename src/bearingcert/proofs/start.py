@@ -31,14 +31,9 @@ from bearingcert.proofs.ball import BallCertificate, compensation_free_certifica
 from bearingcert.rounding import float_down, float_up, sqrt_up_relative
 from bearingcert.proofs.quadrature import leader_displacement_enclosure
 from bearingcert.spec.formation import Formation, leader_displacement
-from bearingcert.proofs.alltime import (
-    AllTimeBound,
-    AllTimeSupNorm,
-    current_proof_budget,
-    sup_norm_all_time,
-    vanishing_majorant,
-    verify_psi_bound_all_time,
-)
+from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
+from bearingcert.proofs.forms import current_proof_budget
+from bearingcert.proofs.sups import AllTimeSupNorm, sup_norm_all_time, vanishing_majorant
 from bearingcert.symbolic.cas import search_time_budget
 from bearingcert.tolerances import PROOF_TIME_BUDGET_S
 
@@ -202,10 +197,10 @@ def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
     """Prove ``lim_{t -> inf} expr = 0`` with a verified majorant (never sympy's ``limit``).
 
     ``|expr(t)| <= C (1 + t)^-q`` is proved for all ``t >= 0`` for the first
-    ``q`` in :data:`bearingcert.proofs.alltime.MAJORANT_EXPONENTS` (1, 1/2,
+    ``q`` in :data:`bearingcert.proofs.sups.MAJORANT_EXPONENTS` (1, 1/2,
     1/4, 1/8) for which ``sup_{t >= 0} |expr(t)| (1 + t)^q`` has a finite
     rigorous bound (interval branch and bound on compactified time,
-    :func:`bearingcert.proofs.alltime.vanishing_majorant`); that proves the
+    :func:`bearingcert.proofs.sups.vanishing_majorant`); that proves the
     limit is 0. It is disproved (False) by a tail ``[T, inf)`` on which
     ``|expr| >= c > 0`` is proved, or by a nonzero constant. Otherwise it is
     not proven (``vanishes`` None, the reason in ``method``), never True:
@@ -242,7 +237,7 @@ def proof_budget_of(formation: Formation) -> int:
     """The all-time branch and bound's evaluation budget for a formation.
 
     ``bearingcert certify --proof-budget N`` (the
-    :func:`bearingcert.proofs.alltime.proof_budget` context), else the spec's
+    :func:`bearingcert.proofs.forms.proof_budget` context), else the spec's
     ``proof.max_evaluations``, else
     :data:`bearingcert.tolerances.PROOF_MAX_EVALUATIONS`.
 
