@@ -879,9 +879,10 @@ class _Rejected(Exception):
 
 
 def _dispatch(case: Case, prof: Profile, rng, res: Result) -> None:
-    from bearingcert.gains.proof import vanishes_at_infinity
+    from bearingcert.proofs.start import vanishes_at_infinity
     from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-    from bearingcert.symbolic.alltime import sup_norm_all_time, verify_psi_bound_all_time
+    from bearingcert.proofs.alltime import verify_psi_bound_all_time
+    from bearingcert.proofs.sups import sup_norm_all_time
 
     d = case.data
     if case.kind in ("sup", "limit", "vel"):
@@ -924,7 +925,7 @@ def _dispatch(case: Case, prof: Profile, rng, res: Result) -> None:
 
 def _formation(case: Case, prof: Profile, rng, res: Result) -> None:
     from bearingcert.dynamics.laws import get_law
-    from bearingcert.gains.proof import prove_start
+    from bearingcert.proofs.start import prove_start
     from bearingcert.rigidity import analyze_rigidity
     from bearingcert.spec import formation_from_dict
     from bearingcert.spec.formation import leader_displacement
