@@ -13,8 +13,15 @@ import pytest
 import sympy as sp
 
 from bearingcert.errors import BearingCertError, CasFailure, exit_code_for
-from bearingcert.symbolic.cas import BUDGET_ENV, cas_budget, cas_call, current_budget
-from bearingcert.tolerances import CAS_BUDGET_S
+from bearingcert.symbolic.cas import (
+    BUDGET_ENV,
+    PROOF_TIME_ENV,
+    cas_budget,
+    cas_call,
+    certificate_time_budget,
+    current_budget,
+)
+from bearingcert.tolerances import CAS_BUDGET_S, PROOF_TIME_BUDGET_S
 
 t = sp.Symbol("t", real=True)
 
@@ -46,6 +53,12 @@ def test_budget_default_context_and_env(monkeypatch):
     assert current_budget() == 3.5
     monkeypatch.setenv(BUDGET_ENV, "nonsense")
     assert current_budget() == CAS_BUDGET_S
+    monkeypatch.delenv(PROOF_TIME_ENV, raising=False)
+    assert certificate_time_budget() == PROOF_TIME_BUDGET_S
+    monkeypatch.setenv(PROOF_TIME_ENV, "7.5")
+    assert certificate_time_budget() == 7.5
+    monkeypatch.setenv(PROOF_TIME_ENV, "-1")
+    assert certificate_time_budget() == PROOF_TIME_BUDGET_S
     with pytest.raises(ValueError):
         with cas_budget(0):
             pass
@@ -197,7 +210,8 @@ CASES = {
 def test_certify_cli_never_exit_2_never_a_traceback(case, tmp_path):
     spec = tmp_path / f"{case}.yaml"
     spec.write_text(CASES[case]())
-    env = {**os.environ, BUDGET_ENV: "2"}
+    # both budgets small (limits of effort): the case must still end as a verdict, fast
+    env = {**os.environ, BUDGET_ENV: "2", PROOF_TIME_ENV: "10"}
     start = time.monotonic()
     proc = subprocess.run(
         [sys.executable, "-m", "bearingcert", "certify", str(spec), "--json", "--format", "json",
@@ -248,8 +262,11 @@ def test_quadrature_tail_cannot_prove_what_depends_on_an_unbounded_position():
     from bearingcert.proofs.start import prove_start
     from bearingcert.spec import formation_from_dict
 
+    from bearingcert.symbolic.cas import search_time_budget
+
     f = formation_from_dict(_case2_with("0.01*atan(tan(t))", default="x1*exp(-t)/4"))
-    pr = prove_start(f, 0.05, get_law(f.spec.simulation.law), 1e-6)
+    with search_time_budget(5.0):  # a limit of effort: the answer is "not proven" either way
+        pr = prove_start(f, 0.05, get_law(f.spec.simulation.law), 1e-6)
     a1 = pr.assumption1
     assert a1 is not None and a1.holds is not True
     assert "validated quadrature" in a1.reason

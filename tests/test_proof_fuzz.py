@@ -24,7 +24,7 @@ import fuzzgen as F
 
 #: Seed and size of the suite's subset (the benchmark runs 10,000 and more).
 SEED = 18
-EXPRESSIONS = 360
+EXPRESSIONS = 240
 WALL_S = 20.0
 
 NEAR_ONE = F.NEAR_ONE

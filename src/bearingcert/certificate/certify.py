@@ -73,8 +73,7 @@ from bearingcert.simulation.settings import (
     split_overrides,
 )
 from bearingcert.spec.formation import Formation
-from bearingcert.symbolic.cas import search_time_budget
-from bearingcert.tolerances import PROOF_TIME_BUDGET_S
+from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.types import FloatArray, Objective, Verdict
 
 __all__ = [
@@ -864,7 +863,7 @@ def certify(
 
     # 2-3. every rigorous search of the proof and the gain analysis together within
     # PROOF_TIME_BUDGET_S (a limit of effort: what runs out is "not proven")
-    with search_time_budget(PROOF_TIME_BUDGET_S):
+    with search_time_budget(certificate_time_budget()):
         # 2. the a-priori proof -------------------------------------------------------
         say("proof: invariant ball, Assumption 1 for all t, sups on [0, inf)")
         t0 = time.perf_counter()

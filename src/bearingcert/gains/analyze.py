@@ -48,8 +48,7 @@ from bearingcert.proofs.ball import minimal_gain
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
 from bearingcert.proofs.start import ProofReport, apriori_section, prove_start
-from bearingcert.symbolic.cas import search_time_budget
-from bearingcert.tolerances import PROOF_TIME_BUDGET_S
+from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.gains.region import (
     DEFAULT_GAIN_LIMITS,
     AdmissibleRegion,
@@ -606,7 +605,7 @@ def analyze_gains(
     law = get_law(spec.simulation.law)
     # the rigorous searches of the proof and the paper-style radii together within
     # PROOF_TIME_BUDGET_S (a limit of effort: what runs out is "not proven")
-    with search_time_budget(PROOF_TIME_BUDGET_S):
+    with search_time_budget(certificate_time_budget()):
         if proof is None:
             proof = prove_start(formation, lam if lam_rigorous else None, law,
                                 spec.simulation.regularization)

@@ -34,8 +34,7 @@ from bearingcert.spec.formation import Formation, leader_displacement
 from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
 from bearingcert.proofs.forms import current_proof_budget
 from bearingcert.proofs.sups import AllTimeSupNorm, sup_norm_all_time, vanishing_majorant
-from bearingcert.symbolic.cas import search_time_budget
-from bearingcert.tolerances import PROOF_TIME_BUDGET_S
+from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 
 __all__ = ["ProofReport", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
            "proof_budget_of", "input_bound", "apriori_section", "follower_psi_rows",
@@ -413,7 +412,7 @@ def prove_start(
     """
     # every rigorous search of this certificate together within PROOF_TIME_BUDGET_S
     # (each also within its own PROOF_SEARCH_TIME_S): a limit of effort, never of rigour
-    with search_time_budget(PROOF_TIME_BUDGET_S):
+    with search_time_budget(certificate_time_budget()):
         return _prove_start(formation, lambda_lower, law, eps)
 
 

@@ -59,13 +59,16 @@ from typing import Any, TypeVar
 
 from bearingcert.errors import CasFailure
 from bearingcert.processes import can_fork, fork_child, wait_child
-from bearingcert.tolerances import CAS_BUDGET_S, PROOF_SEARCH_TIME_S
+from bearingcert.tolerances import CAS_BUDGET_S, PROOF_SEARCH_TIME_S, PROOF_TIME_BUDGET_S
 
-__all__ = ["BUDGET_ENV", "CasFailure", "cas_budget", "cas_call", "current_budget",
+__all__ = ["BUDGET_ENV", "PROOF_TIME_ENV", "CasFailure", "cas_budget", "cas_call",
+           "certificate_time_budget", "current_budget",
            "out_of_search_time", "search_time_budget", "search_time_left"]
 
 #: Environment variable overriding :data:`~bearingcert.tolerances.CAS_BUDGET_S` (seconds).
 BUDGET_ENV = "BEARINGCERT_CAS_BUDGET_S"
+#: Environment variable overriding :data:`~bearingcert.tolerances.PROOF_TIME_BUDGET_S`.
+PROOF_TIME_ENV = "BEARINGCERT_PROOF_TIME_BUDGET_S"
 
 T = TypeVar("T")
 
@@ -162,7 +165,12 @@ def current_budget() -> float:
     value = _BUDGET.get()
     if value is not None:
         return value
-    env = os.environ.get(BUDGET_ENV, "").strip()
+    return _positive_env(BUDGET_ENV, CAS_BUDGET_S)
+
+
+def _positive_env(name: str, default: float) -> float:
+    """A positive number from the environment variable ``name``, else ``default``."""
+    env = os.environ.get(name, "").strip()
     if env:
         try:
             parsed = float(env)
@@ -170,7 +178,21 @@ def current_budget() -> float:
             parsed = float("nan")
         if parsed > 0:
             return parsed
-    return float(CAS_BUDGET_S)
+    return float(default)
+
+
+def certificate_time_budget() -> float:
+    """Seconds all the rigorous searches of one certificate get together.
+
+    :data:`~bearingcert.tolerances.PROOF_TIME_BUDGET_S`, or the environment variable
+    :data:`PROOF_TIME_ENV` when it holds a positive number. A limit of effort: what
+    runs out is "not proven", never certified.
+
+    Returns
+    -------
+    float
+    """
+    return _positive_env(PROOF_TIME_ENV, PROOF_TIME_BUDGET_S)
 
 
 @contextlib.contextmanager
