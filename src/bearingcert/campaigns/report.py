@@ -40,6 +40,7 @@ from matplotlib.figure import Figure
 
 from bearingcert.campaigns.result import IMPLEMENTATION_EVIDENCE
 from bearingcert.reports.plots import figure_svg, report_style
+from bearingcert.formatting import number
 
 __all__ = [
     "campaign_figures",
@@ -467,15 +468,7 @@ def campaign_figures(result: Any) -> dict[str, tuple[Figure, str]]:
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "n/a"
-        return f"{v:.{digits}g}"
-    return str(v)
+    return number(v, digits, yes_no=True, floats_only=True, nonfinite="missing")
 
 
 def _level_rows(result: Any) -> list[list[str]]:

@@ -20,11 +20,11 @@ Every check has a *role*:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from bearingcert.formatting import number
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.types import CheckStatus
 
@@ -132,18 +132,4 @@ def fmt(x: Any, digits: int = 4) -> str:
     >>> fmt(0.000123456), fmt(23.6389), fmt(None), fmt(float("inf"))
     ('1.235e-04', '23.64', 'n/a', 'inf')
     """
-    if x is None:
-        return "n/a"
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    if math.isnan(v):
-        return "n/a"
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    if v == 0:
-        return "0"
-    if abs(v) >= 1e5 or abs(v) < 1e-3:
-        return f"{v:.{digits - 1}e}"
-    return f"{v:.{digits}g}"
+    return number(x, digits, scientific=True, nonfinite="signed")

@@ -47,6 +47,7 @@ __all__ = [
     "convergence_metrics",
     "TRANSIENT_FRACTION",
     "SETTLING_FRACTION",
+    "transient_end",
 ]
 
 #: The transient ends when ``||e||`` first drops to this fraction of ``||e(0)||``.
@@ -240,6 +241,37 @@ def psi_along_trajectory(formation: Formation, t: FloatArray, x: FloatArray) -> 
     return out
 
 
+def transient_end(t, error_norm) -> float | None:
+    """The end of the transient: the first time ``||e|| <= TRANSIENT_FRACTION ||e(0)||``.
+
+    The one definition the checks, the report's text and its figures use.
+
+    Parameters
+    ----------
+    t : array_like
+        Times.
+    error_norm : array_like
+        ``||e(t)||`` at those times.
+
+    Returns
+    -------
+    float or None
+        None when it never falls that far, or when ``||e(0)||`` is not positive.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 10, 101)
+    >>> transient_end(t, np.exp(-t))   # e^-2.4 = 0.0907 <= 0.1
+    2.4
+    """
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(error_norm, dtype=float)
+    if e.size < 1 or not e[0] > 0:
+        return None
+    below = np.flatnonzero(e <= TRANSIENT_FRACTION * e[0])
+    return float(t[below[0]]) if below.size else None
+
+
 def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]:
     """Convergence figures of an error history (definitions in the module docstring).
 
@@ -269,7 +301,7 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
     e = np.asarray(error_norm, dtype=float)
     e0, final = float(e[0]), float(e[-1])
     below = np.flatnonzero(e <= TRANSIENT_FRACTION * e0)
-    transient_end = float(t[below[0]]) if below.size else None
+    end = transient_end(t, e)
     after = float(e[below[0]:].max()) if below.size else None
     tail = e[t >= t[0] + 0.9 * (t[-1] - t[0])]
     floor = 10.0 * float(tail.min()) if tail.size else 0.0
@@ -294,7 +326,7 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
     return {
         "final_error": final,
         "initial_error": e0,
-        "transient_end": transient_end,
+        "transient_end": end,
         "max_error_after_transient": after,
         "empirical_rate": rate,
         "empirical_rate_window": window,

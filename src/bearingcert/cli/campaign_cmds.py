@@ -9,6 +9,7 @@ from typing import Annotated, Any
 import typer
 
 from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
+from bearingcert.formatting import number
 
 __all__ = ["register", "CampaignProgress"]
 
@@ -53,11 +54,7 @@ class CampaignProgress:
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, float):
-        return f"{v:.{digits}g}"
-    return str(v)
+    return number(v, digits, floats_only=True)
 
 
 def _radius(r: float | None) -> str:

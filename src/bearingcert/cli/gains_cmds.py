@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 from typing import Annotated, Optional
@@ -10,6 +9,7 @@ from typing import Annotated, Optional
 import typer
 
 from bearingcert.cli.common import SPEC_HELP, emit_json, fail, handle_errors
+from bearingcert.formatting import number
 
 __all__ = ["register", "render_gains", "write_gains_plot", "PLOT_FORMATS"]
 
@@ -18,11 +18,7 @@ PLOT_FORMATS = (".svg", ".pdf", ".png")
 
 
 def _num(v: float | None, digits: int = 4) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, float) and math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return f"{v:.{digits}g}"
+    return number(v, digits, missing="—")
 
 
 def render_gains(report) -> None:

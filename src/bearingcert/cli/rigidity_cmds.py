@@ -15,16 +15,13 @@ import typer
 
 from bearingcert.cli.common import SPEC_HELP, emit_json, fail, handle_errors
 from bearingcert.errors import NumericalApproximationWarning
+from bearingcert.formatting import number
 
 __all__ = ["register", "render_report"]
 
 
 def _fmt(v: object) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(v)
+    return number(v, 6, missing="—", floats_only=True)
 
 
 #: Formations at least this large get progress lines on stderr (also when not a terminal).

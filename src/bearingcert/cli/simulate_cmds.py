@@ -12,6 +12,7 @@ import typer
 from bearingcert.cli.common import SPEC_HELP, emit_json, handle_errors
 from bearingcert.errors import IntegrationError, NumericalApproximationWarning
 from bearingcert.fileio import read_positions
+from bearingcert.formatting import number
 
 __all__ = ["register", "simulation_summary", "summary_exit_code"]
 
@@ -268,11 +269,7 @@ def _print_warnings(caught: list) -> None:
 
 
 def _fmt(v: Any) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
+    return number(v, floats_only=True)
 
 
 def _print_summary(s: dict[str, Any]) -> None:

@@ -60,6 +60,7 @@ from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.rigidity.verified import target_enclosure
 from bearingcert.rounding import float_down, float_up, sqrt_down, sqrt_up
 from bearingcert.types import APRIORI_CONDITIONS, AprioriCondition, FloatArray
+from bearingcert.formatting import number
 
 __all__ = [
     "APRIORI_METHOD",
@@ -112,11 +113,7 @@ B_ZERO_REASON = ("not applicable: the paper's conditions (8)/(18) and the paper-
 
 
 def _fmt(v: float | None, digits: int = 4) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, float) and math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    return f"{v:.{digits}g}"
+    return number(v, digits, missing="—")
 
 
 def _check_condition_name(condition: str) -> None:

@@ -12,6 +12,7 @@ import numpy as np
 
 from bearingcert.errors import ArgumentError
 from bearingcert.types import FloatArray
+from bearingcert.formatting import number
 
 __all__ = ['DEFAULT_GAIN_LIMITS', 'AdmissibleRegion', 'admissible_region']
 
@@ -21,9 +22,7 @@ DEFAULT_GAIN_LIMITS: dict[str, tuple[float, float]] = {"a": (0.01, 100.0), "b": 
 
 
 def _fmt(v: float) -> str:
-    if math.isinf(v):
-        return "inf"
-    return f"{v:.4g}"
+    return number(v)
 
 
 @dataclass(frozen=True)

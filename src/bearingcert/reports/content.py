@@ -24,6 +24,7 @@ from datetime import datetime, timezone
 from typing import Any
 
 import numpy as np
+from bearingcert.formatting import number
 
 __all__ = ["Table", "Section", "report_sections", "format_value", "source_date",
            "key_figures", "STATUS_WORDS"]
@@ -167,24 +168,8 @@ def source_date() -> datetime | None:
 
 
 def _n(x: Any, digits: int = 4) -> str:
-    """A number for a sentence or a cell: 4 significant digits, ``n/a`` for None."""
-    if x is None:
-        return "n/a"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    if math.isnan(v):
-        return "n/a"
-    if math.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    if v == 0:
-        return "0"
-    if abs(v) >= 1e5 or abs(v) < 1e-3:
-        return f"{v:.{digits - 1}e}"
-    return f"{v:.{digits}g}"
+    """A number for a sentence or a cell (:func:`bearingcert.formatting.number`)."""
+    return number(x, digits, scientific=True, nonfinite="signed", yes_no=True)
 
 
 def _point(values: Sequence[Any]) -> str:

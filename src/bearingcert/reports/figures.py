@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 
 from bearingcert.reports import plots
 from bearingcert.reports.plots import report_style
+from bearingcert.formatting import number
 
 __all__ = ["FIGURE_WIDTH", "ReportFigure", "report_figures", "standalone", "axes_in",
            "gains_figure"]
@@ -158,15 +159,7 @@ def gains_figure(report: Any) -> Figure:
 
 
 def _num(x: Any, digits: int = 4) -> str:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return "n/a"
-    if not math.isfinite(v):
-        return str(v)
-    if v != 0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
-        return f"{v:.{digits - 1}e}"
-    return f"{v:.{digits}g}"
+    return number(x, digits, scientific=True, unconvertible="missing")
 
 
 def report_figures(certificate: Any) -> list[ReportFigure]:

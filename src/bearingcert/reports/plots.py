@@ -42,6 +42,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from bearingcert.checks.trajectory import transient_end
 from bearingcert.errors import ArgumentError
 from bearingcert.types import FloatArray
 
@@ -110,8 +111,6 @@ _PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#
             "#bcbd22", "#7f7f7f", "#aec7e8", "#ffbb78", "#98df8a", "#c5b0d5", "#c49c94",
             "#f7b6d2", "#9edae5", "#dbdb8d")
 _TINY = 1e-300
-#: The error's transient ends when ``||e||`` falls to this fraction of ``||e(0)||``.
-TRANSIENT_FRACTION = 0.05
 #: A transient shorter than this fraction of the horizon gets a zoomed inset.
 INSET_FRACTION = 0.1
 #: Characters per line of a legend entry outside the axes.
@@ -440,7 +439,7 @@ def _coords(a: FloatArray) -> list[FloatArray]:
 
 
 def transient_time(trajectory: Any) -> float | None:
-    """When ``||e(t)||`` first falls to 5 % of ``||e(0)||`` (None if it never does).
+    """When ``||e(t)||`` first falls to TRANSIENT_FRACTION (10 %) of ``||e(0)||``, or None.
 
     Parameters
     ----------
@@ -456,14 +455,12 @@ def transient_time(trajectory: Any) -> float | None:
     >>> from types import SimpleNamespace
     >>> t = np.linspace(0, 10, 101)
     >>> transient_time(SimpleNamespace(t=t, x=np.zeros((101, 1, 2)), error_norm=np.exp(-t)))
-    3.0
+    2.4
     """
     traj, _ = _trajectory(trajectory)
-    e = np.asarray(traj.error_norm, dtype=float)
-    if e.size < 2 or not e[0] > 0:
+    if np.asarray(traj.error_norm).size < 2:
         return None
-    below = np.flatnonzero(e <= TRANSIENT_FRACTION * e[0])
-    return float(np.asarray(traj.t)[below[0]]) if below.size else None
+    return transient_end(traj.t, traj.error_norm)
 
 
 def _inset_window(traj: Any, inset: bool | None) -> float | None:

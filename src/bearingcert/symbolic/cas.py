@@ -60,6 +60,7 @@ from typing import Any, TypeVar
 from bearingcert.errors import CasFailure
 from bearingcert.processes import can_fork, fork_child, wait_child
 from bearingcert.tolerances import CAS_BUDGET_S, PROOF_SEARCH_TIME_S, PROOF_TIME_BUDGET_S
+from bearingcert.formatting import seconds
 
 __all__ = ["BUDGET_ENV", "PROOF_TIME_ENV", "CasFailure", "cas_budget", "cas_call",
            "certificate_time_budget", "current_budget",
@@ -227,8 +228,8 @@ def cas_budget(seconds: float | None) -> Iterator[float]:
         _BUDGET.reset(token)
 
 
-def _fmt(seconds: float) -> str:
-    return f"{seconds:.3g} s"
+def _fmt(s: float) -> str:
+    return seconds(s)
 
 
 def _describe(what: str, err: BaseException) -> str:
