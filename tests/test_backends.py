@@ -26,7 +26,6 @@ from bearingcert.simulation.cvode_backend import CompiledClosedLoop
 from bearingcert.simulation.scipy_backend import simulate_scipy
 from bearingcert.spec import formation_from_dict, load_formation, loads_formation
 from bearingcert.spec.expressions import ROBOT_ID, parse_number, position_symbols
-from bearingcert.spec.loader import _fast_yaml
 
 pytest.importorskip("sksundae")
 pytest.importorskip("numba")
@@ -234,31 +233,18 @@ def test_cli_marks_an_inaccurate_run():
 
 
 @pytest.mark.parametrize("kind, n, p", [("grid", 300, 2), ("delaunay", 400, 2), ("grid", 200, 3)])
-def test_fast_yaml_equals_the_yaml_loader(kind, n, p):
+def test_large_generated_specs_load_by_the_one_yaml_path(kind, n, p):
+    """One YAML path (libyaml's loader): a generated spec loads to what SafeLoader reads."""
     text = spec_to_yaml(generate_spec(kind, n, p, seed=2))
-    fast = _fast_yaml(text)
-    assert fast is not None
-    assert json.dumps(fast) == json.dumps(yaml.safe_load(text))  # same values and types
     f = loads_formation(text)
     assert f.n == n and f.spec.model_dump() == formation_from_dict(
         yaml.safe_load(text)).spec.model_dump()
 
 
-def test_fast_yaml_falls_back():
-    text = spec_to_yaml(generate_spec("grid", 300, seed=1))
-    lines = text.split("\n")
-    k = lines.index("edges:")
-    variants = {
-        "comment in a block": lines[:k + 2] + ["  # a comment"] + lines[k + 2:],
-        "string id": [ln.replace("{id: 7,", "{id: seven,") for ln in lines],
-        "yaml 1.1 exponent": [ln.replace("target: [0, 0]", "target: [1e3, 0]") for ln in lines],
-        "no robots key": [ln if ln != "robots:" else "robot:" for ln in lines],
-    }
-    for why, variant in variants.items():
-        assert _fast_yaml("\n".join(variant)) is None, why
-    # a block that sits inside a quoted scalar is not taken for the top-level key
-    tricky = 'description: "x\nrobots:\n  - [1, 2]"\n' + text
-    assert _fast_yaml(tricky) is None or _fast_yaml(tricky) == yaml.safe_load(tricky)
+def test_no_second_yaml_parser():
+    import bearingcert.spec.loader as loader
+
+    assert not hasattr(loader, "_fast_yaml") and not hasattr(loader, "FAST_YAML_MIN_CHARS")
 
 
 def test_plain_numbers_and_lazy_dynamics():

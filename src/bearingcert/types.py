@@ -35,7 +35,6 @@ __all__ = [
     "Verdict",
     "CheckStatus",
     "RigidityStatus",
-    "OutputFormat",
     "AprioriCondition",
     "ROLES",
     "INTEGRATORS",
@@ -46,7 +45,6 @@ __all__ = [
     "VERDICTS",
     "CHECK_STATUSES",
     "RIGIDITY_STATUSES",
-    "OUTPUT_FORMATS",
     "APRIORI_CONDITIONS",
     "CampaignOutcome",
     "StartSampling",
@@ -92,8 +90,6 @@ Verdict: TypeAlias = Literal["certified", "empirical", "failed", "inconclusive"]
 CheckStatus: TypeAlias = Literal["pass", "fail", "inconclusive", "not-applicable"]
 #: Outcome of the uniqueness test (Lemma 1).
 RigidityStatus: TypeAlias = Literal["unique", "not unique", "inconclusive"]
-#: Report formats.
-OutputFormat: TypeAlias = Literal["html", "pdf", "json"]
 #: The a-priori (invariant-ball) conditions: the paper's corrected (m_f, Sbar(r)) or the sharpened.
 AprioriCondition: TypeAlias = Literal["paper", "sharpened"]
 
@@ -105,7 +101,6 @@ OBJECTIVES: tuple[str, ...] = get_args(Objective)
 VERDICTS: tuple[str, ...] = get_args(Verdict)
 CHECK_STATUSES: tuple[str, ...] = get_args(CheckStatus)
 RIGIDITY_STATUSES: tuple[str, ...] = get_args(RigidityStatus)
-OUTPUT_FORMATS: tuple[str, ...] = get_args(OutputFormat)
 APRIORI_CONDITIONS: tuple[str, ...] = get_args(AprioriCondition)
 
 FloatArray: TypeAlias = npt.NDArray[np.float64]

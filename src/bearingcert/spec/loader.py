@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -245,110 +244,14 @@ def formation_from_dict(
     return build_formation(spec, source, sha256)
 
 
-#: The C YAML loader (libyaml) when PyYAML was built with it; the same results as SafeLoader.
+#: The one YAML path: the C loader (libyaml) when PyYAML was built with it, the same
+#: results as SafeLoader (a 1000-robot spec in about 0.2 s).
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-#: Documents at least this long try the fast path for the generators' long lists first.
-FAST_YAML_MIN_CHARS = 1 << 16
-
-_INT = r"-?(?:0|[1-9][0-9]*)"
-_NUM = r"-?[0-9]+\.[0-9]*(?:[eE][-+][0-9]+)?|" + _INT
-_NUMS = rf"(?:{_NUM})(?:, (?:{_NUM}))*"
-#: One robot per line, as ``bearingcert generate`` writes them (integer ids, numbers).
-_ROBOT_LINE = re.compile(
-    rf'^  - \{{id: ({_INT}), role: (?:"(leader|follower)"|(leader|follower)), '
-    rf"target: \[({_NUMS})\](?:, initial: \[({_NUMS})\])?\}}$", re.MULTILINE)
-#: One edge per line: ``  - [tail, head]`` with integer ids.
-_EDGE_LINE = re.compile(rf"^  - \[({_INT}), ({_INT})\]$", re.MULTILINE)
-_SENTINEL = "__bearingcert_fast_yaml_block__"
-
-
-def _yaml_number(text: str) -> int | float:
-    """A number of the fast path's grammar as PyYAML 1.1 resolves it: with a dot a float, else an int."""
-    return float(text) if "." in text else int(text)
-
-
-def _robot_items(block: str, lines: int) -> list[dict[str, Any]] | None:
-    found = _ROBOT_LINE.findall(block)
-    if len(found) != lines:
-        return None
-    out = []
-    for rid, quoted, plain, target, initial in found:
-        item: dict[str, Any] = {"id": int(rid), "role": quoted or plain,
-                                "target": [_yaml_number(v) for v in target.split(", ")]}
-        if initial:
-            item["initial"] = [_yaml_number(v) for v in initial.split(", ")]
-        out.append(item)
-    return out
-
-
-def _edge_items(block: str, lines: int) -> list[list[int]] | None:
-    found = _EDGE_LINE.findall(block)
-    if len(found) != lines:
-        return None
-    return [[int(u), int(v)] for u, v in found]
-
-
-def _fast_yaml(text: str) -> dict[str, Any] | None:
-    """Parse a large generated spec quickly, or return None to take the general path.
-
-    ``bearingcert generate`` writes one robot and one edge per line, in flow
-    style, under the top-level keys ``robots:`` and ``edges:``. Those lines
-    are matched by a strict grammar (integer ids, ``leader``/``follower``,
-    decimal numbers as PyYAML 1.1 resolves them: an integer or a float with a
-    dot) and converted directly; the rest of the document, with each block
-    replaced by a sentinel value, goes through the YAML loader, which also
-    proves that each ``key:`` line really is a top-level key (the sentinel must
-    come back as its value). Anything else (another layout, a comment or a
-    string id inside a block, a YAML error) returns None, and the document is
-    parsed as a whole, with the loader's own error messages.
-    """
-    if _SENTINEL in text or "\r" in text:
-        return None
-    lines = text.split("\n")
-    parsed: dict[str, Any] = {}
-    cut: list[tuple[int, int, str]] = []
-    for key, convert in (("robots", _robot_items), ("edges", _edge_items)):
-        try:
-            start = lines.index(f"{key}:")
-        except ValueError:
-            return None
-        end = start + 1
-        while end < len(lines) and lines[end].startswith("  - "):
-            end += 1
-        if end == start + 1:
-            return None
-        if end < len(lines) and lines[end] and lines[end][0] in " \t-#":
-            return None
-        items = convert("\n".join(lines[start + 1:end]), end - start - 1)
-        if items is None:
-            return None
-        parsed[key] = items
-        cut.append((start, end, key))
-    rest: list[str] = []
-    last = 0
-    for start, end, key in sorted(cut):
-        if start < last:
-            return None
-        rest.extend(lines[last:start])
-        rest.append(f"{key}: {_SENTINEL}")
-        last = end
-    rest.extend(lines[last:])
-    try:
-        data = yaml.load("\n".join(rest), Loader=_YAML_LOADER)
-    except yaml.YAMLError:
-        return None
-    if not isinstance(data, dict) or any(data.get(k) != _SENTINEL for k in parsed):
-        return None
-    data.update(parsed)
-    return data
 
 
 def _parse(text: str, fmt: str, source: str) -> Any:
     try:
         if fmt == "yaml":
-            fast = _fast_yaml(text) if len(text) >= FAST_YAML_MIN_CHARS else None
-            if fast is not None:
-                return fast
             try:
                 return yaml.load(text, Loader=_YAML_LOADER)
             except yaml.YAMLError:  # the pure-Python loader's message and position
