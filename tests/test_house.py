@@ -48,3 +48,27 @@ def test_gains_raise_the_package_argument_error():
         _check_theorem(3)
     with pytest.raises(ArgumentError, match="margin must be >= 0"):
         admissible_region(1.0, -1.0, (1, 5), (1, 5))
+
+
+def test_laws_carry_their_label_and_comparison():
+    from bearingcert.dynamics.laws import get_law, law_label, law_uses_eps
+
+    comp, plain = get_law("compensated"), get_law("plain")
+    assert (comp.label, comp.compared_with, comp.uses_eps) == ("law (3)", "plain", True)
+    assert (plain.label, plain.compared_with, plain.uses_eps) == ("plain bearing law",
+                                                                  "compensated", False)
+    assert law_label("not-registered") == "not-registered" and law_uses_eps("not-registered")
+
+
+def test_no_law_name_is_compared_as_a_string_outside_the_laws():
+    import re
+
+    pattern = re.compile(r'''[!=]= ["'](plain|compensated)["']|["'](plain|compensated)["'] if ''')
+    hits = []
+    for path in SRC.rglob("*.py"):
+        if path.name == "laws.py":
+            continue
+        for k, line in enumerate(path.read_text().splitlines(), 1):
+            if pattern.search(line):
+                hits.append(f"{path.relative_to(SRC)}:{k}: {line.strip()}")
+    assert not hits, hits

@@ -763,7 +763,7 @@ def _figure_runs(formation: Formation, settings: SimulationSettings, law: Any) -
 
     points = min((settings.points - 1) * FIGURE_RUNS_REFINE + 1, FIGURE_RUNS_MAX_POINTS)
     fine = {"points": max(points, settings.points), "check_refine": 1}
-    other = get_law("compensated" if law.name == "plain" else "plain")
+    other = get_law(law.compared_with)
     dense = run = failure = failure_time = None
     try:
         dense = Simulator(formation, settings, **fine).run()

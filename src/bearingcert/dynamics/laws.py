@@ -53,7 +53,9 @@ __all__ = [
     "LAWS",
     "register_law",
     "get_law",
+    "law_label",
     "law_names",
+    "law_uses_eps",
 ]
 
 
@@ -80,10 +82,20 @@ class ControlLaw(abc.ABC):
         are about this law (law (3)).
     uses_b : bool
         False when the law ignores the gain ``b`` (reported as ``b = 0``).
+    label : str
+        A short name for tables and legends (default: :attr:`name`).
+    compared_with : str
+        The registered law the reports draw beside this one, from the same start.
+    uses_eps : bool
+        True when the regularisation ``eps`` enters the law (figures then mark
+        the scale ``sqrt(eps)``).
     """
 
     name: ClassVar[str] = ""
     title: ClassVar[str] = ""
+    label: ClassVar[str] = ""
+    compared_with: ClassVar[str] = "plain"
+    uses_eps: ClassVar[bool] = True
     certifiable: ClassVar[bool] = False
     paper_conditions: ClassVar[bool] = False
     uses_b: ClassVar[bool] = True
@@ -180,6 +192,7 @@ class CompensatedLaw(ControlLaw):
 
     name = "compensated"
     title = "law (3): a xi + b psitilde(t)^2 xi / ||xi||^2"
+    label = "law (3)"
     certifiable = True
     paper_conditions = True
 
@@ -219,8 +232,11 @@ class PlainLaw(ControlLaw):
 
     name = "plain"
     title = "plain bearing law: a xi (no compensation, b = 0)"
+    label = "plain bearing law"
+    compared_with = "compensated"
     certifiable = True
     uses_b = False
+    uses_eps = False
 
     def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
         return a * xi
@@ -270,6 +286,45 @@ def law_names() -> tuple[str, ...]:
     tuple of str
     """
     return tuple(LAWS)
+
+
+def law_label(law: str | ControlLaw) -> str:
+    """The short label of a law for tables and legends; an unregistered name as it is.
+
+    Parameters
+    ----------
+    law : str or ControlLaw
+        A law or the name recorded in a certificate.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> law_label("compensated"), law_label("plain"), law_label("mine")
+    ('law (3)', 'plain bearing law', 'mine')
+    """
+    found = law if isinstance(law, ControlLaw) else LAWS.get(str(law))
+    if found is None:
+        return str(law)
+    return found.label or found.name
+
+
+def law_uses_eps(law: str | ControlLaw) -> bool:
+    """Whether ``eps`` enters a law (True for an unregistered name: it may).
+
+    Parameters
+    ----------
+    law : str or ControlLaw
+        A law or the name recorded in a certificate.
+
+    Returns
+    -------
+    bool
+    """
+    found = law if isinstance(law, ControlLaw) else LAWS.get(str(law))
+    return True if found is None else bool(found.uses_eps)
 
 
 def get_law(law: str | ControlLaw) -> ControlLaw:

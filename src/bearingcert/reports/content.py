@@ -24,6 +24,8 @@ from datetime import datetime, timezone
 from typing import Any
 
 import numpy as np
+from bearingcert.checks.trajectory import TRANSIENT_FRACTION
+from bearingcert.dynamics.laws import law_label
 from bearingcert.formatting import number
 
 __all__ = ["Table", "Section", "report_sections", "format_value", "source_date",
@@ -291,7 +293,7 @@ def key_figures(certificate: Any) -> list[tuple[str, str]]:
                                           "sensing edges"))
     runs = getattr(c, "figure_runs", None)
     if runs is not None and runs.other is not None:
-        label = "plain bearing law" if runs.other_law == "plain" else "law (3)"
+        label = law_label(runs.other_law)
         rows.append((f"Same start, {label}", f"final ||e|| = {_n(runs.other.error_norm[-1])} "
                                              + ("" if runs.other_failure is None else
                                                 f"(stopped early: {runs.other_failure})")))
@@ -647,11 +649,12 @@ def _comparison(c: Any) -> Section:
         return (label, _n(traj.error_norm[-1]), "n/a" if tf is None else _n(tf), _n(st["peak"]),
                 _n(st["rms"]), failure or "—")
 
-    this = "law (3)" if runs.other_law == "plain" else c.simulation.settings.law
-    other_label = "plain bearing law" if runs.other_law == "plain" else "law (3)"
+    this = law_label(c.simulation.settings.law)
+    other_label = law_label(runs.other_law)
     rows = (row(f"{this} (certified)", base, None),
             row(other_label, other, runs.other_failure))
-    table = Table(("law", "final ||e||", "||e|| <= 5% of ||e(0)|| at t", "peak input", "RMS input",
+    table = Table(("law", "final ||e||", f"||e|| <= {TRANSIENT_FRACTION:.0%} of ||e(0)|| at t",
+                   "peak input", "RMS input",
                    "stopped early"), rows, f"The same start; the {other_label}: "
                   f"{runs.other_text}.", wrap=(5,))
     return Section("comparison", "Compensated against plain", (

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 
 from bearingcert.reports import plots
 from bearingcert.reports.plots import report_style
+from bearingcert.dynamics.laws import law_label, law_uses_eps
 from bearingcert.formatting import number
 
 __all__ = ["FIGURE_WIDTH", "ReportFigure", "report_figures", "standalone", "axes_in",
@@ -274,7 +275,7 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
         "bearing_errors", "Bearing errors ||xi_k(t)||", partial + "The quantity the law acts on, "
         f"per edge with a follower (m_f = {m_f}), log axis; black: the largest." + (
             f" Red dotted: sqrt(eps) = {_num(math.sqrt(eps))}." if eps > 0 and
-            cert.simulation.settings.law != "plain" else "") + slide_text, 3.0, draw_bearing))
+            law_uses_eps(cert.simulation.settings.law) else "") + slide_text, 3.0, draw_bearing))
 
     stats = plots.input_stats(traj)
     u_max = f.spec.u_max
@@ -316,9 +317,8 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
         draw_distances))
 
     if runs is not None and runs.other is not None:
-        other_label = "plain bearing law" if runs.other_law == "plain" else "law (3)"
-        this_label = "law (3), certified" if runs.other_law == "plain" else \
-            f"{cert.simulation.settings.law} law, certified"
+        other_label = law_label(runs.other_law)
+        this_label = f"{law_label(cert.simulation.settings.law)}, certified"
         base = runs.dense if runs.dense is not None else cert.trajectory
         labels = (this_label, other_label)
 

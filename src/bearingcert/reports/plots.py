@@ -43,6 +43,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from bearingcert.checks.trajectory import transient_end
+from bearingcert.dynamics.laws import law_uses_eps
 from bearingcert.errors import ArgumentError
 from bearingcert.types import FloatArray
 
@@ -884,7 +885,7 @@ def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOT
                 label="max over edges")
         curves.append((t, np.maximum(worst, _TINY), {"color": _TOTAL, "lw": 1.2}))
     stats = getattr(traj, "stats", None)
-    if eps is None and stats is not None and getattr(stats, "law", "") != "plain":
+    if eps is None and stats is not None and law_uses_eps(getattr(stats, "law", "")):
         eps = float(getattr(stats, "regularization", 0.0) or 0.0)
     if eps is not None and eps > 0:
         ax.axhline(math.sqrt(eps), color=_LEADER, lw=0.9, ls=":",
