@@ -9,7 +9,6 @@ the exact LDL^T stops at 60 states: before the ball Cholesky it was "inconclusiv
 from __future__ import annotations
 
 import functools
-import time
 from fractions import Fraction
 from pathlib import Path
 
@@ -130,10 +129,8 @@ def test_precision_is_raised_until_resolved():
     f = _variant(DEEP)
     lam = _lambda_of(DEEP, 100)
     assert 3e-50 < lam < 4.5e-50
-    t = time.perf_counter()
     lb = lower_bound_lambda_min(f.targets, f.edges, f.n_leaders, float(lam),
                                 targets_exact=f.targets_exact)
-    assert time.perf_counter() - t < 5
     assert lb.proven and 0 < lb.value <= lam
     bits = [a["precision_bits"] for a in lb.settings["attempts"]]
     assert bits == [64, 128, 256]

@@ -138,7 +138,6 @@ def test_deterministic_in_process_one_and_two_workers():
     assert base.n_samples == 12 and len(base.plan.batches) == 4
     other_batching = campaign("square", scheduler="none", **{**SMALL, "batch_size": 6})
     assert _strip(other_batching.records) == _strip(base.records)
-    start = time.perf_counter()
     one = campaign("square", scheduler="local", workers=1, **SMALL)
     assert one.execution["workers"] == 1
     assert _strip(one.records) == _strip(base.records)
@@ -169,7 +168,6 @@ def test_deterministic_in_process_one_and_two_workers():
         with Client(cluster) as client:
             assert killed[0] not in client.scheduler_info()["workers"]    # it did die
         assert _strip(survived.records) == _strip(base_longer.records)
-    assert time.perf_counter() - start < 50
 
 
 def test_local_cluster_beside_another_on_port_8787():

@@ -72,3 +72,17 @@ def test_no_law_name_is_compared_as_a_string_outside_the_laws():
             if pattern.search(line):
                 hits.append(f"{path.relative_to(SRC)}:{k}: {line.strip()}")
     assert not hits, hits
+
+
+def test_no_speed_assertion_in_the_suite():
+    """Speed is measured in benchmarks/ (figures printed), never asserted: a timing
+    assertion fails on a busy machine and passes on a fast one. Wall-time checks remain
+    only where a time limit is the feature under test (computer-algebra budgets, a
+    hung report writer), in the files listed here."""
+    import re
+
+    allowed = {"test_cas_budget.py", "test_reports.py"}
+    pattern = re.compile(r"assert .*(perf_counter|monotonic)\(\)|assert (elapsed|spent)\b")
+    hits = [f"{p.name}:{k}" for p in (REPO / "tests").glob("test_*.py") if p.name not in allowed
+            for k, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert not hits, hits

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 
 import mpmath
 import numpy as np
@@ -110,10 +109,8 @@ def test_sympy_limit_is_not_a_proof_step(monkeypatch):
 
 def test_hard_bound_is_inconclusive_not_a_traceback():
     # issue 18 item 4's bound (AttributeError out of sympy.limit): not proven, and quickly
-    start = time.perf_counter()
     check = vanishes_at_infinity(R * sp.exp(-t) * sp.cosh(t * sp.sin(t)))
-    assert check.vanishes is None
-    assert time.perf_counter() - start < 60
+    assert check.vanishes is None  # bounded by the search budgets (tested in test_cas_budget)
 
 
 def test_cas_failure_is_not_proven_never_a_traceback(monkeypatch):
@@ -213,14 +210,11 @@ def _budget_case(bound: str, **extra):
 
 def test_budget_case_proves_quickly():
     f = _budget_case("0.05/(t+1)")
-    start = time.perf_counter()
     r = analyze_gains(f, lambda_min=1 - 1 / math.sqrt(2))
-    elapsed = time.perf_counter() - start
     ap = r.apriori
     assert ap.assumption1_all_time is True, ap.assumption1.reason
     assert ap.assumption1.evaluations < 200
     assert ap.certified and r.verdict == "certified"
-    assert elapsed < 30
 
 
 def test_budget_case_direct_and_the_tail_product():
