@@ -663,7 +663,7 @@ class _PdfFile(PdfFile):
     """matplotlib's PDF file, naming a core font without parsing its AFM file again.
 
     (matplotlib reads the whole metrics file, kerning pairs included, for the
-    font's name in every PDF file: about 6 ms per font and file.)
+    font's name in every PDF file.)
     """
 
     def _write_afm_font(self, filename: str) -> Any:
@@ -909,8 +909,7 @@ def write_report(
     parallel : bool
         On Linux, render the HTML (and its SVG figures) in a forked process
         while this one renders the PDF, once the pages are laid out: the same
-        files, in about 0.5 s less wall time for a small formation on two cores
-        (the command line does this). When the child fails, the HTML is
+        files in less wall time on two cores (the command line does this). When the child fails, the HTML is
         written here.
 
     Returns

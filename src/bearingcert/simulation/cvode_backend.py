@@ -26,10 +26,10 @@ inside the regularisation layer ``||xi||^2 ~ eps``; each edge's entry into
 that layer costs a few steps of size ``~eps / c``, so the step count grows
 with the number of edges (12-15k steps for grid-1000, almost all within
 the first 0.1 s, with steps below 1e-5). With a factorisation per Newton
-setup (CasADi's CVODES), a 2,000-state sparse LU (3-8 ms) and its
-triangular solves (0.2 ms) are the bulk of the time; on those tiny steps
-ILU(0) of the same matrix factors in 0.2 ms and solves in 0.03 ms, and
-GMRES needs 1.3 iterations per Newton iteration on average.
+setup (CasADi's CVODES), a 2,000-state sparse LU and its triangular solves
+are the bulk of the time; on those tiny steps ILU(0) of the same matrix
+factors and solves an order of magnitude faster, and GMRES needs little more
+than one iteration per Newton iteration (``benchmarks/simulate.py``).
 
 Steps are taken one at a time (CVODE's one-step mode), so the step count,
 the smallest step and a progress report are exact; the fine check grid is

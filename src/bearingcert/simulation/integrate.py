@@ -3,12 +3,11 @@
 The default ``cvodes`` is SUNDIALS' BDF method with the exact sparse
 Jacobian, and the implementation is chosen by size (:func:`select_route`):
 CasADi's CVODES below :data:`CVODE_MIN_STATES` states, where it is fastest
-(paper-case1 over 10 s in about 11 ms of integrator time on the compiled
-right-hand side of :mod:`bearingcert.simulation.jit`, 17 ms in CasADi's virtual
-machine), and the ``cvode`` back end from there on
+(on the compiled right-hand side of :mod:`bearingcert.simulation.jit` when it
+pays), and the ``cvode`` back end from there on
 (:mod:`bearingcert.simulation.cvode_backend`: scikit-sundae's CVODE on numba
-kernels: grid-1000 over 10 s in 5.1 s instead of 27.7 s, grid-4000 in 45 s instead
-of 356 s, on a 2-core machine). ``casadi-cvodes`` and
+kernels, several times faster on large formations; ``benchmarks/simulate.py``
+prints the figures side by side). ``casadi-cvodes`` and
 ``cvode`` pin one of them; ``idas``, ``rk`` and ``collocation`` are CasADi's.
 The fixed-step methods have no error control: each run is repeated with
 twice the step and its error estimated (Richardson), recorded in

@@ -24,8 +24,8 @@ is recorded in :attr:`SolverStats.evaluation`.
   integrate in the virtual machine, and compile before the next run once this
   process has spent :data:`JIT_BREAK_EVEN_S` integrating that closed loop (a
   campaign, a script looping over starts, a long simulation run again).
-  Compiling costs about 0.5 s and a paper-case1 run saves about 6 ms, so only
-  repeated runs pay for it. Formations of :data:`JIT_MAX_STATES` states or more
+  Compiling costs far more than one small run saves (``benchmarks/simulate.py``
+  prints both), so only repeated runs pay for it. Formations of :data:`JIT_MAX_STATES` states or more
   are never compiled (their C takes minutes to compile; the ``cvode`` back end
   integrates them), nor are the fixed-step methods and the Jacobian-free
   ``newton = "gmres"`` (which needs directional derivatives the library does
@@ -118,9 +118,9 @@ JIT_FLAGS: tuple[str, ...] = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 #: Version of the generated code's layout (part of every cache key).
 _LAYOUT = "bearingcert-jit-1"
 #: ``jit = "auto"`` compiles a closed loop once this process has spent this long (s)
-#: integrating it in the virtual machine: about one compilation's time (0.5 s for
-#: paper-case1), so the runs never cost more than about twice what the better choice
-#: in hindsight would have (the ski-rental rule).
+#: integrating it in the virtual machine: about one compilation's time, so the runs
+#: never cost more than about twice what the better choice in hindsight would have
+#: (the ski-rental rule).
 JIT_BREAK_EVEN_S = 0.5
 #: Integrator time spent per closed loop (by key) in the virtual machine, this process.
 _SPENT: dict[str, float] = {}

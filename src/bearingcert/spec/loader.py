@@ -245,7 +245,7 @@ def formation_from_dict(
 
 
 #: The one YAML path: the C loader (libyaml) when PyYAML was built with it, the same
-#: results as SafeLoader (a 1000-robot spec in about 0.2 s).
+#: results as SafeLoader.
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
