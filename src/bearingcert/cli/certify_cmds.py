@@ -9,8 +9,7 @@ from __future__ import annotations
 import gc
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -18,6 +17,7 @@ import typer
 
 from bearingcert.cli.common import emit_json, fail
 from bearingcert.errors import BearingCertError, exit_code_for
+from bearingcert.processes import EarlyReportWriter, collector_paused
 
 __all__ = ["register", "run_certify", "parse_formats", "regenerate_shipped_reports"]
 
@@ -71,122 +71,6 @@ class _Progress:
                   flush=True)
 
 
-@contextmanager
-def _collector_paused() -> Iterator[None]:
-    """The cyclic garbage collector paused for the block (restored as it was).
-
-    A certification imports sympy, SciPy, pydantic, CasADi and matplotlib:
-    some 300,000 objects that live as long as the process and are never
-    garbage. With the collector running, every full collection walks all of
-    them again (measured in one process: 0.13 s during the imports, 0.08 s
-    while the figures are rendered; a cold ``certify paper-case1`` is about
-    0.1 s faster, median of five interleaved runs). :func:`run_certify` therefore
-    imports with the collector paused and freezes what exists
-    (:func:`gc.freeze`) until its spec is done (then :func:`gc.unfreeze`, so a
-    longer-lived process leaks nothing); the report writer runs paused too
-    (its figures become garbage only when the files are written).
-
-    Yields
-    ------
-    None
-    """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
-class _EarlyWriter:
-    """A forked child that imports the report stack at once and writes the reports of the
-    certificate it is later sent (pickled, through a pipe); its result comes back as JSON.
-
-    An ``OSError`` while writing is sent back and raised again in the parent (the same
-    one-line error); any other failure, a child that dies or one that does not finish
-    within :data:`bearingcert.processes.FORK_WAIT_S`, returns None and the parent writes
-    the reports itself (atomic files: a failed child leaves no partial report).
-    """
-
-    def __init__(self, pid: int, send: int, receive: int) -> None:
-        self.pid, self.send, self.receive = pid, send, receive
-
-    @classmethod
-    def start(cls, out: Path, formats: tuple[str, ...]) -> _EarlyWriter | None:
-        """Fork the writer (None where nothing can be forked)."""
-        import os
-
-        from bearingcert.processes import fork_child
-
-        cert_r, cert_w = os.pipe()
-        res_r, res_w = os.pipe()
-
-        def work() -> None:
-            os.close(cert_w)
-            os.close(res_r)
-            result: dict[str, Any] = {}
-            try:
-                import pickle
-
-                with _collector_paused():
-                    from bearingcert.reports import write_report
-                    import bearingcert.certificate  # noqa: F401 - what unpickling needs
-                with os.fdopen(cert_r, "rb") as fh:
-                    data = fh.read()
-                if data:
-                    with _collector_paused():
-                        written = write_report(pickle.loads(data), out, formats,
-                                               parallel=True)
-                    result = {"written": {k: str(v) for k, v in written.items()}}
-            except OSError as err:
-                result = {"oserror": str(err)}
-            finally:
-                import json
-
-                with os.fdopen(res_w, "w") as fh:
-                    fh.write(json.dumps(result))
-
-        pid = fork_child(work)
-        os.close(cert_r)
-        os.close(res_w)
-        if pid is None:
-            os.close(cert_w)
-            os.close(res_r)
-            return None
-        return cls(pid, cert_w, res_r)
-
-    def finish(self, cert: Any) -> dict[str, Path] | None:
-        """Send ``cert`` (None: nothing to write) and collect the files written, or None."""
-        import json
-        import os
-        import pickle
-
-        from bearingcert.processes import wait_child
-
-        try:
-            payload = b"" if cert is None else pickle.dumps(cert, protocol=5)
-        except Exception:  # noqa: BLE001 - an unpicklable certificate: written here instead
-            payload = b""
-        try:
-            with os.fdopen(self.send, "wb") as fh:
-                fh.write(payload)
-        except OSError:  # the child is gone: written here instead
-            pass
-        code = wait_child(self.pid)
-        with os.fdopen(self.receive) as fh:
-            text = fh.read()
-        try:
-            result = json.loads(text) if code == 0 and text else {}
-        except ValueError:
-            result = {}
-        if "oserror" in result:
-            raise OSError(result["oserror"])
-        if cert is None or "written" not in result:
-            return None
-        return {k: Path(v) for k, v in result["written"].items()}
-
-
 def run_certify(
     spec: str | None,
     out: Path,
@@ -217,9 +101,9 @@ def run_certify(
     """
     # a cold process: a child imports the report stack (matplotlib, fonts, templates) while
     # this one imports the analysis stack and certifies; the child then writes the reports
-    writer = _EarlyWriter.start(out, formats) if "bearingcert.reports" not in sys.modules \
+    writer = EarlyReportWriter.start(out, formats) if "bearingcert.reports" not in sys.modules \
         else None
-    with _collector_paused():  # the imports: long-lived objects, no garbage
+    with collector_paused():  # the imports: long-lived objects, no garbage
         from bearingcert.certificate import certify
         from bearingcert.spec import load_formation
 
@@ -235,7 +119,7 @@ def run_certify(
         if written is None:  # no child, or it failed: the same files, written here
             from bearingcert.reports import write_report
 
-            with _collector_paused():  # the figures' objects become garbage only at the end
+            with collector_paused():  # the figures' objects become garbage only at the end
                 written = write_report(cert, out, formats, parallel=True)
     except BearingCertError as err:
         print(f"bearingcert: error: {err}", file=sys.stderr)
