@@ -32,9 +32,10 @@ the sigma and S0 they use, are shown as evidence.
 
 from __future__ import annotations
 
+import contextlib
 import platform
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
@@ -780,6 +781,24 @@ def _figure_runs(formation: Formation, settings: SimulationSettings, law: Any) -
 # --------------------------------------------------------------------------- certify
 
 
+class _Stages:
+    """The one timer of :func:`certify`: ``with stage(key, message):`` says the message
+    (progress) and records the block's wall time in ``timings[key]`` (even when it raises)."""
+
+    def __init__(self, timings: dict[str, float], say: Callable[[str], None]) -> None:
+        self.timings, self.say = timings, say
+
+    @contextlib.contextmanager
+    def __call__(self, key: str, message: str | None = None) -> Iterator[None]:
+        if message is not None:
+            self.say(message)
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timings[key] = time.perf_counter() - t0
+
+
 def certify(
     formation: Formation,
     *,
@@ -840,6 +859,7 @@ def certify(
     split_overrides(overrides, SETTING_NAMES)
     say = progress or (lambda _msg: None)
     timings: dict[str, float] = {}
+    stage = _Stages(timings, say)
     checks: list[Check] = []
 
     # the simulation's settings and law first: bad overrides fail before any work
@@ -848,16 +868,14 @@ def certify(
     eps = sim_settings.regularization
 
     # 1. rigidity ----------------------------------------------------------------
-    say("rigidity: lambda_min(B_ff) and its proof")
-    t0 = time.perf_counter()
     rig = rig_error = None
-    try:
-        rig = analyze_rigidity(formation, rigorous=True)
-    except (BearingCertError, ArithmeticError) as err:
-        if isinstance(err, ArgumentError):
-            raise
-        rig_error = err
-    timings["rigidity_s"] = time.perf_counter() - t0
+    with stage("rigidity_s", "rigidity: lambda_min(B_ff) and its proof"):
+        try:
+            rig = analyze_rigidity(formation, rigorous=True)
+        except (BearingCertError, ArithmeticError) as err:
+            if isinstance(err, ArgumentError):
+                raise
+            rig_error = err
     checks.append(_uniqueness_check(rig, rig_error))
     lam_lower = None if rig is None or rig.status != "unique" else rig.lambda_min_lower_bound
 
@@ -865,34 +883,28 @@ def certify(
     # PROOF_TIME_BUDGET_S (a limit of effort: what runs out is "not proven")
     with search_time_budget(certificate_time_budget()):
         # 2. the a-priori proof -------------------------------------------------------
-        say("proof: invariant ball, Assumption 1 for all t, sups on [0, inf)")
-        t0 = time.perf_counter()
-        proof = prove_start(formation, lam_lower, law, eps)
-        timings["proof_s"] = time.perf_counter() - t0
+        with stage("proof_s", "proof: invariant ball, Assumption 1 for all t, sups on [0, inf)"):
+            proof = prove_start(formation, lam_lower, law, eps)
         checks.extend(_proof_checks(formation, proof))
 
         # 3. the paper's conditions and the gain design -------------------------------
-        say("gains: the paper's conditions, admissible region (cvxpy + Clarabel)")
-        t0 = time.perf_counter()
         gains = gain_error = None
-        try:
-            gains = analyze_gains(formation, rigidity=rig, objective=settings.objective,
-                                  margin=settings.margin, proof=proof)
-        except (SolverError, ArithmeticError) as err:
-            gain_error = err
-        timings["gains_s"] = time.perf_counter() - t0
+        with stage("gains_s", "gains: the paper's conditions, admissible region (cvxpy + Clarabel)"):
+            try:
+                gains = analyze_gains(formation, rigidity=rig, objective=settings.objective,
+                                      margin=settings.margin, proof=proof)
+            except (SolverError, ArithmeticError) as err:
+                gain_error = err
 
     # 4. simulation -----------------------------------------------------------------
-    say(f"simulation: {sim_settings.integrator} over [0, {sim_settings.horizon:g}]")
-    t0 = time.perf_counter()
     traj = partial = None
     failure = failure_time = None
-    try:
-        sim = Simulator(formation, sim_settings)
-        traj = sim.run()
-    except IntegrationError as err:
-        failure, failure_time, partial = err.reason, err.time, err.partial
-    timings["simulation_s"] = time.perf_counter() - t0
+    with stage("simulation_s",
+               f"simulation: {sim_settings.integrator} over [0, {sim_settings.horizon:g}]"):
+        try:
+            traj = Simulator(formation, sim_settings).run()
+        except IntegrationError as err:
+            failure, failure_time, partial = err.reason, err.time, err.partial
     record = SimulationRecord(sim_settings, law.describe(eps),
                               traj.stats if traj is not None else
                               (partial.stats if partial is not None else None),
@@ -927,10 +939,8 @@ def certify(
     trep = corroboration = entry = None
     series: dict[str, FloatArray] = {}
     if traj is not None:
-        say("checks along the trajectory (evidence)")
-        t0 = time.perf_counter()
-        trep = analyze_trajectory(traj, formation)
-        timings["trajectory_checks_s"] = time.perf_counter() - t0
+        with stage("trajectory_checks_s", "checks along the trajectory (evidence)"):
+            trep = analyze_trajectory(traj, formation)
         corroboration, series = corroborate(formation, proof, traj, sim_settings)
         series["proven"] = np.array([proof.holds])
         checks.append(corroboration.check())
@@ -941,10 +951,9 @@ def certify(
         series["psitilde"] = psitilde_on(formation, np.asarray(traj.t, dtype=float))
     figure_runs = None
     if traj is not None and formation.n <= FIGURE_RUNS_MAX_ROBOTS:
-        say("figures: the run on a finer grid, and the other law from the same start")
-        t0 = time.perf_counter()
-        figure_runs = _figure_runs(formation, sim_settings, law)
-        timings["figure_runs_s"] = time.perf_counter() - t0
+        with stage("figure_runs_s",
+                   "figures: the run on a finer grid, and the other law from the same start"):
+            figure_runs = _figure_runs(formation, sim_settings, law)
     if gains is not None:
         post = trep.min_edge_length if trep is not None and formation.spec.sigma == "auto" \
             else None
@@ -973,11 +982,12 @@ def certify(
     # the implemented controller (the spec's implementation: section): evidence, not the verdict
     from bearingcert.implementation.compare import compare_implementation
 
-    t0 = time.perf_counter()
-    implementation = compare_implementation(
-        formation, traj if traj is not None else partial, sim_settings)
-    if implementation is not None:
-        timings["implementation_s"] = time.perf_counter() - t0
+    with stage("implementation_s"):
+        implementation = compare_implementation(
+            formation, traj if traj is not None else partial, sim_settings)
+    if implementation is None:
+        timings.pop("implementation_s")  # no implementation section: nothing was timed
+    else:
         notes.append(implementation.note)
     return Certificate(
         name=formation.name, verdict=verdict, reasons=tuple(reasons), notes=tuple(notes),
