@@ -114,7 +114,7 @@ from bearingcert.campaigns.sampling import (
     parameter_points,
     sample_start,
 )
-from bearingcert.checks.trajectory import SETTLING_FRACTION
+from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.fileio import atomic_write
@@ -125,7 +125,7 @@ from bearingcert.rigidity.graph import collision_distance
 from bearingcert.simulation.integrate import Simulator
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.spec.expressions import TIME
 from bearingcert.spec.formation import Formation
 from bearingcert.spec.loader import formation_from_dict
 from bearingcert.spec.model import CampaignSpec
@@ -648,46 +648,10 @@ class _Runtime:
         self._compile()
 
     def _compile(self) -> None:
-        """Compile psi (the default group vectorised over robots, then each override) and
-        psitilde once: the evaluation of :func:`bearingcert.checks.trajectory.psi_along_trajectory`
-        without walking the sympy trees for every sample."""
-        f = self.formation
-        xs = position_symbols(f.dimension)
-        g = f.dynamics_groups
-        self._default = None
-        if not f.psi_is_zero and g.default_followers.size:
-            args = (TIME, ROBOT_ID, *xs)
-            self._default = [compile_expression(e, args, NUMPY_OPS) for e in g.default]
-        self._overrides = []
-        if not f.psi_is_zero:
-            args = (TIME, *xs)
-            self._overrides = [(pos, [compile_expression(e, args, NUMPY_OPS)
-                                      for e in f.dynamics[pos]])
-                               for pos in g.override_followers.tolist()]
-        self._bound = compile_expression(f.bound, (TIME,), NUMPY_OPS)
-
-    def psi(self, t: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """``||psi_i(x_i(t), t)||`` of every follower along a trajectory, shape (T, n_f)."""
-        f = self.formation
-        nl, p = f.n_leaders, f.dimension
-        out = np.zeros((t.size, f.n_followers))
-        g = f.dynamics_groups
-        xf = x[:, nl:, :]
-        with np.errstate(all="ignore"):
-            if self._default is not None:
-                cols = g.default_followers
-                tt, ids = t[:, None], g.default_ids[None, :]
-                sq = np.zeros((t.size, cols.size))
-                for fn in self._default:
-                    v = fn(tt, ids, *(xf[:, cols, k] for k in range(p)))
-                    sq += np.broadcast_to(v, sq.shape) ** 2
-                out[:, cols] = np.sqrt(sq)
-            for pos, fns in self._overrides:
-                sq = np.zeros(t.size)
-                for fn in fns:
-                    sq += np.broadcast_to(fn(t, *(xf[:, pos, k] for k in range(p))), sq.shape) ** 2
-                out[:, pos] = np.sqrt(sq)
-        return out
+        """Compile psi (:class:`bearingcert.checks.trajectory.PsiEvaluator`) and psitilde
+        once per model, not per sample."""
+        self.psi = PsiEvaluator(self.formation)
+        self._bound = compile_expression(self.formation.bound, (TIME,), NUMPY_OPS)
 
     def bound(self, t: np.ndarray) -> np.ndarray:
         """``|psitilde(t)|`` on the output grid, shape (T,)."""

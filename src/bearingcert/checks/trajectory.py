@@ -32,12 +32,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import sympy as sp
 
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
-from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
+from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression, sympy_to_backend
 from bearingcert.types import FloatArray
 
 __all__ = [
@@ -48,6 +47,7 @@ __all__ = [
     "TRANSIENT_FRACTION",
     "SETTLING_FRACTION",
     "transient_end",
+    "PsiEvaluator",
 ]
 
 #: The transient ends when ``||e||`` first drops to this fraction of ``||e(0)||``.
@@ -214,31 +214,72 @@ def psi_along_trajectory(formation: Formation, t: FloatArray, x: FloatArray) -> 
     >>> bool(np.isclose(v[0, 0], 0.5 * np.hypot(np.sin(3 * 15.9), np.sin(3 * 2.0))))
     True
     """
-    t = np.asarray(t, dtype=float)
-    nl, nf, p = formation.n_leaders, formation.n_followers, formation.dimension
-    out = np.zeros((t.size, nf))
-    if formation.psi_is_zero:
+    return PsiEvaluator(formation)(t, x)
+
+
+class PsiEvaluator:
+    """``||psi_i(x_i(t), t)||`` of every follower, compiled once for many trajectories.
+
+    The followers on ``dynamics.default`` are evaluated in one vectorised call, each
+    override on its own; the expressions are compiled once by the one sympy walker
+    (:func:`bearingcert.symbolic.backends.compile_expression`). Used by
+    :func:`psi_along_trajectory` and by the campaign workers (one per model).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    """
+
+    def __init__(self, formation: Formation) -> None:
+        self.formation = formation
+        xs = position_symbols(formation.dimension)
+        g = formation.dynamics_groups
+        self._default = None
+        if not formation.psi_is_zero and g.default_followers.size:
+            args = (TIME, ROBOT_ID, *xs)
+            self._default = [compile_expression(e, args, NUMPY_OPS) for e in g.default]
+        self._overrides = []
+        if not formation.psi_is_zero:
+            args = (TIME, *xs)
+            self._overrides = [(pos, [compile_expression(e, args, NUMPY_OPS)
+                                      for e in formation.dynamics[pos]])
+                               for pos in g.override_followers.tolist()]
+
+    def __call__(self, t: FloatArray, x: FloatArray) -> FloatArray:
+        """Evaluate along ``(t, x)``: ``t`` shape (T,), ``x`` shape (T, n, p) -> (T, n_f).
+
+        Parameters
+        ----------
+        t : ndarray, shape (T,)
+        x : ndarray, shape (T, n, p)
+
+        Returns
+        -------
+        ndarray, shape (T, n_f)
+        """
+        f = self.formation
+        t = np.asarray(t, dtype=float)
+        nl, p = f.n_leaders, f.dimension
+        out = np.zeros((t.size, f.n_followers))
+        g = f.dynamics_groups
+        xf = np.asarray(x, dtype=float)[:, nl:, :]
+        with np.errstate(all="ignore"):
+            if self._default is not None:
+                cols = g.default_followers
+                tt, ids = t[:, None], g.default_ids[None, :]
+                sq = np.zeros((t.size, cols.size))
+                for fn in self._default:
+                    v = fn(tt, ids, *(xf[:, cols, k] for k in range(p)))
+                    sq += np.broadcast_to(v, sq.shape) ** 2
+                out[:, cols] = np.sqrt(sq)
+            for pos, fns in self._overrides:
+                sq = np.zeros(t.size)
+                for fn in fns:
+                    sq += np.broadcast_to(fn(t, *(xf[:, pos, k] for k in range(p))),
+                                          sq.shape) ** 2
+                out[:, pos] = np.sqrt(sq)
         return out
-    xs = position_symbols(p)
-    xf = np.asarray(x, dtype=float)[:, nl:, :]
-    g = formation.dynamics_groups
-    default, cols, ids, rest = g.default, g.default_followers, g.default_ids, g.override_followers
-    tt = t[:, None]
-    if cols.size:
-        values: dict[sp.Symbol, Any] = {TIME: tt, ROBOT_ID: ids[None, :]}
-        values.update({xs[k]: xf[:, cols, k] for k in range(p)})
-        sq = np.zeros((t.size, cols.size))
-        for expr in default:
-            sq += np.broadcast_to(sympy_to_backend(expr, values, NUMPY_OPS), sq.shape) ** 2
-        out[:, cols] = np.sqrt(sq)
-    for pos in rest.tolist():
-        values = {TIME: t}
-        values.update({xs[k]: xf[:, pos, k] for k in range(p)})
-        sq = np.zeros(t.size)
-        for expr in formation.dynamics[pos]:
-            sq += np.broadcast_to(sympy_to_backend(expr, values, NUMPY_OPS), sq.shape) ** 2
-        out[:, pos] = np.sqrt(sq)
-    return out
 
 
 def transient_end(t, error_norm) -> float | None:
