@@ -32,12 +32,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import sympy as sp
 
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
-from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
+from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression, sympy_to_backend
 from bearingcert.types import FloatArray
 
 __all__ = [
@@ -47,6 +46,8 @@ __all__ = [
     "convergence_metrics",
     "TRANSIENT_FRACTION",
     "SETTLING_FRACTION",
+    "transient_end",
+    "PsiEvaluator",
 ]
 
 #: The transient ends when ``||e||`` first drops to this fraction of ``||e(0)||``.
@@ -213,31 +214,103 @@ def psi_along_trajectory(formation: Formation, t: FloatArray, x: FloatArray) -> 
     >>> bool(np.isclose(v[0, 0], 0.5 * np.hypot(np.sin(3 * 15.9), np.sin(3 * 2.0))))
     True
     """
-    t = np.asarray(t, dtype=float)
-    nl, nf, p = formation.n_leaders, formation.n_followers, formation.dimension
-    out = np.zeros((t.size, nf))
-    if formation.psi_is_zero:
+    return PsiEvaluator(formation)(t, x)
+
+
+class PsiEvaluator:
+    """``||psi_i(x_i(t), t)||`` of every follower, compiled once for many trajectories.
+
+    The followers on ``dynamics.default`` are evaluated in one vectorised call, each
+    override on its own; the expressions are compiled once by the one sympy walker
+    (:func:`bearingcert.symbolic.backends.compile_expression`). Used by
+    :func:`psi_along_trajectory` and by the campaign workers (one per model).
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+    """
+
+    def __init__(self, formation: Formation) -> None:
+        self.formation = formation
+        xs = position_symbols(formation.dimension)
+        g = formation.dynamics_groups
+        self._default = None
+        if not formation.psi_is_zero and g.default_followers.size:
+            args = (TIME, ROBOT_ID, *xs)
+            self._default = [compile_expression(e, args, NUMPY_OPS) for e in g.default]
+        self._overrides = []
+        if not formation.psi_is_zero:
+            args = (TIME, *xs)
+            self._overrides = [(pos, [compile_expression(e, args, NUMPY_OPS)
+                                      for e in formation.dynamics[pos]])
+                               for pos in g.override_followers.tolist()]
+
+    def __call__(self, t: FloatArray, x: FloatArray) -> FloatArray:
+        """Evaluate along ``(t, x)``: ``t`` shape (T,), ``x`` shape (T, n, p) -> (T, n_f).
+
+        Parameters
+        ----------
+        t : ndarray, shape (T,)
+        x : ndarray, shape (T, n, p)
+
+        Returns
+        -------
+        ndarray, shape (T, n_f)
+        """
+        f = self.formation
+        t = np.asarray(t, dtype=float)
+        nl, p = f.n_leaders, f.dimension
+        out = np.zeros((t.size, f.n_followers))
+        g = f.dynamics_groups
+        xf = np.asarray(x, dtype=float)[:, nl:, :]
+        with np.errstate(all="ignore"):
+            if self._default is not None:
+                cols = g.default_followers
+                tt, ids = t[:, None], g.default_ids[None, :]
+                sq = np.zeros((t.size, cols.size))
+                for fn in self._default:
+                    v = fn(tt, ids, *(xf[:, cols, k] for k in range(p)))
+                    sq += np.broadcast_to(v, sq.shape) ** 2
+                out[:, cols] = np.sqrt(sq)
+            for pos, fns in self._overrides:
+                sq = np.zeros(t.size)
+                for fn in fns:
+                    sq += np.broadcast_to(fn(t, *(xf[:, pos, k] for k in range(p))),
+                                          sq.shape) ** 2
+                out[:, pos] = np.sqrt(sq)
         return out
-    xs = position_symbols(p)
-    xf = np.asarray(x, dtype=float)[:, nl:, :]
-    g = formation.dynamics_groups
-    default, cols, ids, rest = g.default, g.default_followers, g.default_ids, g.override_followers
-    tt = t[:, None]
-    if cols.size:
-        values: dict[sp.Symbol, Any] = {TIME: tt, ROBOT_ID: ids[None, :]}
-        values.update({xs[k]: xf[:, cols, k] for k in range(p)})
-        sq = np.zeros((t.size, cols.size))
-        for expr in default:
-            sq += np.broadcast_to(sympy_to_backend(expr, values, NUMPY_OPS), sq.shape) ** 2
-        out[:, cols] = np.sqrt(sq)
-    for pos in rest.tolist():
-        values = {TIME: t}
-        values.update({xs[k]: xf[:, pos, k] for k in range(p)})
-        sq = np.zeros(t.size)
-        for expr in formation.dynamics[pos]:
-            sq += np.broadcast_to(sympy_to_backend(expr, values, NUMPY_OPS), sq.shape) ** 2
-        out[:, pos] = np.sqrt(sq)
-    return out
+
+
+def transient_end(t, error_norm) -> float | None:
+    """The end of the transient: the first time ``||e|| <= TRANSIENT_FRACTION ||e(0)||``.
+
+    The one definition the checks, the report's text and its figures use.
+
+    Parameters
+    ----------
+    t : array_like
+        Times.
+    error_norm : array_like
+        ``||e(t)||`` at those times.
+
+    Returns
+    -------
+    float or None
+        None when it never falls that far, or when ``||e(0)||`` is not positive.
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 10, 101)
+    >>> transient_end(t, np.exp(-t))   # e^-2.4 = 0.0907 <= 0.1
+    2.4
+    """
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(error_norm, dtype=float)
+    if e.size < 1 or not e[0] > 0:
+        return None
+    below = np.flatnonzero(e <= TRANSIENT_FRACTION * e[0])
+    return float(t[below[0]]) if below.size else None
 
 
 def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]:
@@ -269,7 +342,7 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
     e = np.asarray(error_norm, dtype=float)
     e0, final = float(e[0]), float(e[-1])
     below = np.flatnonzero(e <= TRANSIENT_FRACTION * e0)
-    transient_end = float(t[below[0]]) if below.size else None
+    end = transient_end(t, e)
     after = float(e[below[0]:].max()) if below.size else None
     tail = e[t >= t[0] + 0.9 * (t[-1] - t[0])]
     floor = 10.0 * float(tail.min()) if tail.size else 0.0
@@ -294,7 +367,7 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
     return {
         "final_error": final,
         "initial_error": e0,
-        "transient_end": transient_end,
+        "transient_end": end,
         "max_error_after_transient": after,
         "empirical_rate": rate,
         "empirical_rate_window": window,
