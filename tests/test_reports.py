@@ -616,3 +616,17 @@ def test_pdf_core_fonts_only_when_encodable(tmp_path):
     reader = pypdf.PdfReader(io.BytesIO(render_pdf(c)))
     text = "\n".join(p.extract_text() for p in reader.pages)
     assert "Ω-square" in text and "ψ3" in text and "?3" not in text
+
+
+def test_only_a_certified_run_is_labelled_certified(cert, tmp_path):
+    """The comparison table and figure call the spec's law 'certified' only when it is:
+    the same report for an empirical verdict (a = 2: no ball) says "the spec's law"."""
+    import dataclasses
+
+    assert cert.verdict == "certified"
+    html = write_report(cert, tmp_path / "c", ("html",))["html"].read_text()
+    assert "law (3) (certified)" in html
+    empirical = dataclasses.replace(cert, verdict="empirical")
+    html = write_report(empirical, tmp_path / "e", ("html",))["html"].read_text()
+    assert "law (3) (certified)" not in html and "certified</text>" not in html
+    assert "law (3) (the spec&#39;s law)" in html and "law (3), the spec's law</text>" in html

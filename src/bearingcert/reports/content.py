@@ -651,7 +651,8 @@ def _comparison(c: Any) -> Section:
 
     this = law_label(c.simulation.settings.law)
     other_label = law_label(runs.other_law)
-    rows = (row(f"{this} (certified)", base, None),
+    mark = " (certified)" if c.verdict == "certified" else " (the spec's law)"
+    rows = (row(f"{this}{mark}", base, None),
             row(other_label, other, runs.other_failure))
     table = Table(("law", "final ||e||", f"||e|| <= {TRANSIENT_FRACTION:.0%} of ||e(0)|| at t",
                    "peak input", "RMS input",

@@ -318,7 +318,8 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
 
     if runs is not None and runs.other is not None:
         other_label = law_label(runs.other_law)
-        this_label = f"{law_label(cert.simulation.settings.law)}, certified"
+        this_label = law_label(cert.simulation.settings.law) + (
+            ", certified" if cert.verdict == "certified" else ", the spec's law")
         base = runs.dense if runs.dense is not None else cert.trajectory
         labels = (this_label, other_label)
 
