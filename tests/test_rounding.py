@@ -66,3 +66,14 @@ def test_square_root_bounds(q):
     assert lo * lo <= q <= hi * hi and q <= rel * rel
     assert hi - lo <= Fraction(2, 2**80)
     assert rel * rel - q <= q * Fraction(4, 2**64)
+
+
+@pytest.mark.parametrize("k", [1100, 1101, 5000, 10**9, 10**12])
+def test_mpf_beyond_the_float_range_is_rounded_without_its_exact_value(k):
+    """2^k for k = 10^12 has no exact value in memory (the fuzzer's exp(cosh(2^53 + 1))
+    hung here): rounded by its magnitude, compared in mpmath."""
+    for v in (mp.mpf(2) ** k, -(mp.mpf(2) ** k), mp.mpf(2) ** -k, -(mp.mpf(2) ** -k),
+              mp.mpf(3) * mp.mpf(2) ** -k):
+        lo, hi = float_down(v), float_up(v)
+        assert mp.mpf(lo) <= v <= mp.mpf(hi), (k, v, lo, hi)
+        assert lo <= hi

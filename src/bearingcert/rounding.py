@@ -18,6 +18,9 @@ True
 >>> from mpmath import mp
 >>> float_down(-mp.mpf(2) ** -1100), float_up(-mp.mpf(2) ** -1100), float_up(mp.mpf("-0.5"))
 (-5e-324, -0.0, -0.5)
+>>> huge = mp.mpf(2) ** (10**12)        # its exact value would not fit in memory
+>>> float_up(huge), float_down(huge) == FLOAT_MAX_VALUE, float_up(1 / huge), float_down(-1 / huge)
+(inf, True, 5e-324, -5e-324)
 """
 
 from __future__ import annotations
@@ -39,8 +42,17 @@ _FLOAT_MAX = Fraction(FLOAT_MAX_VALUE)
 SQRT_BITS = 80
 
 
-def _exact(v: Any) -> Fraction | None:
-    """``v`` as a Fraction (None for an infinite or NaN mpf/float)."""
+#: Binary magnitudes beyond which an mpf is rounded without building its exact value
+#: (``2**exp`` of an mpf like ``exp(cosh(2^53))`` would not fit in memory).
+_HUGE_MAGNITUDE = 1100
+_TINY_MAGNITUDE = -1100
+_SMALLEST = 5e-324
+
+
+def _exact(v: Any) -> Fraction | float | None:
+    """``v`` as a Fraction, or the directed-rounding answer's sign class for an mpf beyond
+    the float range (``+-inf`` for huge, ``+-0.0`` for tiny), or None (an infinite or NaN
+    value)."""
     if isinstance(v, Fraction):
         return v
     if isinstance(v, int):
@@ -49,7 +61,14 @@ def _exact(v: Any) -> Fraction | None:
         return Fraction(v) if math.isfinite(v) else None
     if not mp.isfinite(v):
         return None
-    sign, man, exp, _ = mp.mpf(v)._mpf_  # value = (-1)^sign man 2^exp, man >= 0
+    sign, man, exp, bc = mp.mpf(v)._mpf_  # value = (-1)^sign man 2^exp, man >= 0
+    if man == 0:
+        return Fraction(0)
+    magnitude = exp + bc  # 2^(magnitude - 1) <= |v| < 2^magnitude
+    if magnitude > _HUGE_MAGNITUDE:
+        return -math.inf if sign else math.inf
+    if magnitude < _TINY_MAGNITUDE:
+        return -0.0 if sign else 0.0
     q = Fraction(int(man) * 2**exp) if exp >= 0 else Fraction(int(man), 2**-exp)
     return -q if sign else q
 
@@ -69,6 +88,10 @@ def float_down(v: Any) -> float:
     q = _exact(v)
     if q is None:
         return float(v)
+    if isinstance(q, float):  # an mpf beyond the float range: huge, or tiny and nonzero
+        if math.isinf(q):
+            return FLOAT_MAX_VALUE if q > 0 else -math.inf
+        return 0.0 if math.copysign(1.0, q) > 0 else -_SMALLEST
     if q > _FLOAT_MAX:
         return FLOAT_MAX_VALUE
     if q < -_FLOAT_MAX:
@@ -92,6 +115,10 @@ def float_up(v: Any) -> float:
     q = _exact(v)
     if q is None:
         return float(v)
+    if isinstance(q, float):  # an mpf beyond the float range: huge, or tiny and nonzero
+        if math.isinf(q):
+            return math.inf if q > 0 else -FLOAT_MAX_VALUE
+        return _SMALLEST if math.copysign(1.0, q) > 0 else -0.0
     if q > _FLOAT_MAX:
         return math.inf
     if q < -_FLOAT_MAX:
