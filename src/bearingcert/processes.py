@@ -143,7 +143,19 @@ class EarlyReportWriter:
 
     @classmethod
     def start(cls, out: Path, formats: tuple[str, ...]) -> EarlyReportWriter | None:
-        """Fork the writer (None where nothing can be forked)."""
+        """Fork the writer (None where nothing can be forked).
+
+        Parameters
+        ----------
+        out : Path
+            The reports folder.
+        formats : tuple of str
+            The report formats to write.
+
+        Returns
+        -------
+        EarlyReportWriter or None
+        """
         import os
 
         cert_r, cert_w = os.pipe()
@@ -184,7 +196,19 @@ class EarlyReportWriter:
         return cls(pid, cert_w, res_r)
 
     def finish(self, cert: Any) -> dict[str, Path] | None:
-        """Send ``cert`` (None: nothing to write) and collect the files written, or None."""
+        """Send ``cert`` (None: nothing to write) and collect the files written, or None.
+
+        Parameters
+        ----------
+        cert : Certificate or None
+            What the child writes.
+
+        Returns
+        -------
+        dict of str to Path, or None
+            The files written, or None when the child wrote nothing (the caller then
+            writes the reports itself).
+        """
         import json
         import os
         import pickle
