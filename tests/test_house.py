@@ -86,3 +86,49 @@ def test_no_speed_assertion_in_the_suite():
     hits = [f"{p.name}:{k}" for p in (REPO / "tests").glob("test_*.py") if p.name not in allowed
             for k, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
     assert not hits, hits
+
+
+def _architecture():
+    """The package order and the known exceptions, as docs/architecture.md states them."""
+    import re
+
+    text = (REPO / "docs" / "architecture.md").read_text()
+    flow = text[text.index("## The data flow"):text.index("## One line per module")]
+    order = []
+    for line in flow.splitlines():
+        if not re.match(r"^\s*\d+\.\s|^\s{3,}`", line):
+            continue
+        for name in re.findall(r"`([a-z_]+)/", line):
+            if (SRC / name).is_dir() and name not in order:
+                order.append(name)
+    block = text[text.index("<!-- import-exceptions -->"):text.index("<!-- /import-exceptions -->")]
+    allowed = set()
+    for src_, dst in re.findall(r"^- `([a-z_.]+) -> ([a-z_, ]+)`", block, flags=re.M):
+        for d in dst.split(","):
+            allowed.add((src_.strip(), d.strip()))
+    return order, allowed
+
+
+def test_imports_follow_the_documented_layers():
+    order, allowed = _architecture()
+    assert order[:6] == ["spec", "symbolic", "rigidity", "dynamics", "proofs", "gains"], order
+    rank = {p: k for k, p in enumerate(order)}
+    found = set()
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC).parts
+        here = rel[0] if len(rel) > 1 else path.name
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([node.module] if isinstance(node, ast.ImportFrom) and node.module else
+                     [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+            for name in names:
+                if not name.startswith("bearingcert.") or name.count(".") < 1:
+                    continue
+                there = name.split(".")[1]
+                if there not in rank:
+                    continue
+                if len(rel) == 1:
+                    if path.name not in ("__init__.py", "__main__.py", "plot.py"):
+                        found.add((path.name, there))
+                elif here in rank and rank[there] > rank[here]:
+                    found.add((here, there))
+    assert found == allowed, (sorted(found - allowed), sorted(allowed - found))
