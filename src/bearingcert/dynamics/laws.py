@@ -288,6 +288,10 @@ def law_names() -> tuple[str, ...]:
     return tuple(LAWS)
 
 
+def _registered(law: str | ControlLaw) -> ControlLaw | None:
+    return law if isinstance(law, ControlLaw) else LAWS.get(str(law))
+
+
 def law_label(law: str | ControlLaw) -> str:
     """The short label of a law for tables and legends; an unregistered name as it is.
 
@@ -305,10 +309,8 @@ def law_label(law: str | ControlLaw) -> str:
     >>> law_label("compensated"), law_label("plain"), law_label("mine")
     ('law (3)', 'plain bearing law', 'mine')
     """
-    found = law if isinstance(law, ControlLaw) else LAWS.get(str(law))
-    if found is None:
-        return str(law)
-    return found.label or found.name
+    found = _registered(law)
+    return str(law) if found is None else (found.label or found.name)
 
 
 def law_uses_eps(law: str | ControlLaw) -> bool:
@@ -323,7 +325,7 @@ def law_uses_eps(law: str | ControlLaw) -> bool:
     -------
     bool
     """
-    found = law if isinstance(law, ControlLaw) else LAWS.get(str(law))
+    found = _registered(law)
     return True if found is None else bool(found.uses_eps)
 
 
