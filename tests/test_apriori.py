@@ -184,8 +184,10 @@ def test_paper_case1_sharpened_ball_but_start_outside():
     assert ap.assumption1_all_time is True  # |sin| bounds hold on any ball
     assert r.verdict == "not certified" and r.exit_code == 1
     assert r.region.empty
-    assert r.region.reason.startswith("the start is too far for the invariant ball: ||e(0)|| = "
-                                      "23.639 >= min ||y*_k||/c_k = 2.12132")
+    # the region is the sliding-pattern certificate's (issue 19): no ball reaches the start
+    assert r.region.reason.startswith("the radius 23.639 is not inside the geometric limit "
+                                      "r_sigma = 2.12132")
+    assert r.pattern_radius == pytest.approx(23.639, abs=1e-3)
 
 
 def test_square_start_certified_by_sharpened_only():
@@ -425,8 +427,9 @@ def test_cli_gains_json_apriori_keys():
                 "assumption1_all_time", "assumption1_reason", "sigma", "Y", "Sbar", "rate",
                 "method"):
         assert key in ap
-    # the proof that decides is the compensation-free ball; the paper-style radii are conditional
-    assert ap["certified_by"] == "compensation-free invariant ball"
+    # the proofs that decide are the sliding patterns and the compensation-free ball (both
+    # hold on the square); the paper-style radii are conditional
+    assert ap["certified_by"] == "sliding-pattern certificate and compensation-free invariant ball"
     assert ap["assumption1_all_time"] is True
     assert ap["radius_sharpened"] == pytest.approx(0.657053, abs=1e-6)
     assert ap["conditional"]["certified_by"] == "sharpened"

@@ -294,7 +294,7 @@ def test_square_every_certified_start_converges(tmp_path):
     doc = json.loads((tmp_path / "square" / "campaign.json").read_text())
     assert {"levels", "certified_radius", "worst", "samples"} <= set(doc)
     assert {"radius", "n", "converged", "p", "ci"} <= set(doc["levels"][0])
-    assert set(doc["certified_radius"]) == {"ball", "paper", "sharpened"}
+    assert set(doc["certified_radius"]) == {"ball", "pattern", "paper", "sharpened"}
     assert all(w["replay"] for w in doc["worst"])
     html = (tmp_path / "square" / "campaign.html").read_text()
     assert "<svg" in html and "http" not in html.split("<svg", 1)[0].replace(

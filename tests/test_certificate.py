@@ -59,7 +59,7 @@ def test_certify_square_is_certified(certified_square):
     assert np.all(c.trajectory.error_norm <= np.array(bound) * (1 + 1e-9))
     assert c.headline.startswith("Certified: proven to converge")
     ap = c.to_dict()["apriori"]
-    assert ap["certified_by"] == "compensation-free invariant ball"
+    assert ap["certified_by"] == "sliding-pattern certificate and compensation-free invariant ball"
     assert ap["assumption1_all_time"] is True and ap["e0_norm"] == pytest.approx(e0)
 
 

@@ -328,11 +328,19 @@ def test_cli_gains_exit_codes(tmp_path, square_dict):
     assert res.exit_code == 0, res.output
     d = json.loads(res.stdout)
     assert d["recommended"]["objective"] == "min-gain" and d["recommended"]["status"] == "optimal"
-    # min-gain: a = b = sqrt(threshold); the region is the a-priori one (issue 9):
-    # a b >= kappa_S(||e(0)||) (1 + margin), no longer the paper's kappa1
+    # min-gain: a = b = sqrt(threshold); the region is the sliding-pattern certificate's
+    # (issue 19): a b >= kappa_P(||e(0)||) (1 + margin), no longer the paper's kappa1
+    from bearingcert.proofs.pattern import pattern_data
+    from bearingcert.rigidity import analyze_rigidity
+
+    f = load_formation(good)
     k = d["region"]["threshold"]
-    assert d["region"]["kappa"] == pytest.approx(d["apriori"]["conditional"]["kappa"], rel=1e-12)
+    pd = pattern_data(f, analyze_rigidity(f).lambda_min_lower_bound)
+    assert d["pattern_radius"] == pytest.approx(d["apriori"]["pattern"]["r"], rel=1e-12)
+    assert d["region"]["kappa"] == pytest.approx(pd.kappa(d["pattern_radius"]), rel=1e-12)
+    assert d["region"]["kappa"] < d["apriori"]["conditional"]["kappa"]  # below kappa_S there
     assert d["recommended"]["a"] == pytest.approx(math.sqrt(k), rel=1e-5)
+    assert d["recommended"]["settings"]["certifies_radius"] is True
     res = runner.invoke(app, ["gains", good])
     assert res.exit_code == 0 and "Verdict: certified" in res.stdout
     res = runner.invoke(app, ["gains", good, "--objective", "fastest"])
@@ -379,10 +387,11 @@ def test_effort_limit_from_spec(square_dict):
     rec = r.recommended
     assert r.region.contains(rec.a, rec.b, rtol=1e-7)
     assert 3 * (2 * rec.a + 5.0 * rec.b) <= 300 * (1 + 1e-6)
-    # the invariant ball needs a > 2 sqrt(2) Y(r_s) / (lam r_s) = 2 sqrt2 (3/sqrt2) / (lam / sqrt2)
+    # the region is the sliding-pattern certificate's: no floor on a (the ball's would be
+    # a > 2 sqrt(2) Y(r_s) / (lam r_s) = 2 sqrt2 (3/sqrt2) / (lam / sqrt2), reported in a note)
     a_ball = 2 * math.sqrt(2) * (3 / math.sqrt(2)) / (LAMBDA_SQUARE / math.sqrt(2))
-    assert rec.a >= a_ball * 1.1 * (1 - 1e-9) and r.region.a_limits[0] == pytest.approx(
-        a_ball * 1.1, rel=1e-9)
+    assert r.pattern_radius is not None and rec.a * rec.b >= r.region.threshold * (1 - 1e-9)
+    assert any(f"needs a > {a_ball:.6g}" in n for n in r.notes)
     data["simulation"]["regularization"] = 0.0
     r0 = analyze_gains(formation_from_dict(data), lambda_min=LAMBDA_SQUARE)
     assert r0.region.empty and "eps = 0" in r0.region.reason and r0.exit_code == 1

@@ -256,3 +256,24 @@ def test_float_coincident_start_names_the_rounding():
 
     with pytest.raises(SpecError, match="round to the same doubles"):
         initial_state(f)
+
+
+def test_a_refutation_at_a_point_that_is_not_real_is_not_a_refutation():
+    """Found by benchmarks/proof_fuzz.py (seed 1, case 2762): a leader velocity with acos(10)
+    (not a real number) moved the targets off the reals; Assumption 1 was 'refuted' at
+    x = (nan, 2). A counterexample must be a finite real point, else "not proven"."""
+    from bearingcert.proofs.alltime import verify_psi_bound_all_time
+    from bearingcert.spec.expressions import TIME, position_symbols
+
+    x1, x2 = position_symbols(2)
+    t = TIME
+    psi = [[sp.Rational(7, 10) * sp.sin(x2) / (t + 1), sp.Integer(1)]]
+    bound = sp.Rational(1, 2) / (t + 1)
+    disp = (t * sp.Float(0.001) / 7 / sp.acos(10), t)
+    res = verify_psi_bound_all_time(psi, bound, np.array([[1.0, 1.0]]), 0.3, ids=[1],
+                                    labels=[1], displacement=disp, max_evaluations=400)
+    assert res.holds is None and "not a finite real point" in res.reason
+    # the same with a real velocity is a genuine refutation, at a finite point
+    real = verify_psi_bound_all_time(psi, bound, np.array([[1.0, 1.0]]), 0.3, ids=[1],
+                                     labels=[1], displacement=(t / 1000, t), max_evaluations=400)
+    assert real.holds is False and all(math.isfinite(c) for c in real.counterexample["x"])

@@ -33,6 +33,9 @@ __all__ = [
     "PROOF_MAX_EVALUATIONS",
     "PROOF_SEARCH_TIME_S",
     "PROOF_TIME_BUDGET_S",
+    "PATTERN_MAX_EDGES",
+    "PATTERN_PENALTIES",
+    "PATTERN_PRACTICAL_K",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -123,3 +126,13 @@ PROOF_MAX_EVALUATIONS = 4000
 #: (e.g. a bound 0.1*exp(-t)*cosh(t*sin(t))), which an evaluation count cannot.
 PROOF_SEARCH_TIME_S = 20.0
 PROOF_TIME_BUDGET_S = 60.0
+
+#: The sliding-pattern certificate examines every subset of the follower edges up to this
+#: many edges (2^17 sets); beyond it says "not attempted" (never a partial search).
+PATTERN_MAX_EDGES = 17
+
+#: Penalties t of the verified test B_ff + t B_ff(Z) >= m I (powers of two: exact scaling).
+PATTERN_PENALTIES = (2.0**6, 2.0**12, 2.0**20)
+
+#: Near-sliding thresholds ||xi_k||^2 < K eps tried by the regularised law's practical bound.
+PATTERN_PRACTICAL_K = (1.0, 4.0, 16.0, 64.0)

@@ -56,7 +56,13 @@ import numpy as np
 from bearingcert.proofs.start import prove_start
 from bearingcert.dynamics.laws import ControlLaw
 from bearingcert.gains.apriori import BallEdgeData, ball_edge_data, certified_radius, kappa_apriori
-from bearingcert.proofs.ball import ball_envelope, compensation_free_certificate, follower_edges
+from bearingcert.proofs.ball import (
+    ball_envelope,
+    compensation_free_certificate,
+    follower_edges,
+    start_error_bounds,
+)
+from bearingcert.proofs.pattern import PatternData, pattern_certificate
 from bearingcert.spec.formation import Formation
 from bearingcert.tolerances import CAMPAIGN_CERTIFIED_RTOL
 from bearingcert.types import FloatArray
@@ -100,9 +106,14 @@ class ModelProof:
     assumption1_radius : float
         That radius (0 when it was not checked).
     holds : bool
-        Every start-independent part is proven.
+        Every start-independent part of the compensation-free ball is proven.
     reason : str
         What fails, or what holds.
+    pattern_ok : bool
+        The start-independent parts of the sliding-pattern certificate are proven: a law it
+        covers, fixed leaders and Assumption 1 on the ball (it needs nothing of psitilde).
+    eps : float
+        The regularisation of the simulated law.
     """
 
     law: str
@@ -114,6 +125,8 @@ class ModelProof:
     assumption1_radius: float
     holds: bool
     reason: str
+    pattern_ok: bool = False
+    eps: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """Return the parts as JSON-ready data.
@@ -185,10 +198,12 @@ def prove_model(formation: Formation, lambda_lower: float | None, law: ControlLa
               + ("" if proof.vtilde is None else f", vtilde = {vt:.6g}")
               + (", psitilde -> 0" if converges else "")
               + f", Assumption 1 for all t on the ball of radius {a1.radius:.6g}")
+    pattern_ok = bool(law.pattern_certifiable and not formation.moving_leaders
+                      and a1 is not None and a1.holds is True)
     return ModelProof(law=law.name, law_covered=law.certifiable, psitilde_sup=psup, vtilde=vt,
                       converges=converges, assumption1=None if a1 is None else a1.holds,
                       assumption1_radius=0.0 if a1 is None else float(a1.radius), holds=holds,
-                      reason=reason)
+                      reason=reason, pattern_ok=pattern_ok, eps=float(eps))
 
 
 @dataclass(frozen=True)
@@ -226,6 +241,15 @@ class LevelCertificate:
         ``||y*_k||`` and ``c_k`` of the edges with a follower (the envelope's ``Y(r)``).
     n_f : int
         Number of followers.
+    ball_limit : float
+        The compensation-free ball's own limit (``limit`` is the larger of the two routes').
+    pattern_limit : float
+        The sliding-pattern certificate's: every ``||e(0)||`` below it is certified for the
+        simulated law (0 when it does not hold).
+    pattern_rate : float or None
+        Its proven rate on that whole ball.
+    pattern_practical : float or None
+        The regularised law's practical radius ``R`` on that ball (None for ``eps = 0``).
     """
 
     holds: bool
@@ -244,6 +268,10 @@ class LevelCertificate:
     lengths: tuple[float, ...]
     c: tuple[float, ...]
     n_f: int
+    ball_limit: float = 0.0
+    pattern_limit: float = 0.0
+    pattern_rate: float | None = None
+    pattern_practical: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Return the certificate as plain data (what a batch ships to a worker).
@@ -310,7 +338,8 @@ def conditional_radii(data: BallEdgeData, a: float, b: float, lambda_lower: floa
 
 
 def level_certificate(formation: Formation, lambda_lower: float | None, law: ControlLaw,
-                      model: ModelProof, data: BallEdgeData | None = None) -> LevelCertificate:
+                      model: ModelProof, data: BallEdgeData | None = None,
+                      patterns: PatternData | None = None) -> LevelCertificate:
     """Decide the ball of one level (``e(0) = 0``) and collect what a worker needs.
 
     Parameters
@@ -325,6 +354,9 @@ def level_certificate(formation: Formation, lambda_lower: float | None, law: Con
         The start-independent parts (:func:`prove_model`).
     data : BallEdgeData, optional
         The invariant-ball data, for the paper-style radii (computed when omitted).
+    patterns : PatternData, optional
+        The formation's sliding patterns (:func:`bearingcert.proofs.pattern.pattern_data`;
+        they do not depend on the gains), searched when omitted.
 
     Returns
     -------
@@ -361,12 +393,28 @@ def level_certificate(formation: Formation, lambda_lower: float | None, law: Con
     else:
         reason = (f"no start is certified: Assumption 1 is proven only up to radius "
                   f"{model.assumption1_radius:.6g}, below the smallest invariant ball")
+    ball_limit = limit
+    p_limit, p_rate, p_R = 0.0, None, None
+    if model.pattern_ok:
+        pc = pattern_certificate(formation, lambda_lower, a=a, b=b, eps=model.eps,
+                                 data=patterns, x0=formation.targets)
+        if pc.radius_rate is not None and (model.eps == 0 or pc.radius_practical is not None):
+            p_limit = min(float(pc.radius), model.assumption1_radius)
+            p_rate, p_R = pc.radius_rate, pc.radius_practical
+    if p_limit > limit:
+        reason = (f"every ||e(0)|| < {p_limit:.6g} is certified by the sliding-pattern "
+                  f"certificate (rate {p_rate:.4g}"
+                  + (f", practical radius {p_R:.4g}" if p_R is not None else "") + ")"
+                  + (f"; the compensation-free ball up to {limit:.6g}" if holds else
+                     f"; the compensation-free ball: {reason}"))
+        holds, limit = True, p_limit
     return LevelCertificate(
         holds=holds, reason=reason, a=a, lambda_lower=lambda_lower,
         psitilde_sup=model.psitilde_sup, vtilde=model.vtilde, radius=float(ball.radius),
         r_min=ball.r_min, limit=limit, assumption1_radius=model.assumption1_radius,
-        converges=model.converges, radius_paper=paper, radius_sharpened=sharp, lengths=lengths,
-        c=c, n_f=formation.n_followers)
+        converges=model.converges or p_limit > 0, radius_paper=paper, radius_sharpened=sharp,
+        lengths=lengths, c=c, n_f=formation.n_followers, ball_limit=ball_limit,
+        pattern_limit=p_limit, pattern_rate=p_rate, pattern_practical=p_R)
 
 
 def start_certified(cert: LevelCertificate, formation: Formation, x0: FloatArray,
@@ -402,6 +450,13 @@ def start_certified(cert: LevelCertificate, formation: Formation, x0: FloatArray
         return True
     if e0 * (1 - CAMPAIGN_CERTIFIED_RTOL) >= cert.limit:
         return False
+    if cert.pattern_limit >= cert.limit > 0:
+        # the sliding-pattern ball: every start whose proven ||e(0)|| is below its limit
+        _, hi, problem = start_error_bounds(formation, x0)
+        if problem is None and hi is not None and hi < cert.pattern_limit:
+            return True
+    if not cert.ball_limit > 0:
+        return False
     ball = compensation_free_certificate(
         formation, cert.lambda_lower, psitilde_sup=cert.psitilde_sup, vtilde=cert.vtilde,
         a=cert.a, x0=x0)
@@ -418,7 +473,9 @@ def proven_envelope(cert: LevelCertificate, t: FloatArray, e0: float,
 
     ``exp(-beta t) e0 + int_0^t exp(-beta (t - s)) sqrt(n_f) (psitilde(s) + vtilde) ds``
     with ``beta = a lambda / (2 Y(r))`` on the start's ball ``r = max(e0, r_min)``
-    (:func:`bearingcert.proofs.ball.ball_envelope`).
+    (:func:`bearingcert.proofs.ball.ball_envelope`) inside the compensation-free ball's
+    limit, ``max(R, e0 exp(-alpha t / 2))`` inside the sliding-pattern certificate's, the
+    smaller where both hold (nan where neither does).
 
     Parameters
     ----------
@@ -435,10 +492,22 @@ def proven_envelope(cert: LevelCertificate, t: FloatArray, e0: float,
     -------
     ndarray, shape (T,)
     """
-    r = max(float(e0), (cert.r_min or 0.0) * (1 + R_MIN_MARGIN))
-    beta = cert.a * float(cert.lambda_lower or 0.0) / (2.0 * _Y(cert, r))
-    dist = math.sqrt(cert.n_f) * (np.abs(np.asarray(psitilde, dtype=float)) + (cert.vtilde or 0.0))
-    return ball_envelope(np.asarray(t, dtype=float), float(e0), beta, dist)
+    t = np.asarray(t, dtype=float)
+    bounds = []
+    if cert.ball_limit > 0 and e0 < cert.ball_limit * (1 + CAMPAIGN_CERTIFIED_RTOL):
+        r = max(float(e0), (cert.r_min or 0.0) * (1 + R_MIN_MARGIN))
+        beta = cert.a * float(cert.lambda_lower or 0.0) / (2.0 * _Y(cert, r))
+        dist = math.sqrt(cert.n_f) * (np.abs(np.asarray(psitilde, dtype=float))
+                                      + (cert.vtilde or 0.0))
+        bounds.append(ball_envelope(t, float(e0), beta, dist))
+    if cert.pattern_limit > 0 and cert.pattern_rate is not None \
+            and e0 < cert.pattern_limit * (1 + CAMPAIGN_CERTIFIED_RTOL):
+        bounds.append(np.maximum(cert.pattern_practical or 0.0,
+                                 float(e0) * np.exp(-cert.pattern_rate * t / 2)))
+    if not bounds:
+        return np.full_like(t, np.nan)
+    # every route that covers the start is proven: the run must stay under each of them
+    return np.minimum.reduce(bounds)
 
 
 def ball_gain_threshold(cert: LevelCertificate, r: float) -> float:

@@ -71,9 +71,13 @@ def _success_label(result: Any) -> str:
 
 def _radius_lines(ax: Any, result: Any) -> None:
     c = result.plan.nominal
-    if c.holds:
-        ax.axvline(c.limit, color=_BALL, lw=2.0,
-                   label=f"compensation-free ball (proof): {c.limit:.4g}")
+    ball_limit = c.ball_limit if c.ball_limit or c.pattern_limit else (c.limit if c.holds else 0)
+    if c.holds and ball_limit > 0:
+        ax.axvline(ball_limit, color=_BALL, lw=2.0,
+                   label=f"compensation-free ball (proof): {ball_limit:.4g}")
+    if c.holds and c.pattern_limit > 0:
+        ax.axvline(c.pattern_limit, color=_BALL, lw=2.0, ls=":",
+                   label=f"sliding-pattern certificate (proof): {c.pattern_limit:.4g}")
     if c.radius_paper > 0:
         ax.axvline(c.radius_paper, color=_PAPER, lw=1.5, ls="--",
                    label=f"corrected paper (conditional on no sliding): {c.radius_paper:.4g}")

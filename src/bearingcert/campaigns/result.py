@@ -318,13 +318,20 @@ class CampaignResult:
 
     @property
     def certified_radius(self) -> dict[str, Any]:
-        """The certified radii at the spec's gains: the proof, and the two conditional ones."""
+        """The certified radii at the spec's gains: the two proofs, and the two conditional ones."""
         c = self.plan.nominal
         return {
-            "ball": {"radius": c.limit if c.holds else None, "holds": c.holds,
+            "ball": {"radius": c.ball_limit if c.ball_limit > 0 else None,
+                     "holds": c.ball_limit > 0,
                      "geometric_limit": c.radius, "r_min": c.r_min,
                      "kind": "proof: the compensation-free invariant ball, for all t >= 0 "
                              "(what certify decides)", "reason": c.reason},
+            "pattern": {"radius": c.pattern_limit if c.pattern_limit > 0 else None,
+                        "holds": c.pattern_limit > 0, "rate": c.pattern_rate,
+                        "practical_radius": c.pattern_practical,
+                        "kind": "proof: the sliding-pattern certificate, for all t >= 0 "
+                                "(what certify decides; ||e(t)|| <= max(R, ||e(0)|| "
+                                "exp(-rate t/2)))", "reason": c.reason},
             "paper": {"radius": c.radius_paper,
                       "kind": "conditional on no sliding: the corrected paper condition"},
             "sharpened": {"radius": c.radius_sharpened,

@@ -119,6 +119,7 @@ from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.fileio import atomic_write
 from bearingcert.gains.apriori import ball_edge_data
+from bearingcert.proofs.pattern import pattern_data
 from bearingcert.implementation.compare import ultimate_error
 from bearingcert.jsonutil import dumps
 from bearingcert.rigidity.graph import collision_distance
@@ -561,6 +562,9 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
                 models.append(ModelPoint(len(models), float(a), float(b), float(speed), dict(par)))
     data = ball_edge_data(formation.targets, formation.edges, formation.n_leaders,
                           targets_exact=formation.targets_exact)
+    # the sliding patterns depend on the targets and the graph only: one search per campaign
+    patterns = (pattern_data(formation, lambda_lower) if law.pattern_certifiable
+                and not formation.moving_leaders else None)
     proofs_by_key: dict[str, ModelProof] = {}
     proofs, certs = [], []
     eps = settings.regularization
@@ -571,7 +575,7 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
         if key not in proofs_by_key:
             proofs_by_key[key] = prove_model(f_m, lambda_lower, law, eps)
         proof = proofs_by_key[key]
-        return proof, level_certificate(f_m, lambda_lower, law, proof, data)
+        return proof, level_certificate(f_m, lambda_lower, law, proof, data, patterns)
 
     for m in models:
         proof, cert = certify_model(m)

@@ -36,7 +36,7 @@ import contextlib
 import platform
 import time
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
@@ -45,6 +45,7 @@ import numpy as np
 from bearingcert.certificate.checks import (
     FAIL,
     INCONCLUSIVE,
+    NOT_APPLICABLE,
     PASS,
     Check,
     fmt,
@@ -93,7 +94,7 @@ __all__ = [
 ]
 
 #: Version of the certificate's JSON layout (``schema/certificate.schema.json``).
-CERTIFICATE_SCHEMA_VERSION = 2
+CERTIFICATE_SCHEMA_VERSION = 3
 #: Keys holding wall-clock durations, and the evaluation engine of a simulation (which
 #: depends on this machine's compiler and cache, not on the numbers); dropped from
 #: deterministic outputs.
@@ -704,7 +705,39 @@ def _proof_checks(f: Formation, proof: ProofReport) -> list[Check]:
                          f"{'<=' if inp.holds else '>'} u_max = {fmt(inp.u_max)}.",
                          "closed form: max_i deg_i (2 a + b sup psitilde^2 / (2 sqrt(eps)))",
                          role="proof", values=inp.to_dict()))
-    return out
+    return _route_checks(out, proof)
+
+
+#: Checks only the compensation-free ball needs (the sliding-pattern certificate does not
+#: use psitilde's sup or its limit).
+_BALL_ONLY = ("ball", "psitilde_sup", "psitilde_limit")
+
+
+def _route_checks(out: list[Check], proof: ProofReport) -> list[Check]:
+    """Add the sliding-pattern check; keep as proof steps only the checks of the route that proves.
+
+    The verdict requires every proof check to pass: when the pattern certificate proves the
+    start and the ball does not, the ball's own hypotheses are reported as evidence (not
+    needed), never dropped.
+    """
+    p = proof.pattern
+    if p is None:
+        return out
+    status = PASS if proof.pattern_holds else (FAIL if p.attempted else NOT_APPLICABLE)
+    msg = p.reason[0].upper() + p.reason[1:] + "."
+    if p.holds and not proof.pattern_holds:
+        msg += " Assumption 1 on its ball is not proven."
+    check = Check("pattern", "Start inside the sliding-pattern certified ball", status, msg,
+                  p.method, "none (verified Cholesky, outward-rounded comparisons)",
+                  {k: getattr(p, k) for k in ("kappa0", "kappa_limit", "radius", "r", "rate",
+                                              "practical_radius", "practical_rate", "patterns",
+                                              "exact_ranks")},
+                  "proof" if proof.pattern_holds else "evidence")
+    if proof.pattern_holds and not proof.ball_holds:
+        out = [replace(c, role="evidence", message=c.message + " Not needed: the sliding-"
+                       "pattern certificate proves the start.") if c.key in _BALL_ONLY else c
+               for c in out]
+    return out + [check]
 
 
 def _paper_condition_check(gains: Any, posterior_sigma: float | None, law_paper: bool) -> Check:

@@ -133,11 +133,16 @@ def proven_bound(formation: Formation, proof: ProofReport, t: FloatArray,
     ndarray or None
     """
     ball = proof.ball
-    if ball.beta is None:
-        return None
-    vt = ball.vtilde if math.isfinite(ball.vtilde) else 0.0
-    dist = math.sqrt(formation.n_followers) * (psitilde_on(formation, t) + vt)
-    return ball_envelope(t, e0, ball.beta, dist)
+    bounds = []
+    if ball.beta is not None and (proof.ball_holds or not proof.holds):
+        vt = ball.vtilde if math.isfinite(ball.vtilde) else 0.0
+        dist = math.sqrt(formation.n_followers) * (psitilde_on(formation, t) + vt)
+        bounds.append(ball_envelope(t, e0, ball.beta, dist))
+    if proof.pattern is not None and proof.pattern.holds and (proof.pattern_holds
+                                                             or not proof.holds):
+        bounds.append(proof.pattern.envelope(t, e0))
+    # each bound is proven where its route holds: the simulation must stay under both
+    return np.minimum.reduce(bounds) if bounds else None
 
 
 def corroborate(formation: Formation, proof: ProofReport, traj: Any,
@@ -274,7 +279,8 @@ def ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
     The ball certificate holds for a start ``x(t0)`` when ``||e(t0)||`` is below
     the geometric limit and an invariant ball exists (the disturbance's sup over
     ``[t0, inf)`` is at most the one over ``[0, inf)`` that was used); the other
-    parts of the proof must hold (they do not depend on the start).
+    parts of the proof must hold (they do not depend on the start). The sliding-pattern
+    certificate holds for every start inside its radius (it needs nothing of psitilde).
 
     Parameters
     ----------
@@ -290,15 +296,24 @@ def ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
     """
     ball = proof.ball
     a1 = proof.assumption1
-    if ball.r_min is None or not (ball.r_min < ball.radius) or a1 is None or a1.holds is not True:
+    if a1 is None or a1.holds is not True:
         return None
+    radii = []
     others = (proof.law_covered and proof.psitilde_sup.proven
               and (proof.vtilde is None or proof.vtilde.proven)
               and (proof.limit is None or proof.limit.vanishes is True))
-    if not others:
+    if others and ball.r_min is not None and ball.r_min < ball.radius:
+        radii.append(min(ball.radius, a1.radius))
+    p = proof.pattern
+    # the sliding-pattern ball: every start inside it is certified (the regularised law's
+    # practical bound was proven on that whole ball)
+    if p is not None and p.radius_rate is not None and (p.eps == 0
+                                                        or p.radius_practical is not None):
+        radii.append(min(p.radius, a1.radius))
+    if not radii:
         return None
     enorm = np.asarray(traj.error_norm, dtype=float)
-    inside = enorm < min(ball.radius, a1.radius)
+    inside = enorm < max(radii)
     if not inside.any():
         return None
     return float(np.asarray(traj.t)[int(np.argmax(inside))])

@@ -104,6 +104,13 @@ def headline(verdict: Verdict, checks: Sequence[Check], moving: bool,
     what = "to stay bounded for all t >= 0" if moving else "to converge, for all t >= 0,"
     if verdict == "certified":
         ball = by_key["ball"]
+        pattern = by_key.get("pattern")
+        if ball.role != "proof" and pattern is not None and pattern.role == "proof":
+            # the sliding-pattern certificate alone: an exponential envelope, to within the
+            # regularised law's practical radius
+            what = ("to stay within its exponential envelope for all t >= 0" if not moving
+                    else what)
+            ball = pattern
         cls = by_key.get("parameter_class")
         ranges = (cls.values or {}).get("ranges") if cls is not None else None
         members = "" if not ranges else (
@@ -128,7 +135,11 @@ def headline(verdict: Verdict, checks: Sequence[Check], moving: bool,
         tail = f" ({_clause(motion.message)})" if motion is not None else ""
         entry = (f"; from t = {fmt(entry_time)} on it lies in the certified ball"
                  if entry_time is not None else "")
-        return f"Not certified: {first}; the simulation {word} empirically{tail}{entry}."
+        pattern = by_key.get("pattern")
+        also = (f"; {_clause(pattern.message)}" if pattern is not None and pattern.role != "proof"
+                and (pattern.values or {}).get("radius") and failing
+                and failing[0] is not pattern else "")
+        return f"Not certified: {first}{also}; the simulation {word} empirically{tail}{entry}."
     for c in checks:
         if c.role != "evidence" and c.status == INCONCLUSIVE:
             return f"Inconclusive: {_clause(c.message)}."

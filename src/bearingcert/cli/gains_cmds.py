@@ -66,9 +66,13 @@ def render_gains(report) -> None:
         console.print(f"  Theorem 2: vtilde = {_num(t2['vtilde'], 6)} ({t2['vtilde_method']}); "
                       f"ultimate bound radius {_num(t2['bound_radius'])}")
     region = report.region
-    console.print(f"  Admissible region (a above the invariant ball's floor and a·b >= "
-                  f"kappa_S(||e(0)||)·(1 + {report.margin:g}), limits: "
-                  f"{region.limits_source}): {region.reason}")
+    at = report.pattern_radius
+    what = (f"a·b >= kappa_P({_num(at)})·(1 + {report.margin:g}), the sliding-pattern "
+            "certificate" if at is not None else
+            f"a above the invariant ball's floor and a·b >= kappa_S(||e(0)||)·"
+            f"(1 + {report.margin:g})")
+    console.print(f"  Admissible region ({what}, limits: {region.limits_source}): "
+                  f"{region.reason}")
     rec = report.recommended
     if rec.a is not None:
         console.print(f"  Recommended ({rec.objective}, {rec.solver} {rec.status}): "
@@ -83,14 +87,25 @@ def render_gains(report) -> None:
 
 
 def _render_proof(console, pr) -> None:
-    """The proof that decides the verdict: the compensation-free invariant ball."""
+    """The proofs that decide the verdict: the compensation-free ball, the sliding patterns."""
     ball = pr.ball
-    state = "PROVEN" if pr.holds else "not proven"
+    state = "PROVEN" if pr.ball_holds else "not proven"
     console.print(f"  [bold]Proof for all t >= 0[/bold] (compensation-free invariant ball): "
                   f"{state}")
     console.print(f"    {ball.reason}")
     console.print(f"    geometric limit r_sigma = {_num(ball.radius, 6)}; smallest invariant "
                   f"radius {_num(ball.r_min, 6)}; sup psitilde = {_num(pr.psitilde_sup.value)}")
+    p = pr.pattern
+    if p is not None:
+        state = "PROVEN" if pr.pattern_holds else "not proven"
+        console.print(f"  [bold]Proof for all t >= 0[/bold] (sliding-pattern certificate): {state}")
+        console.print(f"    {p.reason}")
+        if p.attempted:
+            console.print(f"    kappa_P(0) = {_num(p.kappa0)}, kappa_P(r_sigma) = "
+                          f"{_num(p.kappa_limit)}, a·b = {_num(p.ab)}; certified radius "
+                          f"{_num(p.radius, 6)} (r_sigma = {_num(p.r_sigma, 6)}); "
+                          f"{p.patterns} sliding sets, n_Z "
+                          f"{'exact' if p.supports_exact else 'bounded by n_f'}")
     a1 = pr.assumption1
     if a1 is not None:
         st = {True: "proven", False: "REFUTED", None: "not proven"}[a1.holds]
@@ -187,6 +202,9 @@ def register(app: typer.Typer) -> None:
         plot: Annotated[Optional[Path], typer.Option(
             "--plot", help="Write the (a, b) plane to FILE (.svg, .pdf or .png); with "
             "--objective pareto, the Pareto front below it.", show_default=False)] = None,
+        radius: Annotated[Optional[float], typer.Option(
+            "--radius", help="Design gains that certify every start within R of the target "
+            "(sliding-pattern certificate; default ||e(0)||).", show_default=False)] = None,
     ) -> None:
         """Certify the spec's start and gains a priori, quote conditions (8)/(18), recommend gains.
 
@@ -206,7 +224,9 @@ def register(app: typer.Typer) -> None:
         if objective == "min-bound" and not formation.moving_leaders:
             fail("--objective min-bound: the leaders are fixed, so there is no ultimate bound "
                  "to minimise (the error converges to 0); use max-rate, min-gain or pareto", 2)
-        report = analyze_gains(formation, objective=objective, margin=margin)
+        if radius is not None and not radius > 0:
+            fail(f"--radius: must be a positive number, got {radius:g}", 2)
+        report = analyze_gains(formation, objective=objective, margin=margin, radius=radius)
         if json_:
             emit_json(report)
         else:

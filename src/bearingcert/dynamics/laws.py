@@ -89,6 +89,9 @@ class ControlLaw(abc.ABC):
     uses_eps : bool
         True when the regularisation ``eps`` enters the law (figures then mark
         the scale ``sqrt(eps)``).
+    pattern_certifiable : bool
+        True when the sliding-pattern certificate (:mod:`bearingcert.proofs.pattern`)
+        covers the law: its term is exactly ``a xi + b psitilde^2 xi / (||xi||^2 + eps)``.
     """
 
     name: ClassVar[str] = ""
@@ -97,6 +100,7 @@ class ControlLaw(abc.ABC):
     compared_with: ClassVar[str] = "plain"
     uses_eps: ClassVar[bool] = True
     certifiable: ClassVar[bool] = False
+    pattern_certifiable: ClassVar[bool] = False
     paper_conditions: ClassVar[bool] = False
     uses_b: ClassVar[bool] = True
 
@@ -194,6 +198,7 @@ class CompensatedLaw(ControlLaw):
     title = "law (3): a xi + b psitilde(t)^2 xi / ||xi||^2"
     label = "law (3)"
     certifiable = True
+    pattern_certifiable = True
     paper_conditions = True
 
     def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from bearingcert.dynamics.laws import get_law
-from bearingcert.errors import SolverError, SpecError
+from bearingcert.errors import ArgumentError, SolverError, SpecError
 from bearingcert.gains.apriori import (
     B_ZERO_REASON,
     AprioriCertificate,
@@ -245,7 +245,10 @@ class GainReport:
     spec_gains : SpecGains
         The spec's gains against its own limits and ``u_max``.
     proof : ProofReport or None
-        The a-priori proof for all t (the compensation-free invariant ball).
+        The a-priori proof for all t (the compensation-free ball, the sliding patterns).
+    pattern_radius : float or None
+        The radius the region certifies by the sliding-pattern certificate (``a b >=
+        kappa_P(r) (1 + margin)``); None when the region is the invariant ball's.
     """
 
     name: str
@@ -277,6 +280,7 @@ class GainReport:
     apriori: AprioriCertificate | None = None
     spec_gains: SpecGains = field(default_factory=SpecGains)
     proof: ProofReport | None = None
+    pattern_radius: float | None = None
     formation_ref: Any = field(default=None, repr=False, compare=False)
 
     @property
@@ -371,6 +375,7 @@ class GainReport:
             "spec_gains": self.spec_gains.to_dict(),
             "notes": list(self.notes),
             "proof": None if self.proof is None else self.proof.to_dict(),
+            "pattern_radius": self.pattern_radius,
         }
 
     def __repr__(self) -> str:
@@ -477,6 +482,7 @@ def analyze_gains(
     S0_source: str | None = None,
     solver_options: dict[str, Any] | None = None,
     proof: ProofReport | None = None,
+    radius: float | None = None,
 ) -> GainReport:
     """Certify a formation's start and gains a priori, quote the paper's conditions, recommend gains.
 
@@ -526,6 +532,10 @@ def analyze_gains(
         (:func:`bearingcert.proofs.start.prove_start`), when the caller has it
         (``certify`` does): it is not proved a second time.
 
+    radius : float, optional
+        Design gains that certify every start within this distance of the target by the
+        sliding-pattern certificate (fixed leaders): the region is ``a b >= kappa_P(radius)
+        (1 + margin)``. Default ``||e(0)||`` (the spec's start).
     Returns
     -------
     GainReport
@@ -651,6 +661,14 @@ def analyze_gains(
     start = apriori.at_start_sharpened
     data = apriori.data
     r0 = apriori.e0_upper
+    if radius is not None and not (math.isfinite(radius) and radius > 0):
+        raise ArgumentError(f"radius must be a positive number, got {radius!r}")
+    pdata = proof.pattern.data if proof.pattern is not None else None
+    # the repaired condition (8): the sliding-pattern certificate's kappa_P, when its search ran
+    use_pattern = pdata is not None and pdata.attempted and theorem == 1 and lam_rigorous
+    if radius is not None and not use_pattern:
+        notes.append(f"--radius {radius:g} is not used: the sliding-pattern search did not run "
+                     f"({proof.pattern.reason if proof.pattern is not None else 'the law is not covered'})")
     sig0 = data.sigma_lower(r0)
     infeasible = None
     b_max = None
@@ -679,7 +697,21 @@ def analyze_gains(
                     2 * data.m_f * float(sig0) * vrec_all.value) * (1 - _B_MAX_SHRINK)
                 b_max_src = ("Theorem 2's set must fit in the ball of radius "
                              f"||e(0)|| = {apriori.e0_norm:.4g}")
-    if math.isfinite(k_region):
+    r_design = r0
+    if use_pattern:
+        r_design = float(radius) if radius is not None else r0
+        infeasible = None
+        if not r_design < pdata.r_sigma:
+            k_region = math.inf
+            infeasible = (f"the radius {r_design:.6g} is not inside the geometric limit "
+                          f"r_sigma = {pdata.r_sigma:.6g} (a collision is possible there), so "
+                          "no gains can certify it")
+        else:
+            k_region = pdata.kappa(r_design)  # proven upper bound of kappa_P
+    if use_pattern and math.isfinite(k_region):
+        d1, d2 = pdata.rate_coefficients(r_design)
+        bound_coeff = 0.0
+    elif math.isfinite(k_region):
         Yh = data.Y_upper(r0)
         d1 = float(lam / Yh)
         d2 = data.n_followers / (data.m_f * float(sig0)) * (1.5 if theorem == 2 else 1.0)
@@ -695,13 +727,20 @@ def analyze_gains(
                           vtilde=(proof.vtilde.value if proof.vtilde is not None
                                   and proof.vtilde.proven else None)
                           if formation.moving_leaders else 0.0)
-    notes.append(f"The invariant-ball proof needs a > {a_ball:.6g} (any b >= 0); the region "
-                 f"asks a >= {a_ball * (1 + margin):.6g} (margin {margin:g}).")
+    notes.append(f"The invariant-ball proof needs a > {a_ball:.6g} (any b >= 0)"
+                 + ("; the region is the sliding-pattern certificate's and does not ask it."
+                    if use_pattern else
+                    f"; the region asks a >= {a_ball * (1 + margin):.6g} (margin {margin:g})."))
     if not b > 0:
         notes.append(f"The spec's b = 0 (the plain law): the paper's conditions (8)/(18) and "
                      f"the paper-style radii are {B_ZERO_REASON}. The admissible region and "
                      "the recommended gains (b > 0) are those of the law with compensation.")
-    if math.isfinite(a_ball) and a_ball > 0:
+    if use_pattern:
+        notes[1] = ("The admissible region and the recommended gains are those that certify "
+                    f"every start within r = {r_design:.6g} by the sliding-pattern certificate "
+                    "(the repaired condition (8)): a·b >= kappa_P(r) (1 + margin), rate "
+                    "alpha >= c1 a - c2 / b; no floor on a (the pattern proof needs none).")
+    elif math.isfinite(a_ball) and a_ball > 0:
         floor_a = a_ball * (1 + margin)
         if floor_a > a_lim[1] and infeasible is None:
             infeasible = (f"the invariant ball needs a > {a_ball:.6g}, above the limit "
@@ -720,7 +759,20 @@ def analyze_gains(
     except SolverError as err:
         design = GainDesign(None, None, objective, err.solver, f"inconclusive ({err.status})",
                             settings={"error": str(err)})
-    if design.a is not None and design.b is not None:
+    if design.a is not None and design.b is not None and use_pattern:
+        kap = pdata.kappa(r_design)
+        ok = bool(design.a * design.b > kap)
+        design = GainDesign(design.a, design.b, design.objective, design.solver, design.status,
+                            design.rate, design.bound_radius, design.pareto,
+                            {**design.settings, "quantities": (
+                                "sliding-pattern certificate: rate alpha(r) >= c1 a - c2 / b, "
+                                "c1 = min_Z mu_Z / Yhat(r), c2 = max_Z n_Z / Sigma(r)"),
+                             "at_radius": r_design, "certifies_start": ok and r0 <= r_design,
+                             "certifies_radius": ok,
+                             "check": (f"a·b = {design.a * design.b:.6g} "
+                                       f"{'>' if ok else '<='} kappa_P({r_design:.6g}) = "
+                                       f"{kap:.6g}")})
+    elif design.a is not None and design.b is not None:
         chk = check_condition(data, start.r, design.a, design.b, lam, condition="sharpened",
                               theorem=theorem,
                               vtilde=apriori.vtilde.value if theorem == 2 else 0.0)
@@ -766,4 +818,4 @@ def analyze_gains(
         vtilde=vtilde, region=region, recommended=design, margin=float(margin), notes=notes,
         apriori=apriori,
         spec_gains=SpecGains(in_limits=in_limits, effort_ok=effort_ok, input_bound=input_bound_u),
-        proof=proof, formation_ref=formation)
+        proof=proof, pattern_radius=r_design if use_pattern else None, formation_ref=formation)

@@ -2,6 +2,8 @@
 
 - :mod:`~bearingcert.proofs.ball`: the compensation-free invariant ball (section 9b),
   exact rational arithmetic on proven enclosures.
+- :mod:`~bearingcert.proofs.pattern`: the sliding-pattern certificate (section 15), law (3)
+  with its compensation, sound while bearing errors slide.
 - :mod:`~bearingcert.proofs.alltime`: Assumption 1 on a ball for all ``t >= 0``
   (interval branch and bound on compactified time, :mod:`~bearingcert.proofs.forms`);
 - :mod:`~bearingcert.proofs.sups`: sups over ``[0, inf)`` and verified tail majorants.
@@ -10,8 +12,7 @@
 - :mod:`~bearingcert.proofs.start`: ``prove_start``, every part of the proof for the
   spec's start assembled into a ``ProofReport``.
 
-Certificates still to come (the sliding-pattern certificate, the validated prefix of a
-far start) belong here too.
+The certificate still to come (the validated prefix of a far start) belongs here too.
 """
 
 from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
@@ -25,6 +26,13 @@ from bearingcert.proofs.ball import (
     compensation_free_certificate,
     minimal_gain,
     start_error_bounds,
+)
+from bearingcert.proofs.pattern import (
+    PATTERN_METHOD,
+    PatternCertificate,
+    PatternData,
+    pattern_certificate,
+    pattern_data,
 )
 from bearingcert.proofs.quadrature import displacement_enclosure, verify_on_time_slabs
 from bearingcert.proofs.start import (
@@ -49,6 +57,11 @@ __all__ = [
     "compensation_free_certificate",
     "minimal_gain",
     "start_error_bounds",
+    "PATTERN_METHOD",
+    "PatternCertificate",
+    "PatternData",
+    "pattern_certificate",
+    "pattern_data",
     "displacement_enclosure",
     "verify_on_time_slabs",
     "InputBound",

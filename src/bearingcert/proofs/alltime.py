@@ -456,6 +456,12 @@ def verify_psi_bound_all_time(
         theta = {sym: float(c) for sym, c in zip(params, cx[p:p + len(params)])}
         d = [_point_float(di, t) for di in displacement] if displacement else [0.0] * p
         pos = [r_ + d_ for r_, d_ in zip(rel, d)]
+        if not all(math.isfinite(c) for c in pos):
+            # the box refutes, but the point it names is not a real position (a leader
+            # velocity that is not real, e.g. acos(10)): no claim about a real trajectory
+            return result(None, f"not proven: the bound fails at t = {t:.6g} on a box whose "
+                                f"position is not a finite real point (x = {pos}; the leaders' "
+                                "displacement there is not a real number)", evals=total)
         subs = {TIME: t, **{x: val for x, val in zip(xs, rel)}, **theta}
         exprs = v["exprs"]
         pn = _report_norm([_numeric(e, subs) for e in exprs])

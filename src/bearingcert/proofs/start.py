@@ -1,7 +1,9 @@
 """The a-priori proof of a formation's start, for all t >= 0: its parts, each proven or not.
 
-The proof is the compensation-free invariant ball (:mod:`bearingcert.proofs.ball`)
-together with what it needs and what the spec asks for:
+The proof is the compensation-free invariant ball (:mod:`bearingcert.proofs.ball`) or the
+sliding-pattern certificate (:mod:`bearingcert.proofs.pattern`; fixed leaders, law (3): it
+needs nothing of ``psitilde`` but Assumption 1), together with what they need and what the
+spec asks for:
 
 * ``psitilde`` bounded on ``[0, inf)`` (a proven sup), and for fixed leaders
   ``psitilde(t) -> 0`` (convergence; an exact symbolic limit);
@@ -28,6 +30,7 @@ import sympy as sp
 from bearingcert.dynamics.laws import ControlLaw
 from bearingcert.rigidity.verified import target_enclosure
 from bearingcert.proofs.ball import BallCertificate, compensation_free_certificate
+from bearingcert.proofs.pattern import PatternCertificate, pattern_certificate
 from bearingcert.rounding import float_down, float_up, sqrt_up_relative
 from bearingcert.proofs.quadrature import leader_displacement_enclosure
 from bearingcert.spec.formation import Formation, leader_displacement
@@ -144,6 +147,8 @@ class ProofReport:
         Which gain is outside, if any.
     inputs : InputBound
         The a-priori input bound against ``u_max``.
+    pattern : PatternCertificate or None
+        The sliding-pattern certificate (None when the law is not covered by it).
     """
 
     law: str
@@ -159,19 +164,43 @@ class ProofReport:
     inputs: InputBound
     parameter_class: AllTimeBound | None = None
     class_declared: bool = False
+    pattern: PatternCertificate | None = None
+
+    def _assumption1_on(self, radius: float | None) -> bool:
+        a1 = self.assumption1
+        return bool(radius is not None and a1 is not None and a1.holds is True
+                    and a1.radius >= radius
+                    and (not self.class_declared or (self.parameter_class is not None
+                                                     and self.parameter_class.holds is True)))
+
+    @property
+    def ball_holds(self) -> bool:
+        """The compensation-free ball proves the start (with everything it needs)."""
+        return bool(
+            self.law_covered and self.ball.holds and self._assumption1_on(self.ball.r)
+            and self.psitilde_sup.proven
+            and (self.vtilde is None or self.vtilde.proven)
+            and (self.limit is None or self.limit.vanishes is True))
+
+    @property
+    def pattern_holds(self) -> bool:
+        """The sliding-pattern certificate proves the start (with Assumption 1 on its ball)."""
+        p = self.pattern
+        return bool(p is not None and p.holds and self._assumption1_on(p.r))
+
+    @property
+    def certified_by(self) -> str | None:
+        """The certificates that prove the start, in words (None when none does)."""
+        if not (self.gain_limits_ok and self.inputs.holds is not False):
+            return None
+        names = [n for n, ok in (("sliding-pattern certificate", self.pattern_holds),
+                                 ("compensation-free invariant ball", self.ball_holds)) if ok]
+        return " and ".join(names) or None
 
     @property
     def holds(self) -> bool:
         """True when every part is proven and the start is covered (for the whole declared class)."""
-        return bool(
-            self.law_covered and self.ball.holds
-            and self.assumption1 is not None and self.assumption1.holds is True
-            and (not self.class_declared or (self.parameter_class is not None
-                                             and self.parameter_class.holds is True))
-            and self.psitilde_sup.proven
-            and (self.vtilde is None or self.vtilde.proven)
-            and (self.limit is None or self.limit.vanishes is True)
-            and self.gain_limits_ok and self.inputs.holds is not False)
+        return self.certified_by is not None
 
     def to_dict(self) -> dict[str, Any]:
         """Return the report as JSON-ready data.
@@ -189,7 +218,9 @@ class ProofReport:
                 "parameter_class": None if self.parameter_class is None
                 else self.parameter_class.to_dict(),
                 "gain_limits_ok": self.gain_limits_ok,
-                "gain_limits_reason": self.gain_limits_reason, "inputs": self.inputs.to_dict()}
+                "gain_limits_reason": self.gain_limits_reason, "inputs": self.inputs.to_dict(),
+                "certified_by": self.certified_by,
+                "pattern": None if self.pattern is None else self.pattern.to_dict()}
 
 
 def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
@@ -431,8 +462,12 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
     ball = compensation_free_certificate(
         formation, lambda_lower, psitilde_sup=psup.value if psup.proven else None,
         vtilde=vtilde_value, a=a)
+    pattern = (pattern_certificate(formation, lambda_lower, a=a, b=b, eps=eps)
+               if law.pattern_certifiable else None)
     a1 = a1_class = None
-    radius = ball.r if ball.holds else (
+    # Assumption 1 on the largest ball a certificate uses (it then holds on the smaller)
+    needed = [c.r for c in (ball, pattern) if c is not None and c.holds and c.r is not None]
+    radius = max(needed) if needed else (
         ball.radius * _INSIDE if math.isfinite(ball.radius) else None)
     if radius is not None and radius > 0:
         # psi per follower with the ids as exact integers (a float would turn an odd id
@@ -464,7 +499,7 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
                        psitilde_sup=psup, vtilde=vt, limit=limit, ball=ball, assumption1=a1,
                        gain_limits_ok=ok, gain_limits_reason=why, inputs=inputs,
                        parameter_class=a1_class,
-                       class_declared=formation.dynamics_class is not None)
+                       class_declared=formation.dynamics_class is not None, pattern=pattern)
 
 
 def apriori_section(formation: Formation | None, proof: ProofReport | None,
@@ -492,7 +527,7 @@ def apriori_section(formation: Formation | None, proof: ProofReport | None,
                 "radius_sharpened": paper.get("radius_sharpened"),
                 "assumption1_all_time": None, "assumption1_reason": "no proof attempted",
                 "sigma": None, "Y": None, "Sbar": None, "rate": None,
-                "method": "not attempted", "conditional": paper or None}
+                "method": "not attempted", "conditional": paper or None, "pattern": None}
     ball = proof.ball
     a1 = proof.assumption1
     sbar = None
@@ -501,7 +536,7 @@ def apriori_section(formation: Formation | None, proof: ProofReport | None,
         sbar = float(np.linalg.norm(c) / math.sqrt(formation.n) + ball.r / math.sqrt(formation.n))
     return {
         "e0_norm": ball.e0_norm,
-        "certified_by": "compensation-free invariant ball" if proof.holds else None,
+        "certified_by": proof.certified_by,
         "proof_holds": proof.holds,
         "radius_ball": ball.radius, "r_min": ball.r_min, "r": ball.r,
         "radius_paper": paper.get("radius_paper"),
@@ -513,4 +548,20 @@ def apriori_section(formation: Formation | None, proof: ProofReport | None,
         "vtilde": None if proof.vtilde is None else proof.vtilde.value,
         "method": ball.method,
         "conditional": paper or None,
+        "pattern": _pattern_section(proof.pattern, proof.pattern_holds),
     }
+
+
+def _pattern_section(p: PatternCertificate | None, holds: bool) -> dict[str, Any] | None:
+    """``apriori.pattern``: the sliding-pattern certificate's figures (None when not run)."""
+    if p is None:
+        return None
+    return {"holds": holds, "attempted": p.attempted, "reason": p.reason,
+            "kappa0": p.kappa0, "kappa_limit": p.kappa_limit, "ab": p.ab,
+            "radius": p.radius, "r_sigma": p.r_sigma, "r": p.r, "rate": p.rate,
+            "radius_rate": p.radius_rate, "radius_practical_radius": p.radius_practical,
+            "practical_radius": p.practical_radius, "practical_rate": p.practical_rate,
+            "practical_K": p.practical_K, "eps": p.eps, "patterns": p.patterns,
+            "exact_ranks": p.exact_ranks, "supports_exact": p.supports_exact,
+            "mu_verified": p.mu_verified, "worst_pattern": p.worst_pattern,
+            "method": p.method}

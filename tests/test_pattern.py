@@ -1,0 +1,256 @@
+"""The sliding-pattern certificate (bearingcert.proofs.pattern, docs/theory.md section 15).
+
+Closed forms on the triangle, an independent float search (kernels by SVD, no penalty) to
+hold the proven constants against, and a falsification test: the closed loop written out
+here from the paper's equations, its dV/dt at states that slide on a pattern (law (3)) or
+nearly slide (regularised law), for the worst admissible psi, against the proven rate.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import bearingcert.proofs.pattern as pattern_module
+from bearingcert.proofs.ball import follower_edges
+from bearingcert.proofs.pattern import _verified_shifts, pattern_certificate, pattern_data
+from bearingcert.rigidity import analyze_rigidity
+from bearingcert.spec import load_formation
+
+
+def _data(name):
+    f = load_formation(name)
+    lam = analyze_rigidity(f).lambda_min_lower_bound
+    return f, lam, pattern_data(f, lam)
+
+
+def _float_search(f, r, supports=True):
+    """kappa_P(r) and alpha(r) by brute force in floats: kernels by SVD (a second method)."""
+    X, p, nl = f.targets, f.dimension, f.n_leaders
+    nf = f.n - nl
+    N = p * nf
+    idx, both = follower_edges(f)
+    C, s = [], []
+    for k in idx.tolist():
+        t, h = f.edges[k]
+        y = X[h] - X[t]
+        z = y / np.linalg.norm(y)
+        P = np.eye(p) - np.outer(z, z)
+        Ck = np.zeros((p, N))
+        if h >= nl:
+            Ck[:, (h - nl) * p:(h - nl + 1) * p] += P
+        if t >= nl:
+            Ck[:, (t - nl) * p:(t - nl + 1) * p] -= P
+        C.append(Ck)
+        s.append(np.linalg.norm(y))
+    s, c = np.array(s), np.where(both, math.sqrt(2), 1.0)
+    B = sum(Ck.T @ Ck for Ck in C)
+    yhat = max((s + c * r) ** 2 / (2 * s + c * r))
+    out = []
+    for bits in range(2 ** len(C) - 1):
+        Z = [k for k in range(len(C)) if bits >> k & 1]
+        if Z:
+            _, sv, vt = np.linalg.svd(np.vstack([C[k] for k in Z]))
+            rank = int((sv > 1e-9).sum())
+            Q = vt[rank:].T
+        else:
+            Q = np.eye(N)
+        if Q.shape[1] == 0:
+            continue
+        mu = np.linalg.eigvalsh(Q.T @ B @ Q)[0]
+        nZ = sum(np.linalg.norm(Q[i * p:(i + 1) * p]) > 1e-9 for i in range(nf)) if supports \
+            else nf
+        sig = sum(2 * s[k] - c[k] * r for k in range(len(C)) if k not in Z)
+        out.append((nZ * yhat / (mu * sig), Z, Q, mu, nZ, sig))
+    return out, yhat
+
+
+def test_triangle_closed_forms():
+    """Two leaders (0,0), (2,0), follower (1,1.5): kappa_P(r) = Yhat(r) / (mu (2 s - r)),
+    mu = 144/169 (one edge sliding), lambda = 8/13 (none), s = sqrt(13)/2."""
+    f, lam, d = _data("triangle-constant")
+    assert 8 / 13 * 0.998 <= lam <= 8 / 13  # a proven lower bound, not the value
+    s = math.sqrt(13) / 2
+    for r in (0.0, 0.5, 1.0, 1.7):
+        yhat = (s + r) ** 2 / (2 * s + r)
+        exact = max(yhat / (144 / 169 * (2 * s - r)), yhat / (8 / 13 * 2 * (2 * s - r)))
+        got = d.kappa(r)
+        assert exact <= got <= exact * (1 + 1e-6), (r, got, exact)
+    assert abs(d.kappa(0.0) - 169 / 576) < 1e-6
+    assert d.r_sigma <= s and d.r_sigma > s * (1 - 1e-12)
+    assert d.supports_exact and d.patterns == 3
+
+
+def test_square_closed_form():
+    """The square (leaders (0,0), (1,0); followers (1,1), (0,1); K4). The worst pattern at
+    r = 0 is Z = {3-4, 1-3, 2-4}: e3 = alpha (1, 1), e4 = alpha (-1, 1), so N(Z) is one line,
+    n_Z = 2, mu_Z = (e3x^2 + e4x^2) / ||e||^2 = 1/2 (only the verticals 2-3 and 4-1 see it),
+    Sigma = 2 + 2 = 4, Yhat(0) = sqrt(2)/2: kappa_P(0) = 2 (sqrt2/2) / (1/2 * 4) = 1/sqrt(2)."""
+    f, lam, d = _data("square")
+    assert abs(d.kappa(0.0) - 2 ** -0.5) < 1e-6 and d.kappa(0.0) >= 2 ** -0.5
+    assert sorted(d.worst(0.0)) == ["1-3", "2-4", "3-4"]
+    k = int(np.argmax(d.kappa_all(0.0)))
+    assert d.n_upper[k] == 2 and abs(d.mu_lower[k] - 0.5) < 1e-6 and d.mu_lower[k] <= 0.5
+
+
+@pytest.mark.parametrize("name,kappa0,supports", [("square", 0.707, True),
+                                                  ("triangle-constant", 0.293, True),
+                                                  ("paper-case1", 6.054, False)])
+def test_proven_kappa_against_an_independent_float_search(name, kappa0, supports):
+    """Sound (never below the float value) and sharp (within 1e-5: the penalty t = 2^20 leaves
+    m_t a little below mu_Z); paper-case1 bounds n_Z by
+    n_f (its targets are algebraic), so it is compared with the float search using n_f:
+    twice the float prototype's 3.03 with exact supports."""
+    f, lam, d = _data(name)
+    for r in (0.0, 0.5 * d.r_sigma, d.r_sigma):
+        ref, _ = _float_search(f, r, supports)
+        k_ref = max(x[0] for x in ref)
+        assert k_ref * (1 - 1e-9) <= d.kappa(r) <= k_ref * (1 + 1e-5), (r, d.kappa(r), k_ref)
+    assert abs(d.kappa(0.0) - kappa0) < 1e-3
+    assert d.exact_ranks
+
+
+def _dV(f, e, a, b, psit, eps):
+    """dV/dt of the closed loop written out from the paper: law (3) for eps = 0 (Psi(0) = 0),
+    the regularised law otherwise; psi_i = psit e_i / ||e_i|| (the worst admissible)."""
+    X, nl, p = f.targets, f.n_leaders, f.dimension
+    x = X.copy()
+    x[nl:] += e.reshape(-1, p)
+    u = np.zeros_like(x)
+    for i, j in f.edges:
+        y, ys = x[j] - x[i], X[j] - X[i]
+        xi = y / np.linalg.norm(y) - ys / np.linalg.norm(ys)
+        n2 = float(xi @ xi)
+        if eps == 0:
+            comp = np.zeros(p) if n2 < 1e-24 else psit ** 2 * xi / n2
+        else:
+            comp = psit ** 2 * xi / (n2 + eps)
+        term = a * xi + b * comp
+        u[i] += term
+        u[j] -= term
+    ef = e.reshape(-1, p)
+    nrm = np.linalg.norm(ef, axis=1, keepdims=True)
+    psi = np.where(nrm > 0, psit * ef / np.maximum(nrm, 1e-300), 0.0)
+    return float(np.sum(ef * (u[nl:] + psi)))
+
+
+@pytest.mark.parametrize("name", ["triangle-constant", "square"])
+def test_falsification_sliding_and_generic_states(name):
+    """8,000 states: on every pattern's kernel (law (3) slides there), generic states in the
+    ball, and near-sliding states on the annulus for the regularised law; every dV/dt is at
+    most -alpha V for the worst psi, whatever psitilde."""
+    f, lam, d = _data(name)
+    a, b = (float(v) for v in f.gains)
+    rng = np.random.default_rng(7)
+    r = 0.97 * d.r_sigma
+    alpha = d.rate(r, a, b)
+    assert alpha > 0
+    ref, _ = _float_search(f, r)
+    N = f.dimension * f.n_followers
+    # ratio = -dV/dt / (alpha V): at least 1 for every state means dV/dt <= -alpha V
+    ratios = []
+    for _ in range(2000):
+        _, Z, Q, *_ = ref[rng.integers(len(ref))]
+        e = Q @ rng.normal(size=Q.shape[1])
+        e *= rng.uniform(0.05, 1.0) * r / np.linalg.norm(e)
+        for psit in (0.1, 1.0, 10.0):
+            ratios.append(-_dV(f, e, a, b, psit, 0.0) / (alpha * (e @ e) / 2))
+        g = rng.normal(size=N)
+        g *= rng.uniform(0.05, 1.0) * r / np.linalg.norm(g)
+        ratios.append(-_dV(f, g, a, b, 1.0, 0.0) / (alpha * (g @ g) / 2))
+    assert min(ratios) >= 1 - 1e-9, min(ratios)
+    # the regularised law on the annulus [R, r], states close to a pattern's kernel
+    eps = 1e-6
+    got = pattern_module._practical(d, r, a, b, eps, alpha / 2)
+    assert got is not None
+    R, rate_eps, K = got
+    mins = []
+    for _ in range(2000):
+        _, Z, Q, *_ = ref[rng.integers(len(ref))]
+        e = Q @ rng.normal(size=Q.shape[1])
+        e /= np.linalg.norm(e)
+        e = e + rng.normal(size=N) * 10 ** rng.uniform(-6, -2)
+        e *= rng.uniform(R, r) / np.linalg.norm(e)
+        for psit in (0.1, 1.0, 10.0):
+            mins.append(-_dV(f, e, a, b, psit, eps) / (rate_eps * (e @ e) / 2))
+    assert min(mins) >= 1 - 1e-9, min(mins)
+
+
+def test_a_non_decaying_bound_only_the_pattern_certificate_proves(tmp_path):
+    """triangle-constant: psitilde = 0.5 for ever; the compensation-free ball fails, the
+    pattern certificate proves the start, and the simulation stays under its envelope."""
+    from bearingcert import certify
+
+    f = load_formation("triangle-constant")
+    cert = certify(f)
+    data = cert.to_dict()
+    assert data["verdict"] == "certified"
+    ap = data["apriori"]
+    assert ap["certified_by"] == "sliding-pattern certificate"
+    assert ap["pattern"]["holds"] and ap["pattern"]["practical_radius"] < 0.01
+    by_key = {c["key"]: c for c in data["checks"]}
+    assert by_key["ball"]["status"] == "fail" and by_key["ball"]["role"] == "evidence"
+    assert by_key["pattern"]["status"] == "pass" and by_key["pattern"]["role"] == "proof"
+    assert by_key["corroboration"]["status"] == "pass"
+    json.dumps(data)
+
+
+def test_search_beyond_the_edge_limit_says_not_attempted(monkeypatch):
+    """Never a silent partial search: beyond PATTERN_MAX_EDGES the reason names m_f."""
+    monkeypatch.setattr(pattern_module, "PATTERN_MAX_EDGES", 3)
+    f, lam, d = _data("square")
+    assert not d.attempted and "not attempted: m_f = 5" in d.reason
+    c = pattern_certificate(f, lam, data=d)
+    assert not c.holds and c.patterns == 0
+
+
+def test_verified_shift_is_a_lower_bound_and_refuses_the_impossible():
+    """m <= lambda_min(M) - err whenever returned; NaN where no shift can be proven."""
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(50, 6, 6))
+    M = A @ np.transpose(A, (0, 2, 1)) + 0.01 * np.eye(6)
+    lam = np.linalg.eigvalsh(M)[:, 0]
+    err = np.full(50, 0.003)
+    m = _verified_shifts(M, err)
+    ok = np.isfinite(m)
+    assert ok.sum() >= 45
+    assert np.all(m[ok] <= lam[ok] - err[ok])
+    # an error as large as the whole matrix: the true matrix may be indefinite
+    big = _verified_shifts(M, np.full(50, 1e6))
+    assert np.all(big[np.isfinite(big)] <= lam[np.isfinite(big)] - 1e6)
+
+
+def test_pattern_radius_and_rate_of_paper_case1():
+    """paper-case1: certified for every start within r_sigma = 3 sin(pi/5)... = 2.1213 under
+    law (3) (a b = 20 > kappa_P up to the limit), its own start stays outside."""
+    f, lam, d = _data("paper-case1")
+    c = pattern_certificate(f, lam, data=d)
+    assert not c.holds
+    assert abs(c.radius - 1.5 * math.sqrt(2)) < 1e-9
+    assert c.radius_rate is not None and c.radius_rate > 0.1
+    assert c.kappa_limit < 20 < 1e9
+    assert "outside the pattern-certified ball" in c.reason
+
+
+def test_campaign_uses_the_pattern_radius_and_its_envelope(tmp_path):
+    """triangle-constant has no invariant ball: every certified start of a campaign is the
+    pattern certificate's (radius r_sigma = sqrt(13)/2), each held against max(R, e0 e^{-rate t/2})."""
+    from bearingcert.campaigns import campaign
+
+    r = campaign("triangle-constant", scheduler="none", samples=12, radii=[0.5, 1.2, 2.5],
+                 horizon=6, out=tmp_path)
+    cr = r.certified_radius
+    assert cr["ball"]["radius"] is None and not cr["ball"]["holds"]
+    assert cr["pattern"]["holds"]
+    # Assumption 1 is proven just inside the limit (1 - 1e-6 of it)
+    assert abs(cr["pattern"]["radius"] - math.sqrt(13) / 2) < 1e-5
+    certified = [x for x in r.records if x["certified"]]
+    assert len(certified) == 8                       # the starts at 0.5 and 1.2
+    assert all(x["e0"] < cr["pattern"]["radius"] for x in certified)
+    assert not any(x["certified"] for x in r.records if x["e0"] > cr["pattern"]["radius"])
+    assert all(x["proof_check"] == "consistent" for x in certified), \
+        [x["proof_check"] for x in certified]
+    assert not r.violations
