@@ -768,6 +768,21 @@ class Checker:
                 inside = all(v is not None for v in dd) and all(
                     abs(mp_of(xq[c]) - centres[k][c] - dd[c]) <= mp.mpf(float(res.radius)) * (1 + 1e-9) + 1e-12
                     for c in range(p))
+                off = cx.get("offset")
+                if not inside and off is not None and all(v is not None for v in dd) and all(
+                        abs(float(o)) <= float(res.radius) * (1 + 1e-9) + 1e-12 for o in off):
+                    # the point x*_i(t) + offset, exactly: evaluate psi there instead
+                    oq = [sp.Rational(repr(float(o))) for o in off]
+                    x_ex = [sp.Rational(repr(float(centres[k][c]))) + oq[c] for c in range(p)]
+                    dsym = [sp.sympify(e).subs({T: tq}) for e in disp] if disp else [0] * p
+                    dsym = [v if getattr(v, "is_number", True) else None for v in dsym]
+                    if all(v is not None for v in dsym):
+                        subs = {T: tq, **{xs[c]: x_ex[c] + dsym[c] for c in range(p)}}
+                        ev_ex = [exact_value(e, subs) for e in psis[k]]
+                        if any(v is None for v in ev_ex):
+                            return
+                        nrm = mp.sqrt(mp.fsum(v * v for v in ev_ex))
+                        inside = True
             if not nrm > b_ex:
                 self.contradict("assumption1.refuted", {
                     "why": "the counterexample satisfies the bound", "robot": cx["robot"],
@@ -915,7 +930,15 @@ def _dispatch(case: Case, prof: Profile, rng, res: Result) -> None:
                                         d["radius"], ids=list(d["ids"]),
                                         labels=list(d["ids"]),
                                         max_evaluations=prof.a1_max_evaluations)
-        ours = [[oracle_parse(s).subs(I, sp.Integer(k)) for s in d["psi"]] for k in d["ids"]]
+        try:
+            ours = [[oracle_parse(s).subs(I, sp.Integer(k)) for s in d["psi"]] for k in d["ids"]]
+        except (ValueError, TypeError, ArithmeticError) as exc:
+            # psi is not a real function for some id (max(1, asin(i)) at i = -47): nothing can
+            # be proven about it, and the library must not claim it holds
+            if out is not None and getattr(out, "holds", None) is True:
+                res.contradictions.append({"claim": "assumption1.holds",
+                                           "why": f"psi is not real for an id: {exc}"})
+            return
         centres = [[mp.mpf(c) for c in row] for row in d["centres"]]
         ck = Checker(res, prof, rng)
         ck.check_a1(ours, oracle_parse(d["bound"]), centres, d["radius"], out, p, list(d["ids"]))

@@ -323,3 +323,24 @@ def test_exp_of_a_huge_argument_is_enclosed_not_evaluated():
         ref = mpmath.exp(mpmath.mpf(3))
     mid = _exp(iv.mpf(3))
     assert mid.a <= ref <= mid.b and float(mid.b - mid.a) < 1e-12
+
+
+def test_a_swallowed_alarm_is_followed_by_another():
+    """A budget must hold even when the first alarm lands in code with a bare ``except:``
+    (sympy has some): the timer re-fires until the call stops (a suite once hung here)."""
+    def swallows_the_first():
+        swallowed = 0
+        while True:
+            try:
+                while True:
+                    sum(range(100))
+            except BaseException:  # noqa: BLE001 - the point of the test
+                swallowed += 1
+                if swallowed > 1:
+                    raise
+
+    start = time.monotonic()
+    with pytest.raises(CasFailure, match="timed out after 0.3 s"):
+        cas_call(swallows_the_first, what="swallow", budget=0.3)
+    assert time.monotonic() - start < 1.5
+    assert signal.getitimer(signal.ITIMER_REAL)[0] == 0

@@ -14,9 +14,11 @@ import math
 import numpy as np
 import pytest
 
-import bearingcert.proofs.pattern as pattern_module
+import bearingcert.proofs.pattern.certificate as pattern_certificate_module
+import bearingcert.proofs.pattern.search as pattern_search_module
 from bearingcert.proofs.ball import follower_edges
-from bearingcert.proofs.pattern import _verified_shifts, pattern_certificate, pattern_data
+from bearingcert.proofs.pattern import pattern_certificate, pattern_data
+from bearingcert.proofs.pattern.search import _verified_shifts
 from bearingcert.rigidity import analyze_rigidity
 from bearingcert.spec import load_formation
 
@@ -98,12 +100,11 @@ def test_square_closed_form():
 
 @pytest.mark.parametrize("name,kappa0,supports", [("square", 0.707, True),
                                                   ("triangle-constant", 0.293, True),
-                                                  ("paper-case1", 6.054, False)])
+                                                  ("paper-case1", 3.027, True)])
 def test_proven_kappa_against_an_independent_float_search(name, kappa0, supports):
     """Sound (never below the float value) and sharp (within 1e-5: the penalty t = 2^20 leaves
-    m_t a little below mu_Z); paper-case1 bounds n_Z by
-    n_f (its targets are algebraic), so it is compared with the float search using n_f:
-    twice the float prototype's 3.03 with exact supports."""
+    m_t a little below mu_Z); paper-case1's supports are exact in its algebraic field
+    (THEORY.md's float prototype: 3.03 at r = 0, 7.94 just below r_sigma)."""
     f, lam, d = _data(name)
     for r in (0.0, 0.5 * d.r_sigma, d.r_sigma):
         ref, _ = _float_search(f, r, supports)
@@ -164,7 +165,7 @@ def test_falsification_sliding_and_generic_states(name):
     assert min(ratios) >= 1 - 1e-9, min(ratios)
     # the regularised law on the annulus [R, r], states close to a pattern's kernel
     eps = 1e-6
-    got = pattern_module._practical(d, r, a, b, eps, alpha / 2)
+    got = pattern_certificate_module._practical(d, r, a, b, eps, alpha / 2)
     assert got is not None
     R, rate_eps, K = got
     mins = []
@@ -200,7 +201,7 @@ def test_a_non_decaying_bound_only_the_pattern_certificate_proves(tmp_path):
 
 def test_search_beyond_the_edge_limit_says_not_attempted(monkeypatch):
     """Never a silent partial search: beyond PATTERN_MAX_EDGES the reason names m_f."""
-    monkeypatch.setattr(pattern_module, "PATTERN_MAX_EDGES", 3)
+    monkeypatch.setattr(pattern_search_module, "PATTERN_MAX_EDGES", 3)
     f, lam, d = _data("square")
     assert not d.attempted and "not attempted: m_f = 5" in d.reason
     c = pattern_certificate(f, lam, data=d)
@@ -254,3 +255,60 @@ def test_campaign_uses_the_pattern_radius_and_its_envelope(tmp_path):
     assert all(x["proof_check"] == "consistent" for x in certified), \
         [x["proof_check"] for x in certified]
     assert not r.violations
+
+
+def _moving_triangle(speed):
+    import yaml
+
+    from bearingcert.spec import loads_formation
+
+    from pathlib import Path
+    d = yaml.safe_load((Path(__file__).resolve().parents[1] / "formations"
+                        / "triangle-constant.yaml").read_text())
+    d["name"] = "triangle-moving"
+    d["leaders"] = {"velocity": [str(speed), f"{speed}*sin(t)"]}
+    return loads_formation(yaml.safe_dump(d))
+
+
+def test_moving_leaders_ultimate_radius_and_corroboration():
+    """Theorem 2 on the patterns: D+||e|| <= -(alpha_Z/2)||e|| + sqrt(n_Z) vtilde; the ball
+    must hold rho* = max_Z 2 sqrt(n_Z) vtilde / alpha_Z. Slow leaders: certified, and the run
+    stays under rho* + (e0 - rho*) exp(-alpha t/2); fast ones: rho* leaves the ball."""
+    from bearingcert import certify
+
+    f = _moving_triangle(0.01)
+    lam = analyze_rigidity(f).lambda_min_lower_bound
+    d = pattern_data(f, lam)
+    vt = 0.01 * math.sqrt(2)
+    r = 0.6
+    a, b = (float(v) for v in f.gains)
+    # closed form: two patterns with n_Z = 1 and Z = {}; rho* = 2 vt / min alpha_Z
+    sig, yh = d.sigma_sums(r), d.yhat(r)
+    alphas = a * d.mu_lower / yh - 1 / (b * sig)
+    assert d.ultimate_radius(r, a, b, vt) == pytest.approx(2 * vt / alphas.min(), rel=1e-6)
+    cert = certify(f).to_dict()
+    assert cert["verdict"] == "certified"
+    p = cert["apriori"]["pattern"]
+    assert "pattern" in cert["apriori"]["certified_by"] and p["ultimate_radius"] > 0
+    assert {c["key"]: c["status"] for c in cert["checks"]}["corroboration"] == "pass"
+    fast = pattern_certificate(_moving_triangle(0.5), lam, vtilde=0.5 * math.sqrt(2))
+    assert not fast.holds and "ultimate radius" in fast.reason
+    # paper-case2 (moving leaders, vtilde = 0.1487): even a start on the target is not
+    # certified, no ball holds rho* (docs/theory.md 15.4)
+    f2 = load_formation("paper-case2")
+    c2 = pattern_certificate(f2, analyze_rigidity(f2).lambda_min_lower_bound, vtilde=0.1487,
+                             x0=f2.targets)
+    assert not c2.holds and "rho*" in c2.reason
+
+
+def test_paper_case1_report_says_when_it_enters_the_law3_ball():
+    """The issue's wording: certified for every start within 2.1213 (law (3)), the rate, and
+    from which time the (simulated) trajectory lies in that ball (THEORY.md: t = 1.3204)."""
+    from bearingcert import certify
+
+    c = certify(load_formation("paper-case1"))
+    head = c.reasons[0]
+    assert c.verdict == "empirical"
+    assert "law (3) is certified for every start with ||e(0)|| < 2.12132" in head
+    t_in = float(head.split("from t = ")[1].split(" on it lies in the ball certified for law (3)")[0])
+    assert 1.32 <= t_in <= 1.6

@@ -38,6 +38,9 @@ PROOF_MODULES = (
     "rigidity/singular.py",
     "rigidity/analyze.py",
     "proofs/ball.py",
+    "proofs/pattern/search.py",
+    "proofs/pattern/supports.py",
+    "proofs/pattern/certificate.py",
     "proofs/start.py",
     "certificate/verdict.py",
 )

@@ -277,3 +277,44 @@ def test_a_refutation_at_a_point_that_is_not_real_is_not_a_refutation():
     real = verify_psi_bound_all_time(psi, bound, np.array([[1.0, 1.0]]), 0.3, ids=[1],
                                      labels=[1], displacement=(t / 1000, t), max_evaluations=400)
     assert real.holds is False and all(math.isfinite(c) for c in real.counterexample["x"])
+
+
+def test_fuzzer_seed1_cases_3881_and_3940_neither_hang_nor_traceback():
+    """benchmarks/proof_fuzz.py (seed 1): parsing (1e-3**1000)**1000 built a rational of three
+    million digits (a hang); psi = max(e/14, asin(i)) at the id -47 is not real and sympy's
+    substitution raised ValueError out of the proof. Now: the power is kept as a power (its
+    value enclosed later) and the follower's claim is 'not proven'."""
+    from bearingcert.proofs.alltime import verify_psi_bound_all_time
+    from bearingcert.spec.expressions import ROBOT_ID, TIME, parse_expression, position_symbols
+
+    e = parse_expression("((1e-3)**1000)**1000")
+    # kept as a power of a 10^3000-sized rational, not expanded to 3 million digits
+    assert isinstance(e, sp.Pow) and e.exp == 1000 and int(e.base.q).bit_length() < 20000
+    assert parse_expression("(1/3)**4") == sp.Rational(1, 81)  # small powers stay exact
+    syms = (TIME, ROBOT_ID, *position_symbols(3))
+    psi = [parse_expression(s, syms) for s in
+           ("max((e / 2/7), asin(i))", "0.001/(1 + 0.5*t)*sin((i / x3))", "0")]
+    res = verify_psi_bound_all_time([tuple(psi)] * 2, parse_expression("2/(1 + 0.5*t)", (TIME,)),
+                                    np.array([[3.0, 1.0, -0.5], [0.0, 0.0, 0.0]]), 1.0,
+                                    ids=[-47, 5], labels=[-47, 5], max_evaluations=200)
+    assert res.holds is not True
+
+
+def test_a_refutation_far_beyond_float_resolution_names_its_offset():
+    """benchmarks/proof_fuzz.py (seed 1, case 5065): leaders at 1e300 carry x*(t) to 3.6e302,
+    where floats are 5e286 apart; the refutation (rigorous on the box around x*(t)) was
+    reported at a float x that is not within r of x*(t). The counterexample now names the
+    exact offset from the moving target, within r."""
+    from bearingcert.proofs.alltime import verify_psi_bound_all_time
+    from bearingcert.spec.expressions import TIME, position_symbols
+
+    x1, x2 = position_symbols(2)
+    t = TIME
+    psi = [[sp.Integer(0), sp.Float("0.0099") / (t + 2) * sp.atan(sp.Rational(1, 2) - x1)]]
+    res = verify_psi_bound_all_time(psi, 2 / (1 + t ** 2), np.array([[1.0, 1.0]]), 0.1,
+                                    ids=[0], labels=[0],
+                                    displacement=(sp.Float("1e300") * t, t / (t + 1)),
+                                    max_evaluations=400)
+    assert res.holds is False
+    off = res.counterexample["offset"]
+    assert len(off) == 2 and all(abs(o) <= 0.1 * (1 + 1e-12) for o in off)

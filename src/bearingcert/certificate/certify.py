@@ -55,6 +55,7 @@ from bearingcert.certificate.promise import (
     Corroboration,
     ball_entry_time,
     corroborate,
+    law3_ball_entry_time,
     motion_check,
     psitilde_on,
 )
@@ -969,7 +970,7 @@ def certify(
             {"steps": traj.stats.steps}, "corroboration"))
 
     # 5. the simulation against the proof, and the evidence along it ----------------
-    trep = corroboration = entry = None
+    trep = corroboration = entry = law3_entry = None
     series: dict[str, FloatArray] = {}
     if traj is not None:
         with stage("trajectory_checks_s", "checks along the trajectory (evidence)"):
@@ -980,6 +981,7 @@ def certify(
         checks.append(motion_check(formation, traj, proof.holds))
         if not proof.holds:
             entry = ball_entry_time(traj, proof)
+            law3_entry = law3_ball_entry_time(traj, proof) if entry is None else None
         checks.extend(_trajectory_checks(trep))
         series["psitilde"] = psitilde_on(formation, np.asarray(traj.t, dtype=float))
     figure_runs = None
@@ -997,7 +999,7 @@ def certify(
                             "gain analysis (cvxpy/Clarabel)"))
 
     verdict = decide_verdict(checks)
-    reasons = [headline(verdict, checks, formation.moving_leaders, entry)]
+    reasons = [headline(verdict, checks, formation.moving_leaders, entry, law3_entry)]
     for c in checks:
         if c.role != "evidence" and c.status in (FAIL, INCONCLUSIVE) \
                 and c.message.rstrip(".") not in reasons[0]:

@@ -38,7 +38,8 @@ from bearingcert.tolerances import (
 )
 from bearingcert.types import FloatArray
 
-__all__ = ["Corroboration", "psitilde_on", "corroborate", "motion_check", "ball_entry_time"]
+__all__ = ["Corroboration", "psitilde_on", "corroborate", "motion_check", "ball_entry_time",
+           "law3_ball_entry_time"]
 
 
 @dataclass(frozen=True)
@@ -317,3 +318,32 @@ def ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
     if not inside.any():
         return None
     return float(np.asarray(traj.t)[int(np.argmax(inside))])
+
+
+def law3_ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
+    """The first output time from which the simulated state lies in the ball the sliding-pattern
+    certificate proves for law (3) (``eps -> 0``) when no practical radius of the simulated
+    law is proven on it (evidence: the simulated trajectory, a law-(3) ball).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The simulation.
+    proof : ProofReport
+        The a-priori proof.
+
+    Returns
+    -------
+    float or None
+        None without such a ball (or when :func:`ball_entry_time` already covers it).
+    """
+    p, a1 = proof.pattern, proof.assumption1
+    if (p is None or p.radius_rate is None or a1 is None or a1.holds is not True
+            or (p.eps > 0 and p.radius_practical is not None) or p.eps == 0):
+        return None
+    enorm = np.asarray(traj.error_norm, dtype=float)
+    inside = enorm < min(p.radius, a1.radius)
+    if not inside.any():
+        return None
+    return float(np.asarray(traj.t)[int(np.argmax(inside))])
+

@@ -82,7 +82,7 @@ def _clause(message: str) -> str:
 
 
 def headline(verdict: Verdict, checks: Sequence[Check], moving: bool,
-             entry_time: float | None = None) -> str:
+             entry_time: float | None = None, law3_entry_time: float | None = None) -> str:
     """The one sentence that says why.
 
     Parameters
@@ -95,6 +95,8 @@ def headline(verdict: Verdict, checks: Sequence[Check], moving: bool,
         Moving leaders (boundedness) or fixed (convergence).
     entry_time : float, optional
         When an unproven run enters the certified ball.
+    law3_entry_time : float, optional
+        When it enters the ball the sliding-pattern certificate proves for law (3) only.
 
     Returns
     -------
@@ -134,7 +136,9 @@ def headline(verdict: Verdict, checks: Sequence[Check], moving: bool,
         first = _clause(failing[0].message) if failing else "not proven"
         tail = f" ({_clause(motion.message)})" if motion is not None else ""
         entry = (f"; from t = {fmt(entry_time)} on it lies in the certified ball"
-                 if entry_time is not None else "")
+                 if entry_time is not None else
+                 f"; from t = {fmt(law3_entry_time)} on it lies in the ball certified for "
+                 "law (3)" if law3_entry_time is not None else "")
         pattern = by_key.get("pattern")
         also = (f"; {_clause(pattern.message)}" if pattern is not None and pattern.role != "proof"
                 and (pattern.values or {}).get("radius") and failing

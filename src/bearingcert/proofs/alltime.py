@@ -404,8 +404,15 @@ def verify_psi_bound_all_time(
             if out_of_search_time():
                 verdicts[k] = {"holds": None, "reason": "the search time budget ran out"}
                 continue
-            own = tuple(e.subs(ROBOT_ID, _id_value(ids[k])) for e in moved) if with_id \
-                else moved
+            try:
+                own = tuple(e.subs(ROBOT_ID, _id_value(ids[k])) for e in moved) if with_id \
+                    else moved
+            except (ValueError, TypeError, ArithmeticError) as exc:
+                # sympy evaluates on substitution: max(1, asin(i)) at i = -47 is not a real
+                # number ("not comparable"); psi of this follower is not a real function
+                verdicts[k] = {"holds": None, "reason": f"psi of follower {labels[k]} cannot be "
+                               f"formed with its id ({type(exc).__name__}: {exc})"}
+                continue
             try:
                 single = shared if shared is not None else _Problem(own, bound, p, False, ratio,
                                                                     params)
@@ -466,7 +473,13 @@ def verify_psi_bound_all_time(
         exprs = v["exprs"]
         pn = _report_norm([_numeric(e, subs) for e in exprs])
         pt = _numeric(bound, {TIME: t})
-        cex = {"robot": labels[k], "t": t, "x": pos, "psi_norm": pn, "psitilde": pt}
+        # the point as an exact offset from the moving target (x = x*_i(t) + offset): with a
+        # displacement beyond float resolution (leaders at 1e300) the float x alone is not
+        # within r of x*_i(t), though the refutation is about that point
+        offset = [r_ - 0.5 * (float(arr[k, c, 0]) + float(arr[k, c, 1]))
+                  for c, r_ in enumerate(rel)]
+        cex = {"robot": labels[k], "t": t, "x": pos, "offset": offset, "psi_norm": pn,
+               "psitilde": pt}
         at_theta = ""
         if theta:
             cex["parameters"] = {str(sym): val for sym, val in theta.items()}

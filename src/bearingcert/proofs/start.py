@@ -462,7 +462,8 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
     ball = compensation_free_certificate(
         formation, lambda_lower, psitilde_sup=psup.value if psup.proven else None,
         vtilde=vtilde_value, a=a)
-    pattern = (pattern_certificate(formation, lambda_lower, a=a, b=b, eps=eps)
+    pattern = (pattern_certificate(formation, lambda_lower, a=a, b=b, eps=eps,
+                                   vtilde=vtilde_value)
                if law.pattern_certifiable else None)
     a1 = a1_class = None
     # Assumption 1 on the largest ball a certificate uses (it then holds on the smaller)
@@ -562,6 +563,7 @@ def _pattern_section(p: PatternCertificate | None, holds: bool) -> dict[str, Any
             "radius_rate": p.radius_rate, "radius_practical_radius": p.radius_practical,
             "practical_radius": p.practical_radius, "practical_rate": p.practical_rate,
             "practical_K": p.practical_K, "eps": p.eps, "patterns": p.patterns,
+            "vtilde": p.vtilde, "ultimate_radius": p.ultimate_radius,
             "exact_ranks": p.exact_ranks, "supports_exact": p.supports_exact,
             "mu_verified": p.mu_verified, "worst_pattern": p.worst_pattern,
             "method": p.method}

@@ -246,14 +246,32 @@ def key_figures(certificate: Any) -> list[tuple[str, str]]:
         ball = proof.ball
         rows.append(("Start", f"||e(0)|| = {_n(ball.e0_norm)}; geometric limit r_sigma = "
                               f"{_n(ball.radius)}"))
+        pat = proof.pattern
         if proof.holds:
-            rows.append(("The proof", f"PROVEN for all t >= 0: ||e(0)|| <= r = {_n(ball.r)} "
-                                      f"(invariant ball), decay rate beta = {_n(ball.beta)}"))
+            if proof.ball_holds:
+                rows.append(("The proof", f"PROVEN for all t >= 0: ||e(0)|| <= r = {_n(ball.r)} "
+                                          f"(invariant ball), decay rate beta = {_n(ball.beta)}"))
+            if proof.pattern_holds and pat is not None:
+                rows.append(("The proof" if not proof.ball_holds else "The proof (also)",
+                             f"PROVEN for all t >= 0 by the sliding-pattern certificate: "
+                             f"{pat.reason}"))
         else:
             first = next((ch for ch in c.checks if ch.role == "proof" and ch.status != "pass"),
                          None)
             rows.append(("The proof", "not proven: " + (first.message if first is not None
                                                         else "a part failed")))
+        if pat is not None and pat.attempted:
+            rows.append(("Sliding-pattern certificate (law (3), sound while bearing errors slide)",
+                         f"{pat.patterns} sliding sets; kappa_P(0) = {_n(pat.kappa0)}, "
+                         f"kappa_P(r_sigma) = {_n(pat.kappa_limit)} against a·b = {_n(pat.ab)}; "
+                         f"certified radius {_n(pat.radius)}"
+                         + (f", rate >= {_n(pat.radius_rate)} on it" if pat.radius_rate
+                            is not None else "")
+                         + (f"; regularised law (eps = {pat.eps:g}): practical radius "
+                            f"{_n(pat.practical_radius)}" if pat.practical_radius is not None
+                            else "")))
+        elif pat is not None:
+            rows.append(("Sliding-pattern certificate", pat.reason))
     over = plots.certificate_overlays(c) if c.trajectory is not None else {}
     if over.get("ball") is not None:
         rows.append(("Certified ball", f"every start with ||e(0)|| < {_n(over['ball'])} converges "

@@ -62,6 +62,10 @@ CONSTANTS: Mapping[str, sp.Expr] = {"pi": sp.pi, "e": sp.E}
 #: Longest expression accepted, in characters.
 MAX_LENGTH = 2000
 _MAX_DEPTH = 60
+#: A power of an exact rational is evaluated only up to this many bits (beyond: kept as a
+#: power, enclosed later by interval arithmetic).
+_MAX_EXACT_BITS = 1 << 16
+
 _MAX_EXPONENT = 1000
 
 #: The time symbol of dynamics, bounds and leader velocities.
@@ -226,6 +230,10 @@ class _Converter:
             if isinstance(node.op, ast.Pow):
                 if right.is_Number and abs(right) > _MAX_EXPONENT:
                     raise ExpressionError(f"exponent {right} is too large (limit {_MAX_EXPONENT})")
+                if right.is_Integer and _exact_bits(left) * abs(int(right)) > _MAX_EXACT_BITS:
+                    # (1e-3**1000)**1000 would build a rational of a million digits: kept as
+                    # the power (its value is enclosed later, never expanded here)
+                    return sp.Pow(left, right, evaluate=False)
                 return left**right
             op = _BINOPS.get(type(node.op))
             if op is None:
@@ -261,6 +269,16 @@ class _Converter:
             raise ExpressionError(f"'{name}' takes {want} argument(s), got {len(node.args)}")
         args = [self.convert(a, depth + 1) for a in node.args]
         return func(*args)  # type: ignore[operator]
+
+
+def _exact_bits(value: sp.Expr) -> int:
+    """Bits of an exact rational, or of a power of one kept unevaluated (0 for anything else:
+    a symbolic base is never expanded by a power)."""
+    if value.is_Rational:
+        return int(value.p).bit_length() + int(value.q).bit_length()
+    if isinstance(value, sp.Pow) and value.exp.is_Integer:
+        return _exact_bits(value.base) * abs(int(value.exp))
+    return 0
 
 
 def _constant(value: object) -> sp.Expr:

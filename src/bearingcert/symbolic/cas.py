@@ -76,6 +76,9 @@ T = TypeVar("T")
 _BUDGET: contextvars.ContextVar[float | None] = contextvars.ContextVar("cas_budget", default=None)
 
 #: The least delay a timer is re-armed with (seconds) when it fell due during an inner call.
+#: After the budget the timer fires again every _REARM_S until the call stops.
+_REARM_S = 0.05
+
 _MIN_DELAY_S = 1e-4
 
 
@@ -248,6 +251,10 @@ def _can_alarm() -> bool:
     return signal.getsignal(signal.SIGALRM) is not None
 
 
+def _ignore_alarm(signum: int, frame: object) -> None:  # noqa: ARG001 - handler signature
+    """A late re-fire of the timer while it is being disarmed: nothing to do."""
+
+
 def _with_alarm(fn: Callable[..., T], args: tuple, kwargs: dict, what: str, budget: float) -> T:
     prev_handler = signal.signal(signal.SIGALRM, _on_alarm)
     prev_delay, prev_interval = signal.getitimer(signal.ITIMER_REAL)
@@ -256,18 +263,21 @@ def _with_alarm(fn: Callable[..., T], args: tuple, kwargs: dict, what: str, budg
     timed_out = False
     try:
         try:
-            try:
-                signal.setitimer(signal.ITIMER_REAL, max(delay, _MIN_DELAY_S))
-                return fn(*args, **kwargs)
-            finally:
-                signal.setitimer(signal.ITIMER_REAL, 0)
+            # the timer re-fires every _REARM_S after the budget: an alarm that lands in code
+            # with a bare ``except:`` (swallowed) is followed by the next one, never a hang
+            signal.setitimer(signal.ITIMER_REAL, max(delay, _MIN_DELAY_S), _REARM_S)
+            return fn(*args, **kwargs)
         except _CasTimeout:
             timed_out = True
         except CasFailure:
             raise
         except Exception as err:  # noqa: BLE001 - every sympy failure is a soft failure
             raise CasFailure(_describe(what, err)) from err
+    except _CasTimeout:  # a re-fire that landed in the handlers above
+        timed_out = True
     finally:
+        signal.signal(signal.SIGALRM, _ignore_alarm)  # a re-fire from here on does nothing
+        signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, prev_handler)
         if prev_delay > 0:
             # the enclosing timer (an outer cas_call, pytest-timeout...) with its time spent

@@ -1,50 +1,9 @@
-"""The sliding-pattern certificate: exponential convergence under law (3) while bearing errors slide.
+"""The sliding-pattern search: every sliding set, its proven constants, and the figures of r.
 
-Law (3) drives a bearing error ``xi_k`` to zero in finite time and then slides there
-(docs/theory.md section 9a); the edge's compensation is lost while it slides. Inside the
-ball ``||e|| <= r < r_sigma`` the sliding set ``Z`` is exactly the set of follower edges with
-``P_k (e_j - e_i) = 0`` (section 15.1), so while ``Z`` slides the error lies in
-``N(Z) = ker B_ff(Z)``. On that subspace the a-term is at least ``mu_Z = lambda_min(B_ff|N(Z))
->= lambda`` and only the followers that move in ``N(Z)`` see the disturbance, so (section 15.2)
-
-    dV/dt <= -alpha_Z(r) V,    alpha_Z(r) = a mu_Z / Yhat(r) - n_Z / (b Sigma_{E_f \\ Z}(r)),
-
-and the certificate needs ``a b > kappa_P(r) = max_Z n_Z Yhat(r) / (mu_Z Sigma_{E_f \\ Z}(r))``.
-It does not use ``psitilde`` at all (a constant or growing bound is fine), only Assumption 1
-on the ball.
-
-What is proven and how (no float is taken as exact):
-
-- ``mu_Z >= m`` by a verified Cholesky (Rump) of ``B_ff + t B_ff(Z) - m I`` for a power of two
-  ``t``, with a rigorous bound of the distance of the float matrix from the exact one
-  (targets enclosed, every rounding of the assembly bounded): for ``e`` in ``N(Z)`` the
-  penalty vanishes, so ``e^T B_ff e >= m ||e||^2``. No kernel, rank or eigenvector is
-  decided in floats; where the check fails ``mu_Z >= lambda`` (proven) is used.
-- ``n_Z`` exactly over ``QQ`` when the targets are rational (``python-flint`` ``fmpq_mat``
-  row reduction of the edges' constraint rows); otherwise the bound ``n_Z <= n_f``.
-- ``Yhat`` and ``Sigma`` from proven enclosures of ``||y*_k||``; every float operation of the
-  final comparisons is widened by its rounding-error bound.
-
-Every subset ``Z`` of ``E_f`` other than ``E_f`` itself is examined (``E_f`` slides only at
-``e = 0``: ``B_ff`` is proven nonsingular); with more than
-:data:`~bearingcert.tolerances.PATTERN_MAX_EDGES` follower edges the search is not attempted
-and says so.
-
-The regularised law (what is simulated, ``eps > 0``) gets the practical version (section
-15.3): on the annulus ``R <= ||e|| <= r`` let ``Z`` be the edges with ``||xi_k||^2 < K eps``;
-then ``e^T B_ff(Z) e < K eps W_Z`` and the same verified penalty gives
-``e^T B_ff e >= (m_t - t K eps W_Z / R^2) ||e||^2``, the other edges keep the fraction
-``K / (K + 1)`` of their compensation, and ``||e(t)|| <= max(R, ||e(0)|| exp(-alpha t / 2))``
-for all ``t >= 0``.
-
-Examples
---------
->>> from bearingcert.spec import load_formation
->>> from bearingcert.rigidity import analyze_rigidity
->>> f = load_formation("square")
->>> data = pattern_data(f, analyze_rigidity(f).lambda_min_lower_bound)
->>> data.attempted, data.patterns, round(data.kappa(0.0), 3)
-(True, 31, 0.707)
+Part of :mod:`bearingcert.proofs.pattern` (docs/theory.md section 15): :class:`PatternData`
+holds the formation's patterns with ``mu_Z`` proven by a verified Cholesky, ``n_Z`` exact
+where a figure needs it, and gives ``kappa_P(r)``, ``alpha(r)``, the practical rate of the
+regularised law and the leaders' ultimate radius, each a proven bound.
 """
 
 from __future__ import annotations
@@ -57,9 +16,15 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.proofs.ball import edge_length_bounds, follower_edges, start_error_bounds
+from bearingcert.errors import CasFailure
+from bearingcert.proofs.ball import edge_length_bounds, follower_edges
+from bearingcert.proofs.pattern.supports import (
+    constraint_rows,
+    field_constraint_rows,
+    field_supports,
+    moving_followers,
+)
 from bearingcert.rigidity.laplacian import bearing_laplacian
-from bearingcert.rigidity.singular import rational_targets
 from bearingcert.rigidity.verified import (
     UNIT_ROUNDOFF,
     _target_error,
@@ -68,21 +33,10 @@ from bearingcert.rigidity.verified import (
 )
 from bearingcert.rounding import float_down, float_up, sqrt_down, sqrt_up
 from bearingcert.spec.formation import Formation
-from bearingcert.tolerances import (
-    PATTERN_MAX_EDGES,
-    PATTERN_PENALTIES,
-    PATTERN_PRACTICAL_K,
-)
+from bearingcert.tolerances import PATTERN_MAX_EDGES, PATTERN_PENALTIES
 
-__all__ = [
-    "PATTERN_METHOD",
-    "PatternData",
-    "PatternCertificate",
-    "pattern_data",
-    "pattern_certificate",
-]
+__all__ = ["PATTERN_METHOD", "PatternData", "pattern_data"]
 
-#: How the certificate is decided, in words (quoted by every report).
 PATTERN_METHOD = (
     "sliding-pattern certificate (docs/theory.md section 15): every sliding set Z of follower "
     "edges, mu_Z proven by verified Cholesky of B_ff + t B_ff(Z) - mu I, n_Z exact over QQ "
@@ -177,6 +131,7 @@ class PatternData:
     dimension: int = 2
     n_known: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool), repr=False)
     _rows: list[list[list[Any]]] = field(default_factory=list, repr=False)
+    _field_rows: Any = field(default=None, repr=False)
 
     # ------------------------------------------------------------ proven figures at r
     def yhat(self, r: float) -> float:
@@ -295,7 +250,17 @@ class PatternData:
             done += len(todo[:_SUPPORT_BATCH])
 
     def _supports(self, patterns: list[int]) -> None:
-        """Exact ``n_Z`` over QQ for the given patterns (python-flint row reduction)."""
+        """Exact ``n_Z`` for the given patterns: python-flint row reduction over QQ, or sympy's
+        over the targets' algebraic field (under the computer-algebra budget; a failure keeps
+        the bound ``n_f`` for those patterns)."""
+        if self._field_rows is not None:
+            try:
+                n = field_supports(self, patterns)
+                self.n_upper[patterns] = n
+            except CasFailure:
+                pass  # the bound n_f stands for them
+            self.n_known[patterns] = True
+            return
         import flint
 
         N, p = self.n_f * self.dimension, self.dimension
@@ -307,18 +272,9 @@ class PatternData:
             M = flint.fmpq_mat(len(rows), N, [v for row in rows for v in row])
             R, rank = M.rref()
             entries = R.entries()
-            pivots = []
-            for i in range(rank):
-                pivots.append(next(c for c in range(N) if entries[i * N + c] != 0))
-            pivot_set = set(pivots)
-            free = [c for c in range(N) if c not in pivot_set]
-            moves = [False] * N
-            for c in free:
-                moves[c] = True
-            for i, j in enumerate(pivots):
-                if any(entries[i * N + c] != 0 for c in free):
-                    moves[j] = True
-            self.n_upper[q] = sum(1 for f in range(self.n_f) if any(moves[f * p:(f + 1) * p]))
+            dense = [entries[i * N:(i + 1) * N] for i in range(rank)]
+            pivots = [next(c for c in range(N) if dense[i][c] != 0) for i in range(rank)]
+            self.n_upper[q] = moving_followers(dense, pivots, self.n_f, p, 0)
             self.n_known[q] = True
 
     def rate_coefficients(self, r: float) -> tuple[float, float]:
@@ -340,6 +296,39 @@ class PatternData:
         sig = self.sigma_sums(r)
         c2 = float(_up(np.max(self._refine(lambda: self.n_upper / sig, np.argmax)), 2))
         return c1, c2
+
+    def ultimate_radius(self, r: float, a: float, b: float, vtilde: float) -> float:
+        """Upper bound of ``rho*(r) = max_Z 2 sqrt(n_Z) vtilde / alpha_Z(r)`` (moving leaders).
+
+        With all leaders moving at ``v``, ``||v|| <= vtilde``, on pattern ``Z``:
+        ``D+||e|| <= -(alpha_Z / 2) ||e|| + sqrt(n_Z) vtilde`` (only the followers that move
+        in ``N(Z)`` see ``1 (x) v``), so every ball of radius ``>= rho*`` is invariant.
+
+        Parameters
+        ----------
+        r : float
+            The ball radius.
+        a, b : float
+            The gains.
+        vtilde : float
+            A proven bound of ``||v||`` on ``[0, inf)``.
+
+        Returns
+        -------
+        float
+            ``inf`` when some ``alpha_Z(r)`` is not proven positive.
+        """
+        sig = self.sigma_sums(r)
+        drift = _dn(a * self.mu_lower / self.yhat(r), 3)
+
+        def values() -> np.ndarray:
+            alpha = _dn(drift - _up(self.n_upper / (b * sig), 3), 1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out = _up(2 * np.sqrt(self.n_upper) * (1 + 2 * _U) * vtilde / alpha, 3)
+            return np.where(alpha > 0, out, np.inf)
+
+        v = self._refine(values, np.argmax)
+        return float(np.max(v))
 
     def worst(self, r: float) -> list[str]:
         """The edges of the pattern that attains ``kappa_P(r)``.
@@ -484,36 +473,6 @@ def _verified_shifts(M: np.ndarray, err: np.ndarray) -> np.ndarray:
     return np.where(ok, m, np.nan)
 
 
-def _constraint_rows(formation: Formation, index: np.ndarray) -> list[list[list[Any]]] | None:
-    """Each follower edge's exact constraint rows ``P_k (E_j - E_i)`` over QQ (python-flint
-    ``fmpq``), or None when the targets are not rational."""
-    import flint
-
-    rat = rational_targets(formation.targets, formation.targets_exact)
-    if rat is None:
-        return None
-    nl, p, nf = formation.n_leaders, formation.dimension, formation.n_followers
-    N = p * nf
-    rows_of: list[list[list[Any]]] = []
-    for k in index.tolist():
-        t, h = (int(v) for v in formation.edges[k])
-        y = [rat[h][a] - rat[t][a] for a in range(p)]
-        s = sum(v * v for v in y)
-        P = [[(1 if a == b else 0) - y[a] * y[b] / s for b in range(p)] for a in range(p)]
-        rows = []
-        for a in range(p):
-            row = [Fraction(0)] * N
-            for b in range(p):
-                if h >= nl:
-                    row[(h - nl) * p + b] += P[a][b]
-                if t >= nl:
-                    row[(t - nl) * p + b] -= P[a][b]
-            if any(row):
-                rows.append([flint.fmpq(v.numerator, v.denominator) for v in row])
-        rows_of.append(rows)
-    return rows_of
-
-
 def pattern_data(formation: Formation, lambda_lower: float | None) -> PatternData:
     """Examine every sliding pattern of the formation and prove its constants.
 
@@ -570,299 +529,20 @@ def pattern_data(formation: Formation, lambda_lower: float | None) -> PatternDat
         penalty[:, col] = np.where(np.isfinite(m), np.maximum(m, lam), lam)
     mu = penalty[:, -1]
     verified = int(np.sum(mu > lam))
-    rows = _constraint_rows(formation, index)
-    supports = rows is not None
+    rows = constraint_rows(formation, index)
+    field_rows = None if rows is not None else field_constraint_rows(formation, index)
+    supports = rows is not None or field_rows is not None
     n_upper = np.full(P, nf, dtype=np.int64)     # refined lazily where a figure needs it
     n_known = np.full(P, not supports, dtype=bool)
+    how = ("exact over QQ" if rows is not None else
+           f"exact over {field_rows[1]}" if field_rows is not None else
+           f"bounded by n_f = {nf} (no exact field for the targets)")
     return PatternData(
         attempted=True,
         reason=(f"{P} sliding sets examined ({verified} with their own verified mu_Z); n_Z "
-                + ("exact over QQ" if supports else f"bounded by n_f = {nf} (targets not rational)")),
+                + how),
         patterns=P, masks=masks, mu_lower=mu, penalty=penalty, n_upper=n_upper,
         supports_exact=supports, exact_ranks=True, mu_verified=verified, lambda_lower=lam,
         s_lo=s_lo, s_hi=s_hi, c_hi=c_hi, r_sigma=r_sigma, n_f=nf, m_f=mf, edge_labels=labels,
         search_seconds=time.perf_counter() - t0, dimension=formation.dimension,
-        n_known=n_known, _rows=rows or [])
-
-
-@dataclass
-class PatternCertificate:
-    """The sliding-pattern certificate of one formation, gains and start.
-
-    Attributes
-    ----------
-    holds : bool
-        The start is certified for the law simulated (the regularised law's practical
-        envelope when ``eps > 0``). Assumption 1 on the ball is a separate proof.
-    reason : str
-        One sentence with the numbers.
-    attempted : bool
-        The pattern search ran.
-    patterns : int
-        Sliding sets examined.
-    exact_ranks : bool
-        Every rank decision used is proven.
-    supports_exact : bool
-        ``n_Z`` exact (else bounded by ``n_f``).
-    ab : float
-        ``a b``.
-    kappa0 : float or None
-        Proven upper bound of ``kappa_P(0)``.
-    kappa_limit : float or None
-        Proven upper bound of ``kappa_P`` at the geometric limit ``r_sigma``.
-    radius : float
-        Largest certified radius (a lower bound; 0 when none): every start with
-        ``||e(0)|| < radius`` converges exponentially under law (3).
-    r_sigma : float
-        The geometric limit.
-    r : float or None
-        The ball used for the start.
-    rate : float or None
-        Proven ``alpha`` at ``r`` (``||e(t)|| <= ||e(0)|| exp(-alpha t / 2)`` for law (3)).
-    practical_radius : float or None
-        ``R`` for the spec's ``eps`` (the regularised law's envelope
-        ``max(R, ||e(0)|| exp(-practical_rate t / 2))``); None for ``eps = 0`` or not proven.
-    practical_rate : float or None
-        The regularised law's rate on the annulus.
-    practical_K : float or None
-        The near-sliding threshold ``||xi||^2 < K eps`` used.
-    eps : float
-        The regularisation.
-    worst_pattern : list of str
-        The sliding set attaining ``kappa_P`` at the ball.
-    e0_upper : float
-        Proven upper bound of ``||e(0)||``.
-    radius_rate : float or None
-        Proven rate on the whole certified ball (every start inside ``radius``).
-    radius_practical : float or None
-        The regularised law's ``R`` on the whole certified ball (None for ``eps = 0``).
-    mu_verified : int
-        Patterns with their own verified ``mu_Z``.
-    search_seconds : float
-        Time of the search.
-    method : str
-        How it was decided.
-    """
-
-    holds: bool
-    reason: str
-    attempted: bool
-    patterns: int
-    exact_ranks: bool
-    supports_exact: bool
-    ab: float
-    kappa0: float | None
-    kappa_limit: float | None
-    radius: float
-    r_sigma: float
-    r: float | None
-    rate: float | None
-    practical_radius: float | None
-    practical_rate: float | None
-    practical_K: float | None
-    eps: float
-    worst_pattern: list[str]
-    e0_upper: float
-    radius_rate: float | None = None
-    radius_practical: float | None = None
-    mu_verified: int = 0
-    search_seconds: float = 0.0
-    method: str = PATTERN_METHOD
-    data: PatternData | None = field(default=None, repr=False, compare=False)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Return the certificate as JSON-ready data (without the pattern tables).
-
-        Returns
-        -------
-        dict
-        """
-        return {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "data"}
-
-    def envelope(self, t: np.ndarray, e0: float) -> np.ndarray:
-        """The proven envelope of ``||e(t)||`` for the law simulated.
-
-        Parameters
-        ----------
-        t : ndarray
-            Times.
-        e0 : float
-            ``||e(0)||``.
-
-        Returns
-        -------
-        ndarray
-            ``max(R, e0 exp(-rate t / 2))`` (``R = 0`` for law (3)).
-        """
-        t = np.asarray(t, dtype=float)
-        if not self.holds:
-            return np.full_like(t, np.nan)
-        rate = self.practical_rate if self.practical_radius is not None else self.rate
-        R = self.practical_radius or 0.0
-        return np.maximum(R, e0 * np.exp(-float(rate) * t / 2))
-
-
-def _largest_radius(data: PatternData, ab: float) -> float:
-    """Largest ``r <= r_sigma`` with ``kappa_P(r) < a b`` (bisection; kappa grows with r)."""
-    if data.kappa(data.r_sigma) < ab:
-        return data.r_sigma
-    if not data.kappa(0.0) < ab:
-        return 0.0
-    lo, hi = 0.0, data.r_sigma
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if data.kappa(mid) < ab:
-            lo = mid
-        else:
-            hi = mid
-    return lo
-
-
-def _practical(data: PatternData, r: float, a: float, b: float, eps: float,
-               target: float) -> tuple[float, float, float] | None:
-    """Smallest ``R`` (with its K) whose annulus rate is at least ``target``; None if none."""
-    best = None
-    for K in PATTERN_PRACTICAL_K:
-        rate = data.practical_rate_function(r, a, b, eps, K)
-        if not rate(r) >= target:
-            continue
-        lo, hi = 0.0, r
-        for _ in range(48):  # relative width 2^-48 of r
-            mid = 0.5 * (lo + hi)
-            if mid > 0 and rate(mid) >= target:
-                hi = mid
-            else:
-                lo = mid
-        if best is None or hi < best[0]:
-            best = (hi, rate(hi), float(K))
-    return best
-
-
-def pattern_certificate(
-    formation: Formation,
-    lambda_lower: float | None,
-    *,
-    a: float | None = None,
-    b: float | None = None,
-    eps: float | None = None,
-    data: PatternData | None = None,
-    x0: np.ndarray | None = None,
-) -> PatternCertificate:
-    """Decide the sliding-pattern certificate for the spec's start (fixed leaders).
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-    lambda_lower : float or None
-        A proven lower bound of ``lambda_min(B_ff)``.
-    a, b : float, optional
-        The gains; default the spec's.
-    eps : float, optional
-        The regularisation of the simulated law; default the spec's.
-    data : PatternData, optional
-        A pattern search already done for this formation.
-    x0 : ndarray, shape (n, p), optional
-        A start given as floats (taken exactly as given); default the spec's.
-
-    Returns
-    -------
-    PatternCertificate
-
-    Examples
-    --------
-    >>> from bearingcert.spec import load_formation
-    >>> f = load_formation("square")
-    >>> c = pattern_certificate(f, 1 - 2 ** -0.5 - 1e-12)
-    >>> c.holds, round(c.kappa0, 3), round(c.radius, 4)
-    (True, 0.707, 0.7071)
-    """
-    ag = float(formation.gains[0] if a is None else a)
-    bg = float(formation.gains[1] if b is None else b)
-    eps_v = float(formation.simulation.regularization if eps is None else eps)
-    ab = ag * bg
-    e0_lo, e0_hi, problem = start_error_bounds(formation, x0)
-    e0_up = math.nan if e0_hi is None else float_up(e0_hi)
-    base = dict(ab=ab, eps=eps_v, e0_upper=e0_up)
-
-    def no(reason: str, d: PatternData | None, **kw: Any) -> PatternCertificate:
-        fields = dict(kappa0=None, kappa_limit=None, radius=0.0, r=None, rate=None,
-                      practical_radius=None, practical_rate=None, practical_K=None,
-                      worst_pattern=[], r_sigma=math.nan)
-        fields.update(kw)
-        return PatternCertificate(
-            holds=False, reason=reason, attempted=bool(d is not None and d.attempted),
-            patterns=0 if d is None else d.patterns,
-            exact_ranks=bool(d is not None and d.exact_ranks),
-            supports_exact=bool(d is not None and d.supports_exact),
-            mu_verified=0 if d is None else d.mu_verified,
-            search_seconds=0.0 if d is None else d.search_seconds, data=d, **base, **fields)
-
-    if formation.moving_leaders:
-        return no("not attempted: moving leaders (the pattern certificate covers fixed leaders)",
-                  None)
-    if not (bg > 0 and ag > 0):
-        return no("not applicable: the certificate needs the compensation term (a, b > 0)", None)
-    if data is None:
-        data = pattern_data(formation, lambda_lower)
-    if not data.attempted:
-        return no(data.reason, data)
-    rs = data.r_sigma
-    k0, klim = data.kappa(0.0), data.kappa(rs)
-    radius = _largest_radius(data, ab)
-    common: dict[str, Any] = dict(kappa0=k0, kappa_limit=klim, radius=radius, r_sigma=rs)
-    if radius > 0:
-        # every start inside the certified ball: the rate and practical radius at its edge
-        r_in = radius * (1 - 2.0**-30)
-        rr = data.rate(r_in, ag, bg)
-        if rr > 0:
-            common["radius_rate"] = rr
-            if eps_v > 0:
-                got_in = _practical(data, r_in, ag, bg, eps_v, rr / 2)
-                common["radius_practical"] = None if got_in is None else got_in[0]
-    if problem is not None or e0_hi is None:
-        return no(f"||e(0)|| is not proven: {problem}", data, **common)
-    if not k0 < ab:
-        return no(f"a b = {ab:.6g} does not exceed kappa_P(0) = {k0:.6g} (pattern "
-                  f"{{{', '.join(data.worst(0.0))}}})", data, **common,
-                  worst_pattern=data.worst(0.0))
-    r = e0_up
-    if not r < radius:
-        whole = ""
-        if common.get("radius_rate") is not None:
-            whole = (f"law (3) is certified for every start with ||e(0)|| < {radius:.6g}, "
-                     f"exponentially at rate >= {common['radius_rate']:.4g}")
-            if eps_v > 0:
-                Rin = common.get("radius_practical")
-                whole += (f"; the regularised law (eps = {eps_v:.3g}) too, up to {Rin:.4g}"
-                          if Rin is not None else
-                          f"; for the regularised law (eps = {eps_v:.3g}) no practical radius "
-                          "is proven on that ball")
-            whole = "; " + whole
-        return no(f"the start is outside the pattern-certified ball: ||e(0)|| <= {e0_up:.6g} "
-                  f">= {radius:.6g} (r_sigma = {rs:.6g}){whole}", data, **common,
-                  worst_pattern=data.worst(min(r, rs)))
-    rate = data.rate(r, ag, bg)
-    if not rate > 0:
-        return no(f"the rate at r = {r:.6g} is not proven positive ({rate:.4g})", data,
-                  **common)
-    R = R_rate = K = None
-    if eps_v > 0:
-        got = _practical(data, r, ag, bg, eps_v, rate / 2)
-        if got is None:
-            return no(f"law (3) is certified on the ball r = {r:.6g} (rate {rate:.4g}), but no "
-                      f"practical radius is proven for the regularised law at eps = {eps_v:.3g}",
-                      data, **common, r=r, rate=rate, worst_pattern=data.worst(r))
-        R, R_rate, K = got
-    law = (f"law (3) (eps -> 0): ||e(t)|| <= ||e(0)|| exp(-{rate:.4g} t/2)" if R is None else
-           f"regularised law (eps = {eps_v:.3g}): ||e(t)|| <= max({R:.4g}, ||e(0)|| "
-           f"exp(-{R_rate:.4g} t/2)); law (3) as eps -> 0: rate {rate:.4g}")
-    return PatternCertificate(
-        holds=True,
-        reason=(f"||e(0)|| <= {e0_up:.6g} lies in the pattern-certified ball of radius "
-                f"{radius:.6g} (a b = {ab:.6g} > kappa_P = {data.kappa(r):.4g} at r, kappa_P(0) "
-                f"= {k0:.4g}, {data.patterns} sliding sets); {law}"),
-        attempted=True, patterns=data.patterns, exact_ranks=data.exact_ranks,
-        supports_exact=data.supports_exact, r=r, rate=rate, practical_radius=R,
-        practical_rate=R_rate, practical_K=K, worst_pattern=data.worst(r),
-        mu_verified=data.mu_verified, search_seconds=data.search_seconds, data=data, **base, **common)
+        n_known=n_known, _rows=rows or [], _field_rows=field_rows)
