@@ -311,13 +311,7 @@ def ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
     if p is not None and p.radius_rate is not None and (p.eps == 0
                                                         or p.radius_practical is not None):
         radii.append(min(p.radius, a1.radius))
-    if not radii:
-        return None
-    enorm = np.asarray(traj.error_norm, dtype=float)
-    inside = enorm < max(radii)
-    if not inside.any():
-        return None
-    return float(np.asarray(traj.t)[int(np.argmax(inside))])
+    return _first_inside(traj, max(radii)) if radii else None
 
 
 def law3_ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
@@ -341,9 +335,11 @@ def law3_ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
     if (p is None or p.radius_rate is None or a1 is None or a1.holds is not True
             or (p.eps > 0 and p.radius_practical is not None) or p.eps == 0):
         return None
-    enorm = np.asarray(traj.error_norm, dtype=float)
-    inside = enorm < min(p.radius, a1.radius)
-    if not inside.any():
-        return None
-    return float(np.asarray(traj.t)[int(np.argmax(inside))])
+    return _first_inside(traj, min(p.radius, a1.radius))
+
+
+def _first_inside(traj: Any, radius: float) -> float | None:
+    """The first output time with ``||e|| < radius`` (None when the run never gets there)."""
+    inside = np.asarray(traj.error_norm, dtype=float) < radius
+    return float(np.asarray(traj.t)[int(np.argmax(inside))]) if inside.any() else None
 
