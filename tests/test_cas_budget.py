@@ -344,3 +344,56 @@ def test_a_swallowed_alarm_is_followed_by_another():
         cas_call(swallows_the_first, what="swallow", budget=0.3)
     assert time.monotonic() - start < 1.5
     assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+
+
+def test_an_alarm_landing_in_the_disarm_does_not_escape(monkeypatch):
+    """The fuzz of issue 18 (case after 750 on 1cada1a): the re-fired alarm ran its handler
+    inside ``signal.signal`` while the call was being disarmed; ``_CasTimeout`` escaped from
+    ``cas_call`` and the timer kept firing (into the harness's traceback formatting). Here the
+    first handler swap of the disarm raises as that alarm did: the call must still end in
+    ``CasFailure``, with the timer off and the caller's handler back."""
+    import bearingcert.symbolic.cas as cas
+
+    real = signal.signal
+    state = {"armed": False, "fired": 0}
+
+    def flaky(sig, handler):
+        if handler is cas._ignore_alarm and state["armed"] and not state["fired"]:
+            state["fired"] += 1
+            raise cas._CasTimeout()
+        return real(sig, handler)
+
+    def slow():
+        state["armed"] = True
+        while True:
+            sum(range(100))
+
+    before = signal.getsignal(signal.SIGALRM)
+    monkeypatch.setattr(cas.signal, "signal", flaky)
+    with pytest.raises(CasFailure, match="timed out after 0.2 s"):
+        cas_call(slow, what="slow", budget=0.2)
+    monkeypatch.setattr(cas.signal, "signal", real)
+    assert state["fired"] == 1
+    assert signal.getitimer(signal.ITIMER_REAL)[0] == 0
+    assert signal.getsignal(signal.SIGALRM) is before
+    time.sleep(0.15)  # a timer still armed would fire (and raise) here
+
+
+def test_a_call_that_returns_as_the_alarm_lands_is_a_timeout_not_an_escape(monkeypatch):
+    """An alarm landing in the disarm of a call that *returned* (budget spent just then) must
+    not escape either: the answer comes back, the timer is off."""
+    import bearingcert.symbolic.cas as cas
+
+    real = signal.signal
+    state = {"fired": 0}
+
+    def flaky(sig, handler):
+        if handler is cas._ignore_alarm and not state["fired"]:
+            state["fired"] += 1
+            raise cas._CasTimeout()
+        return real(sig, handler)
+
+    monkeypatch.setattr(cas.signal, "signal", flaky)
+    assert cas_call(lambda: 42, what="quick", budget=5.0) == 42
+    monkeypatch.setattr(cas.signal, "signal", real)
+    assert state["fired"] == 1 and signal.getitimer(signal.ITIMER_REAL)[0] == 0

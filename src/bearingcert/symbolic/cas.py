@@ -276,9 +276,19 @@ def _with_alarm(fn: Callable[..., T], args: tuple, kwargs: dict, what: str, budg
     except _CasTimeout:  # a re-fire that landed in the handlers above
         timed_out = True
     finally:
-        signal.signal(signal.SIGALRM, _ignore_alarm)  # a re-fire from here on does nothing
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, prev_handler)
+        # Disarm: stop the timer first, then swap the handlers. A re-fire can land on any
+        # line here (a signal already delivered runs its handler at the next bytecode, even
+        # inside signal.signal itself); it is caught and the disarm is done again, so no
+        # _CasTimeout escapes and the timer never keeps firing after the call (issue 18's
+        # fuzz found both).
+        while True:
+            try:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.signal(signal.SIGALRM, _ignore_alarm)  # a late re-fire does nothing
+                signal.signal(signal.SIGALRM, prev_handler)
+                break
+            except _CasTimeout:
+                timed_out = True
         if prev_delay > 0:
             # the enclosing timer (an outer cas_call, pytest-timeout...) with its time spent
             left = prev_delay - (time.monotonic() - start)
