@@ -41,6 +41,10 @@ PROOF_MODULES = (
     "proofs/pattern/search.py",
     "proofs/pattern/supports.py",
     "proofs/pattern/certificate.py",
+    "proofs/prefix/jets.py",
+    "proofs/prefix/field.py",
+    "proofs/prefix/enclosure.py",
+    "proofs/prefix/certificate.py",
     "proofs/start.py",
     "certificate/verdict.py",
 )

@@ -36,6 +36,10 @@ __all__ = [
     "PATTERN_MAX_EDGES",
     "PATTERN_PENALTIES",
     "PATTERN_PRACTICAL_K",
+    "PREFIX_BALL_MARGIN",
+    "PREFIX_MAX_STEP",
+    "PREFIX_MAX_T",
+    "PREFIX_TIME_BUDGET_S",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -136,3 +140,15 @@ PATTERN_PENALTIES = (2.0**6, 2.0**12, 2.0**20)
 
 #: Near-sliding thresholds ||xi_k||^2 < K eps tried by the regularised law's practical bound.
 PATTERN_PRACTICAL_K = (1.0, 4.0, 16.0, 64.0)
+
+#: The validated transient (:mod:`bearingcert.proofs.prefix`) aims at the ball of radius
+#: (1 - PREFIX_BALL_MARGIN) times the pattern-certified radius: T is the first time after which
+#: the numerical trajectory stays inside it (the enclosure at T must then lie inside the
+#: certified radius itself, which is what is proven).
+PREFIX_BALL_MARGIN = 0.1
+#: Largest validation step of the enclosure (its defect bound is of second order in the step).
+PREFIX_MAX_STEP = 1e-3
+#: The enclosure is not attempted past this time (a limit of effort, never of rigour).
+PREFIX_MAX_T = 20.0
+#: Wall time (seconds) of one enclosure; when spent it stops and says where ("not proven").
+PREFIX_TIME_BUDGET_S = 60.0

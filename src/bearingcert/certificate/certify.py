@@ -95,7 +95,7 @@ __all__ = [
 ]
 
 #: Version of the certificate's JSON layout (``schema/certificate.schema.json``).
-CERTIFICATE_SCHEMA_VERSION = 3
+CERTIFICATE_SCHEMA_VERSION = 4
 #: Keys holding wall-clock durations, and the evaluation engine of a simulation (which
 #: depends on this machine's compiler and cache, not on the numbers); dropped from
 #: deterministic outputs.
@@ -714,31 +714,52 @@ def _proof_checks(f: Formation, proof: ProofReport) -> list[Check]:
 _BALL_ONLY = ("ball", "psitilde_sup", "psitilde_limit")
 
 
-def _route_checks(out: list[Check], proof: ProofReport) -> list[Check]:
-    """Add the sliding-pattern check; keep as proof steps only the checks of the route that proves.
+def _route_check(key: str, title: str, cert: Any, holds: bool, rigor: str,
+                 fields: tuple[str, ...], unproven: str) -> Check:
+    """The check of one certificate route (a proof step when it proves the start)."""
+    status = PASS if holds else (FAIL if cert.attempted else NOT_APPLICABLE)
+    msg = cert.reason[0].upper() + cert.reason[1:] + "."
+    if cert.holds and not holds:
+        msg += f" Assumption 1 on {unproven} is not proven."
+    return Check(key, title, status, msg, cert.method, rigor,
+                 {k: getattr(cert, k) for k in fields}, "proof" if holds else "evidence")
 
-    The verdict requires every proof check to pass: when the pattern certificate proves the
-    start and the ball does not, the ball's own hypotheses are reported as evidence (not
-    needed), never dropped.
+
+def _as_evidence(out: list[Check], keys: tuple[str, ...], why: str) -> list[Check]:
+    return [replace(c, role="evidence", message=f"{c.message} Not needed: {why}.")
+            if c.key in keys else c for c in out]
+
+
+def _route_checks(out: list[Check], proof: ProofReport) -> list[Check]:
+    """Add the sliding-pattern and transient checks; keep as proof steps only the route that proves.
+
+    The verdict requires every proof check to pass: when the pattern certificate (or the
+    validated transient) proves the start and the ball does not, the ball's own hypotheses are
+    reported as evidence (not needed), never dropped.
     """
     p = proof.pattern
     if p is None:
         return out
-    status = PASS if proof.pattern_holds else (FAIL if p.attempted else NOT_APPLICABLE)
-    msg = p.reason[0].upper() + p.reason[1:] + "."
-    if p.holds and not proof.pattern_holds:
-        msg += " Assumption 1 on its ball is not proven."
-    check = Check("pattern", "Start inside the sliding-pattern certified ball", status, msg,
-                  p.method, "none (verified Cholesky, outward-rounded comparisons)",
-                  {k: getattr(p, k) for k in ("kappa0", "kappa_limit", "radius", "r", "rate",
-                                              "practical_radius", "practical_rate", "patterns",
-                                              "exact_ranks")},
-                  "proof" if proof.pattern_holds else "evidence")
+    check = _route_check("pattern", "Start inside the sliding-pattern certified ball", p,
+                         proof.pattern_holds, "none (verified Cholesky, outward-rounded "
+                         "comparisons)", ("kappa0", "kappa_limit", "radius", "r", "rate",
+                                          "practical_radius", "practical_rate", "patterns",
+                                          "exact_ranks"), "its ball")
     if proof.pattern_holds and not proof.ball_holds:
-        out = [replace(c, role="evidence", message=c.message + " Not needed: the sliding-"
-                       "pattern certificate proves the start.") if c.key in _BALL_ONLY else c
-               for c in out]
-    return out + [check]
+        out = _as_evidence(out, _BALL_ONLY, "the sliding-pattern certificate proves the start")
+    out = out + [check]
+    q = proof.prefix
+    if q is None:
+        return out
+    prefix = _route_check("prefix", "Validated transient on [0, T], then the pattern ball", q,
+                          proof.prefix_holds, "none (ball arithmetic, python-flint arb)",
+                          ("T", "steps", "width_at_T", "stopped_at", "e_T_upper", "min_edge"),
+                          "the suffix's ball")
+    if proof.prefix_holds and not (proof.ball_holds or proof.pattern_holds):
+        # the start is outside both balls: their start checks are evidence, not proof steps
+        out = _as_evidence(out, _BALL_ONLY + ("pattern",),
+                           "the validated transient reaches the pattern ball")
+    return out + [prefix]
 
 
 def _paper_condition_check(gains: Any, posterior_sigma: float | None, law_paper: bool) -> Check:

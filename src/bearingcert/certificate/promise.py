@@ -142,6 +142,10 @@ def proven_bound(formation: Formation, proof: ProofReport, t: FloatArray,
     if proof.pattern is not None and proof.pattern.holds and (proof.pattern_holds
                                                              or not proof.holds):
         bounds.append(proof.pattern.envelope(t, e0))
+    q = proof.prefix
+    if q is not None and q.holds and (proof.prefix_holds or not proof.holds):
+        # the enclosure on [0, T] (its boxes' ||e||), the pattern envelope from T
+        bounds.append(q.envelope(t))
     # each bound is proven where its route holds: the simulation must stay under both
     return np.minimum.reduce(bounds) if bounds else None
 

@@ -113,6 +113,12 @@ def headline(verdict: Verdict, checks: Sequence[Check], moving: bool,
             what = ("to stay within its exponential envelope for all t >= 0" if not moving
                     else what)
             ball = pattern
+        prefix = by_key.get("prefix")
+        if ball.role != "proof" and prefix is not None and prefix.role == "proof":
+            # the validated transient on [0, T], then the sliding-pattern ball from T
+            what = ("to stay within the proven envelope for all t >= 0" if not moving
+                    else what)
+            ball = prefix
         cls = by_key.get("parameter_class")
         ranges = (cls.values or {}).get("ranges") if cls is not None else None
         members = "" if not ranges else (
@@ -143,6 +149,11 @@ def headline(verdict: Verdict, checks: Sequence[Check], moving: bool,
         also = (f"; {_clause(pattern.message)}" if pattern is not None and pattern.role != "proof"
                 and (pattern.values or {}).get("radius") and failing
                 and failing[0] is not pattern else "")
+        prefix = by_key.get("prefix")
+        if prefix is not None and prefix.status == FAIL and failing and failing[0] is not prefix:
+            stop = (prefix.values or {}).get("stopped_at")
+            also += (f"; the validated transient stopped at t = {fmt(stop)}" if stop is not None
+                     else f"; the validated transient: {_clause(prefix.message)}")
         return f"Not certified: {first}{also}; the simulation {word} empirically{tail}{entry}."
     for c in checks:
         if c.role != "evidence" and c.status == INCONCLUSIVE:

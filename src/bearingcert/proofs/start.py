@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import sympy as sp
@@ -38,6 +38,9 @@ from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
 from bearingcert.proofs.forms import current_proof_budget
 from bearingcert.proofs.sups import AllTimeSupNorm, sup_norm_all_time, vanishing_majorant
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
+
+if TYPE_CHECKING:  # imported where it runs: it imports target_boxes from here
+    from bearingcert.proofs.prefix.certificate import PrefixCertificate
 
 __all__ = ["ProofReport", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
            "proof_budget_of", "input_bound", "apriori_section", "follower_psi_rows",
@@ -149,6 +152,9 @@ class ProofReport:
         The a-priori input bound against ``u_max``.
     pattern : PatternCertificate or None
         The sliding-pattern certificate (None when the law is not covered by it).
+    prefix : PrefixCertificate or None
+        The validated transient then the pattern ball (None when not tried: the start is
+        inside a certified ball, or the law or the leaders are not covered).
     """
 
     law: str
@@ -165,6 +171,7 @@ class ProofReport:
     parameter_class: AllTimeBound | None = None
     class_declared: bool = False
     pattern: PatternCertificate | None = None
+    prefix: PrefixCertificate | None = None
 
     def _assumption1_on(self, radius: float | None) -> bool:
         a1 = self.assumption1
@@ -189,12 +196,20 @@ class ProofReport:
         return bool(p is not None and p.holds and self._assumption1_on(p.r))
 
     @property
+    def prefix_holds(self) -> bool:
+        """The validated transient then the pattern ball prove the start (Assumption 1 on it)."""
+        p = self.prefix
+        return bool(p is not None and p.holds and self._assumption1_on(p.r))
+
+    @property
     def certified_by(self) -> str | None:
         """The certificates that prove the start, in words (None when none does)."""
         if not (self.gain_limits_ok and self.inputs.holds is not False):
             return None
         names = [n for n, ok in (("sliding-pattern certificate", self.pattern_holds),
-                                 ("compensation-free invariant ball", self.ball_holds)) if ok]
+                                 ("compensation-free invariant ball", self.ball_holds),
+                                 ("validated transient on [0, T] then the sliding-pattern "
+                                  "certificate", self.prefix_holds)) if ok]
         return " and ".join(names) or None
 
     @property
@@ -220,7 +235,8 @@ class ProofReport:
                 "gain_limits_ok": self.gain_limits_ok,
                 "gain_limits_reason": self.gain_limits_reason, "inputs": self.inputs.to_dict(),
                 "certified_by": self.certified_by,
-                "pattern": None if self.pattern is None else self.pattern.to_dict()}
+                "pattern": None if self.pattern is None else self.pattern.to_dict(),
+                "prefix": None if self.prefix is None else self.prefix.to_dict()}
 
 
 def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
@@ -465,9 +481,17 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
     pattern = (pattern_certificate(formation, lambda_lower, a=a, b=b, eps=eps,
                                    vtilde=vtilde_value)
                if law.pattern_certifiable else None)
+    prefix = None
+    if (pattern is not None and not pattern.holds and not ball.holds and pattern.radius > 0
+            and not formation.moving_leaders and pattern.kappa0 is not None
+            and pattern.kappa0 < pattern.ab):
+        # a start outside every certified ball: the validated transient, then the pattern ball
+        from bearingcert.proofs.prefix.certificate import prefix_certificate
+        prefix = prefix_certificate(formation, pattern, a=a, b=b, eps=eps)
     a1 = a1_class = None
     # Assumption 1 on the largest ball a certificate uses (it then holds on the smaller)
-    needed = [c.r for c in (ball, pattern) if c is not None and c.holds and c.r is not None]
+    needed = [c.r for c in (ball, pattern, prefix) if c is not None and c.holds
+              and c.r is not None]
     radius = max(needed) if needed else (
         ball.radius * _INSIDE if math.isfinite(ball.radius) else None)
     if radius is not None and radius > 0:
@@ -500,7 +524,8 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
                        psitilde_sup=psup, vtilde=vt, limit=limit, ball=ball, assumption1=a1,
                        gain_limits_ok=ok, gain_limits_reason=why, inputs=inputs,
                        parameter_class=a1_class,
-                       class_declared=formation.dynamics_class is not None, pattern=pattern)
+                       class_declared=formation.dynamics_class is not None, pattern=pattern,
+                       prefix=prefix)
 
 
 def apriori_section(formation: Formation | None, proof: ProofReport | None,
@@ -528,7 +553,8 @@ def apriori_section(formation: Formation | None, proof: ProofReport | None,
                 "radius_sharpened": paper.get("radius_sharpened"),
                 "assumption1_all_time": None, "assumption1_reason": "no proof attempted",
                 "sigma": None, "Y": None, "Sbar": None, "rate": None,
-                "method": "not attempted", "conditional": paper or None, "pattern": None}
+                "method": "not attempted", "conditional": paper or None, "pattern": None,
+                "prefix": None}
     ball = proof.ball
     a1 = proof.assumption1
     sbar = None
@@ -550,6 +576,8 @@ def apriori_section(formation: Formation | None, proof: ProofReport | None,
         "method": ball.method,
         "conditional": paper or None,
         "pattern": _pattern_section(proof.pattern, proof.pattern_holds),
+        "prefix": None if proof.prefix is None else {**proof.prefix.to_dict(),
+                                                     "holds": proof.prefix_holds},
     }
 
 

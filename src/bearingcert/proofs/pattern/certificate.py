@@ -194,6 +194,7 @@ def pattern_certificate(
     data: PatternData | None = None,
     x0: np.ndarray | None = None,
     vtilde: float | None = 0.0,
+    e0_upper: float | None = None,
 ) -> PatternCertificate:
     """Decide the sliding-pattern certificate for the spec's start.
 
@@ -216,6 +217,10 @@ def pattern_certificate(
         A start given as floats (taken exactly as given); default the spec's.
     vtilde : float or None
         Moving leaders: a proven bound of ``||v||`` on ``[0, inf)`` (None: not proven).
+    e0_upper : float, optional
+        A proven upper bound of the error at the certificate's initial time, used instead
+        of the start's: the validated transient passes ``||e(T)||`` from its enclosure at
+        ``T`` (the certificate is time-invariant: it uses no value of ``psitilde``).
 
     Returns
     -------
@@ -233,7 +238,11 @@ def pattern_certificate(
     bg = float(formation.gains[1] if b is None else b)
     eps_v = float(formation.simulation.regularization if eps is None else eps)
     ab = ag * bg
-    e0_lo, e0_hi, problem = start_error_bounds(formation, x0)
+    if e0_upper is not None:
+        e0_hi, problem = e0_upper, (None if math.isfinite(e0_upper) and e0_upper >= 0
+                                    else f"the bound {e0_upper} is not finite")
+    else:
+        _, e0_hi, problem = start_error_bounds(formation, x0)
     e0_up = math.nan if e0_hi is None else float_up(e0_hi)
     base = dict(ab=ab, eps=eps_v, e0_upper=e0_up)
 

@@ -1,0 +1,484 @@
+"""A validated enclosure of the closed loop on ``[0, T]`` that passes sliding onsets.
+
+The scheme (docs/theory.md section 16): a numerical centre ``c(t)`` (SciPy Radau, the cubic Hermite
+interpolant between validation nodes), the error ``e = x - c`` measured componentwise in coordinates
+``eps = W e`` with ``W = V^{-1}`` for an eigenbasis ``V`` of the Jacobian at the step's middle
+(floats: any invertible ``V`` is sound, a good one makes the bound tight), and a componentwise
+comparison system. On a step ``[t0, t1]``, for every state in the a-priori tube ``X``
+(``c(t) + V [-G, G]``), the mean value theorem gives
+
+    D+|eps_i| <= M_ii |eps_i| + sum_{j != i} M_ij |eps_j| + g_i,
+
+with ``M`` the Metzler majorant of ``W J(X, [t0, t1]) V`` (upper ends of the diagonal, of the
+off-diagonal magnitudes) and ``g`` a bound of ``|W (f(c(t), t) - c'(t))|`` (the defect of the
+centre, by the mean value form around the step's middle). A vector ``E(t)`` linear on the step
+with ``E(t0) >= |eps(t0)|`` and ``E' >= M E + g`` at both ends is a supersolution of this
+quasi-monotone system (Kamke's comparison theorem), so ``|eps(t)| <= E(t)`` while the state
+stays in the tube, and it does when ``E < G``. ``E(t1)`` is taken from the implicit Euler step
+``(I - h M) E1 = E0 + h g`` (A-stable: the stiff directions of sliding edges, ``M_ii`` about
+``-b psitilde^2 / (eps ||y||)``, cost nothing), then checked in ball arithmetic. A step that
+fails is halved; at a sliding onset the steps shrink to the boundary layer's time scale.
+
+Every bound is computed in ``arb`` ball arithmetic (python-flint) from enclosures of the field
+(:mod:`bearingcert.proofs.prefix.field`); the floats (centre, basis, ``E1``) are guesses whose
+consequences are checked. An edge that may reach length 0 in a tube stops the enclosure there.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from flint import arb, arb_mat
+from scipy.integrate import solve_ivp
+
+from bearingcert.proofs.prefix.field import ClosedLoopField
+from bearingcert.proofs.prefix.jets import NotEnclosable, arb_hull
+from bearingcert.types import FloatArray
+
+__all__ = ["PrefixEnclosure", "enclose_transient", "PREFIX_METHOD"]
+
+#: Method name of the validated transient.
+PREFIX_METHOD = ("validated enclosure: cubic Hermite centre (SciPy Radau, rtol 1e-11), componentwise "
+                 "comparison system in an eigenbasis of the Jacobian, implicit-Euler "
+                 "supersolution checked in arb ball arithmetic (python-flint)")
+
+
+@dataclass
+class PrefixEnclosure:
+    """A validated enclosure of the trajectory on ``[0, reached]``.
+
+    Attributes
+    ----------
+    T : float
+        The time asked for.
+    reached : float
+        The time up to which the enclosure is proven (``T`` when it got there).
+    stopped_at : float or None
+        Where it could not pass (None when it reached ``T``).
+    reason : str
+        Why it stopped, or what it proved.
+    steps : int
+        Validated steps.
+    rejected : int
+        Steps tried and halved.
+    times : ndarray, shape (K+1,)
+        The validation nodes.
+    lo, hi : ndarray, shape (K+1, N)
+        Boxes containing the state at the nodes.
+    tube_lo, tube_hi : ndarray, shape (K, N)
+        Boxes containing the state on each step.
+    min_edge : float
+        A proven lower bound of every follower edge's length on ``[0, reached]``.
+    width_at_end : float
+        Largest box width at ``reached``.
+    seconds : float
+        Wall time.
+    method : str
+        :data:`PREFIX_METHOD`.
+    """
+
+    T: float
+    reached: float
+    stopped_at: float | None
+    reason: str
+    steps: int
+    rejected: int
+    times: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+    tube_lo: FloatArray
+    tube_hi: FloatArray
+    min_edge: float
+    width_at_end: float
+    seconds: float
+    method: str = PREFIX_METHOD
+    centres: FloatArray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+
+    @property
+    def complete(self) -> bool:
+        """True when the enclosure reached ``T``."""
+        return self.stopped_at is None
+
+
+def _up(x: arb) -> float:
+    return float(x.upper())
+
+
+def _basis(J: FloatArray) -> FloatArray | None:
+    """A real eigenbasis of ``J`` (real and imaginary parts for complex pairs), or None."""
+    try:
+        w, V = np.linalg.eig(J)
+    except np.linalg.LinAlgError:
+        return None
+    N = len(w)
+    out = np.empty((N, N))
+    k = 0
+    done = np.zeros(N, dtype=bool)
+    for i in range(N):
+        if done[i]:
+            continue
+        if abs(w[i].imag) <= 1e-12 * max(1.0, abs(w[i])):
+            out[:, k] = V[:, i].real
+            done[i] = True
+            k += 1
+        else:
+            out[:, k] = V[:, i].real
+            out[:, k + 1] = V[:, i].imag
+            done[i] = True
+            partner = np.argmin(np.abs(w - np.conj(w[i])) + done * 1e300)
+            done[partner] = True
+            k += 2
+        if k >= N:
+            break
+    if k != N:
+        return None
+    out /= np.linalg.norm(out, axis=0)
+    if not np.isfinite(out).all() or np.linalg.cond(out) > 1e8:
+        return None
+    return out
+
+
+class _Frame:
+    """Coordinates ``eps = W e`` with ``W`` the exact inverse of a float matrix ``V``."""
+
+    def __init__(self, V: FloatArray) -> None:
+        self.V = V
+        self.Vb = arb_mat(V.tolist())
+        self.W = self.Vb.inv()  # rigorous enclosure of the exact inverse
+        self.N = V.shape[0]
+
+    def transfer(self, other: "_Frame", E: FloatArray) -> FloatArray:
+        """Upper bound of ``|W_self V_other| E`` (the same error in this frame)."""
+        if other is self:
+            return E
+        C = self.W * other.Vb
+        out = np.empty(self.N)
+        for i in range(self.N):
+            s = arb(0)
+            for j in range(self.N):
+                s += arb(C[i, j].abs_upper()) * arb(float(E[j]))
+            out[i] = _up(s)
+        return out
+
+    def box(self, lo_c: FloatArray, hi_c: FloatArray, G: FloatArray) -> list[arb]:
+        """Balls containing ``hull(lo_c, hi_c) + V [-G, G]``."""
+        out = []
+        for i in range(self.N):
+            s = arb_hull(min(lo_c[i], hi_c[i]), max(lo_c[i], hi_c[i]))
+            for j in range(self.N):
+                if G[j] > 0 and self.V[i, j] != 0:
+                    s += arb(float(self.V[i, j])) * arb(0, float(G[j]))
+            out.append(s)
+        return out
+
+    def apply(self, vec: list[arb]) -> list[arb]:
+        """``W vec`` in balls."""
+        return [sum((self.W[i, j] * vec[j] for j in range(self.N)), arb(0))
+                for i in range(self.N)]
+
+
+def _metzler(frame: _Frame, J: list[list[arb]]) -> FloatArray:
+    A = frame.W * arb_mat(J) * frame.Vb
+    N = frame.N
+    M = np.empty((N, N))
+    for i in range(N):
+        for j in range(N):
+            M[i, j] = _up(A[i, j]) if i == j else float(A[i, j].abs_upper())
+    return M
+
+
+def _supersolution(M: FloatArray, g: FloatArray, E0: FloatArray, h: float
+                   ) -> FloatArray | None:
+    """``E1`` with ``(E1 - E0)/h >= M E0 + g`` and ``>= M E1 + g`` (proven), or None."""
+    N = len(E0)
+    if not (np.isfinite(M).all() and np.isfinite(g).all()):
+        return None
+    I = np.eye(N)
+    boost = np.zeros(N)
+    hb, Eb, gb = arb(h), [arb(float(v)) for v in E0], [arb(float(v)) for v in g]
+    for _ in range(6):
+        try:
+            E1 = np.linalg.solve(I - h * M, E0 + h * g + boost)
+        except np.linalg.LinAlgError:
+            return None
+        if not (np.isfinite(E1).all() and (E1 >= 0).all()):
+            return None
+        E1 = E1 * (1 + 1e-9) + 1e-300
+        E1b = [arb(float(v)) for v in E1]
+        ok, deficit = True, np.zeros(N)
+        for i in range(N):
+            slope = (E1b[i] - Eb[i]) / hb
+            for E in (Eb, E1b):
+                rhs = gb[i]
+                for j in range(N):
+                    rhs += arb(float(M[i, j])) * E[j]
+                gap = _up(rhs - slope)
+                if not gap <= 0:
+                    ok = False
+                    deficit[i] = max(deficit[i], h * gap if math.isfinite(gap) else math.inf)
+        if ok:
+            return E1
+        if not np.isfinite(deficit).all():
+            return None
+        boost = boost + 2 * deficit + 1e-300
+    return None
+
+
+def enclose_transient(
+    fld: ClosedLoopField,
+    lo0: FloatArray,
+    hi0: FloatArray,
+    T: float,
+    *,
+    max_step: float = 5e-3,
+    min_step: float = 1e-10,
+    time_budget: float = 120.0,
+    max_steps: int = 200_000,
+    refresh: bool = True,
+) -> PrefixEnclosure:
+    """Enclose every trajectory of the closed loop from the box ``[lo0, hi0]`` on ``[0, T]``.
+
+    Parameters
+    ----------
+    fld : ClosedLoopField
+        The closed loop.
+    lo0, hi0 : ndarray, shape (N,)
+        A box containing the start (the followers' positions).
+    T : float
+        The horizon of the enclosure.
+    max_step, min_step : float
+        Bounds of the validation step.
+    time_budget : float
+        Wall-time budget in seconds; the enclosure stops (not proven beyond) when spent.
+    max_steps : int
+        Budget of validated steps.
+    refresh : bool
+        Take a fresh eigenbasis at every step (else only when a step fails).
+
+    Returns
+    -------
+    PrefixEnclosure
+
+    Examples
+    --------
+    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.proofs.prefix.field import closed_loop_field
+    >>> fld = closed_loop_field(load_formation("triangle-constant"))
+    >>> enc = enclose_transient(fld, np.array([1.3, 1.0]), np.array([1.3, 1.0]), 0.05)
+    >>> enc.complete, enc.width_at_end < 1e-6
+    (True, True)
+    """
+    started = time.perf_counter()
+    lo0 = np.asarray(lo0, dtype=float)
+    hi0 = np.asarray(hi0, dtype=float)
+    N = lo0.size
+    c0 = 0.5 * (lo0 + hi0)
+    centre = _Centre(fld, c0, T, max_step)
+    times, los, his, tlo, thi, centres = [0.0], [lo0.copy()], [hi0.copy()], [], [], [c0]
+    V0 = _basis(fld.jacobian(0.0, c0)) if N > 1 else np.eye(N)
+    frame = _Frame(V0 if V0 is not None else np.eye(N))
+    e_box = [arb_hull(float(l), float(h)) - arb(float(c)) for l, h, c in zip(lo0, hi0, c0)]
+    E = np.array([_up(v.abs_upper() + 0) for v in frame.apply(e_box)])
+    t0, x0 = 0.0, c0
+    steps = rejected = 0
+    min_edge = math.inf
+    h = min(max_step, T) / 8
+    reason = ""
+    stopped: float | None = None
+    while t0 < T:
+        if time.perf_counter() - started > time_budget or steps >= max_steps:
+            stopped, reason = t0, (f"budget spent ({time_budget:.0f} s or {max_steps} steps) "
+                                   f"at t = {t0:.6g}")
+            break
+        got = centre.after(t0, h)
+        if got is None:
+            stopped, reason = t0, f"the numerical centre stopped at t = {t0:.6g}"
+            break
+        t1, x1 = got
+        hh = t1 - t0
+        done = None
+        if N > 1 and refresh:
+            # a fresh eigenbasis at the step's middle: the stiff directions decouple
+            Vn = _basis(fld.jacobian(0.5 * (t0 + t1), 0.5 * (x0 + x1)))
+            if Vn is not None:
+                new = _Frame(Vn)
+                done = _step(fld, new, new.transfer(frame, E), t0, t1, x0, x1)
+                if done is not None:
+                    frame = new
+        if done is None:
+            done = _step(fld, frame, E, t0, t1, x0, x1)
+        if done is None:
+            rejected += 1
+            h = hh / 2
+            if h < min_step:
+                stopped = t0
+                reason = (f"the enclosure could not pass t = {t0:.9g} (step {hh:.3g} "
+                          f"rejected, below the minimum {min_step:.1g})")
+                break
+            continue
+        E, X, edge = done
+        steps += 1
+        min_edge = min(min_edge, edge)
+        t0, x0 = t1, x1
+        box = frame.box(x1, x1, E)
+        times.append(t1)
+        los.append(np.array([float(b.lower()) for b in box]))
+        his.append(np.array([float(b.upper()) for b in box]))
+        tlo.append(np.array([float(b.lower()) for b in X]))
+        thi.append(np.array([float(b.upper()) for b in X]))
+        centres.append(np.asarray(x1, dtype=float))
+        h = min(2 * hh if hh >= h * 0.999 else hh * 1.25, max_step)
+    reached = times[-1]
+    if stopped is None:
+        reason = (f"enclosed on [0, {T:.6g}] in {steps} steps ({rejected} rejected); "
+                  f"follower edges >= {min_edge:.4g}")
+    width = float(np.max(his[-1] - los[-1])) if N else 0.0
+    return PrefixEnclosure(
+        T=float(T), reached=float(reached), stopped_at=stopped, reason=reason, steps=steps,
+        rejected=rejected, times=np.array(times), lo=np.array(los), hi=np.array(his),
+        tube_lo=np.array(tlo).reshape(-1, N), tube_hi=np.array(thi).reshape(-1, N),
+        min_edge=float(min_edge), width_at_end=width,
+        seconds=time.perf_counter() - started, centres=np.array(centres))
+
+
+class _Centre:
+    """The numerical centre: SciPy Radau in chunks, as far as the enclosure goes."""
+
+    def __init__(self, fld: ClosedLoopField, c0: FloatArray, T: float, max_step: float) -> None:
+        self.fld, self.T, self.max_step = fld, float(T), max_step
+        self.chunk = max(200 * max_step, T / 16)
+        self.start, self.x = 0.0, np.asarray(c0, dtype=float)
+        self.sol = None
+        self.nodes: list[float] = [0.0]
+        self.ok = True
+
+    def _extend(self) -> bool:
+        if not self.ok or self.start >= self.T:
+            return False
+        end = min(self.start + self.chunk, self.T)
+        sol = solve_ivp(self.fld.f, (self.start, end), self.x, method="Radau", rtol=1e-11,
+                        atol=1e-13, dense_output=True, max_step=self.max_step,
+                        jac=self.fld.jacobian)
+        if not sol.success:
+            self.ok = False
+            return False
+        self.sol, self.nodes = sol, [float(v) for v in sol.t]
+        self.start, self.x = float(sol.t[-1]), np.asarray(sol.y[:, -1], dtype=float)
+        return True
+
+    def after(self, t0: float, h: float) -> tuple[float, FloatArray] | None:
+        """The next node ``t1 <= t0 + h`` (a solver node when one comes first) and ``x(t1)``."""
+        if self.sol is None or t0 >= self.nodes[-1]:
+            if t0 >= self.T or not self._extend():
+                return None
+        k = int(np.searchsorted(self.nodes, t0, side="right"))
+        t_next = self.nodes[k] if k < len(self.nodes) else self.nodes[-1]
+        t1 = min(t0 + h, t_next, self.T)
+        if not t1 > t0:
+            return None
+        if t1 == t_next:
+            return t1, np.asarray(self.sol.y[:, k], dtype=float)
+        return t1, np.asarray(self.sol.sol(t1), dtype=float)
+
+
+def _edge_lower(fld: ClosedLoopField, X: list[arb]) -> float:
+    p, low = fld.p, math.inf
+    for i in range(fld.n_f):
+        for j, _, _ in fld.neighbours[i]:
+            other = [X[j * p + d] for d in range(p)] if j >= 0 else fld.leaders[-1 - j]
+            s = arb(0)
+            for d in range(p):
+                s += (other[d] - X[i * p + d]) ** 2
+            low = min(low, float(s.lower()) ** 0.5 * (1 - 2.0**-50))
+    return low
+
+
+def _step(fld: ClosedLoopField, frame: _Frame, E0: FloatArray, t0: float, t1: float,
+          x0: FloatArray, x1: FloatArray):
+    """One validated step; ``(E1, tube, min edge)`` or None when it cannot be proven.
+
+    The centre is the cubic Hermite interpolant of ``x0, x1`` with the float slopes
+    ``f(t0, x0), f(t1, x1)``; with ``s = t - t_m`` about the step's middle its defect is
+
+        f(c, t) - c' = [f(c_m, t_m) - c'_m] + P(s) + (J(X, T) - J_m)(c - c_m) + (f_t(X, T) - f_t,m) s,
+
+    ``P(s) = J_m (c - c_m) + f_t,m s - (c' - c'_m)`` a cubic in ``s`` with ball coefficients
+    (the mean value theorem row by row; ``J_m`` the Jacobian at the middle), so the bound is of
+    second order in the step.
+    """
+    h = t1 - t0
+    if not h > 0:
+        return None
+    N = len(E0)
+    T = arb_hull(t0, t1)
+    hb = arb(h)
+    try:
+        f0 = fld.f(t0, x0)
+        f1 = fld.f(t1, x1)
+    except (FloatingPointError, ZeroDivisionError):
+        return None
+    if not (np.isfinite(f0).all() and np.isfinite(f1).all()):
+        return None
+    X0 = [arb(float(v)) for v in x0]
+    X1 = [arb(float(v)) for v in x1]
+    F0 = [arb(float(v)) * hb for v in f0]
+    F1 = [arb(float(v)) * hb for v in f1]
+    A1 = F0
+    A2 = [3 * (X1[i] - X0[i]) - 2 * F0[i] - F1[i] for i in range(N)]
+    A3 = [2 * (X0[i] - X1[i]) + F0[i] + F1[i] for i in range(N)]
+    cm = [X0[i] + A1[i] / 2 + A2[i] / 4 + A3[i] / 8 for i in range(N)]
+    d1 = [(A1[i] + A2[i] + A3[i] * arb(0.75)) / hb for i in range(N)]
+    d2 = [(A2[i] + A3[i] * arb(1.5)) / (hb * hb) for i in range(N)]
+    d3 = [A3[i] / (hb * hb * hb) for i in range(N)]
+    tm = arb(t0) + hb / 2
+    s = arb(0, h / 2)
+    dc = [d1[i] * s + d2[i] * s * s + d3[i] * s * s * s for i in range(N)]  # c(t) - c_m
+    try:
+        fm = fld.f_ball(cm, tm)
+        Jm, ftm = fld.jacobian_ball(cm, tm)
+    except (NotEnclosable, ZeroDivisionError):
+        return None
+    # P(s) = (J_m d1 + ft_m - 2 d2) s + (J_m d2 - 3 d3) s^2 + J_m d3 s^3
+    P = []
+    for r in range(N):
+        q1 = ftm[r] - 2 * d2[r]
+        q2 = -3 * d3[r]
+        q3 = arb(0)
+        for c in range(N):
+            q1 += Jm[r][c] * d1[c]
+            q2 += Jm[r][c] * d2[c]
+            q3 += Jm[r][c] * d3[c]
+        P.append(fm[r] - d1[r] + s * (q1 + s * (q2 + s * q3)))
+    rng = [cm[i] + dc[i] for i in range(N)]
+    lo_c = np.array([float(b.lower()) for b in rng])
+    hi_c = np.array([float(b.upper()) for b in rng])
+    try:  # the defect lives on the centre's curve only: its Jacobian there
+        Jc, ftc = fld.jacobian_ball(rng, T)
+    except (NotEnclosable, ZeroDivisionError):
+        return None
+    defect = []
+    for r in range(N):
+        acc = P[r] + (ftc[r] - ftm[r]) * s
+        for c in range(N):
+            acc += (Jc[r][c] - Jm[r][c]) * dc[c]
+        defect.append(acc)
+    G = np.maximum(2.0 * E0, 1e-15) + 1e-12
+    for _ in range(4):
+        X = frame.box(lo_c, hi_c, G)
+        try:
+            J, _ = fld.jacobian_ball(X, T)
+        except (NotEnclosable, ZeroDivisionError):
+            return None
+        M = _metzler(frame, J)
+        g = np.array([float(d.abs_upper()) for d in frame.apply(defect)])
+        E1 = _supersolution(M, g, E0, h)
+        if E1 is None:
+            return None
+        need = np.maximum(E0, E1)
+        if (need < G).all():
+            return E1, X, _edge_lower(fld, X)
+        G = 2.0 * need + 1e-15
+    return None

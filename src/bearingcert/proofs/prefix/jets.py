@@ -1,0 +1,325 @@
+"""Ball arithmetic (python-flint ``arb``) for spec expressions, with first derivatives.
+
+The validated transient (:mod:`bearingcert.proofs.prefix`) needs rigorous enclosures of
+``psi_i(x_i, t)``, ``psitilde(t)`` and their first partial derivatives over boxes. Both come
+from the one sympy walker (:func:`bearingcert.symbolic.backends.compile_expression`) with the
+tables below: :data:`ARB_OPS` evaluates on ``arb`` balls (outward-rounded by construction),
+:data:`JET_OPS` on :class:`Jet` (a ball value with a gradient of balls: forward-mode automatic
+differentiation, so no derivative is taken by computer algebra). A node neither table knows
+raises :class:`~bearingcert.symbolic.intervals.IntervalUnsupported` ("not enclosable"), and a
+ball on which a function is not real-analytic (``log`` of a ball containing 0, ``Abs`` across 0)
+raises :class:`NotEnclosable`: the proof then stops, it never guesses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import sympy as sp
+from flint import arb, fmpq
+
+from bearingcert.symbolic.backends import compile_expression
+from bearingcert.symbolic.intervals import IntervalUnsupported
+
+__all__ = ["ARB_OPS", "JET_OPS", "Jet", "NotEnclosable", "arb_constant", "compile_jet", "arb_hull"]
+
+
+class NotEnclosable(ArithmeticError):
+    """A function is evaluated on a ball where it is not smooth or not real (the proof stops)."""
+
+
+def arb_constant(node: sp.Basic) -> arb:
+    """A rigorous ball around a numeric sympy leaf.
+
+    Parameters
+    ----------
+    node : sympy.Basic
+        An integer, rational, float (its decimal text is what the spec meant: the ball
+        covers one unit in the last place around the float), ``pi`` or ``E``.
+
+    Returns
+    -------
+    flint.arb
+
+    Examples
+    --------
+    >>> arb_constant(sp.Rational(1, 3)).contains(fmpq(1, 3))
+    True
+    >>> arb_constant(sp.pi).contains(arb("3.14159265358979323"))
+    True
+    """
+    if node.is_Integer:
+        return arb(int(node))
+    if node.is_Rational:
+        return arb(fmpq(int(node.p), int(node.q)))
+    if node.is_Float:
+        v = float(node)
+        return arb(v, abs(v) * 2.0**-52)
+    if node is sp.pi:
+        return arb.pi()
+    if node is sp.E:
+        return arb(1).exp()
+    raise IntervalUnsupported(f"constant {node} is not supported by the ball evaluator")
+
+
+def arb_hull(lo: float, hi: float) -> arb:
+    """The ball containing the float interval ``[lo, hi]``.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The ends (``lo <= hi``).
+
+    Returns
+    -------
+    flint.arb
+
+    Examples
+    --------
+    >>> b = arb_hull(1.0, 3.0)
+    >>> b.contains(1), b.contains(3), b.contains(3.5)
+    (True, True, False)
+    """
+    return arb(lo).union(arb(hi))
+
+
+def _excludes_zero(x: arb) -> bool:
+    return x > 0 or x < 0
+
+
+def _log(x: arb) -> arb:
+    if not x > 0:
+        raise NotEnclosable("log of a ball that is not positive")
+    return x.log()
+
+
+def _sqrt(x: arb) -> arb:
+    if not x >= 0:
+        raise NotEnclosable("sqrt of a ball that is not non-negative")
+    return x.sqrt()
+
+
+def _inv(x: arb) -> arb:
+    if not _excludes_zero(x):
+        raise NotEnclosable("division by a ball containing 0")
+    return 1 / x
+
+
+def _abs(x: arb) -> arb:
+    if not _excludes_zero(x):
+        raise NotEnclosable("Abs of a ball containing 0 (not differentiable there)")
+    return x if x > 0 else -x
+
+
+def _sign(x: arb) -> arb:
+    if not _excludes_zero(x):
+        raise NotEnclosable("sign of a ball containing 0")
+    return arb(1) if x > 0 else arb(-1)
+
+
+def _pick(better: Callable[[arb, arb], bool]) -> Callable[..., arb]:
+    def pick(*xs: arb) -> arb:
+        out = xs[0]
+        for x in xs[1:]:
+            if better(x, out):
+                out = x
+            elif not better(out, x):
+                raise NotEnclosable("Min/Max of overlapping balls (not differentiable there)")
+        return out
+    return pick
+
+
+def _unit(x: arb) -> arb:
+    if not (x > -1 and x < 1):
+        raise NotEnclosable("asin/acos outside (-1, 1)")
+    return x
+
+
+#: The walker's table for ``arb`` balls.
+ARB_OPS: Mapping[Any, Callable[..., Any]] = {
+    sp.sin: arb.sin, sp.cos: arb.cos, sp.tan: arb.tan, sp.atan: arb.atan,
+    sp.asin: lambda x: _unit(x).asin(), sp.acos: lambda x: _unit(x).acos(),
+    sp.sinh: arb.sinh, sp.cosh: arb.cosh, sp.tanh: arb.tanh,
+    sp.exp: arb.exp, sp.log: _log, sp.Abs: _abs, sp.sign: _sign,
+    sp.Min: _pick(lambda x, y: x < y), sp.Max: _pick(lambda x, y: x > y),
+    "const": arb_constant, "pow": lambda b, k: b**k if k >= 0 else _inv(b)**(-k),
+    "inv": _inv, "sqrt": _sqrt,
+    "pow_rational": lambda b, p, q: (_log(b) * arb(fmpq(p, q))).exp(),
+    "pow_real": lambda b, e: (_log(b) * e).exp(),
+}
+
+
+class Jet:
+    """A ball value with its gradient (forward-mode differentiation in ball arithmetic).
+
+    Parameters
+    ----------
+    value : flint.arb
+        The value's enclosure.
+    grad : tuple of flint.arb
+        The enclosures of the partial derivatives.
+
+    Examples
+    --------
+    >>> x = Jet.variable(arb(2), 0, 2)
+    >>> y = Jet.variable(arb(3), 1, 2)
+    >>> f = x * y + x ** 2
+    >>> f.value.contains(10), f.grad[0].contains(7), f.grad[1].contains(2)
+    (True, True, True)
+    """
+
+    __slots__ = ("value", "grad")
+
+    def __init__(self, value: arb, grad: tuple[arb, ...]) -> None:
+        self.value = value
+        self.grad = grad
+
+    @classmethod
+    def variable(cls, value: arb, index: int, size: int) -> "Jet":
+        """The jet of the ``index``-th of ``size`` variables.
+
+        Parameters
+        ----------
+        value : flint.arb
+            Its ball.
+        index, size : int
+            Which variable, of how many.
+
+        Returns
+        -------
+        Jet
+        """
+        return cls(value, tuple(arb(1) if k == index else arb(0) for k in range(size)))
+
+    def _lift(self, other: Any) -> "Jet":
+        if isinstance(other, Jet):
+            return other
+        return Jet(other if isinstance(other, arb) else arb(other), (arb(0),) * len(self.grad))
+
+    def _chain(self, value: arb, slope: arb) -> "Jet":
+        return Jet(value, tuple(slope * g for g in self.grad))
+
+    def __add__(self, other: Any) -> "Jet":
+        o = self._lift(other)
+        return Jet(self.value + o.value, tuple(a + b for a, b in zip(self.grad, o.grad)))
+
+    __radd__ = __add__
+
+    def __neg__(self) -> "Jet":
+        return Jet(-self.value, tuple(-g for g in self.grad))
+
+    def __sub__(self, other: Any) -> "Jet":
+        return self + (-self._lift(other))
+
+    def __rsub__(self, other: Any) -> "Jet":
+        return self._lift(other) - self
+
+    def __mul__(self, other: Any) -> "Jet":
+        o = self._lift(other)
+        return Jet(self.value * o.value,
+                   tuple(a * o.value + self.value * b for a, b in zip(self.grad, o.grad)))
+
+    __rmul__ = __mul__
+
+    def reciprocal(self) -> "Jet":
+        """``1 / self``.
+
+        Returns
+        -------
+        Jet
+        """
+        r = _inv(self.value)
+        return self._chain(r, -r * r)
+
+    def __truediv__(self, other: Any) -> "Jet":
+        return self * self._lift(other).reciprocal()
+
+    def __rtruediv__(self, other: Any) -> "Jet":
+        return self._lift(other) * self.reciprocal()
+
+    def __pow__(self, k: int) -> "Jet":
+        if k < 0:
+            return self.reciprocal() ** (-k)
+        if k == 0:
+            return self._lift(arb(1))
+        return self._chain(self.value**k, k * self.value ** (k - 1))
+
+
+def _jet_fn(value: Callable[[arb], arb], slope: Callable[[arb, arb], arb]) -> Callable:
+    def fn(x: Any) -> Any:
+        if not isinstance(x, Jet):
+            return value(x if isinstance(x, arb) else arb(x))
+        v = value(x.value)
+        return x._chain(v, slope(x.value, v))
+    return fn
+
+
+def _jet_pick(better: Callable[[arb, arb], bool]) -> Callable[..., Any]:
+    def pick(*xs: Any) -> Any:
+        vals = [x.value if isinstance(x, Jet) else x for x in xs]
+        chosen = 0
+        for k in range(1, len(xs)):
+            if better(vals[k], vals[chosen]):
+                chosen = k
+            elif not better(vals[chosen], vals[k]):
+                raise NotEnclosable("Min/Max of overlapping balls (not differentiable there)")
+        return xs[chosen]
+    return pick
+
+
+def _rpow(base: Any, expo: Any) -> Any:
+    log_b = JET_OPS[sp.log](base)
+    return JET_OPS[sp.exp](log_b * expo)
+
+
+#: The walker's table for :class:`Jet` (values and first derivatives).
+JET_OPS: Mapping[Any, Callable[..., Any]] = {
+    sp.sin: _jet_fn(arb.sin, lambda x, v: x.cos()),
+    sp.cos: _jet_fn(arb.cos, lambda x, v: -x.sin()),
+    sp.tan: _jet_fn(arb.tan, lambda x, v: 1 + v * v),
+    sp.atan: _jet_fn(arb.atan, lambda x, v: 1 / (1 + x * x)),
+    sp.asin: _jet_fn(lambda x: _unit(x).asin(), lambda x, v: 1 / (1 - x * x).sqrt()),
+    sp.acos: _jet_fn(lambda x: _unit(x).acos(), lambda x, v: -1 / (1 - x * x).sqrt()),
+    sp.sinh: _jet_fn(arb.sinh, lambda x, v: x.cosh()),
+    sp.cosh: _jet_fn(arb.cosh, lambda x, v: x.sinh()),
+    sp.tanh: _jet_fn(arb.tanh, lambda x, v: 1 - v * v),
+    sp.exp: _jet_fn(arb.exp, lambda x, v: v),
+    sp.log: _jet_fn(_log, lambda x, v: 1 / x),
+    sp.Abs: _jet_fn(_abs, lambda x, v: _sign(x)),
+    sp.sign: _jet_fn(_sign, lambda x, v: arb(0)),
+    sp.Min: _jet_pick(lambda x, y: x < y), sp.Max: _jet_pick(lambda x, y: x > y),
+    "const": arb_constant,
+    "pow": lambda b, k: b**k if isinstance(b, Jet) else ARB_OPS["pow"](b, k),
+    "inv": lambda b: b.reciprocal() if isinstance(b, Jet) else _inv(b),
+    "sqrt": _jet_fn(_sqrt, lambda x, v: 1 / (2 * v) if v > 0 else _inv(arb(0))),
+    "pow_rational": lambda b, p, q: _rpow(b, arb(fmpq(p, q))),
+    "pow_real": _rpow,
+}
+
+
+def compile_jet(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
+    """Compile an expression into a function of :class:`Jet` (value and gradient).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    symbols : sequence of sympy.Symbol
+        Its arguments, in order.
+
+    Returns
+    -------
+    callable
+        ``fn(*jets) -> Jet or arb`` (a constant expression gives a ball).
+
+    Examples
+    --------
+    >>> x, t = sp.symbols("x t")
+    >>> f = compile_jet(x * sp.sin(t), [x, t])
+    >>> out = f(Jet.variable(arb(2), 0, 2), Jet.variable(arb(0), 1, 2))
+    >>> out.grad[0].contains(0), out.grad[1].contains(2)
+    (True, True)
+    """
+    return compile_expression(sp.sympify(expr), tuple(symbols), JET_OPS,
+                              unsupported=IntervalUnsupported)

@@ -1,0 +1,240 @@
+"""The validated transient (issue 20): enclosures against a 50-digit reference, and its attacks.
+
+The reference is independent of bearingcert: the triangle's closed loop written out by hand in
+mpmath and integrated by mpmath's Taylor-series ``odefun`` at 50 digits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import mpmath as mm
+import numpy as np
+import pytest
+import sympy as sp
+from flint import arb
+
+from bearingcert.proofs.pattern.certificate import pattern_certificate
+from bearingcert.proofs.prefix import closed_loop_field, enclose_transient
+from bearingcert.proofs.prefix.certificate import error_upper, prefix_certificate
+from bearingcert.proofs.prefix.jets import Jet, NotEnclosable, compile_jet
+from bearingcert.spec import load_formation
+from bearingcert.spec import formation_from_dict
+
+LAMBDA = 8 / 13 - 1e-9  # a proven lower bound: lambda_min(B_ff) = 8/13 (closed form)
+
+
+def _reference(x0, times, dps=50):
+    """The triangle's regularised closed loop at 50 digits (hand-written, mpmath odefun)."""
+    with mm.workdps(dps):
+        a, b, psit, eps = 1, 10, mm.mpf(1) / 2, mm.mpf(10) ** -6
+        leaders = [(mm.mpf(0), mm.mpf(0)), (mm.mpf(2), mm.mpf(0))]
+        tgt = (mm.mpf(1), mm.mpf(3) / 2)
+        zs = []
+        for lx, ly in leaders:  # z*_ij = (x*_j - x*_i)/||.|| for i the follower, j a leader
+            dx, dy = lx - tgt[0], ly - tgt[1]
+            n = mm.sqrt(dx * dx + dy * dy)
+            zs.append((dx / n, dy / n))
+
+        def F(t, X):
+            x, y = X
+            u = [mm.mpf(3) / 10 * mm.sin(x + t), mm.mpf(3) / 10 * mm.cos(y)]
+            for (lx, ly), (zx, zy) in zip(leaders, zs):
+                dx, dy = lx - x, ly - y
+                n = mm.sqrt(dx * dx + dy * dy)
+                xi = (dx / n - zx, dy / n - zy)
+                q = xi[0] ** 2 + xi[1] ** 2
+                for k in range(2):
+                    u[k] += a * xi[k] + b * psit**2 * xi[k] / (q + eps)
+            return u
+
+        sol = mm.odefun(F, 0, [mm.mpf(v) for v in x0])
+        return [[sol(mm.mpf(float(t)))[k] for k in range(2)] for t in times]
+
+
+@pytest.fixture(scope="module")
+def far():
+    f = load_formation("triangle-far")
+    fld = closed_loop_field(f)
+    x0 = np.array([1.0, 4.0])
+    enc = enclose_transient(fld, x0, x0, 0.122)
+    return f, fld, enc
+
+
+def test_every_enclosure_contains_the_50_digit_reference(far):
+    """Node boxes and step tubes of the far start hold the mpmath solution (the issue's test)."""
+    _, _, enc = far
+    assert enc.complete and enc.steps > 100
+    idx = np.linspace(0, len(enc.times) - 1, 12).astype(int)
+    ref = _reference([1, 4], enc.times[idx])
+    for k, r in zip(idx, ref):
+        for d in range(2):
+            assert enc.lo[k, d] <= r[d] <= enc.hi[k, d], (enc.times[k], d)
+    # inside steps: the tube of step k covers [t_k, t_{k+1}]
+    mids = [0.5 * (enc.times[k] + enc.times[k + 1]) for k in idx[:-1]]
+    for k, r in zip(idx[:-1], _reference([1, 4], mids)):
+        for d in range(2):
+            assert enc.tube_lo[k, d] <= r[d] <= enc.tube_hi[k, d]
+    # and it is tight: the width is what the certificate needs, not a vacuous box
+    assert enc.width_at_end < 1e-3
+
+
+def test_a_box_of_starts_is_enclosed_with_every_corner_inside():
+    f = load_formation("triangle-far")
+    fld = closed_loop_field(f)
+    lo, hi = np.array([1.0 - 1e-4, 4.0 - 1e-4]), np.array([1.0 + 1e-4, 4.0 + 1e-4])
+    enc = enclose_transient(fld, lo, hi, 0.05)
+    assert enc.complete
+    corners = [(lo[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
+    k = len(enc.times) - 1
+    for c in corners:
+        r = _reference(c, [enc.times[k]], dps=20)[0]
+        assert all(enc.lo[k, d] <= r[d] <= enc.hi[k, d] for d in range(2))
+    # the start box itself is the first node's box
+    assert (enc.lo[0] <= lo).all() and (enc.hi[0] >= hi).all()
+
+
+def test_far_triangle_is_certified_and_the_suffix_takes_the_enclosure_bound(far):
+    f, _, _ = far
+    pat = pattern_certificate(f, LAMBDA)
+    assert not pat.holds and pat.e0_upper >= pat.radius  # outside every ball: 2.5 > r_sigma
+    c = prefix_certificate(f, pat, a=1.0, b=10.0, eps=1e-6)
+    assert c.holds, c.reason
+    assert c.e_T_upper < pat.radius == pytest.approx(math.sqrt(13) / 2)
+    assert c.suffix.holds and c.suffix.r == c.e_T_upper
+    # the envelope: the tube on [0, T], the suffix's envelope (shifted to T) after
+    t = np.array([0.0, 0.06, c.T, c.T + 1.0, c.T + 20.0])
+    env = c.envelope(t)
+    assert env[0] >= 2.5 and env[1] < 2.5
+    assert env[3] == pytest.approx(c.suffix.envelope(np.array([1.0]), c.e_T_upper)[0])
+    assert env[4] < env[3] < c.e_T_upper
+
+
+def test_enclosure_at_T_bounds_the_reference_error():
+    """``error_upper`` over the final box is above the exact error of the reference."""
+    f = load_formation("triangle-far")
+    pat = pattern_certificate(f, LAMBDA)
+    c = prefix_certificate(f, pat, a=1.0, b=10.0, eps=1e-6)
+    r = _reference([1, 4], [c.T], dps=30)[0]
+    exact = math.sqrt((float(r[0]) - 1) ** 2 + (float(r[1]) - 1.5) ** 2)
+    assert exact <= c.e_T_upper < exact + 1e-3
+
+
+def test_a_sliding_onset_stops_the_enclosure_and_nothing_is_certified():
+    """The start (3.5, 2.5) slides on edge 1-3 at t = 0.0899 before it reaches the ball
+    (t = 0.169): the enclosure stops there and says so; the verdict is not certified."""
+    f = load_formation("triangle-far")
+    spec = f.spec.model_dump(mode="json", exclude_none=True)
+    spec["robots"][2]["initial"] = [3.5, 2.5]
+    g = formation_from_dict(spec)
+    pat = pattern_certificate(g, LAMBDA)
+    c = prefix_certificate(g, pat, a=1.0, b=10.0, eps=1e-6)
+    assert not c.holds and c.attempted
+    assert c.stopped_at is not None and 0.08 < c.stopped_at < 0.0905 < c.T
+    assert "stopped" in c.reason and c.suffix is None
+
+
+def test_pattern_certificate_from_a_given_error_bound():
+    f = load_formation("triangle-far")
+    inside = pattern_certificate(f, LAMBDA, e0_upper=1.7)
+    outside = pattern_certificate(f, LAMBDA, e0_upper=1.9)
+    bad = pattern_certificate(f, LAMBDA, e0_upper=float("nan"))
+    assert inside.holds and inside.r == pytest.approx(1.7)
+    assert not outside.holds and "outside" in outside.reason
+    assert not bad.holds and "not proven" in bad.reason
+
+
+def test_a_box_around_a_leader_is_not_enclosable():
+    fld = closed_loop_field(load_formation("triangle-far"))
+    box = [arb(0, 0.01), arb(0, 0.01)]  # the follower may sit on leader 1
+    with pytest.raises(NotEnclosable):
+        fld.f_ball(box, arb(0))
+    with pytest.raises(NotEnclosable):
+        fld.jacobian_ball(box, arb(0))
+
+
+def test_ball_field_and_jacobian_contain_the_float_ones():
+    """At a point the ball field and Jacobian contain the float field and a sympy Jacobian."""
+    f = load_formation("paper-case1")
+    fld = closed_loop_field(f)
+    x = f.initial[f.n_leaders:].ravel() * 0.5 + f.targets[f.n_leaders:].ravel() * 0.5
+    X = [arb(float(v)) for v in x]
+    fb = fld.f_ball(X, arb(0.3))
+    ff = fld.f(0.3, x)
+    J, ft = fld.jacobian_ball(X, arb(0.3))
+    Jf = fld.jacobian(0.3, x)
+    for r in range(len(x)):
+        assert abs(float(fb[r].mid()) - ff[r]) < 1e-9 * max(1, abs(ff[r]))
+        for c in range(len(x)):
+            assert abs(float(J[r][c].mid()) - Jf[r, c]) < 1e-5 * max(1, abs(Jf[r, c]))
+    # d f / d t by central differences in floats
+    h = 1e-6
+    fd = (fld.f(0.3 + h, x) - fld.f(0.3 - h, x)) / (2 * h)
+    assert np.allclose([float(v.mid()) for v in ft], fd, rtol=1e-5, atol=1e-7)
+
+
+def test_jets_differentiate_what_sympy_differentiates():
+    x, t = sp.symbols("x t")
+    expr = sp.sin(x * t) / (1 + x**2) + sp.sqrt(2 + sp.cos(t)) * sp.exp(-x)
+    f = compile_jet(expr, [x, t])
+    out = f(Jet.variable(arb(0.7), 0, 2), Jet.variable(arb(1.3), 1, 2))
+    for k, s in enumerate((x, t)):
+        want = float(sp.diff(expr, s).subs({x: 0.7, t: 1.3}))
+        assert out.grad[k].contains(arb(want).mid()) or abs(float(out.grad[k].mid()) - want) < 1e-14
+    with pytest.raises(NotEnclosable):
+        compile_jet(sp.log(x), [x])(Jet.variable(arb(0, 1), 0, 1))
+
+
+def test_moving_leaders_are_not_attempted():
+    f = load_formation("paper-case2")
+    pat = pattern_certificate(f, 0.05, vtilde=0.2)
+    c = prefix_certificate(f, pat, a=f.gains[0], b=f.gains[1], eps=1e-6)
+    assert not c.holds and not c.attempted and "fixed leaders" in c.reason
+    with pytest.raises(ValueError, match="fixed leaders"):
+        closed_loop_field(f)
+
+
+def test_error_upper_is_an_upper_bound():
+    f = load_formation("triangle-far")
+    lo, hi = np.array([0.9, 3.9]), np.array([1.2, 4.1])
+    e = error_upper(f, lo, hi)
+    worst = max(math.hypot(x - 1, y - 1.5) for x in (0.9, 1.2) for y in (3.9, 4.1))
+    assert worst <= e < worst + 1e-12
+
+
+def test_certify_cli_certifies_the_far_start_and_writes_the_prefix(tmp_path):
+    from typer.testing import CliRunner
+
+    from bearingcert.cli.app import app
+
+    res = CliRunner().invoke(app, ["certify", "triangle-far", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    d = json.loads((tmp_path / "triangle-far" / "certificate.json").read_text())
+    assert d["verdict"] == "certified"
+    p = d["apriori"]["prefix"]
+    assert p["holds"] and p["stopped_at"] is None and 0 < p["T"] < 0.2
+    assert p["width_at_T"] < 1e-3 and p["steps"] > 0 and "ball arithmetic" in p["method"]
+    assert "validated transient" in d["apriori"]["certified_by"]
+    roles = {c["key"]: (c["status"], c["role"]) for c in d["checks"]}
+    assert roles["prefix"] == ("pass", "proof")
+    assert roles["pattern"][1] == "evidence" and roles["corroboration"][0] == "pass"
+
+
+def test_an_enclosure_is_not_reported_past_what_it_proved():
+    """Asked for T beyond an onset, the enclosure's boxes end where it stopped."""
+    f = load_formation("triangle-far")
+    fld = closed_loop_field(f)
+    x0 = np.array([3.5, 2.5])
+    enc = enclose_transient(fld, x0, x0, 0.2)
+    assert not enc.complete and enc.reached == enc.times[-1] == enc.stopped_at < 0.2
+    assert len(enc.tube_lo) == len(enc.times) - 1
+
+
+def test_replace_keeps_the_dataclass_shape():
+    c = prefix_certificate(load_formation("triangle-far"),
+                           pattern_certificate(load_formation("triangle-far"), LAMBDA),
+                           a=1.0, b=10.0, eps=1e-6)
+    d = dataclasses.replace(c, holds=False)
+    assert np.isnan(d.envelope(np.array([0.0]))).all()
