@@ -153,14 +153,37 @@ def test_is_not_certified_swapped_start_dips_between_samples():
 
 
 def test_is_not_certified_by_loose_settings():
-    """points, rtol and eps cannot turn an unproven start into a certified one."""
+    """points, rtol and eps cannot turn an unproven start into a certified one. The start is
+    beyond the balls' geometric limit and its transient slides (t = 0.068) before it reaches
+    the pattern ball, where the validated transient stops: nothing proves it."""
     robots = [dict(r) for r in load_formation("square").spec.model_dump()["robots"]]
-    robots[2]["initial"] = [1.45, 1.5]  # ||e(0)|| beyond the ball's geometric limit
+    robots[2]["initial"] = [2.5, 1.5]
     f = _square(robots=robots)
     for settings in ({"points": 2}, {"rtol": 0.02}, {"rtol": 0.5}, {"regularization": 0.3}):
         c = certify(f, **settings)
         assert c.verdict != "certified", settings
         assert c.check("ball").status == "fail"
+        assert c.check("prefix").status != "pass"
+
+
+def test_a_far_start_proven_by_the_transient_does_not_depend_on_the_settings():
+    """A start just beyond the geometric limit (||e(0)|| = 0.74 > 0.7071) is proven by the
+    validated transient, whose figures no output grid or integrator tolerance changes; a
+    tolerance too loose to corroborate makes it inconclusive, never certified by the run; a
+    large eps (a different law) is not proven (no practical radius)."""
+    robots = [dict(r) for r in load_formation("square").spec.model_dump()["robots"]]
+    robots[2]["initial"] = [1.45, 1.5]
+    f = _square(robots=robots)
+    seen = {}
+    for settings in ({}, {"points": 2}, {"rtol": 0.5}, {"regularization": 0.3}):
+        c = certify(f, **settings)
+        assert c.check("ball").status == "fail"
+        seen[tuple(settings)] = (c.verdict, c.check("prefix").status,
+                                 c.check("prefix").values.get("e_T_upper"))
+    assert seen[()][:2] == ("certified", "pass")
+    assert seen[("points",)] == seen[()]
+    assert seen[("rtol",)][0] == "inconclusive" and seen[("rtol",)][1:] == seen[()][1:]
+    assert seen[("regularization",)][:2] == ("empirical", "fail")
 
 
 def test_loose_rtol_cannot_corroborate():

@@ -175,7 +175,17 @@ def test_start_outside_the_ball_is_not_certified():
         assert mpmath.mpf(ball.e0_lower) <= exact <= mpmath.mpf(ball.e0_upper)
     assert ball.e0_upper - ball.e0_lower < 1e-12
     assert ball.e0_lower > ball.radius
-    assert bearingcert.certify(f).verdict != "certified"
+    # No ball proves it. The validated transient (docs/theory.md section 16) may: from the
+    # rigorous start box, which must hold the exact start (1 - 5e-51, 1.3) and the float one.
+    c = bearingcert.certify(f)
+    assert c.check("ball").status == "fail" and c.check("pattern").status != "pass"
+    if c.verdict == "certified":
+        assert c.check("prefix").status == "pass" and c.check("prefix").role == "proof"
+        enc = c.proof.prefix.enclosure
+        k = 2 * (3 - f.n_leaders)  # robot 4's x coordinate in the followers' state
+        with mpmath.workdps(60):
+            assert mpmath.mpf(enc.lo[0, k]) <= _log_one() <= mpmath.mpf(enc.hi[0, k])
+        assert enc.lo[0, k] <= f.initial[3, 0] <= enc.hi[0, k]
 
 
 def test_ball_e0_bound_encloses_the_exact_value_inside_the_ball():

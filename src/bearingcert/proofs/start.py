@@ -37,7 +37,8 @@ from bearingcert.spec.formation import Formation, leader_displacement
 from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
 from bearingcert.proofs.forms import current_proof_budget
 from bearingcert.proofs.sups import AllTimeSupNorm, sup_norm_all_time, vanishing_majorant
-from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
+from bearingcert.symbolic.cas import (certificate_time_budget, search_clock_paused,
+                                      search_time_budget)
 
 if TYPE_CHECKING:  # imported where it runs: it imports target_boxes from here
     from bearingcert.proofs.prefix.certificate import PrefixCertificate
@@ -487,7 +488,8 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
             and pattern.kappa0 < pattern.ab):
         # a start outside every certified ball: the validated transient, then the pattern ball
         from bearingcert.proofs.prefix.certificate import prefix_certificate
-        prefix = prefix_certificate(formation, pattern, a=a, b=b, eps=eps)
+        with search_clock_paused():  # its own budget: the searches after it keep theirs
+            prefix = prefix_certificate(formation, pattern, a=a, b=b, eps=eps)
     a1 = a1_class = None
     # Assumption 1 on the largest ball a certificate uses (it then holds on the smaller)
     needed = [c.r for c in (ball, pattern, prefix) if c is not None and c.holds

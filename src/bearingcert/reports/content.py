@@ -251,6 +251,9 @@ def key_figures(certificate: Any) -> list[tuple[str, str]]:
             if proof.ball_holds:
                 rows.append(("The proof", f"PROVEN for all t >= 0: ||e(0)|| <= r = {_n(ball.r)} "
                                           f"(invariant ball), decay rate beta = {_n(ball.beta)}"))
+            if proof.prefix_holds and proof.prefix is not None:
+                rows.append(("The proof", "PROVEN for all t >= 0 by the validated transient then "
+                                          f"the sliding-pattern certificate: {proof.prefix.reason}"))
             if proof.pattern_holds and pat is not None:
                 rows.append(("The proof" if not proof.ball_holds else "The proof (also)",
                              f"PROVEN for all t >= 0 by the sliding-pattern certificate: "
@@ -272,6 +275,12 @@ def key_figures(certificate: Any) -> list[tuple[str, str]]:
                             else "")))
         elif pat is not None:
             rows.append(("Sliding-pattern certificate", pat.reason))
+        q = proof.prefix
+        if q is not None:
+            head = ("PROVEN: " if proof.prefix_holds else "not proven: " if q.attempted else "")
+            rows.append(("Validated transient (enclosure of [0, T], then the pattern ball)",
+                         head + q.reason + (f" [T = {_n(q.T)}, {q.steps} steps, width at T "
+                                            f"{_n(q.width_at_T)}]" if q.attempted else "")))
     over = plots.certificate_overlays(c) if c.trajectory is not None else {}
     if over.get("ball") is not None:
         rows.append(("Certified ball", f"every start with ||e(0)|| < {_n(over['ball'])} converges "
@@ -764,6 +773,14 @@ def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Secti
             f"{_n(c.simulation.failure_time)} ({c.simulation.failure}).",)
         secs.append(Section("trajectories", "Trajectories", partial,
                             figures=tuple(k for k in ("trajectories",) if k in have)))
+        if "prefix" in have:
+            q = c.proof.prefix
+            secs.append(Section("prefix", "Validated transient", (
+                "A start outside every certified ball is certified by a rigorous enclosure of "
+                "the closed loop on [0, T] (ball arithmetic: the boxes contain the exact "
+                "trajectory, collisions excluded) that ends inside the pattern-certified ball; "
+                "from T on the sliding-pattern certificate holds (docs/theory.md section 16). "
+                + q.reason[0].upper() + q.reason[1:] + ".",), figures=("prefix",)))
         sec = _errors(c, methods)
         secs.append(Section(sec.key, sec.title, sec.paragraphs, sec.tables,
                             tuple(k for k in sec.figures if k in have)))

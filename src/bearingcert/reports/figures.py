@@ -259,6 +259,26 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
         "errors", "Formation errors ||e_i(t)||", partial + "Log axis; per follower in its "
         "colour, ||e(t)|| (all robots) in black. " + bound_text, 3.4, draw_errors))
 
+    q = getattr(cert.proof, "prefix", None)
+    if q is not None and q.attempted and q.enclosure is not None and len(q.enclosure.tube_lo):
+        from bearingcert.reports.transient import prefix_tube
+
+        state = (f"reached T = {_num(q.T)}" if q.stopped_at is None
+                 else f"stopped at t = {_num(q.stopped_at)} (T = {_num(q.T)})")
+        tube_title = f"Validated transient: the enclosure, {state}"
+
+        def draw_tube(fig: Figure, box: Box) -> None:
+            prefix_tube(q, f, axes_in(fig, box, right=_LEGEND_ROOM), trajectory=traj,
+                        title=tube_title)
+
+        out.append(ReportFigure(
+            "prefix", tube_title, "Boxes: a rigorous enclosure of every follower's position on "
+            "each validation step (ball arithmetic), followers in their colours; dotted: the "
+            "simulated path; + the targets" + ("; dashed green: the pattern-certified ball the "
+                                              "enclosure must reach at T" if f.n_followers == 1
+                                              else "") + ". Equal axis scaling.",
+            3.6, draw_tube))
+
     eps = float(cert.simulation.settings.regularization)
     m_f = int(np.sum((np.asarray(f.edges)[:, 0] >= f.n_leaders)
                      | (np.asarray(f.edges)[:, 1] >= f.n_leaders)))

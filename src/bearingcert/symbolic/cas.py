@@ -63,6 +63,7 @@ from bearingcert.tolerances import CAS_BUDGET_S, PROOF_SEARCH_TIME_S, PROOF_TIME
 from bearingcert.formatting import seconds
 
 __all__ = ["BUDGET_ENV", "PROOF_TIME_ENV", "CasFailure", "cas_budget", "cas_call",
+           "search_clock_paused",
            "certificate_time_budget", "current_budget",
            "out_of_search_time", "search_time_budget", "search_time_left"]
 
@@ -137,6 +138,41 @@ def search_time_left() -> float:
     """
     deadline = _DEADLINE.get()
     return math.inf if deadline is None else max(0.0, deadline - time.monotonic())
+
+
+@contextlib.contextmanager
+def search_clock_paused() -> Iterator[None]:
+    """Time spent inside the block does not count against the enclosing search deadline.
+
+    For a proof step with its own budget (the validated transient,
+    :data:`bearingcert.tolerances.PREFIX_TIME_BUDGET_S`): without the pause its wall time
+    would shorten the searches that follow it, so their (rigorous, only looser) results would
+    depend on how loaded the machine was.
+
+    Yields
+    ------
+    None
+
+    Examples
+    --------
+    >>> with search_time_budget(30.0):
+    ...     with search_clock_paused():
+    ...         search_time_left()
+    ...     search_time_left() <= 30.0
+    inf
+    True
+    """
+    deadline = _DEADLINE.get()
+    if deadline is None:
+        yield
+        return
+    left = deadline - time.monotonic()
+    token = _DEADLINE.set(None)
+    try:
+        yield
+    finally:
+        _DEADLINE.reset(token)
+        _DEADLINE.set(time.monotonic() + left)
 
 
 def out_of_search_time() -> bool:

@@ -266,9 +266,9 @@ def enclose_transient(
     --------
     >>> from bearingcert.spec import load_formation
     >>> from bearingcert.proofs.prefix.field import closed_loop_field
-    >>> fld = closed_loop_field(load_formation("triangle-constant"))
-    >>> enc = enclose_transient(fld, np.array([1.3, 1.0]), np.array([1.3, 1.0]), 0.05)
-    >>> enc.complete, enc.width_at_end < 1e-6
+    >>> fld = closed_loop_field(load_formation("triangle-far"))
+    >>> enc = enclose_transient(fld, np.array([1.0, 4.0]), np.array([1.0, 4.0]), 0.05)
+    >>> enc.complete, enc.width_at_end < 1e-4
     (True, True)
     """
     started = time.perf_counter()

@@ -1,0 +1,66 @@
+"""The validated transient (issue 20) on the shipped far starts: how far it gets, how fast.
+
+    python benchmarks/prefix.py
+
+For each case: the switching time T the certificate aims at, whether the enclosure reached it
+(else where it stopped), steps, the box width at the end, the wall time of the enclosure, and
+beside it a plain SciPy Radau solve of the same interval (rtol 1e-11, what a user would run
+for a float answer): the ratio is the price of the proof. Not a test: it prints its figures.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bearingcert.proofs.pattern.certificate import pattern_certificate
+from bearingcert.proofs.prefix import closed_loop_field, enclose_transient
+from bearingcert.proofs.prefix.certificate import prefix_certificate
+from bearingcert.spec import formation_from_dict, load_formation
+
+
+def _case(name: str, start=None):
+    f = load_formation(name)
+    if start is not None:
+        spec = f.spec.model_dump(mode="json", exclude_none=True)
+        for robot, x in start.items():
+            spec["robots"][robot]["initial"] = x
+        f = formation_from_dict(spec)
+    return f
+
+
+def main() -> None:
+    cases = [("triangle-far", _case("triangle-far"), 8 / 13 - 1e-9),
+             ("triangle (3.5, 2.5)", _case("triangle-far", {2: [3.5, 2.5]}), 8 / 13 - 1e-9),
+             ("paper-case1", _case("paper-case1"), None),
+             ("bipyramid-3d", _case("bipyramid-3d"), None)]
+    print(f"{'case':22s} {'T':>7s} {'reached':>9s} {'steps':>6s} {'width':>9s} "
+          f"{'enclose s':>9s} {'radau s':>8s} {'ratio':>6s}  verdict")
+    for label, f, lam in cases:
+        if lam is None:
+            from bearingcert.rigidity import analyze_rigidity
+            lam = analyze_rigidity(f).lambda_min_lower_bound
+        pat = pattern_certificate(f, lam)
+        a, b = f.gains
+        t0 = time.perf_counter()
+        c = prefix_certificate(f, pat, a=a, b=b, eps=f.simulation.regularization)
+        wall = time.perf_counter() - t0
+        if c.T is None:
+            print(f"{label:22s} not attempted: {c.reason}")
+            continue
+        fld = closed_loop_field(f)
+        x0 = f.initial[f.n_leaders:].ravel()
+        reached = c.T if c.stopped_at is None else c.stopped_at
+        t1 = time.perf_counter()
+        solve_ivp(fld.f, (0, reached), x0, method="Radau", rtol=1e-11, atol=1e-13,
+                  jac=fld.jacobian, max_step=1e-3)
+        radau = time.perf_counter() - t1
+        print(f"{label:22s} {c.T:7.4g} {reached:9.4g} {c.steps:6d} {c.width_at_T:9.2e} "
+              f"{c.seconds:9.2f} {radau:8.2f} {c.seconds / max(radau, 1e-9):6.1f}  "
+              f"{'CERTIFIED' if c.holds else 'not certified'} (total {wall:.1f} s)")
+
+
+if __name__ == "__main__":
+    main()
