@@ -7,7 +7,7 @@ certified radius), seed 0, batches of 50. Measured side by side in one run:
   the sum of the ``run(x0)`` wall times (nothing else);
 - the campaign's execution (planning and report excluded, streaming of the
   Parquet batches included) in-process, on a 1-worker and on a 2-worker
-  ``LocalCluster`` made as the campaign makes it (:func:`~bearingcert.campaigns.runner.local_cluster`,
+  ``LocalCluster`` made as the campaign makes it (:func:`~bearingcert.campaigns.execution.local_cluster`,
   started beforehand; its start-up is printed separately);
 - the whole ``bearingcert.campaign`` call (planning, 2-worker cluster start,
   execution, report) for reference.
@@ -33,7 +33,8 @@ import time
 from pathlib import Path
 
 from bearingcert.campaigns import campaign
-from bearingcert.campaigns.runner import _warm, execute, local_cluster, plan_campaign
+from bearingcert.campaigns.execution import _warm, execute, local_cluster
+from bearingcert.campaigns.plan import plan_campaign
 from bearingcert.campaigns.sampling import sample_start
 from bearingcert.campaigns.spec import parse_implementation_axis, resolve_campaign
 from bearingcert.errors import IntegrationError
@@ -56,7 +57,7 @@ def bare(plan, formation) -> tuple[float, float, int]:
     (``--impl``) ``SampledSimulator.run`` with the level's controller and the
     sample's noise seed, one simulator per level, as the workers do.
     """
-    from bearingcert.campaigns.runner import level_formation
+    from bearingcert.campaigns.plan import level_formation
     from bearingcert.campaigns.sampling import noise_seed
     from bearingcert.implementation.sampled import SampledSimulator
 

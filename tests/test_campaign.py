@@ -18,17 +18,12 @@ from scipy.stats import beta
 from typer.testing import CliRunner
 
 from bearingcert.campaigns import campaign, replay
-from bearingcert.campaigns import runner as runner_mod
+from bearingcert.campaigns import plan as plan_mod
+from bearingcert.campaigns import store as store_mod
 from bearingcert.campaigns.certified import start_certified
-from bearingcert.campaigns.runner import (
-    batch_path,
-    level_formation,
-    model_runtime,
-    plan_campaign,
-    read_batch,
-    runtime_cache_info,
-    simulate_sample,
-)
+from bearingcert.campaigns.plan import level_formation, plan_campaign
+from bearingcert.campaigns.store import batch_path, read_batch
+from bearingcert.campaigns.worker import model_runtime, runtime_cache_info, simulate_sample
 from bearingcert.campaigns.sampling import gain_points, parameter_points, sample_start
 from bearingcert.campaigns.spec import parse_gains, resolve_campaign
 from bearingcert.campaigns.stats import clopper_pearson
@@ -37,7 +32,8 @@ from bearingcert.errors import ArgumentError, NumericalApproximationWarning
 from bearingcert.fileio import read_positions
 from bearingcert.proofs.ball import compensation_free_certificate
 from bearingcert.simulation import Simulator
-from bearingcert.spec import load_formation, loads_formation
+from bearingcert.spec import formation_from_dict, load_formation, loads_formation
+from bearingcert.dynamics.laws import LAWS, ControlLaw, register_law, user_laws
 
 #: A small, fast campaign on the shipped square (certified ball: ||e(0)|| < 0.7071).
 SMALL = {"samples": 12, "radii": [0.3, 0.9], "horizon": 2.0, "batch_size": 5}
@@ -176,7 +172,7 @@ def test_local_cluster_beside_another_on_port_8787():
 
     from distributed import Client
 
-    from bearingcert.campaigns.runner import local_cluster
+    from bearingcert.campaigns.execution import local_cluster
 
     holder = socket.socket()
     try:
@@ -315,7 +311,15 @@ def test_all_pairs_distance_and_records(tmp_path):
     assert rec["peak_control"] == pytest.approx(float(traj.control[:, f.n_leaders:].max()))
     assert rec["peak_error"] == pytest.approx(float(traj.error_norm.max()))
     assert rec["steps"] == traj.stats.steps and len(rec["x0"]) == f.n_followers * 2
-    assert set(rec) == set(runner_mod.RECORD_FIELDS)
+    assert set(rec) == set(store_mod.RECORD_FIELDS)
+    # the record is a SampleRecord: its fields are the Arrow schema's columns, and a record
+    # that lacks one (or carries another) is refused rather than written with a null column
+    store_mod.SampleRecord(**rec)
+    path = store_mod.write_batch(tmp_path / "b.parquet", [rec], [], "h", 0)
+    assert store_mod.read_batch(path, "h")[0]["outcome"] == rec["outcome"]
+    with pytest.raises(ValueError, match=r"missing \['outcome'\]"):
+        store_mod.write_batch(tmp_path / "c.parquet",
+                              [{k: v for k, v in rec.items() if k != "outcome"}], [], "h", 0)
 
 
 @pytest.mark.parametrize("name", ["paper-case1", "paper-case2", "bipyramid-3d"])
@@ -380,13 +384,13 @@ def test_any_exception_in_a_sample_is_recorded(monkeypatch):
 
 def test_a_contradicted_proof_is_a_loud_failure(monkeypatch, tmp_path):
     """A certificate that promises too much (a 1000 times larger gain a) is caught."""
-    real = runner_mod.level_certificate
+    real = plan_mod.level_certificate
 
     def overclaiming(*args, **kw):
         cert = real(*args, **kw)
         return dataclasses.replace(cert, a=cert.a * 1000)
 
-    monkeypatch.setattr(runner_mod, "level_certificate", overclaiming)
+    monkeypatch.setattr(plan_mod, "level_certificate", overclaiming)
     result = CliRunner().invoke(app, ["campaign", "square", "--samples", "4", "--radius", "0.5",
                                       "--horizon", "2", "--scheduler", "none", "--out",
                                       str(tmp_path)])
@@ -528,3 +532,37 @@ def test_a_good_campaign_section_is_used(tmp_path):
     r2 = campaign(load_formation(path), scheduler="none", samples=2)     # keywords win
     assert r2.n_samples == 2
     assert math.isclose(r2.records[0]["e0"], 0.25, rel_tol=1e-12)
+
+
+class _HalfLaw(ControlLaw):
+    """A law defined in this test module: the plain law at half the gain (issue 21, plugins)."""
+
+    name = "test-half-plain"
+    title = "a xi / 2"
+    uses_b = False
+    uses_eps = False
+
+    def _casadi_term(self, xi, a, b, psitilde, eps):
+        return 0.5 * a * xi
+
+    def _numpy_term(self, xi, a, b, psitilde, eps):
+        return 0.5 * a * xi
+
+
+def test_a_law_registered_in_a_test_module_runs_on_dask_workers():
+    """Dask workers are spawned processes that never imported this module: the campaign ships
+    the laws registered beyond the built-in ones with every batch, and the records on a
+    LocalCluster are the in-process ones (a law the workers missed would fail every sample)."""
+    law = register_law(_HalfLaw(), replace=True)
+    try:
+        assert law in user_laws()
+        d = load_formation("square").spec.model_dump(mode="json", exclude_none=True)
+        d["simulation"] = {**d.get("simulation", {}), "law": law.name}
+        f = formation_from_dict(d)
+        small = {"samples": 4, "radii": [0.3], "horizon": 1.0, "batch_size": 2}
+        here = campaign(f, scheduler="none", **small)
+        there = campaign(f, scheduler="local", workers=1, **small)
+        assert {r["outcome"] for r in here.records} <= {"converged", "bounded"}
+        assert _strip(there.records) == _strip(here.records)
+    finally:
+        LAWS.pop(law.name, None)

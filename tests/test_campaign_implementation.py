@@ -12,13 +12,9 @@ from typer.testing import CliRunner
 from bearingcert.campaigns import campaign
 from bearingcert.campaigns.report import campaign_figures
 from bearingcert.campaigns.result import IMPLEMENTATION_EVIDENCE
-from bearingcert.campaigns.runner import (
-    IMPLEMENTATION_RECORD_FIELDS,
-    batch_path,
-    plan_campaign,
-    read_batch,
-    runtime_cache_info,
-)
+from bearingcert.campaigns.plan import plan_campaign
+from bearingcert.campaigns.store import IMPLEMENTATION_RECORD_FIELDS, batch_path, read_batch
+from bearingcert.campaigns.worker import runtime_cache_info
 from bearingcert.campaigns.sampling import noise_seed, sample_start
 from bearingcert.campaigns.spec import parse_implementation_axis, resolve_campaign
 from bearingcert.cli.app import app

@@ -107,9 +107,8 @@ def collector_paused() -> Iterator[None]:
     A certification imports sympy, SciPy, pydantic, CasADi and matplotlib:
     some 300,000 objects that live as long as the process and are never
     garbage. With the collector running, every full collection walks all of
-    them again (measured in one process: 0.13 s during the imports, 0.08 s
-    while the figures are rendered; a cold ``certify paper-case1`` is about
-    0.1 s faster, median of five interleaved runs). :func:`bearingcert.cli.certify_cmds.run_certify` therefore
+    them again, during the imports and while the figures are rendered
+    (``benchmarks/certify_cold.py`` measures it). :func:`bearingcert.cli.certify_cmds.run_certify` therefore
     imports with the collector paused and freezes what exists
     (:func:`gc.freeze`) until its spec is done (then :func:`gc.unfreeze`, so a
     longer-lived process leaks nothing); the report writer runs paused too

@@ -11,7 +11,8 @@ proof covers whose run contradicts it is a loud failure.
 Modules: :mod:`~bearingcert.campaigns.spec` (options),
 :mod:`~bearingcert.campaigns.sampling` (seeded draws),
 :mod:`~bearingcert.campaigns.certified` (what the proof covers),
-:mod:`~bearingcert.campaigns.runner` (plan, worker, Dask, storage),
+:mod:`~bearingcert.campaigns.plan`, :mod:`~bearingcert.campaigns.worker`,
+:mod:`~bearingcert.campaigns.store`, :mod:`~bearingcert.campaigns.execution` (Dask),
 :mod:`~bearingcert.campaigns.stats`, :mod:`~bearingcert.campaigns.result`,
 :mod:`~bearingcert.campaigns.report`, :mod:`~bearingcert.campaigns.api`.
 """

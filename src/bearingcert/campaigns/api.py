@@ -31,18 +31,10 @@ import numpy as np
 
 from bearingcert.campaigns.certified import ball_gain_threshold, paper_kappa
 from bearingcert.campaigns.result import CampaignResult, ReplayResult, WorstCase
-from bearingcert.campaigns.runner import (
-    PLAN_FILE,
-    CampaignPlan,
-    batch_path,
-    execute,
-    level_formation,
-    model_runtime,
-    plan_campaign,
-    read_batch,
-    simulate_sample,
-    write_batch,
-)
+from bearingcert.campaigns.execution import execute
+from bearingcert.campaigns.plan import PLAN_FILE, CampaignPlan, level_formation, plan_campaign
+from bearingcert.campaigns.store import batch_path, read_batch, write_batch
+from bearingcert.campaigns.worker import model_runtime, simulate_sample
 from bearingcert.campaigns.spec import resolve_campaign
 from bearingcert.campaigns.stats import select_worst, summarize_implementation, summarize_levels
 from bearingcert.errors import ArgumentError

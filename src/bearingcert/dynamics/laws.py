@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import abc
 import difflib
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import casadi as ca
@@ -56,6 +57,11 @@ __all__ = [
     "law_label",
     "law_names",
     "law_uses_eps",
+    "LAW_ENTRY_POINTS",
+    "BUILTIN_LAWS",
+    "load_law_plugins",
+    "user_laws",
+    "ensure_laws",
 ]
 
 
@@ -363,6 +369,8 @@ def get_law(law: str | ControlLaw) -> ControlLaw:
     if isinstance(law, ControlLaw):
         return law
     found = LAWS.get(str(law))
+    if found is None and load_law_plugins():
+        found = LAWS.get(str(law))
     if found is None:
         near = difflib.get_close_matches(str(law), LAWS, n=1)
         hint = f"did you mean {near[0]!r}?; " if near else ""
@@ -370,5 +378,68 @@ def get_law(law: str | ControlLaw) -> ControlLaw:
     return found
 
 
+#: The entry-point group of installed law plugins (a ``ControlLaw`` instance per entry).
+LAW_ENTRY_POINTS = "bearingcert.laws"
+
+
+def load_law_plugins() -> tuple[str, ...]:
+    """Register the laws that installed packages declare under :data:`LAW_ENTRY_POINTS`.
+
+    A package adds ``[project.entry-points."bearingcert.laws"] mylaw = "pkg.mod:MY_LAW"``; the
+    names are loaded once per process (Dask workers load them as well). A name already
+    registered is left as it is.
+
+    Returns
+    -------
+    tuple of str
+        The names registered by this call.
+    """
+    from importlib.metadata import entry_points
+
+    added = []
+    for ep in entry_points(group=LAW_ENTRY_POINTS):
+        if ep.name in LAWS:
+            continue
+        obj = ep.load()
+        law = obj() if isinstance(obj, type) else obj
+        if isinstance(law, ControlLaw) and law.name and law.name not in LAWS:
+            LAWS[law.name] = law
+            added.append(law.name)
+    return tuple(added)
+
+
+def user_laws() -> tuple[ControlLaw, ...]:
+    """The laws registered in this process beyond the built-in ones.
+
+    A campaign ships them with every batch to its Dask workers (spawned processes that never
+    ran the script or test module that registered them).
+
+    Returns
+    -------
+    tuple of ControlLaw
+
+    Examples
+    --------
+    >>> all(law.name not in BUILTIN_LAWS for law in user_laws())
+    True
+    """
+    return tuple(law for name, law in LAWS.items() if name not in BUILTIN_LAWS)
+
+
+def ensure_laws(laws: Sequence[ControlLaw]) -> None:
+    """Register laws shipped from another process (a campaign's client), replacing none.
+
+    Parameters
+    ----------
+    laws : sequence of ControlLaw
+        The laws (:func:`user_laws` of the client).
+    """
+    for law in laws:
+        if law.name not in LAWS:
+            register_law(law)
+
+
 register_law(CompensatedLaw())
 register_law(PlainLaw())
+#: The laws bearingcert itself registers.
+BUILTIN_LAWS = frozenset(LAWS)

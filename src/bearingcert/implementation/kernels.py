@@ -38,7 +38,7 @@ __all__ = ["Kernels", "get_kernels", "numba_available"]
 
 @lru_cache(maxsize=1)
 def _numba_module() -> Any:
-    """numba, imported on first use (importing it costs about 0.2 s), or None when missing."""
+    """numba, imported on first use (its import is not free), or None when missing."""
     try:  # numba is optional: the NumPy kernels compute the same quantities
         import numba
     except ImportError:  # pragma: no cover - depends on the environment

@@ -1,9 +1,9 @@
 """Compiled C for CasADi's right-hand side and Jacobian, cached on disk.
 
 CasADi evaluates the closed loop's SX expressions in its virtual machine. For
-a small formation that evaluation is most of the integrator's time
-(paper-case1: about 2,070 right-hand sides and 340 Jacobians per 10 s run),
-and C compiled from the same expressions does it about twice as fast. This
+a small formation that evaluation is most of the integrator's time, and C
+compiled from the same expressions does it faster (``benchmarks/simulate.py``
+prints the figures). This
 module generates that C (CasADi's code generator: the right-hand side and the
 Jacobian ``d ode / d (t, x, p)`` as ``jac_<name>``, which CasADi's
 ``external`` picks up for the integrator's Newton matrix), compiles it with

@@ -155,8 +155,9 @@ def error_upper(formation: Formation, lo: FloatArray, hi: FloatArray) -> float:
     """
     tb = target_boxes(formation).reshape(-1, 2)
     s = arb(0)
-    for k in range(len(lo)):
-        worst = max(abs(float(hi[k]) - float(tb[k, 0])), abs(float(lo[k]) - float(tb[k, 1])))
+    for k in range(len(lo)):  # x - x* lies in [lo - t_hi, hi - t_lo], in balls (no rounding)
+        worst = max((arb(float(hi[k])) - arb(float(tb[k, 0]))).abs_upper(),
+                    (arb(float(lo[k])) - arb(float(tb[k, 1]))).abs_upper())
         s += arb(worst) ** 2
     return float_up(float(s.sqrt().upper()) * (1 + 2.0**-50))
 

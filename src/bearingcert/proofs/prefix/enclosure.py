@@ -190,15 +190,18 @@ def _metzler(frame: _Frame, J: list[list[arb]]) -> FloatArray:
     return M
 
 
-def _supersolution(M: FloatArray, g: FloatArray, E0: FloatArray, h: float
+def _supersolution(M: FloatArray, g: FloatArray, E0: FloatArray, h: float, hb: arb
                    ) -> FloatArray | None:
-    """``E1`` with ``(E1 - E0)/h >= M E0 + g`` and ``>= M E1 + g`` (proven), or None."""
+    """``E1`` with ``(E1 - E0)/h >= M E0 + g`` and ``>= M E1 + g`` (proven), or None.
+
+    ``h`` is the step in floats (for the guess), ``hb`` a ball around the exact step.
+    """
     N = len(E0)
     if not (np.isfinite(M).all() and np.isfinite(g).all()):
         return None
     I = np.eye(N)
     boost = np.zeros(N)
-    hb, Eb, gb = arb(h), [arb(float(v)) for v in E0], [arb(float(v)) for v in g]
+    Eb, gb = [arb(float(v)) for v in E0], [arb(float(v)) for v in g]
     for _ in range(6):
         try:
             E1 = np.linalg.solve(I - h * M, E0 + h * g + boost)
@@ -414,7 +417,7 @@ def _step(fld: ClosedLoopField, frame: _Frame, E0: FloatArray, t0: float, t1: fl
         return None
     N = len(E0)
     T = arb_hull(t0, t1)
-    hb = arb(h)
+    hb = arb(t1) - arb(t0)  # the exact step (t1 - t0 in floats may round)
     try:
         f0 = fld.f(t0, x0)
         f1 = fld.f(t1, x1)
@@ -434,7 +437,7 @@ def _step(fld: ClosedLoopField, frame: _Frame, E0: FloatArray, t0: float, t1: fl
     d2 = [(A2[i] + A3[i] * arb(1.5)) / (hb * hb) for i in range(N)]
     d3 = [A3[i] / (hb * hb * hb) for i in range(N)]
     tm = arb(t0) + hb / 2
-    s = arb(0, h / 2)
+    s = arb(0, float((hb / 2).upper()) * (1 + 2.0**-52))  # covers t - t_m on the step
     dc = [d1[i] * s + d2[i] * s * s + d3[i] * s * s * s for i in range(N)]  # c(t) - c_m
     try:
         fm = fld.f_ball(cm, tm)
@@ -474,7 +477,7 @@ def _step(fld: ClosedLoopField, frame: _Frame, E0: FloatArray, t0: float, t1: fl
             return None
         M = _metzler(frame, J)
         g = np.array([float(d.abs_upper()) for d in frame.apply(defect)])
-        E1 = _supersolution(M, g, E0, h)
+        E1 = _supersolution(M, g, E0, h, hb)
         if E1 is None:
             return None
         need = np.maximum(E0, E1)

@@ -1,0 +1,211 @@
+"""A campaign's store: one Parquet file of records per batch, written atomically.
+
+The record (:class:`SampleRecord`: its fields and their Arrow types); a batch is read back only
+when its file carries the plan's ``config_hash``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from bearingcert.fileio import atomic_write
+
+__all__ = [
+    "SAMPLES_DIR",
+    "SampleRecord",
+    "RECORD_FIELDS",
+    "IMPLEMENTATION_RECORD_FIELDS",
+    "batch_path",
+    "write_batch",
+    "read_batch",
+]
+
+#: The raw samples' directory (one Parquet file per batch).
+SAMPLES_DIR = "samples"
+def _col(arrow: str) -> Any:
+    return field(metadata={"arrow": arrow})
+
+
+@dataclass(frozen=True)
+class SampleRecord:
+    """One sample's record: a row of its batch's Parquet file (the fields' Arrow types with them).
+
+    The worker (:mod:`bearingcert.campaigns.worker`) produces the records as plain dicts with
+    exactly these keys; ``parameters`` (a dict) is stored as one ``param_<name>`` column per
+    dynamics parameter. The sampled-data fields (:data:`IMPLEMENTATION_RECORD_FIELDS`) are null
+    for the continuous law's samples. Adding a record column is adding a field here.
+    """
+
+    id: str = _col("string")
+    level: int = _col("int32")
+    index: int = _col("int32")
+    model: int = _col("int32")
+    seed: int = _col("int64")
+    radius_index: int = _col("int32")
+    radius: float = _col("float64")
+    e0: float = _col("float64")
+    sampling: str = _col("string")
+    a: float = _col("float64")
+    b: float = _col("float64")
+    speed: float = _col("float64")
+    parameters: dict = _col("parameters")
+    implementation: int | None = _col("int32")
+    period: float | None = _col("float64")
+    noise: float | None = _col("float64")
+    bias: float | None = _col("float64")
+    delay: int | None = _col("int32")
+    saturation: float | None = _col("float64")
+    noise_seed: int | None = _col("int64")
+    x0: list = _col("list<float64>")
+    outcome: str = _col("string")
+    reason: str = _col("string")
+    certified: bool = _col("bool")
+    inside_paper: bool = _col("bool")
+    inside_sharpened: bool = _col("bool")
+    proof_check: str = _col("string")
+    proof_note: str = _col("string")
+    final_error: float | None = _col("float64")
+    ultimate_error: float | None = _col("float64")
+    peak_error: float | None = _col("float64")
+    settling_time: float | None = _col("float64")
+    min_pair_distance: float | None = _col("float64")
+    closest_pair: str | None = _col("string")
+    min_edge_length: float | None = _col("float64")
+    peak_control: float | None = _col("float64")
+    psi_ratio: float | None = _col("float64")
+    bound_respected: bool | None = _col("bool")
+    saturation_duty_cycle: float | None = _col("float64")
+    rk4_stable: bool | None = _col("bool")
+    intersample_excess: float | None = _col("float64")
+    steps: int | None = _col("int64")
+    t_end: float | None = _col("float64")
+    wall_time_s: float | None = _col("float64")
+
+
+#: Every field of a sample record, in order (:class:`SampleRecord`).
+RECORD_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SampleRecord))
+#: The record fields of a sampled-data level (null for the continuous law's samples).
+IMPLEMENTATION_RECORD_FIELDS: tuple[str, ...] = (
+    "implementation", "period", "noise", "bias", "delay", "saturation", "noise_seed",
+    "saturation_duty_cycle", "rk4_stable", "intersample_excess",
+)
+_FIELD_SET = frozenset(RECORD_FIELDS)
+
+
+def batch_path(campaign_dir: str | os.PathLike[str], index: int) -> Path:
+    """The file of one batch's records.
+
+    Parameters
+    ----------
+    campaign_dir : str or path-like
+        The campaign's directory.
+    index : int
+        The batch.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Examples
+    --------
+    >>> batch_path("out/square", 12).as_posix()
+    'out/square/samples/batch-000012.parquet'
+    """
+    return Path(campaign_dir) / SAMPLES_DIR / f"batch-{int(index):06d}.parquet"
+
+
+def _schema(parameter_names: Sequence[str]) -> Any:
+    """The Arrow schema of a batch, from :class:`SampleRecord`'s fields."""
+    import pyarrow as pa
+
+    kinds = {"string": pa.string(), "int32": pa.int32(), "int64": pa.int64(),
+             "float64": pa.float64(), "bool": pa.bool_(), "list<float64>": pa.list_(pa.float64())}
+    cols = []
+    for f in fields(SampleRecord):
+        if f.metadata["arrow"] == "parameters":
+            cols.extend(pa.field(f"param_{p}", pa.float64()) for p in parameter_names)
+        else:
+            cols.append(pa.field(f.name, kinds[f.metadata["arrow"]]))
+    return pa.schema(cols)
+
+
+def write_batch(path: str | os.PathLike[str], records: Sequence[dict[str, Any]],
+                parameter_names: Sequence[str], config_hash: str, index: int) -> Path:
+    """Write one batch's records atomically as Parquet (the plan's hash in the metadata).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file (:func:`batch_path`).
+    records : sequence of dict
+        The records.
+    parameter_names : sequence of str
+        The dynamics parameters (one column each).
+    config_hash : str
+        The plan's hash.
+    index : int
+        The batch.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = []
+    for rec in records:
+        if rec.keys() != _FIELD_SET:
+            missing, extra = sorted(_FIELD_SET - rec.keys()), sorted(rec.keys() - _FIELD_SET)
+            raise ValueError(f"a sample record does not match SampleRecord (missing {missing}, "
+                             f"extra {extra})")
+        row = {k: v for k, v in rec.items() if k != "parameters"}
+        for p in parameter_names:
+            row[f"param_{p}"] = rec["parameters"].get(p)
+        rows.append(row)
+    schema = _schema(parameter_names).with_metadata(
+        {"bearingcert.campaign": config_hash, "bearingcert.batch": str(int(index))})
+    table = pa.Table.from_pylist(rows, schema=schema)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return atomic_write(path, sink.getvalue().to_pybytes())
+
+
+def read_batch(path: str | os.PathLike[str], config_hash: str | None = None,
+               ) -> list[dict[str, Any]] | None:
+    """Read one batch's records; None when the file is missing, unreadable or of another plan.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    config_hash : str, optional
+        The plan's hash the file must carry.
+
+    Returns
+    -------
+    list of dict or None
+    """
+    import pyarrow.parquet as pq
+
+    p = Path(path)
+    if not p.is_file():
+        return None
+    try:
+        table = pq.read_table(p)
+    except Exception:  # noqa: BLE001 - a damaged file is recomputed
+        return None
+    meta = table.schema.metadata or {}
+    if config_hash is not None and meta.get(b"bearingcert.campaign", b"").decode() != config_hash:
+        return None
+    out = []
+    for row in table.to_pylist():
+        params = {k[len("param_"):]: row.pop(k) for k in list(row) if k.startswith("param_")}
+        rec = {k: row[k] for k in RECORD_FIELDS if k != "parameters" and k in row}
+        rec["parameters"] = params
+        out.append({k: rec[k] for k in RECORD_FIELDS})
+    return out

@@ -1,0 +1,456 @@
+"""The campaign worker: one batch of samples, each a simulation and a record.
+
+A batch is shipped as plain data — the spec as a dict, the
+model, the settings, the level's certificate, the seed and the sample
+indices — to :func:`run_batch`. A worker process builds the model's
+formation and its :class:`~bearingcert.simulation.Simulator` (the CasADi
+closed loop) once and keeps it for every later batch of that model
+(:func:`runtime_cache_info`); each sample is one ``Simulator.run(x0)``. At
+an implementation level the worker builds a
+:class:`~bearingcert.implementation.SampledSimulator` instead, once per
+model and level, and each sample is one ``SampledSimulator.run(x0,
+implementation=...)`` with the sample's noise seed
+(:func:`bearingcert.campaigns.sampling.noise_seed`).
+Every sample is a record (:data:`RECORD_FIELDS`): an integration that fails,
+a start that is refused, any exception, is recorded with its reason and
+never stops the campaign.
+
+Outcomes (``||e||`` the stacked error, ``e0 = ||e(0)||``, on the output grid):
+
+* ``collision``: the integrator stopped at a collision of neighbours, or two
+  robots of *any* pair came within the collision distance
+  (:func:`bearingcert.rigidity.graph.collision_distance`);
+* ``diverged``: the state became NaN, or ``max ||e|| > DIVERGENCE_FACTOR max(e0, 1)``;
+* ``inconclusive``: any other integration failure (too much work ...), a
+  refused start, or an error that grew over the second half of the run
+  without diverging (horizon too short); the reason says which;
+* ``converged``: ``||e(T)|| <= CONVERGENCE_RTOL e0`` (the ``certify`` motion check);
+* ``bounded``: not converged, but the largest ``||e||`` over the second half
+  does not exceed ``max(e0, largest over the first half)``.
+
+``settling_time`` is the first output time after which ``||e|| <=
+SETTLING_FRACTION e0`` to the end (:mod:`bearingcert.checks.trajectory`).
+
+Proof check of a certified start (``proof_check``): ``violation`` when it
+collided, diverged, exceeded the proven bound beyond the integrator's
+tolerance, or did not converge although the proven bound at ``T`` is below
+the convergence threshold (a flaw in the proof or the code); ``unsettled``
+when it is under the bound but has not converged by ``T`` and the bound
+allows that; ``unverified`` when the integration failed or ``rtol`` is too
+loose to compare; ``consistent`` otherwise; ``not-certified`` for the rest.
+A sampled-data sample is ``not-applicable``: the proof is about the
+continuous law, and the sampled run is evidence about the implemented
+controller (``certified`` still says whether its start is inside the
+continuous law's certified ball).
+
+``ultimate_error`` is ``max ||e(t)||`` over the last part of the horizon
+(:func:`bearingcert.implementation.compare.ultimate_error`), for every run;
+the sampled-data runs also record their level (``implementation``,
+``period``, ``noise``, ``bias``, ``delay``, ``saturation``), ``noise_seed``,
+``saturation_duty_cycle``, ``rk4_stable`` and ``intersample_excess``
+(:class:`~bearingcert.implementation.SampledRun`); these are null for the
+continuous law's samples.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import OrderedDict
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from bearingcert.campaigns.plan import level_formation
+from bearingcert.dynamics.laws import ensure_laws
+from bearingcert.campaigns.certified import (
+    LevelCertificate,
+    proven_envelope,
+    start_certified,
+)
+from bearingcert.campaigns.implemented import (
+    NOT_APPLICABLE,
+    SAMPLED_NOTE,
+    ImplementationLevel,
+)
+from bearingcert.campaigns.sampling import (
+    noise_seed,
+    sample_start,
+)
+from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
+from bearingcert.errors import ArgumentError, IntegrationError
+from bearingcert.implementation.compare import ultimate_error
+from bearingcert.rigidity.graph import collision_distance
+from bearingcert.simulation.integrate import Simulator
+from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression
+from bearingcert.spec.expressions import TIME
+from bearingcert.tolerances import (
+    CONVERGENCE_RTOL,
+    CORROBORATION_MAX_RTOL,
+    DIVERGENCE_FACTOR,
+    ENVELOPE_SAFETY,
+    PSI_BOUND_RTOL,
+)
+
+__all__ = [
+    "run_batch",
+    "simulate_sample",
+    "model_runtime",
+    "runtime_cache_info",
+]
+
+#: Models whose simulator a worker keeps (least recently used dropped first).
+_RUNTIME_CACHE_SIZE = 16
+
+
+class _Runtime:
+    """A model's formation and simulator (continuous, or sampled-data at an implementation
+    level), built once per worker process."""
+
+    def __init__(self, spec: dict[str, Any], job: dict[str, Any]) -> None:
+        self.formation = level_formation(spec, job["model"], job["settings"], job["source"])
+        impl = job.get("implementation")
+        self.level = None if impl is None else ImplementationLevel(**impl)
+        if self.level is None:
+            self.sim: Any = Simulator(self.formation)
+            self.sampled: Any = None
+        else:
+            from bearingcert.implementation.sampled import SampledSimulator
+
+            self.sim = None
+            self.sampled = SampledSimulator(self.formation, self.level.implementation(0))
+        self.settings = (self.sim or self.sampled).settings
+        self.cert = LevelCertificate.from_dict(job["cert"])
+        f = self.formation
+        self.collide = collision_distance(f.targets, f.edges)
+        self.pairs = np.triu_indices(f.n, 1)
+        self._compile()
+
+    def _compile(self) -> None:
+        """Compile psi (:class:`bearingcert.checks.trajectory.PsiEvaluator`) and psitilde
+        once per model, not per sample."""
+        self.psi = PsiEvaluator(self.formation)
+        self._bound = compile_expression(self.formation.bound, (TIME,), NUMPY_OPS)
+
+    def bound(self, t: np.ndarray) -> np.ndarray:
+        """``|psitilde(t)|`` on the output grid, shape (T,)."""
+        with np.errstate(all="ignore"):
+            values = self._bound(t)
+        return np.abs(np.broadcast_to(np.asarray(values, dtype=float), t.shape)).copy()
+
+    def psi_ratio(self, t: np.ndarray, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """``max ||psi_i(x_i(t), t)|| / psitilde(t)`` over the grid and the followers, and
+        ``|psitilde(t)|`` on the grid (shape (T,))."""
+        psi = self.psi(t, x)
+        bound = self.bound(t)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(psi == 0.0, 0.0, psi / bound[:, None])
+        return (float(ratio.max()) if ratio.size else 0.0), bound
+
+
+_RUNTIMES: OrderedDict[str, _Runtime] = OrderedDict()
+_BUILDS = {"count": 0}
+
+
+def runtime_cache_info() -> dict[str, int]:
+    """How many models this process has built simulators for, and keeps.
+
+    Returns
+    -------
+    dict
+        ``builds`` (simulators built so far in this process) and ``cached``.
+
+    Examples
+    --------
+    >>> sorted(runtime_cache_info())
+    ['builds', 'cached']
+    """
+    return {"builds": _BUILDS["count"], "cached": len(_RUNTIMES)}
+
+
+def _runtime(spec: dict[str, Any], job: dict[str, Any]) -> _Runtime:
+    key = job["runtime_key"]
+    rt = _RUNTIMES.get(key)
+    if rt is None:
+        rt = _Runtime(spec, job)
+        _BUILDS["count"] += 1
+        _RUNTIMES[key] = rt
+        while len(_RUNTIMES) > _RUNTIME_CACHE_SIZE:
+            _RUNTIMES.popitem(last=False)
+    else:
+        _RUNTIMES.move_to_end(key)
+    return rt
+
+
+def run_batch(job: dict[str, Any], spec: dict[str, Any],
+              laws: Sequence[Any] = ()) -> list[dict[str, Any]]:
+    """Run one batch: every sample ``start .. stop-1`` of its level (the worker's task).
+
+    Parameters
+    ----------
+    job : dict
+        The batch's plain data (:meth:`CampaignPlan.job`).
+    spec : dict
+        The spec as plain data.
+    laws : sequence of ControlLaw
+        Laws the client registered beyond the built-in ones
+        (:func:`bearingcert.dynamics.laws.user_laws`), registered here first: a Dask worker is
+        a spawned process that never ran the script or module that defined them.
+
+    Returns
+    -------
+    list of dict
+        One record per sample (:data:`RECORD_FIELDS`).
+    """
+    ensure_laws(laws)
+    rt = _runtime(spec, job)
+    return [simulate_sample(rt, job, j)[0] for j in range(int(job["start"]), int(job["stop"]))]
+
+
+def _finite_or_none(v: Any) -> float | None:
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
+    f = rt.formation
+    empty = {"final_error": None, "peak_error": None, "settling_time": None,
+             "min_pair_distance": None, "closest_pair": "", "closest_time": None,
+             "min_edge_length": None, "peak_control": None, "psi_ratio": None,
+             "bound_respected": None, "steps": 0, "t_end": 0.0, "finite": True, "bounded": False,
+             "t": None, "e": None}
+    if traj is None:
+        return empty
+    t = np.asarray(traj.t, dtype=float)
+    e = np.asarray(traj.error_norm, dtype=float)
+    x = np.asarray(traj.x, dtype=float)
+    out = dict(empty)
+    finite = bool(np.all(np.isfinite(e)))
+    out.update(t=t, e=e, finite=finite, steps=int(traj.stats.steps), t_end=float(t[-1]))
+    with np.errstate(invalid="ignore"):
+        out["final_error"] = _finite_or_none(e[-1])
+        out["peak_error"] = _finite_or_none(np.nanmax(e)) if np.isfinite(e).any() else None
+        e0 = float(e[0])
+        outside = np.flatnonzero(~(e <= SETTLING_FRACTION * e0))
+        if e0 == 0.0 or not outside.size:
+            out["settling_time"] = float(t[0])
+        elif outside[-1] + 1 < e.size:
+            out["settling_time"] = float(t[outside[-1] + 1])
+        half = t >= t[0] + 0.5 * (t[-1] - t[0])
+        if finite and t.size >= 2:
+            first = ~half
+            late = float(e[half].max())
+            early = float(e[first].max()) if first.any() else e0
+            out["bounded"] = bool(late <= max(e0, early))
+        I, J = rt.pairs
+        if I.size:
+            if I.size * t.size <= 2_000_000:
+                diff = x[:, I, :] - x[:, J, :]
+                d2 = np.einsum("tkp,tkp->tk", diff, diff)
+                flat = int(np.nanargmin(d2)) if np.isfinite(d2).any() else 0
+                k, q = divmod(flat, I.size)
+                dmin = math.sqrt(float(d2[k, q]))
+            else:
+                dmin, k, q = math.inf, 0, 0
+                for kk in range(t.size):
+                    dk = np.linalg.norm(x[kk, I, :] - x[kk, J, :], axis=-1)
+                    qq = int(np.nanargmin(dk)) if np.isfinite(dk).any() else 0
+                    if dk[qq] < dmin:
+                        dmin, k, q = float(dk[qq]), kk, qq
+            out["min_pair_distance"] = _finite_or_none(dmin)
+            out["closest_pair"] = f"{f.ids[int(I[q])]}-{f.ids[int(J[q])]}"
+            out["closest_time"] = float(t[k])
+        sm = np.asarray(traj.step_min_edge_length, dtype=float)
+        out["min_edge_length"] = _finite_or_none(np.nanmin(sm)) if np.isfinite(sm).any() else None
+        u = np.asarray(traj.control, dtype=float)[:, f.n_leaders:]
+        out["peak_control"] = _finite_or_none(np.nanmax(u)) if np.isfinite(u).any() else None
+        if finite and np.all(np.isfinite(x)):
+            r, bound = rt.psi_ratio(t, x)
+            out["psi_ratio"] = r if math.isfinite(r) else None
+            out["bound_respected"] = bool(math.isfinite(r) and r <= 1.0 + PSI_BOUND_RTOL)
+            out["psitilde"] = bound
+    return out
+
+
+#: How a run whose error estimate exceeds its tolerance (fixed-step ``rk``) is recorded.
+NOT_ACCURATE = "not accurate"
+
+
+def _classify(rt: _Runtime, e0: float, m: dict[str, Any], failure: str | None
+              ) -> tuple[str, str]:
+    diverge_at = DIVERGENCE_FACTOR * max(e0, 1.0)
+    if failure is not None and failure.startswith(NOT_ACCURATE):
+        # a run above its own error estimate's tolerance shows nothing, either way
+        return "inconclusive", failure
+    if failure is not None and failure.startswith("collision"):
+        return "collision", failure
+    dmin = m["min_pair_distance"]
+    if dmin is not None and dmin <= rt.collide:
+        return "collision", (f"robots {m['closest_pair'].replace('-', ' and ', 1)} came within "
+                             f"{dmin:.3g} (collision distance {rt.collide:.3g}) at t = "
+                             f"{m['closest_time']:.4g}")
+    if failure is not None and "NaN" in failure:
+        return "diverged", failure
+    if m["e"] is not None and (not m["finite"] or (m["peak_error"] or 0.0) > diverge_at):
+        peak = m["peak_error"]
+        return "diverged", (f"max ||e|| = {peak:.4g} > {diverge_at:.4g} = {DIVERGENCE_FACTOR:g} "
+                            f"max(||e(0)||, 1)" if peak is not None else "||e|| is not finite")
+    if failure is not None:
+        return "inconclusive", failure
+    final = m["final_error"]
+    threshold = CONVERGENCE_RTOL * e0
+    if final is not None and final <= threshold:
+        return "converged", f"||e(T)|| = {final:.3g} <= {CONVERGENCE_RTOL:g} ||e(0)||"
+    if m["bounded"]:
+        return "bounded", (f"||e(T)|| = {final:.3g} > {CONVERGENCE_RTOL:g} ||e(0)|| = "
+                           f"{threshold:.3g}, not growing over the second half")
+    return "inconclusive", ("||e|| grew over the second half of the run without diverging: "
+                            "the horizon is too short to tell")
+
+
+def _proof_check(rt: _Runtime, e0: float, outcome: str, reason: str, m: dict[str, Any],
+                 failure: str | None) -> tuple[str, str]:
+    cert = rt.cert
+    where = f"||e(0)|| = {e0:.6g} < {cert.limit:.6g}"
+    if outcome in ("collision", "diverged"):
+        return "violation", f"started inside the certified ball ({where}) and {outcome}: {reason}"
+    if failure is not None or m["e"] is None:
+        return "unverified", f"certified start ({where}), but the integration failed: {reason}"
+    s = rt.settings
+    if s.rtol > CORROBORATION_MAX_RTOL:
+        return "unverified", (f"certified start ({where}); rtol = {s.rtol:g} is too loose to hold "
+                              f"the run against the proof (at most {CORROBORATION_MAX_RTOL:g})")
+    t, e = m["t"], m["e"]
+    f = rt.formation
+    psitilde = m.get("psitilde")
+    bound = proven_envelope(cert, t, e0, rt.bound(t) if psitilde is None else psitilde)
+    tol = ENVELOPE_SAFETY * (s.rtol * e + s.atol * math.sqrt(f.n * f.dimension))
+    excess = e - bound - tol
+    k = int(np.argmax(excess))
+    if excess[k] > 0:
+        return "violation", (f"started inside the certified ball ({where}), but ||e|| = "
+                             f"{e[k]:.4g} at t = {t[k]:.4g} exceeds the proven bound "
+                             f"{bound[k]:.4g} beyond the integrator's tolerance {tol[k]:.2g}")
+    if cert.converges and outcome != "converged":
+        threshold = CONVERGENCE_RTOL * e0
+        if bound[-1] + tol[-1] <= threshold:
+            return "violation", (f"started inside the certified ball ({where}) and did not "
+                                 f"converge ({reason}) although the proven bound at T = "
+                                 f"{t[-1]:.4g} is {bound[-1]:.3g} <= the threshold "
+                                 f"{threshold:.3g}")
+        return "unsettled", (f"certified start ({where}) not converged by T = {t[-1]:.4g} "
+                             f"({reason}); the proof allows it: its bound at T is "
+                             f"{bound[-1]:.3g} > the threshold {threshold:.3g}")
+    return "consistent", ""
+
+
+def model_runtime(spec: dict[str, Any], job: dict[str, Any]) -> Any:
+    """The model's formation, simulator and certificate, built once per process and kept.
+
+    Parameters
+    ----------
+    spec : dict
+        The spec as plain data.
+    job : dict
+        A batch's plain data (its ``runtime_key`` names the model).
+
+    Returns
+    -------
+    object
+        The runtime (``formation``, ``sim``, ``cert``).
+    """
+    return _runtime(spec, job)
+
+
+def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str, Any], Any]:
+    """Simulate one sample: its record and its trajectory (None when none was recovered).
+
+    Parameters
+    ----------
+    rt : object
+        The runtime of the sample's model (:func:`model_runtime`).
+    job : dict
+        The batch's plain data.
+    index : int
+        The sample's index at its level.
+
+    Returns
+    -------
+    record : dict
+    trajectory : Trajectory or None
+    """
+    clock = time.perf_counter()
+    f = rt.formation
+    level, model = job["level"], job["model"]
+    nl = f.n_leaders
+    x0f = sample_start(f.targets, nl, level["radius"], job["sampling"], job["seed"],
+                       level["radius_index"], index)
+    x_full = f.targets.copy()
+    x_full[nl:] = x0f
+    e0 = float(np.linalg.norm(x0f - f.targets[nl:]))
+    traj, failure, run = None, None, None
+    lvl = rt.level
+    seed_n = None if lvl is None else noise_seed(job["seed"], level["radius_index"], index)
+    try:
+        if lvl is None:
+            traj = rt.sim.run(x0f)
+        else:
+            run = rt.sampled.run(x0f, implementation=lvl.implementation(seed_n))
+            traj = run.trajectory
+    except IntegrationError as err:
+        traj, failure = err.partial, str(err.reason)
+        if err.time is not None and "t = " not in failure:
+            failure += f" (at t = {err.time:.6g})"
+    except ArgumentError as err:
+        failure = f"the start was refused: {err}"
+    except Exception as err:  # noqa: BLE001 - a sample is recorded, never a crash
+        failure = f"{type(err).__name__}: {' '.join(str(err).split())[:300]}"
+    inaccurate = getattr(getattr(traj, "stats", None), "accuracy_warning", "")
+    if failure is None and inaccurate:
+        failure = f"{NOT_ACCURATE}: {inaccurate}"
+    m = _metrics(rt, traj)
+    outcome, reason = _classify(rt, e0, m, failure)
+    cert = rt.cert
+    certified = start_certified(cert, f, x_full, e0)
+    if lvl is not None:
+        check, note = NOT_APPLICABLE, SAMPLED_NOTE
+    elif certified:
+        check, note = _proof_check(rt, e0, outcome, reason, m, failure)
+    else:
+        check, note = "not-certified", ""
+    ultimate = None
+    if m["t"] is not None:
+        with np.errstate(invalid="ignore"):
+            ultimate = _finite_or_none(ultimate_error(m["t"], m["e"], rt.settings.horizon)[0])
+    record = {
+        "id": f"L{level['index']}-{index}", "level": int(level["index"]), "index": int(index),
+        "model": int(model["index"]), "seed": int(job["seed"]),
+        "radius_index": int(level["radius_index"]), "radius": float(level["radius"]),
+        "e0": e0, "sampling": job["sampling"], "a": float(model["a"]), "b": float(model["b"]),
+        "speed": float(model["speed"]), "parameters": dict(model.get("parameters") or {}),
+        "implementation": None if lvl is None else int(lvl.index),
+        "period": None if lvl is None else lvl.period,
+        "noise": None if lvl is None else lvl.noise, "bias": None if lvl is None else lvl.bias,
+        "delay": None if lvl is None else lvl.delay,
+        "saturation": None if lvl is None else lvl.saturation, "noise_seed": seed_n,
+        "x0": [float(v) for v in x0f.ravel()],
+        "outcome": outcome, "reason": reason, "certified": bool(certified),
+        "inside_paper": bool(e0 < cert.radius_paper),
+        "inside_sharpened": bool(e0 < cert.radius_sharpened),
+        "proof_check": check, "proof_note": note,
+        "final_error": m["final_error"], "ultimate_error": ultimate,
+        "peak_error": m["peak_error"],
+        "settling_time": m["settling_time"], "min_pair_distance": m["min_pair_distance"],
+        "closest_pair": m["closest_pair"], "min_edge_length": m["min_edge_length"],
+        "peak_control": m["peak_control"], "psi_ratio": m["psi_ratio"],
+        "bound_respected": m["bound_respected"],
+        "saturation_duty_cycle": None if run is None else float(run.saturation_duty_cycle),
+        "rk4_stable": None if run is None else run.rk4_stable,
+        "intersample_excess": None if run is None else _finite_or_none(run.intersample_excess),
+        "steps": int(m["steps"]),
+        "t_end": float(m["t_end"]), "wall_time_s": time.perf_counter() - clock,
+    }
+    return record, traj
