@@ -26,9 +26,19 @@ from bearingcert.spec import formation_from_dict
 LAMBDA = 8 / 13 - 1e-9  # a proven lower bound: lambda_min(B_ff) = 8/13 (closed form)
 
 
+_SOLUTIONS: dict = {}
+
+
 def _reference(x0, times, dps=50):
-    """The triangle's regularised closed loop at 50 digits (hand-written, mpmath odefun)."""
+    """The triangle's regularised closed loop at 50 digits (hand-written, mpmath odefun).
+
+    mpmath's ``odefun`` keeps its Taylor series, so one solution per start serves every test.
+    """
+    key = (tuple(float(v) for v in x0), dps)
     with mm.workdps(dps):
+        if key in _SOLUTIONS:
+            sol = _SOLUTIONS[key]
+            return [[sol(mm.mpf(float(t)))[k] for k in range(2)] for t in times]
         a, b, psit, eps = 1, 10, mm.mpf(1) / 2, mm.mpf(10) ** -6
         leaders = [(mm.mpf(0), mm.mpf(0)), (mm.mpf(2), mm.mpf(0))]
         tgt = (mm.mpf(1), mm.mpf(3) / 2)
@@ -50,7 +60,7 @@ def _reference(x0, times, dps=50):
                     u[k] += a * xi[k] + b * psit**2 * xi[k] / (q + eps)
             return u
 
-        sol = mm.odefun(F, 0, [mm.mpf(v) for v in x0])
+        sol = _SOLUTIONS[key] = mm.odefun(F, 0, [mm.mpf(v) for v in x0])
         return [[sol(mm.mpf(float(t)))[k] for k in range(2)] for t in times]
 
 
@@ -117,7 +127,7 @@ def test_enclosure_at_T_bounds_the_reference_error():
     f = load_formation("triangle-far")
     pat = pattern_certificate(f, LAMBDA)
     c = prefix_certificate(f, pat, a=1.0, b=10.0, eps=1e-6)
-    r = _reference([1, 4], [c.T], dps=30)[0]
+    r = _reference([1, 4], [c.T])[0]
     exact = math.sqrt((float(r[0]) - 1) ** 2 + (float(r[1]) - 1.5) ** 2)
     assert exact <= c.e_T_upper < exact + 1e-3
 
