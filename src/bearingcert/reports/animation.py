@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 from bearingcert.errors import ArgumentError
 from bearingcert.reports import plots
+from bearingcert.reports.plots.style import _LEADER, _coords, _equal_space
 from bearingcert.types import FloatArray
 
 __all__ = ["animate", "save_animation", "frame_indices", "ffmpeg_path", "ANIMATION_FORMATS",
@@ -163,7 +164,7 @@ def animate(trajectory: Any, *, frames: int = 120, interval: float = 60.0, trail
     fig = Figure(figsize=size)  # fixed margins: no layout engine at every frame
     if p == 3:
         ax = fig.add_axes((0.02, 0.02, 0.96, 0.9), projection="3d")
-        plots._equal_space(ax, np.concatenate([x.reshape(-1, p), tg.reshape(-1, p)]), p)
+        _equal_space(ax, np.concatenate([x.reshape(-1, p), tg.reshape(-1, p)]), p)
     else:
         ax = fig.add_axes((0.1, 0.08, 0.86, 0.84))
         _fixed_equal_limits(ax, np.concatenate([x.reshape(-1, p), tg.reshape(-1, p)]), size)
@@ -187,11 +188,11 @@ def animate(trajectory: Any, *, frames: int = 120, interval: float = 60.0, trail
         ax.add_collection(target_edges)
         ax.add_collection(sensing)
     target_edges.set_visible(targets)
-    trails = [ax.plot(*plots._coords(x[:1, k]), color=colours[k - nl] if k >= nl
-                      else plots._LEADER, lw=0.8, alpha=0.7)[0] for k in range(n)] if trail else []
-    fol = ax.scatter(*plots._coords(x[idx[0], shown]), s=30, c=[colours[k - nl] for k in shown],
+    trails = [ax.plot(*_coords(x[:1, k]), color=colours[k - nl] if k >= nl
+                      else _LEADER, lw=0.8, alpha=0.7)[0] for k in range(n)] if trail else []
+    fol = ax.scatter(*_coords(x[idx[0], shown]), s=30, c=[colours[k - nl] for k in shown],
                      zorder=4)
-    lead = ax.scatter(*plots._coords(x[idx[0], :nl]), s=140, marker="*", color=plots._LEADER,
+    lead = ax.scatter(*_coords(x[idx[0], :nl]), s=140, marker="*", color=_LEADER,
                       zorder=5)
     named = labels if labels is not None else n <= plots.MAX_LABELLED_ROBOTS
     span = float(np.nanmax(np.ptp(x.reshape(-1, p), axis=0))) or 1.0
