@@ -248,3 +248,23 @@ def test_replace_keeps_the_dataclass_shape():
                            a=1.0, b=10.0, eps=1e-6)
     d = dataclasses.replace(c, holds=False)
     assert np.isnan(d.envelope(np.array([0.0]))).all()
+
+
+def test_a_result_is_not_reused_for_another_start_or_horizon():
+    """Formations changed in memory keep their spec's sha256: the prefix's cache must still
+    tell them apart (a stale T or enclosure for another start would be a false proof)."""
+    f = load_formation("triangle-far")
+    pat = pattern_certificate(f, LAMBDA)
+    first = prefix_certificate(f, pat, a=1.0, b=10.0, eps=1e-6)
+    spec = f.spec.model_dump(mode="json", exclude_none=True)
+    spec["robots"][2]["initial"] = [3.5, 2.5]
+    other = formation_from_dict(spec)
+    moved = dataclasses.replace(other, sha256=f.sha256)  # same hash, another start
+    again = prefix_certificate(moved, pattern_certificate(moved, LAMBDA), a=1.0, b=10.0,
+                               eps=1e-6)
+    assert first.holds and not again.holds and again.stopped_at is not None
+    spec["robots"][2]["initial"] = [1, 4]
+    spec["simulation"]["horizon"] = 0.05  # too short to reach the ball: T is not found
+    short = dataclasses.replace(formation_from_dict(spec), sha256=f.sha256)
+    late = prefix_certificate(short, pat, a=1.0, b=10.0, eps=1e-6)
+    assert not late.holds and late.T is None

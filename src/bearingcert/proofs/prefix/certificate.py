@@ -230,9 +230,15 @@ def prefix_certificate(
     >>> c.holds, c.T < 0.2, c.e_T_upper < pat.radius
     (True, True, True)
     """
-    key = (formation.sha256, float(a), float(b), float(eps), float(time_budget), float(max_step),
-           pattern.radius, pattern.kappa0)
-    if key in _MEMO:  # the same spec, gains and ball (a certify and its report, tests)
+    got = _start_box(formation)
+    # everything the result depends on: a formation changed in memory keeps its spec's sha256
+    # (another start, horizon or parameter point must not reuse a result)
+    key = (formation.sha256, None if isinstance(got, str) else (tuple(got[0]), tuple(got[1])),
+           str(got) if isinstance(got, str) else None, float(formation.simulation.horizon),
+           repr(formation.dynamics), str(formation.bound), repr(formation.targets.tolist()),
+           formation.moving_leaders, float(a), float(b), float(eps), float(time_budget),
+           float(max_step), pattern.radius, pattern.kappa0, id(pattern.data))
+    if key in _MEMO:  # the same start, system and ball (a certify and its report, tests)
         return _MEMO[key]
     out = _prefix_certificate(formation, pattern, a=a, b=b, eps=eps, time_budget=time_budget,
                               max_step=max_step)
