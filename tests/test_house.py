@@ -41,7 +41,7 @@ def test_gains_raise_the_package_argument_error():
     import pytest
 
     from bearingcert.errors import ArgumentError
-    from bearingcert.gains.apriori import _check_theorem
+    from bearingcert.gains.apriori.edges import _check_theorem
     from bearingcert.gains.region import admissible_region
 
     with pytest.raises(ArgumentError, match="theorem must be 1 or 2"):

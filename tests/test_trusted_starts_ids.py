@@ -24,7 +24,7 @@ import sympy as sp
 import bearingcert
 from bearingcert.checks.trajectory import psi_along_trajectory
 from bearingcert.proofs import start as proof_module
-from bearingcert.gains.apriori import _e0_bounds
+from bearingcert.gains.apriori.certificate import _e0_bounds
 from bearingcert.proofs.start import follower_psi_rows
 from bearingcert.proofs.ball import compensation_free_certificate, start_error_bounds
 from bearingcert.spec import formation_from_dict, load_formation
