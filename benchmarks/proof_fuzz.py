@@ -32,10 +32,18 @@ _PROFILE = F.FAST
 _WALL = 60.0
 
 
-def _init(profile: str, wall: float) -> None:
+def _init(profile: str, wall: float, memory_gb: float = 0.0) -> None:
     global _PROFILE, _WALL
     _PROFILE = F.FULL if profile == "full" else F.FAST
     _WALL = wall
+    if memory_gb > 0:
+        # a case that exhausts memory raises MemoryError here (reported as a traceback with
+        # its case) instead of being killed by the kernel's OOM killer, which leaves the pool
+        # waiting for a result that never comes (a 24 GB worker did, on 2cc7db4)
+        import resource
+
+        cap = int(memory_gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
 
 
 def _one(case: F.Case) -> F.Result:
@@ -64,6 +72,8 @@ def main(argv=None) -> int:
                     help="comma-separated case kinds (sup,limit,vel,a1,formation); default mixed")
     ap.add_argument("--json", default=None, help="write the failing cases here")
     ap.add_argument("--progress", type=int, default=200, help="print a line every N cases")
+    ap.add_argument("--memory-gb", type=float, default=6.0,
+                    help="address-space cap per worker (GiB; 0: none)")
     args = ap.parse_args(argv)
     kinds = args.kinds.split(",") if args.kinds else None
     os.environ.setdefault("PYTHONHASHSEED", "0")
@@ -88,16 +98,28 @@ def main(argv=None) -> int:
                   f"{len(summ.errors)} tracebacks, {len(summ.timeouts)} timeouts, "
                   f"{time.perf_counter() - t0:.0f} s", flush=True)
 
+    lost = []
     if args.workers <= 1:
-        _init(args.profile, args.wall)
+        _init(args.profile, args.wall, args.memory_gb)
         for c in cases:
             note(_one(c))
     else:
         ctx = mpr.get_context("fork")
-        with ctx.Pool(args.workers, initializer=_init, initargs=(args.profile, args.wall),
+        listed = list(cases)
+        with ctx.Pool(args.workers, initializer=_init,
+                      initargs=(args.profile, args.wall, args.memory_gb),
                       maxtasksperchild=200) as pool:
-            for r in pool.imap(_one, cases, chunksize=1):
-                note(r)
+            it = pool.imap(_one, listed, chunksize=1)
+            for c in listed:
+                try:
+                    # a worker that dies (killed, crashed) loses its case: never wait for ever
+                    note(it.next(timeout=4 * args.wall + 60))
+                except mpr.TimeoutError:
+                    lost.append(c)
+                    print(f"LOST case {c.kind} seed {c.seed}: no result within "
+                          f"{4 * args.wall + 60:g} s (its worker died?): {c.data!r}"[:2000],
+                          flush=True)
+                    break
     wall = time.perf_counter() - t0
     print("=" * 72)
     print(f"proof fuzz: seed {args.seed}, profile {args.profile}, wall limit {args.wall:g} s per "
@@ -110,7 +132,7 @@ def main(argv=None) -> int:
                 "error": r.error, "error_text": r.error_text, "timeout": r.timeout}
                for r in summ.contradictions + summ.errors + summ.timeouts + summ.oracle_errors]
         Path(args.json).write_text(json.dumps(bad, indent=1))
-    failed = summ.contradictions or summ.errors or summ.timeouts or summ.oracle_errors
+    failed = summ.contradictions or summ.errors or summ.timeouts or summ.oracle_errors or lost
     return 1 if failed else 0
 
 
