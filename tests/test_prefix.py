@@ -268,3 +268,48 @@ def test_a_result_is_not_reused_for_another_start_or_horizon():
     short = dataclasses.replace(formation_from_dict(spec), sha256=f.sha256)
     late = prefix_certificate(short, pat, a=1.0, b=10.0, eps=1e-6)
     assert not late.holds and late.T is None
+
+
+def test_law_3_itself_is_not_enclosed():
+    """eps = 0 (fuzz case 1000454 of issue 18: a start on its target bearing gave 0/0 in the
+    float centre and a traceback): the field is singular at xi_k = 0, so not attempted."""
+    f = load_formation("triangle-far")
+    c = prefix_certificate(f, pattern_certificate(f, LAMBDA), a=1.0, b=10.0, eps=0.0)
+    assert not c.holds and not c.attempted and "eps > 0" in c.reason
+
+
+def test_a_float_failure_of_the_centre_is_not_proven_never_a_traceback(monkeypatch):
+    """Fuzz case 1000426: psi not finite along the float centre raised 'array must not contain
+    infs or NaNs' out of the eigenbasis; any float failure is a transient not proven."""
+    import bearingcert.proofs.prefix.certificate as pc
+
+    f = load_formation("triangle-far")
+    pat = pattern_certificate(f, LAMBDA)
+    real = pc.closed_loop_field
+
+    def nan_field(*args, **kwargs):
+        fld = real(*args, **kwargs)
+        monkeypatch.setattr(fld, "f", lambda t, x: np.full(np.size(x), np.nan))
+        return fld
+
+    monkeypatch.setattr(pc, "closed_loop_field", nan_field)
+    pc._MEMO.clear()
+    c = prefix_certificate(f, pat, a=1.0, b=10.0, eps=1e-6)
+    assert not c.holds and c.reason.startswith(("not attempted", "not proven", "the enclosure"))
+    pc._MEMO.clear()
+
+
+def test_the_transient_keeps_to_an_enclosing_search_deadline():
+    """Fuzz case 1000120 ran past its 60 s wall inside the transient: its budget is never
+    beyond the caller's search deadline, and a budget spent is said, not certified."""
+    from bearingcert.symbolic.cas import search_time_budget
+    import bearingcert.proofs.prefix.certificate as pc
+
+    f = load_formation("paper-case1")
+    pat = pattern_certificate(f, 0.05)
+    pc._MEMO.clear()
+    with search_time_budget(0.3):
+        c = prefix_certificate(f, pat, a=f.gains[0], b=f.gains[1], eps=1e-6)
+    pc._MEMO.clear()
+    assert not c.holds
+    assert "budget" in c.reason

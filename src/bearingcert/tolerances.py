@@ -151,4 +151,4 @@ PREFIX_MAX_STEP = 1e-3
 #: The enclosure is not attempted past this time (a limit of effort, never of rigour).
 PREFIX_MAX_T = 20.0
 #: Wall time (seconds) of one enclosure; when spent it stops and says where ("not proven").
-PREFIX_TIME_BUDGET_S = 60.0
+PREFIX_TIME_BUDGET_S = 30.0

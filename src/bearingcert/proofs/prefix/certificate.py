@@ -12,6 +12,7 @@ section 16.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,6 +25,7 @@ from bearingcert.proofs.prefix.field import closed_loop_field
 from bearingcert.proofs.start import target_boxes
 from bearingcert.rounding import float_down, float_up
 from bearingcert.spec.formation import Formation
+from bearingcert.symbolic.cas import search_time_left
 from bearingcert.tolerances import (PREFIX_BALL_MARGIN, PREFIX_MAX_STEP, PREFIX_MAX_T,
                                     PREFIX_TIME_BUDGET_S)
 from bearingcert.types import FloatArray
@@ -172,14 +174,30 @@ def _start_box(formation: Formation) -> tuple[FloatArray, FloatArray] | str:
     return lo, hi
 
 
-def _switch_time(fld, formation: Formation, c0: FloatArray, aim: float) -> float | None:
-    """The first time after which the numerical trajectory stays inside the ball ``aim``."""
+class _OutOfTime(Exception):
+    """The numerical trajectory did not finish within the transient's budget."""
+
+
+def _switch_time(fld, formation: Formation, c0: FloatArray, aim: float,
+                 deadline: float) -> float | None:
+    """The first time after which the numerical trajectory stays inside the ball ``aim``.
+
+    A float computation that only chooses ``T`` (no proof step); it stops at ``deadline``
+    (``time.monotonic``) with :class:`_OutOfTime`, and a trajectory that fails or is not
+    finite gives None.
+    """
     from scipy.integrate import solve_ivp
 
+    def f(t, x):
+        if time.monotonic() > deadline:
+            raise _OutOfTime()
+        return fld.f(t, x)
+
     horizon = min(float(formation.simulation.horizon), PREFIX_MAX_T)
-    sol = solve_ivp(fld.f, (0.0, horizon), c0, method="Radau", rtol=1e-7, atol=1e-9,
-                    dense_output=True, jac=fld.jacobian)
-    if not sol.success:
+    with np.errstate(all="ignore"):
+        sol = solve_ivp(f, (0.0, horizon), c0, method="Radau", rtol=1e-7, atol=1e-9,
+                        dense_output=True, jac=fld.jacobian)
+    if not sol.success or not np.isfinite(sol.y).all():
         return None
     tt = np.linspace(0.0, sol.t[-1], 20001)
     tgt = formation.targets[formation.n_leaders:].ravel()
@@ -240,8 +258,23 @@ def prefix_certificate(
            float(max_step), pattern.radius, pattern.kappa0, id(pattern.data))
     if key in _MEMO:  # the same start, system and ball (a certify and its report, tests)
         return _MEMO[key]
-    out = _prefix_certificate(formation, pattern, a=a, b=b, eps=eps, time_budget=time_budget,
-                              max_step=max_step)
+    # the transient's own budget, never beyond an enclosing search deadline (a caller's
+    # limit of effort: the fuzz of issue 18 runs cases under a few seconds)
+    left = search_time_left()
+    budget = min(float(time_budget), left) if math.isfinite(left) else float(time_budget)
+    try:
+        out = _prefix_certificate(formation, pattern, a=a, b=b, eps=eps, time_budget=budget,
+                                  max_step=max_step)
+    except _OutOfTime:
+        out = PrefixCertificate(holds=False, attempted=True,
+                                reason=f"not proven: the numerical trajectory that chooses T did "
+                                       f"not finish within the budget ({budget:.3g} s)")
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as err:
+        # a float failure of the centre (a start on a leader, psi not finite ...) is a
+        # transient that is not proven, never a traceback
+        out = PrefixCertificate(holds=False, attempted=True,
+                                reason=f"not proven: {type(err).__name__}: "
+                                       f"{' '.join(str(err).split())[:160]}")
     if len(_MEMO) > 64:
         _MEMO.clear()
     _MEMO[key] = out
@@ -265,20 +298,25 @@ def _prefix_certificate(formation: Formation, pattern: PatternCertificate, *, a:
         return no("not attempted: no pattern-certified ball to reach")
     if not (a > 0 and b > 0):
         return no("not attempted: the pattern certificate needs a, b > 0")
+    if not eps > 0:
+        return no("not attempted: the validated transient needs the regularised law (eps > 0); "
+                  "law (3) itself is not locally bounded at xi_k = 0")
     got = _start_box(formation)
     if isinstance(got, str):
         return no(f"not attempted: the start is not proven ({got})")
     lo, hi = got
+    started = time.monotonic()
     fld = closed_loop_field(formation, a=a, b=b, eps=eps)
     aim = pattern.radius * (1 - PREFIX_BALL_MARGIN)
     c0 = 0.5 * (lo + hi)
-    T = _switch_time(fld, formation, c0, aim)
+    T = _switch_time(fld, formation, c0, aim, started + time_budget)
     if T is None:
         return no(f"not attempted: the numerical trajectory does not stay inside the ball "
                   f"{aim:.4g} before t = {min(formation.simulation.horizon, PREFIX_MAX_T):.4g}",
                   aim=aim)
     T = max(T, 1e-6)
-    enc = enclose_transient(fld, lo, hi, T, max_step=max_step, time_budget=time_budget)
+    enc = enclose_transient(fld, lo, hi, T, max_step=max_step,
+                            time_budget=max(time_budget - (time.monotonic() - started), 0.0))
     common = dict(attempted=True, T=T, steps=enc.steps, width_at_T=enc.width_at_end,
                   stopped_at=enc.stopped_at, aim=aim, seconds=enc.seconds, enclosure=enc,
                   min_edge=enc.min_edge if math.isfinite(enc.min_edge) else None)

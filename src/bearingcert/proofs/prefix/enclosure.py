@@ -109,9 +109,11 @@ def _up(x: arb) -> float:
 
 def _basis(J: FloatArray) -> FloatArray | None:
     """A real eigenbasis of ``J`` (real and imaginary parts for complex pairs), or None."""
+    if not np.isfinite(J).all():
+        return None
     try:
         w, V = np.linalg.eig(J)
-    except np.linalg.LinAlgError:
+    except (np.linalg.LinAlgError, ValueError):
         return None
     N = len(w)
     out = np.empty((N, N))
@@ -279,7 +281,7 @@ def enclose_transient(
     hi0 = np.asarray(hi0, dtype=float)
     N = lo0.size
     c0 = 0.5 * (lo0 + hi0)
-    centre = _Centre(fld, c0, T, max_step)
+    centre = _Centre(fld, c0, T, max_step, started + time_budget)
     times, los, his, tlo, thi, centres = [0.0], [lo0.copy()], [hi0.copy()], [], [], [c0]
     V0 = _basis(fld.jacobian(0.0, c0)) if N > 1 else np.eye(N)
     frame = _Frame(V0 if V0 is not None else np.eye(N))
@@ -298,7 +300,9 @@ def enclose_transient(
             break
         got = centre.after(t0, h)
         if got is None:
-            stopped, reason = t0, f"the numerical centre stopped at t = {t0:.6g}"
+            spent = time.perf_counter() - started > time_budget
+            stopped, reason = t0, (f"budget spent ({time_budget:.3g} s) at t = {t0:.6g}" if spent
+                                   else f"the numerical centre stopped at t = {t0:.6g}")
             break
         t1, x1 = got
         hh = t1 - t0
@@ -347,11 +351,16 @@ def enclose_transient(
         seconds=time.perf_counter() - started, centres=np.array(centres))
 
 
+class _Spent(Exception):
+    """The enclosure's wall-time budget ran out inside the numerical centre."""
+
+
 class _Centre:
     """The numerical centre: SciPy Radau in chunks, as far as the enclosure goes."""
 
-    def __init__(self, fld: ClosedLoopField, c0: FloatArray, T: float, max_step: float) -> None:
-        self.fld, self.T, self.max_step = fld, float(T), max_step
+    def __init__(self, fld: ClosedLoopField, c0: FloatArray, T: float, max_step: float,
+                 deadline: float = math.inf) -> None:
+        self.fld, self.T, self.max_step, self.deadline = fld, float(T), max_step, deadline
         self.chunk = max(200 * max_step, T / 16)
         self.start, self.x = 0.0, np.asarray(c0, dtype=float)
         self.sol = None
@@ -362,10 +371,20 @@ class _Centre:
         if not self.ok or self.start >= self.T:
             return False
         end = min(self.start + self.chunk, self.T)
-        sol = solve_ivp(self.fld.f, (self.start, end), self.x, method="Radau", rtol=1e-11,
-                        atol=1e-13, dense_output=True, max_step=self.max_step,
-                        jac=self.fld.jacobian)
-        if not sol.success:
+        def f(t: float, x: FloatArray) -> FloatArray:
+            if time.perf_counter() > self.deadline:
+                raise _Spent()
+            return self.fld.f(t, x)
+
+        try:
+            with np.errstate(all="ignore"):
+                sol = solve_ivp(f, (self.start, end), self.x, method="Radau",
+                                rtol=1e-11, atol=1e-13, dense_output=True,
+                                max_step=self.max_step, jac=self.fld.jacobian)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError, _Spent):
+            self.ok = False
+            return False
+        if not sol.success or not np.isfinite(sol.y).all():
             self.ok = False
             return False
         self.sol, self.nodes = sol, [float(v) for v in sol.t]
