@@ -45,7 +45,7 @@ _LAZY = {
     "ControlLaw": "bearingcert.dynamics.laws",
     "Trajectory": "bearingcert.simulation.trajectory",
     "certify": "bearingcert.certificate.certify",
-    "Certificate": "bearingcert.certificate.certify",
+    "Certificate": "bearingcert.certificate.model",
     "write_report": "bearingcert.reports.writer",
     "plot": "bearingcert.plot",
     "animate": "bearingcert.reports.animation",

@@ -2,7 +2,7 @@
 
 In the style of python-control's response plots: the first argument is a
 :class:`~bearingcert.simulation.trajectory.Trajectory` or a
-:class:`~bearingcert.certificate.certify.Certificate`, ``ax=None`` makes a
+:class:`~bearingcert.certificate.model.Certificate`, ``ax=None`` makes a
 new figure, and the reports draw every figure with these same functions::
 
     import bearingcert as bc

@@ -9,11 +9,11 @@ settings. The reports are written by :mod:`bearingcert.reports`.
 
 from __future__ import annotations
 
-from bearingcert.certificate.certify import (
+from bearingcert.certificate.certify import certify
+from bearingcert.certificate.model import (
     Certificate,
     CertifySettings,
     SimulationRecord,
-    certify,
     environment_versions,
     spec_summary,
     strip_timings,

@@ -1,6 +1,6 @@
 """The report's content, once, as plain sections (rendered to HTML and to PDF).
 
-:func:`report_sections` turns a :class:`~bearingcert.certificate.certify.Certificate`
+:func:`report_sections` turns a :class:`~bearingcert.certificate.model.Certificate`
 into an ordered list of :class:`Section` objects: the verdict with the key
 figures and every check, what was certified (the spec), uniqueness, the
 proof, the gains, one section per figure of the run, the integrator, the

@@ -47,7 +47,7 @@ from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
 from matplotlib.patches import FancyBboxPatch, Rectangle
 
-from bearingcert.certificate.certify import CERTIFICATE_SCHEMA_VERSION
+from bearingcert.certificate.model import CERTIFICATE_SCHEMA_VERSION
 from bearingcert.fileio import atomic_write
 from bearingcert.processes import fork_child, wait_child
 from bearingcert.types import REPORT_FORMATS

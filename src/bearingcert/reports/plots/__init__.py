@@ -9,7 +9,7 @@ python-control's response plots::
     bc.plot.trajectories(cert.trajectory, ax=my_ax)
 
 * The first argument is a :class:`~bearingcert.simulation.trajectory.Trajectory`
-  or a :class:`~bearingcert.certificate.certify.Certificate` (its trajectory,
+  or a :class:`~bearingcert.certificate.model.Certificate` (its trajectory,
   on the dense grid when it has one, and its proven bound are then used).
 * ``ax=None`` makes a new figure: through :mod:`matplotlib.pyplot` when the
   session has already imported it (so a notebook or ``plt.show()`` displays
