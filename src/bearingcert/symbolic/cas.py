@@ -142,12 +142,13 @@ def search_time_left() -> float:
 
 @contextlib.contextmanager
 def search_clock_paused() -> Iterator[None]:
-    """Time spent inside the block does not count against the enclosing search deadline.
+    """Time spent inside the block is given back to the searches that follow it.
 
-    For a proof step with its own budget (the validated transient,
-    :data:`bearingcert.tolerances.PREFIX_TIME_BUDGET_S`): without the pause its wall time
-    would shorten the searches that follow it, so their (rigorous, only looser) results would
-    depend on how loaded the machine was.
+    Inside, the enclosing deadline still holds (a step with its own budget, the validated
+    transient's :data:`bearingcert.tolerances.PREFIX_TIME_BUDGET_S`, keeps to the smaller of
+    the two); after the block the deadline moves on by the time spent there, so the searches
+    that follow get the same time whatever the block took: their (rigorous, only looser)
+    results do not depend on how loaded the machine was.
 
     Yields
     ------
@@ -155,24 +156,25 @@ def search_clock_paused() -> Iterator[None]:
 
     Examples
     --------
+    >>> import time
     >>> with search_time_budget(30.0):
+    ...     before = search_time_left()
     ...     with search_clock_paused():
-    ...         search_time_left()
-    ...     search_time_left() <= 30.0
-    inf
-    True
+    ...         inside = search_time_left() <= 30.0
+    ...         time.sleep(0.05)
+    ...     after = search_time_left()
+    >>> inside, after > before - 0.04
+    (True, True)
     """
     deadline = _DEADLINE.get()
     if deadline is None:
         yield
         return
-    left = deadline - time.monotonic()
-    token = _DEADLINE.set(None)
+    start = time.monotonic()
     try:
         yield
     finally:
-        _DEADLINE.reset(token)
-        _DEADLINE.set(time.monotonic() + left)
+        _DEADLINE.set(deadline + (time.monotonic() - start))
 
 
 def out_of_search_time() -> bool:
