@@ -450,7 +450,7 @@ def test_certify_compares_the_continuous_law_and_the_implementation():
     jsonschema = pytest.importorskip("jsonschema")
     from bearingcert.certificate.certify import certify
     from bearingcert.jsonutil import dumps
-    from bearingcert.reports.content import report_sections
+    from bearingcert.reports.sections import report_sections
 
     f = formation_from_dict(_square_dict(period=0.02, noise=0.0175, seed=7))
     cert = certify(f, horizon=4)

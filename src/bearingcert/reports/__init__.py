@@ -11,13 +11,8 @@
 
 from __future__ import annotations
 
-from bearingcert.reports.content import (
-    Section,
-    Table,
-    format_value,
-    report_sections,
-    source_date,
-)
+from bearingcert.reports.content import Section, Table, format_value, source_date
+from bearingcert.reports.sections import report_sections
 from bearingcert.reports.figures import FIGURE_WIDTH, ReportFigure, report_figures, standalone
 from bearingcert.reports.plots import (
     MAX_LABELLED_ROBOTS,

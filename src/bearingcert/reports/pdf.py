@@ -18,7 +18,8 @@ from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
 from matplotlib.patches import FancyBboxPatch, Rectangle
 
-from bearingcert.reports.content import Table, report_sections, source_date
+from bearingcert.reports.content import Table, source_date
+from bearingcert.reports.sections import report_sections
 from bearingcert.reports.figures import FIGURE_WIDTH, ReportFigure
 from bearingcert.reports.plots import report_style
 

@@ -42,7 +42,8 @@ from bearingcert.fileio import atomic_write
 from bearingcert.processes import fork_child, wait_child
 from bearingcert.types import REPORT_FORMATS
 from bearingcert.jsonutil import dumps
-from bearingcert.reports.content import report_sections, source_date
+from bearingcert.reports.content import source_date
+from bearingcert.reports.sections import report_sections
 from bearingcert.reports.figures import ReportFigure, report_figures
 from bearingcert.reports.plots import report_style
 

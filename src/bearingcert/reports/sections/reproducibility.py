@@ -1,0 +1,46 @@
+"""The report section: what reproduces the report (versions, hashes)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+from bearingcert.reports.content import (
+    Section,
+    Table,
+    _kv,
+    source_date,
+)
+from bearingcert.reports.sections.registry import Context
+
+__all__ = ["build"]
+
+
+def _reproducibility(c: Any) -> Section:
+    s = c.spec
+    date = source_date()
+    paras = [f"Spec sha256: {s.get('sha256')} (source: {s.get('source')}).",
+             f"Reproduce: bearingcert certify {s.get('source')}"
+             + ("" if c.settings.objective == "max-rate" else "")]
+    if date is not None:
+        paras.append(f"Generated (SOURCE_DATE_EPOCH): {date.strftime('%Y-%m-%d %H:%M:%S UTC')}.")
+    versions = tuple((k, str(v)) for k, v in sorted(c.versions.items()))
+    tables = [Table(("package", "version"), versions, "Versions."),
+              _kv([("Gain-design objective", c.settings.objective),
+                   ("Gain-design margin", c.settings.margin)], "Certification settings.")]
+    return Section("reproducibility", "Reproducibility", tuple(paras), tuple(tables))
+
+
+def build(ctx: Context) -> Section | None:
+    """The section, or None when it does not apply.
+
+    Parameters
+    ----------
+    ctx : Context
+        The certificate, the figures available and the methods collected so far.
+
+    Returns
+    -------
+    Section or None
+    """
+    return _reproducibility(ctx.certificate)
