@@ -150,8 +150,10 @@ def _route_check(key: str, title: str, cert: Any, holds: bool, rigor: str,
     msg = cert.reason[0].upper() + cert.reason[1:] + "."
     if cert.holds and not holds:
         msg += f" Assumption 1 on {unproven} is not proven."
+    shown = cert.to_dict() if hasattr(cert, "persisted") else {}
     return Check(key, title, status, msg, cert.method, rigor,
-                 {k: getattr(cert, k) for k in fields}, "proof" if holds else "evidence")
+                 {k: shown[k] if k in shown else getattr(cert, k) for k in fields},
+                 "proof" if holds else "evidence")
 
 
 def _as_evidence(out: list[Check], keys: tuple[str, ...], why: str) -> list[Check]:

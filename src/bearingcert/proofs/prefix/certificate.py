@@ -116,8 +116,16 @@ class PrefixCertificate:
             out[after] = self.suffix.envelope(t[after] - float(self.T), float(self.e_T_upper))
         return out
 
+    #: Persisted figures are rounded outward (the float centre is not bit-reproducible across
+    #: processes: alignment-dependent BLAS kernels change last bits, which the step halving at
+    #: a stop amplifies to about the 6th digit): bounds in their safe direction.
+    persisted = True
+
     def to_dict(self) -> dict[str, Any]:
-        """The ``apriori.prefix`` section.
+        """The ``apriori.prefix`` section (no wall time: persisted files do not change run to run).
+
+        Upper bounds (``width_at_T``, ``e_T_upper``) are rounded up and the lower bound
+        ``min_edge`` down to 4 significant digits; ``stopped_at`` to 4 (a place, not a bound).
 
         Returns
         -------
@@ -126,12 +134,29 @@ class PrefixCertificate:
         s = self.suffix
         return {"holds": self.holds, "attempted": self.attempted, "reason": self.reason,
                 "T": self.T, "method": self.method, "steps": self.steps,
-                "width_at_T": self.width_at_T, "stopped_at": self.stopped_at,
-                "e_T_upper": self.e_T_upper, "aim": self.aim, "min_edge": self.min_edge,
+                "width_at_T": _sig(self.width_at_T, "up"),
+                "stopped_at": _sig(self.stopped_at, "near"),
+                "e_T_upper": _sig(self.e_T_upper, "up"), "aim": self.aim,
+                "min_edge": _sig(self.min_edge, "down"),
                 "suffix_radius": None if s is None else s.radius,
                 "suffix_rate": None if s is None or not s.holds else
                 (s.practical_rate if s.practical_radius is not None else s.rate),
                 "suffix_practical_radius": None if s is None else s.practical_radius}
+
+
+def _sig(x: float | None, direction: str, digits: int = 4) -> float | None:
+    """``x`` to ``digits`` significant digits, rounded up, down or to nearest."""
+    if x is None or not math.isfinite(x) or x == 0:
+        return x
+    scale = 10.0 ** (digits - 1 - math.floor(math.log10(abs(x))))
+    f = {"up": math.ceil, "down": math.floor, "near": round}[direction]
+    v = float(f"{f(x * scale) / scale:.{digits}g}")
+    # the decimal may round to the wrong side of x: one ulp more in the safe direction
+    if direction == "up" and v < x:
+        v = float(np.nextafter(v, math.inf))
+    elif direction == "down" and v > x:
+        v = float(np.nextafter(v, -math.inf))
+    return v
 
 
 def error_upper(formation: Formation, lo: FloatArray, hi: FloatArray) -> float:
@@ -321,7 +346,7 @@ def _prefix_certificate(formation: Formation, pattern: PatternCertificate, *, a:
                   stopped_at=enc.stopped_at, aim=aim, seconds=enc.seconds, enclosure=enc,
                   min_edge=enc.min_edge if math.isfinite(enc.min_edge) else None)
     if not enc.complete:
-        return no(f"the enclosure stopped at t = {enc.stopped_at:.6g} before T = {T:.6g} "
+        return no(f"the enclosure stopped at t = {enc.stopped_at:.4g} before T = {T:.6g} "
                   f"(width {enc.width_at_end:.3g} there): {enc.reason}", **common)
     e_T = error_upper(formation, enc.lo[-1], enc.hi[-1])
     tube = np.array([error_upper(formation, l, h) for l, h in zip(enc.tube_lo, enc.tube_hi)])

@@ -296,13 +296,13 @@ def enclose_transient(
     while t0 < T:
         if time.perf_counter() - started > time_budget or steps >= max_steps:
             stopped, reason = t0, (f"budget spent ({time_budget:.0f} s or {max_steps} steps) "
-                                   f"at t = {t0:.6g}")
+                                   f"at t = {t0:.4g}")
             break
         got = centre.after(t0, h)
         if got is None:
             spent = time.perf_counter() - started > time_budget
-            stopped, reason = t0, (f"budget spent ({time_budget:.3g} s) at t = {t0:.6g}" if spent
-                                   else f"the numerical centre stopped at t = {t0:.6g}")
+            stopped, reason = t0, (f"budget spent ({time_budget:.3g} s) at t = {t0:.4g}" if spent
+                                   else f"the numerical centre stopped at t = {t0:.4g}")
             break
         t1, x1 = got
         hh = t1 - t0
@@ -322,7 +322,7 @@ def enclose_transient(
             h = hh / 2
             if h < min_step:
                 stopped = t0
-                reason = (f"the enclosure could not pass t = {t0:.9g} (step {hh:.3g} "
+                reason = (f"the enclosure could not pass t = {t0:.4g} (step {hh:.1g} "
                           f"rejected, below the minimum {min_step:.1g})")
                 break
             continue
