@@ -260,7 +260,11 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
         "colour, ||e(t)|| (all robots) in black. " + bound_text, 3.4, draw_errors))
 
     q = getattr(cert.proof, "prefix", None)
-    if q is not None and q.attempted and q.enclosure is not None and len(q.enclosure.tube_lo):
+    # drawn when the enclosure reached T: where one stops, the float centre's last digits (not
+    # bit-reproducible across processes) would make the figure differ run to run; its figures
+    # are in the proof section
+    if (q is not None and q.attempted and q.enclosure is not None and q.stopped_at is None
+            and len(q.enclosure.tube_lo)):
         from bearingcert.reports.transient import prefix_tube
 
         state = (f"reached T = {_num(q.T)}" if q.stopped_at is None
