@@ -240,8 +240,8 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
     if over["bound"] is None:
         bound_text = "There is no invariant ball for this formation, so no bound is drawn."
     elif over["proven"]:
-        bound_text = ("Green: the proven bound on ||e(t)|| (compensation-free invariant ball, "
-                      "for all t >= 0).")
+        route = getattr(cert.proof, "certified_by", None) or "the proof"
+        bound_text = f"Green: the proven bound on ||e(t)|| for all t >= 0 ({route})."
     else:
         bound_text = ("Grey dashed: the invariant ball's bound evaluated from this start, NOT "
                       "guaranteed (the proof does not cover the start).")

@@ -288,8 +288,8 @@ def prefix_certificate(
     left = search_time_left()
     budget = min(float(time_budget), left) if math.isfinite(left) else float(time_budget)
     try:
-        out = _prefix_certificate(formation, pattern, a=a, b=b, eps=eps, time_budget=budget,
-                                  max_step=max_step)
+        out = _prefix_certificate(formation, pattern, got, a=a, b=b, eps=eps,
+                                  time_budget=budget, max_step=max_step)
     except _OutOfTime:
         out = PrefixCertificate(holds=False, attempted=True,
                                 reason=f"not proven: the numerical trajectory that chooses T did "
@@ -310,7 +310,8 @@ def prefix_certificate(
 _MEMO: dict[tuple, PrefixCertificate] = {}
 
 
-def _prefix_certificate(formation: Formation, pattern: PatternCertificate, *, a: float,
+def _prefix_certificate(formation: Formation, pattern: PatternCertificate,
+                        got: tuple[FloatArray, FloatArray] | str, *, a: float,
                         b: float, eps: float, time_budget: float,
                         max_step: float) -> PrefixCertificate:
     def no(reason: str, **kw: Any) -> PrefixCertificate:
@@ -326,7 +327,6 @@ def _prefix_certificate(formation: Formation, pattern: PatternCertificate, *, a:
     if not eps > 0:
         return no("not attempted: the validated transient needs the regularised law (eps > 0); "
                   "law (3) itself is not locally bounded at xi_k = 0")
-    got = _start_box(formation)
     if isinstance(got, str):
         return no(f"not attempted: the start is not proven ({got})")
     lo, hi = got

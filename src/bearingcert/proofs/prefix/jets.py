@@ -3,9 +3,9 @@
 The validated transient (:mod:`bearingcert.proofs.prefix`) needs rigorous enclosures of
 ``psi_i(x_i, t)``, ``psitilde(t)`` and their first partial derivatives over boxes. Both come
 from the one sympy walker (:func:`bearingcert.symbolic.backends.compile_expression`) with the
-tables below: :data:`ARB_OPS` evaluates on ``arb`` balls (outward-rounded by construction),
-:data:`JET_OPS` on :class:`Jet` (a ball value with a gradient of balls: forward-mode automatic
-differentiation, so no derivative is taken by computer algebra). A node neither table knows
+table below: :data:`JET_OPS` evaluates on ``arb`` balls (outward-rounded by construction) and
+on :class:`Jet` (a ball value with a gradient of balls: forward-mode automatic
+differentiation, so no derivative is taken by computer algebra). A node the table does not know
 raises :class:`~bearingcert.symbolic.intervals.IntervalUnsupported` ("not enclosable"), and a
 ball on which a function is not real-analytic (``log`` of a ball containing 0, ``Abs`` across 0)
 raises :class:`NotEnclosable`: the proof then stops, it never guesses.
@@ -22,7 +22,7 @@ from flint import arb, fmpq
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.symbolic.intervals import IntervalUnsupported
 
-__all__ = ["ARB_OPS", "JET_OPS", "Jet", "NotEnclosable", "arb_constant", "compile_jet", "arb_hull"]
+__all__ = ["JET_OPS", "Jet", "NotEnclosable", "arb_constant", "compile_jet", "arb_hull"]
 
 
 class NotEnclosable(ArithmeticError):
@@ -118,36 +118,14 @@ def _sign(x: arb) -> arb:
     return arb(1) if x > 0 else arb(-1)
 
 
-def _pick(better: Callable[[arb, arb], bool]) -> Callable[..., arb]:
-    def pick(*xs: arb) -> arb:
-        out = xs[0]
-        for x in xs[1:]:
-            if better(x, out):
-                out = x
-            elif not better(out, x):
-                raise NotEnclosable("Min/Max of overlapping balls (not differentiable there)")
-        return out
-    return pick
-
-
 def _unit(x: arb) -> arb:
     if not (x > -1 and x < 1):
         raise NotEnclosable("asin/acos outside (-1, 1)")
     return x
 
 
-#: The walker's table for ``arb`` balls.
-ARB_OPS: Mapping[Any, Callable[..., Any]] = {
-    sp.sin: arb.sin, sp.cos: arb.cos, sp.tan: arb.tan, sp.atan: arb.atan,
-    sp.asin: lambda x: _unit(x).asin(), sp.acos: lambda x: _unit(x).acos(),
-    sp.sinh: arb.sinh, sp.cosh: arb.cosh, sp.tanh: arb.tanh,
-    sp.exp: arb.exp, sp.log: _log, sp.Abs: _abs, sp.sign: _sign,
-    sp.Min: _pick(lambda x, y: x < y), sp.Max: _pick(lambda x, y: x > y),
-    "const": arb_constant, "pow": lambda b, k: b**k if k >= 0 else _inv(b)**(-k),
-    "inv": _inv, "sqrt": _sqrt,
-    "pow_rational": lambda b, p, q: (_log(b) * arb(fmpq(p, q))).exp(),
-    "pow_real": lambda b, e: (_log(b) * e).exp(),
-}
+def _arb_pow(b: arb, k: int) -> arb:
+    return b**k if k >= 0 else _inv(b) ** (-k)
 
 
 class Jet:
@@ -290,7 +268,7 @@ JET_OPS: Mapping[Any, Callable[..., Any]] = {
     sp.sign: _jet_fn(_sign, lambda x, v: arb(0)),
     sp.Min: _jet_pick(lambda x, y: x < y), sp.Max: _jet_pick(lambda x, y: x > y),
     "const": arb_constant,
-    "pow": lambda b, k: b**k if isinstance(b, Jet) else ARB_OPS["pow"](b, k),
+    "pow": lambda b, k: b**k if isinstance(b, Jet) else _arb_pow(b, k),
     "inv": lambda b: b.reciprocal() if isinstance(b, Jet) else _inv(b),
     "sqrt": _jet_fn(_sqrt, lambda x, v: 1 / (2 * v) if v > 0 else _inv(arb(0))),
     "pow_rational": lambda b, p, q: _rpow(b, arb(fmpq(p, q))),

@@ -185,7 +185,7 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         style = {"color": _PROVEN, "lw": 1.6} if proven else \
             {"color": _UNPROVEN, "lw": 1.3, "ls": "--"}
         ax.plot(bt[bi], np.maximum(b[bi], _TINY), **style,
-                label="proven bound on ||e(t)|| (invariant ball, all t >= 0)" if proven else
+                label="proven bound on ||e(t)|| (all t >= 0)" if proven else
                 "ball bound: NOT guaranteed (the proof does not cover this start)")
         curves.append((bt, np.maximum(b, _TINY), style))
         values.append(b[np.isfinite(b)])
