@@ -20,6 +20,11 @@ __all__ = [
     "NULL_RTOL",
     "DIVERGENCE_FACTOR",
     "CONVERGENCE_RTOL",
+    "FLOOR_FACTOR",
+    "FLOOR_MAX_FRACTION",
+    "FLOOR_MAX_STATES",
+    "FLOOR_NEWTON_ITERATIONS",
+    "FLOOR_SAMPLES",
     "ENVELOPE_SAFETY",
     "CORROBORATION_MAX_RTOL",
     "CAMPAIGN_CERTIFIED_RTOL",
@@ -59,9 +64,23 @@ NULL_RTOL = 1e-11
 #: A simulation has diverged when ``||e||`` exceeds this factor times ``max(||e(0)||, 1)``.
 DIVERGENCE_FACTOR = 10.0
 
-#: Fixed leaders have converged (in simulation) when ``||e(T)|| <= CONVERGENCE_RTOL ||e(0)||``
-#: plus the regularisation floor allowance.
+#: Fixed leaders have converged (in simulation) when
+#: ``||e(T)|| <= max(CONVERGENCE_RTOL ||e(0)||, FLOOR_FACTOR floor(T))``
+#: (:mod:`bearingcert.checks.convergence`: the one definition).
 CONVERGENCE_RTOL = 1e-3
+#: Allowance on the regularisation floor (the frozen-time equilibrium's distance from the
+#: target) in the convergence test: the run follows the moving equilibrium with a small lag
+#: (paper-case1: within 2 % at t = 30), and a sampled-data run adds its own.
+FLOOR_FACTOR = 2.0
+#: The floor is sought within this fraction of the shortest target edge (farther, Newton's
+#: method has left the target's neighbourhood: no floor).
+FLOOR_MAX_FRACTION = 0.1
+#: Largest number of follower coordinates for which the floor is computed (a dense Newton step).
+FLOOR_MAX_STATES = 600
+#: Newton iterations allowed per sample time of the floor.
+FLOOR_NEWTON_ITERATIONS = 40
+#: Sample times of the floor over a run (linear in between).
+FLOOR_SAMPLES = 32
 
 #: Factor on the integrator's tolerances (``rtol ||e|| + atol sqrt(n p)``) allowed
 #: when the simulation is compared with a proven envelope (corroboration only).

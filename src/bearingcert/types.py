@@ -47,6 +47,7 @@ __all__ = [
     "RIGIDITY_STATUSES",
     "APRIORI_CONDITIONS",
     "CampaignOutcome",
+    "NextStepKind",
     "StartSampling",
     "ParameterSampling",
     "CAMPAIGN_OUTCOMES",
@@ -107,6 +108,7 @@ FloatArray: TypeAlias = npt.NDArray[np.float64]
 IntArray: TypeAlias = npt.NDArray[np.int64]
 
 #: Outcome of one campaign sample (:mod:`bearingcert.campaigns`).
+NextStepKind: TypeAlias = Literal["start", "law3", "eps", "gains", "transient", "edges", "leaders"]
 CampaignOutcome: TypeAlias = Literal["converged", "bounded", "diverged", "collision", "inconclusive"]
 #: How a campaign draws the followers' initial errors at a radius: on the sphere or in the ball.
 StartSampling: TypeAlias = Literal["sphere", "ball"]

@@ -41,6 +41,7 @@ from matplotlib.figure import Figure
 from bearingcert.campaigns.result import IMPLEMENTATION_EVIDENCE
 from bearingcert.reports.plots import figure_svg, report_style
 from bearingcert.formatting import number
+from bearingcert.tolerances import FLOOR_FACTOR
 
 __all__ = [
     "campaign_figures",
@@ -540,7 +541,7 @@ code: replay them (commands below).</p>
 {% for key, c in certified.items() %}<tr><td>{{ key }}</td><td>{{ c.radius_text }}</td>
 <td>{{ c.kind }}{% if c.reason %}: {{ c.reason }}{% endif %}</td></tr>{% endfor %}</table>
 <p>Automatic radii are scaled to {{ reference_kind }} ({{ reference }}). Success means
-{{ success }}; outcomes: converged (||e(T)|| &le; 10<sup>-3</sup> ||e(0)||), bounded, diverged,
+{{ success }}; outcomes: converged (||e(T)|| &le; max(10<sup>-3</sup> ||e(0)||, {{ floor_factor }} &times; the regularisation floor at T: the distance of the frozen-time equilibrium from the target, the same test as <code>simulate</code> and <code>certify</code>; sampled-data samples are held against the continuous law's floor), bounded, diverged,
 collision (any pair of robots, not only neighbours), inconclusive (with the reason).</p>
 {% if implementation_rows %}
 <h2>Implemented controller (sampled-data levels)</h2>
@@ -611,6 +612,7 @@ def _context(result: Any) -> dict[str, Any]:
         "certified": certified, "reference_kind": plan.reference_kind,
         "reference": _fmt(plan.reference_radius, 6),
         "success": ("converged or bounded" if plan.moving_leaders else "converged"),
+        "floor_factor": f"{FLOOR_FACTOR:g}",
         "level_header": _LEVEL_HEADER, "level_rows": _level_rows(result),
         "worst": result.worst, "proofs": proofs, "run": run,
         "implementation_header": IMPLEMENTATION_HEADER,

@@ -146,7 +146,7 @@ class ImplementationSummary:
     n : int
         Samples.
     converged : int
-        Samples with ``||e(T)|| <= CONVERGENCE_RTOL ||e(0)||``.
+        Converged samples (:func:`bearingcert.checks.convergence.convergence`).
     bounded : int
         Samples that converged or stayed bounded (neither diverged, collided nor inconclusive).
     p_converged, p_bounded : float

@@ -24,7 +24,9 @@ Outcomes (``||e||`` the stacked error, ``e0 = ||e(0)||``, on the output grid):
 * ``inconclusive``: any other integration failure (too much work ...), a
   refused start, or an error that grew over the second half of the run
   without diverging (horizon too short); the reason says which;
-* ``converged``: ``||e(T)|| <= CONVERGENCE_RTOL e0`` (the ``certify`` motion check);
+* ``converged``: ``||e(T)|| <= max(CONVERGENCE_RTOL e0, FLOOR_FACTOR floor(T))``, the one
+  definition (:func:`bearingcert.checks.convergence.convergence`, with the regularisation
+  floor of the continuous law; also for sampled-data samples);
 * ``bounded``: not converged, but the largest ``||e||`` over the second half
   does not exceed ``max(e0, largest over the first half)``.
 
@@ -78,6 +80,7 @@ from bearingcert.campaigns.sampling import (
     noise_seed,
     sample_start,
 )
+from bearingcert.checks.convergence import Convergence, Floor, convergence, regularisation_floor
 from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.implementation.compare import ultimate_error
@@ -88,6 +91,7 @@ from bearingcert.spec.expressions import TIME
 from bearingcert.tolerances import (
     CONVERGENCE_RTOL,
     CORROBORATION_MAX_RTOL,
+    FLOOR_FACTOR,
     DIVERGENCE_FACTOR,
     ENVELOPE_SAFETY,
     PSI_BOUND_RTOL,
@@ -125,6 +129,7 @@ class _Runtime:
         f = self.formation
         self.collide = collision_distance(f.targets, f.edges)
         self.pairs = np.triu_indices(f.n, 1)
+        self._floors: dict[float, Floor | None] = {}
         self._compile()
 
     def _compile(self) -> None:
@@ -132,6 +137,14 @@ class _Runtime:
         once per model, not per sample."""
         self.psi = PsiEvaluator(self.formation)
         self._bound = compile_expression(self.formation.bound, (TIME,), NUMPY_OPS)
+
+    def floor(self, horizon: float) -> Floor | None:
+        """The regularisation floor at the end of a run (one Newton solve per model, kept)."""
+        if horizon not in self._floors:
+            s = self.settings
+            self._floors[horizon] = regularisation_floor(self.formation, horizon, law=s.law,
+                                                         eps=float(s.regularization))
+        return self._floors[horizon]
 
     def bound(self, t: np.ndarray) -> np.ndarray:
         """``|psitilde(t)|`` on the output grid, shape (T,)."""
@@ -301,14 +314,22 @@ def _classify(rt: _Runtime, e0: float, m: dict[str, Any], failure: str | None
     if failure is not None:
         return "inconclusive", failure
     final = m["final_error"]
-    threshold = CONVERGENCE_RTOL * e0
-    if final is not None and final <= threshold:
-        return "converged", f"||e(T)|| = {final:.3g} <= {CONVERGENCE_RTOL:g} ||e(0)||"
+    test = convergence(m["t"], m["e"], rt.floor(float(m["t"][-1]))) if m["e"] is not None \
+        else None
+    if test is not None and test.converged:
+        return "converged", _threshold_text(final, test, "<=")
     if m["bounded"]:
-        return "bounded", (f"||e(T)|| = {final:.3g} > {CONVERGENCE_RTOL:g} ||e(0)|| = "
-                           f"{threshold:.3g}, not growing over the second half")
+        return "bounded", (_threshold_text(final, test, ">") if test is not None else
+                           f"||e(T)|| = {final:.3g}") + ", not growing over the second half"
     return "inconclusive", ("||e|| grew over the second half of the run without diverging: "
                             "the horizon is too short to tell")
+
+
+def _threshold_text(final: float, test: Convergence, op: str) -> str:
+    floor = (f", {FLOOR_FACTOR:g} x floor {test.floor_at_end:.3g})" if test.floor_limited
+             else ")")
+    return (f"||e(T)|| = {final:.3g} {op} {test.threshold:.3g} = max({CONVERGENCE_RTOL:g} "
+            f"||e(0)||{floor}")
 
 
 def _proof_check(rt: _Runtime, e0: float, outcome: str, reason: str, m: dict[str, Any],
@@ -335,7 +356,7 @@ def _proof_check(rt: _Runtime, e0: float, outcome: str, reason: str, m: dict[str
                              f"{e[k]:.4g} at t = {t[k]:.4g} exceeds the proven bound "
                              f"{bound[k]:.4g} beyond the integrator's tolerance {tol[k]:.2g}")
     if cert.converges and outcome != "converged":
-        threshold = CONVERGENCE_RTOL * e0
+        threshold = convergence(t, e, rt.floor(float(t[-1]))).threshold
         if bound[-1] + tol[-1] <= threshold:
             return "violation", (f"started inside the certified ball ({where}) and did not "
                                  f"converge ({reason}) although the proven bound at T = "

@@ -53,6 +53,7 @@ from bearingcert.certificate.promise import (
     motion_check,
     psitilde_on,
 )
+from bearingcert.certificate.next_steps import next_steps
 from bearingcert.certificate.verdict import decide_verdict, headline
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import (
@@ -71,6 +72,7 @@ from bearingcert.simulation.settings import (
 from bearingcert.spec.formation import Formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.types import FloatArray, Objective
+from bearingcert.tolerances import CONVERGENCE_RTOL, FLOOR_FACTOR
 
 from bearingcert.certificate.builders import (
     _figure_runs,
@@ -258,7 +260,7 @@ def certify(
         corroboration, series = corroborate(formation, proof, traj, sim_settings)
         series["proven"] = np.array([proof.holds])
         checks.append(corroboration.check())
-        checks.append(motion_check(formation, traj, proof.holds))
+        checks.append(motion_check(formation, traj, proof.holds, trep.floor))
         if not proof.holds:
             entry = ball_entry_time(traj, proof)
             law3_entry = law3_ball_entry_time(traj, proof) if entry is None else None
@@ -291,6 +293,13 @@ def certify(
         notes.append("The paper-style radii (corrected paper and sharpened conditions) assume no "
                      "follower edge's bearing error is exactly 0 at any time; law (3) slides on "
                      "xi = 0 in finite time, so they are reported, not used as a proof.")
+    if trep is not None and trep.regularisation_floor is not None:
+        notes.append(f"With eps = {eps:g} the simulated error does not go to 0: it follows the "
+                     "frozen-time equilibrium next to the target, at the regularisation floor "
+                     f"{fmt(trep.regularisation_floor)} at t = {fmt(sim_settings.horizon)} "
+                     "(it grows as psitilde decays, and shrinks with eps; docs/theory.md section "
+                     f"17); the run converged when ||e(T)|| <= max({CONVERGENCE_RTOL:g} ||e(0)||, "
+                     f"{FLOOR_FACTOR:g} x the floor).")
     if entry is not None:
         notes.append(f"From t = {fmt(entry)} s on the simulated state lies in the certified ball: "
                      "from then on convergence is proven, if the simulation is accurate.")
@@ -304,8 +313,10 @@ def certify(
         timings.pop("implementation_s")  # no implementation section: nothing was timed
     else:
         notes.append(implementation.note)
+    steps = next_steps(verdict, formation, proof, checks, rig, entry, law3_entry)
     return Certificate(
         name=formation.name, verdict=verdict, reasons=tuple(reasons), notes=tuple(notes),
+        next_steps=tuple(steps),
         checks=tuple(checks), spec=spec_summary(formation), rigidity=rig, gains=gains,
         proof=proof, simulation=record, trajectory_report=trep, corroboration=corroboration,
         entry_time=entry, settings=settings, versions=environment_versions(), timings=timings,

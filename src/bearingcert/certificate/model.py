@@ -19,6 +19,7 @@ from bearingcert.certificate.checks import (
 from bearingcert.certificate.promise import (
     Corroboration,
 )
+from bearingcert.certificate.next_steps import NextStep
 from bearingcert.proofs.start import ProofReport, apriori_section
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import (
@@ -42,7 +43,7 @@ __all__ = [
 ]
 
 #: Version of the certificate's JSON layout (``schema/certificate.schema.json``).
-CERTIFICATE_SCHEMA_VERSION = 4
+CERTIFICATE_SCHEMA_VERSION = 5
 #: Keys holding wall-clock durations, and the evaluation engine of a simulation (which
 #: depends on this machine's compiler and cache, not on the numbers); dropped from
 #: deterministic outputs.
@@ -240,6 +241,9 @@ class Certificate:
         With an ``implementation:`` section: the continuous law against the
         implemented controller (``implementation`` in the JSON; evidence, never
         part of the verdict).
+    next_steps : tuple of NextStep
+        The nearest ways to a certificate, computed (empty when certified;
+        :mod:`bearingcert.certificate.next_steps`).
     """
 
     name: str
@@ -264,6 +268,7 @@ class Certificate:
     series: Mapping[str, FloatArray] = field(default_factory=dict, repr=False)
     figure_runs: FigureRuns | None = field(default=None, repr=False)
     implementation: Any = field(default=None, repr=False)
+    next_steps: tuple[NextStep, ...] = ()
 
     @property
     def exit_code(self) -> int:
@@ -423,6 +428,7 @@ class Certificate:
             "verdict": self.verdict,
             "reasons": list(self.reasons),
             "notes": list(self.notes),
+            "next_steps": [s.to_dict() for s in self.next_steps],
             "exit_code": self.exit_code,
             "spec": dict(self.spec),
             "checks": [c.to_dict() for c in self.checks],

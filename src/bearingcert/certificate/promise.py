@@ -23,6 +23,8 @@ from bearingcert.certificate.checks import (
     Check,
     fmt,
 )
+from bearingcert.checks.convergence import Floor, convergence
+from bearingcert.checks.trajectory import trajectory_floor
 from bearingcert.proofs.ball import ball_envelope
 from bearingcert.proofs.start import ProofReport
 from bearingcert.rigidity.graph import collision_distance
@@ -33,6 +35,7 @@ from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
 from bearingcert.tolerances import (
     CONVERGENCE_RTOL,
     CORROBORATION_MAX_RTOL,
+    FLOOR_FACTOR,
     DIVERGENCE_FACTOR,
     ENVELOPE_SAFETY,
 )
@@ -215,7 +218,8 @@ def corroborate(formation: Formation, proof: ProofReport, traj: Any,
                          tol_text, method), series
 
 
-def motion_check(formation: Formation, traj: Any, proof_holds: bool) -> Check:
+def motion_check(formation: Formation, traj: Any, proof_holds: bool,
+                 floor: Floor | None = None) -> Check:
     """Convergence (fixed leaders) or boundedness (moving leaders) of the simulated run.
 
     Parameters
@@ -228,6 +232,9 @@ def motion_check(formation: Formation, traj: Any, proof_holds: bool) -> Check:
         When a proof covers the start, a run that has not settled within the
         horizon is not a failure (the proof says where it goes); the check
         is then evidence.
+    floor : Floor, optional
+        The run's regularisation floor (:func:`bearingcert.checks.trajectory_floor`; computed
+        here when not given). Convergence is :func:`bearingcert.checks.convergence.convergence`.
 
     Returns
     -------
@@ -254,10 +261,13 @@ def motion_check(formation: Formation, traj: Any, proof_holds: bool) -> Check:
         tol_text = "max over t >= T/2 of ||e|| <= max(||e(0)||, max over t <= T/2 of ||e||)"
     else:
         key, title = "convergence", "Convergence in simulation (fixed leaders)"
-        method = "simulated: final ||e|| against a threshold"
-        threshold = CONVERGENCE_RTOL * e0
-        values["threshold"] = threshold
-        tol_text = f"||e(T)|| <= {CONVERGENCE_RTOL:g} ||e(0)||"
+        test = convergence(t, enorm, trajectory_floor(traj, formation) if floor is None
+                           else floor)
+        method = test.method
+        values.update({"threshold": test.threshold, "relative_threshold": test.relative_threshold,
+                       "floor": test.floor_at_end, "convergence_time": test.convergence_time})
+        tol_text = (f"||e(T)|| <= max({CONVERGENCE_RTOL:g} ||e(0)||, {FLOOR_FACTOR:g} x the "
+                    "regularisation floor at T)")
     if min_len <= collide:
         return Check(key, title, FAIL, f"Collision: an edge length fell to {fmt(min_len)}.",
                      method, tol_text, values, "motion")
@@ -269,11 +279,7 @@ def motion_check(formation: Formation, traj: Any, proof_holds: bool) -> Check:
         msg = (f"max ||e|| over the last half of the run = {fmt(late)} "
                f"{'<=' if ok else '>'} {fmt(max(e0, early))} (||e(0)|| = {fmt(e0)}).")
     else:
-        ok = final <= threshold
-        msg = (f"||e|| fell from {fmt(e0)} to {fmt(final)} at t = {fmt(t[-1])} "
-               f"(threshold {fmt(threshold)})." if ok else
-               f"Not converged within the horizon: ||e(T)|| = {fmt(final)} at t = {fmt(t[-1])} "
-               f"exceeds {fmt(threshold)} (||e(0)|| = {fmt(e0)}).")
+        ok, msg = test.converged, test.message
     status = PASS if ok else (INCONCLUSIVE if proof_holds else FAIL)
     return Check(key, title, status, msg, method, tol_text, values, role)
 
@@ -299,23 +305,8 @@ def ball_entry_time(traj: Any, proof: ProofReport) -> float | None:
     float or None
         None when the proof's other parts fail or the run never enters the ball.
     """
-    ball = proof.ball
-    a1 = proof.assumption1
-    if a1 is None or a1.holds is not True:
-        return None
-    radii = []
-    others = (proof.law_covered and proof.psitilde_sup.proven
-              and (proof.vtilde is None or proof.vtilde.proven)
-              and (proof.limit is None or proof.limit.vanishes is True))
-    if others and ball.r_min is not None and ball.r_min < ball.radius:
-        radii.append(min(ball.radius, a1.radius))
-    p = proof.pattern
-    # the sliding-pattern ball: every start inside it is certified (the regularised law's
-    # practical bound was proven on that whole ball)
-    if p is not None and p.radius_rate is not None and (p.eps == 0
-                                                        or p.radius_practical is not None):
-        radii.append(min(p.radius, a1.radius))
-    return _first_inside(traj, max(radii)) if radii else None
+    sr = proof.start_radius
+    return None if sr is None else _first_inside(traj, sr.radius)
 
 
 def law3_ball_entry_time(traj: Any, proof: ProofReport) -> float | None:

@@ -19,7 +19,10 @@ Definitions used by :func:`analyze_trajectory` (``||e||`` is the stacked
   ``V = ||e||^2 / 2``, comparable with Theorem 1's ``atilde``, is twice that;
 - settling time: the first output time after which ``||e|| <= 0.02 ||e(0)||``
   holds to the end of the run;
-- converged (fixed leaders): the run settled by that definition;
+- converged (fixed leaders): ``||e(T)|| <= max(CONVERGENCE_RTOL ||e(0)||, FLOOR_FACTOR
+  floor(T))`` with the regularisation floor where it is known
+  (:func:`bearingcert.checks.convergence.convergence`: the one definition, used by
+  ``simulate``, ``certify`` and the campaigns);
   bounded (moving leaders): ``max ||e||`` over the second half of the run does
   not exceed ``max(||e(0)||, max ||e||`` over the first half``)``.
 """
@@ -33,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from bearingcert.checks.convergence import Floor, convergence, regularisation_floor
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
@@ -48,6 +52,7 @@ __all__ = [
     "SETTLING_FRACTION",
     "transient_end",
     "PsiEvaluator",
+    "trajectory_floor",
 ]
 
 #: The transient ends when ``||e||`` first drops to this fraction of ``||e(0)||``.
@@ -79,7 +84,17 @@ class TrajectoryReport:
     max_sq_error_last_half : float
         ``max ||e||^2`` over the second half of the run (Theorem 2's quantity).
     converged : bool
-        Settled (see the module docstring).
+        By :func:`bearingcert.checks.convergence.convergence` (fixed leaders).
+    convergence_threshold : float
+        The threshold ``||e(T)||`` was held against.
+    convergence_time : float or None
+        First output time from which ``||e||`` stays under the threshold.
+    regularisation_floor : float or None
+        The regularisation floor at ``T`` (None when not known).
+    convergence_method : str
+        What was compared, and how the floor was computed.
+    floor : Floor or None
+        The regularisation floor sampled over the run (None when not known).
     bounded : bool
         Did not grow in the second half.
     moving_leaders : bool
@@ -137,6 +152,11 @@ class TrajectoryReport:
     settling_time: float | None
     max_sq_error_last_half: float
     converged: bool
+    convergence_threshold: float
+    convergence_time: float | None
+    regularisation_floor: float | None
+    convergence_method: str
+    floor: Floor | None
     bounded: bool
     moving_leaders: bool
     assumption1_holds: bool | None
@@ -183,6 +203,8 @@ class TrajectoryReport:
                               "10 x min ||e|| over the last 10% of the run; ||e|| ~ exp(-rate t)"
                               " (the rate of V = ||e||^2/2 is twice this)",
             "settling_time": f"||e|| <= {SETTLING_FRACTION} ||e(0)|| from then on",
+            "converged": "||e(T)|| <= max(CONVERGENCE_RTOL ||e(0)||, FLOOR_FACTOR floor(T)), "
+                         "floor = distance of the frozen-time equilibrium from the target",
         }
         return to_jsonable(out)
 
@@ -313,7 +335,8 @@ def transient_end(t, error_norm) -> float | None:
     return float(t[below[0]]) if below.size else None
 
 
-def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]:
+def convergence_metrics(t: FloatArray, error_norm: FloatArray,
+                        floor: Floor | None = None) -> dict[str, Any]:
     """Convergence figures of an error history (definitions in the module docstring).
 
     Parameters
@@ -322,6 +345,9 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
         Times.
     error_norm : ndarray, shape (T,)
         ``||e(t)||``.
+    floor : Floor, optional
+        The regularisation floor (:func:`bearingcert.checks.convergence.regularisation_floor`);
+        None: the relative test alone.
 
     Returns
     -------
@@ -329,7 +355,8 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
         ``final_error``, ``initial_error``, ``transient_end``,
         ``max_error_after_transient``, ``empirical_rate``,
         ``empirical_rate_window``, ``settling_time``,
-        ``max_sq_error_last_half``, ``converged``, ``bounded``.
+        ``max_sq_error_last_half``, ``converged``, ``bounded`` and ``convergence``
+        (the :class:`~bearingcert.checks.convergence.Convergence`).
 
     Examples
     --------
@@ -345,8 +372,8 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
     end = transient_end(t, e)
     after = float(e[below[0]:].max()) if below.size else None
     tail = e[t >= t[0] + 0.9 * (t[-1] - t[0])]
-    floor = 10.0 * float(tail.min()) if tail.size else 0.0
-    under = np.flatnonzero(e <= floor)
+    rate_floor = 10.0 * float(tail.min()) if tail.size else 0.0
+    under = np.flatnonzero(e <= rate_floor)
     stop = int(under[0]) if under.size else e.size
     rate, window = None, None
     seg_t, seg_e = t[:stop], e[:stop]
@@ -360,6 +387,7 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
         settling = float(t[outside[-1] + 1])
     else:
         settling = None
+    test = convergence(t, e, floor)
     half = t >= t[0] + 0.5 * (t[-1] - t[0])
     first = ~half
     last_max = float(e[half].max())
@@ -373,9 +401,35 @@ def convergence_metrics(t: FloatArray, error_norm: FloatArray) -> dict[str, Any]
         "empirical_rate_window": window,
         "settling_time": settling,
         "max_sq_error_last_half": last_max**2,
-        "converged": settling is not None and bool(np.all(np.isfinite(e))),
+        "converged": test.converged,
+        "convergence": test,
         "bounded": bool(np.isfinite(last_max) and last_max <= max(e0, first_max)),
     }
+
+
+def trajectory_floor(traj: Any, formation: Formation) -> Floor | None:
+    """The regularisation floor over a run, for the law and ``eps`` it was simulated with.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The run (its ``stats`` name the law and ``eps``).
+    formation : Formation
+        The formation it was simulated from.
+
+    Returns
+    -------
+    Floor or None
+        None where the floor is not defined (:mod:`bearingcert.checks.convergence`), or when
+        the run's law is not registered.
+    """
+    from bearingcert.errors import ArgumentError
+
+    try:
+        return regularisation_floor(formation, np.asarray(traj.t, dtype=float),
+                                    law=traj.stats.law, eps=float(traj.stats.regularization))
+    except ArgumentError:
+        return None
 
 
 def _s0(formation: Formation, traj: Any) -> tuple[float, str]:
@@ -447,7 +501,9 @@ def analyze_trajectory(
     from bearingcert.symbolic.intervals import verify_psi_bound
 
     t = np.asarray(traj.t, dtype=float)
-    conv = convergence_metrics(t, traj.error_norm)
+    floor = trajectory_floor(traj, formation)
+    conv = convergence_metrics(t, traj.error_norm, floor)
+    test = conv["convergence"]
 
     # Assumption 1: sampled along the trajectory, then on the visited boxes
     psi_norm = psi_along_trajectory(formation, t, traj.x)
@@ -502,6 +558,11 @@ def analyze_trajectory(
         settling_time=conv["settling_time"],
         max_sq_error_last_half=conv["max_sq_error_last_half"],
         converged=conv["converged"],
+        convergence_threshold=test.threshold,
+        convergence_time=test.convergence_time,
+        regularisation_floor=test.floor_at_end,
+        convergence_method=test.method,
+        floor=floor,
         bounded=conv["bounded"],
         moving_leaders=formation.moving_leaders,
         assumption1_holds=a1,

@@ -278,6 +278,8 @@ def register(app: typer.Typer) -> None:
                         certs.append(cert)
                         if not json_:
                             print(f"{cert.name}: {cert.verdict.upper()} — {cert.headline}")
+                            for step in cert.next_steps:
+                                print(f"  next ({step.kind}): {step.text}")
         except KeyboardInterrupt:
             fail("interrupted", 130)
         if json_:

@@ -43,13 +43,50 @@ from bearingcert.symbolic.cas import (certificate_time_budget, search_clock_paus
 if TYPE_CHECKING:  # imported where it runs: it imports target_boxes from here
     from bearingcert.proofs.prefix.certificate import PrefixCertificate
 
-__all__ = ["ProofReport", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
+__all__ = ["ProofReport", "StartRadius", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
            "proof_budget_of", "input_bound", "apriori_section", "follower_psi_rows",
            "target_boxes"]
 
 #: The ball's radius is kept this far inside the geometric limit when Assumption 1 is
 #: proven for the "enters the ball" statement (a start on the limit has sigma = 0).
 _INSIDE = 1 - 1e-6
+
+
+@dataclass(frozen=True)
+class StartRadius:
+    """The largest proven start radius: every start with ``||e(0)|| < radius`` (``<=`` when
+    not ``strict``) is covered by the certificate ``by``, for all ``t >= 0``.
+
+    Attributes
+    ----------
+    radius : float
+        The radius (the exact figure rounded to a float; the start test itself is exact).
+    strict : bool
+        ``<``: the radius is a certificate's geometric limit (on it an edge may vanish);
+        ``<=``: Assumption 1's proven ball.
+    by : str
+        The certificate, in words.
+    """
+
+    radius: float
+    strict: bool
+    by: str
+
+    def sentence(self, moving: bool = False) -> str:
+        """``every start with ||e(0)|| < R is proven to converge (by ...)``.
+
+        Parameters
+        ----------
+        moving : bool
+            Moving leaders: "to stay bounded".
+
+        Returns
+        -------
+        str
+        """
+        what = "to stay bounded" if moving else "to converge"
+        return (f"every start with ||e(0)|| {'<' if self.strict else '<='} {self.radius:.6g} "
+                f"is proven {what}, for all t >= 0 ({self.by})")
 
 
 @dataclass(frozen=True)
@@ -212,6 +249,38 @@ class ProofReport:
                                  ("validated transient on [0, T] then the sliding-pattern "
                                   "certificate", self.prefix_holds)) if ok]
         return " and ".join(names) or None
+
+    @property
+    def start_radius(self) -> StartRadius | None:
+        """The largest proven start radius (None when no certificate covers any start).
+
+        The compensation-free ball covers every start inside its geometric limit when an
+        invariant ball exists (``r_min`` below it); the sliding-pattern certificate every start
+        inside its radius when its rate (and, for ``eps > 0``, its practical radius) is proven;
+        both need Assumption 1 on the ball (its proven radius caps them) and the gain limits
+        and input bound of :attr:`certified_by`.
+        """
+        a1 = self.assumption1
+        if (a1 is None or a1.holds is not True or not self._assumption1_on(0.0)
+                or not (self.gain_limits_ok and self.inputs.holds is not False)):
+            return None
+        found: list[tuple[float, bool, str]] = []
+        ball = self.ball
+        others = (self.law_covered and self.psitilde_sup.proven
+                  and (self.vtilde is None or self.vtilde.proven)
+                  and (self.limit is None or self.limit.vanishes is True))
+        if others and ball.r_min is not None and ball.r_min < ball.radius:
+            found.append((float(ball.radius), True, "compensation-free invariant ball"))
+        p = self.pattern
+        if p is not None and p.radius_rate is not None and (p.eps == 0
+                                                            or p.radius_practical is not None):
+            found.append((float(p.radius), True, "sliding-pattern certificate"))
+        if not found:
+            return None
+        radius, strict, by = max(found, key=lambda c: c[0])
+        if a1.radius < radius:
+            radius, strict = float(a1.radius), False
+        return StartRadius(radius, strict, by)
 
     @property
     def holds(self) -> bool:
@@ -491,12 +560,15 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
         with search_clock_paused():  # its own budget: the searches after it keep theirs
             prefix = prefix_certificate(formation, pattern, a=a, b=b, eps=eps)
     a1 = a1_class = None
-    # Assumption 1 on the largest ball a certificate uses (it then holds on the smaller)
+    # Assumption 1 on the largest ball a certificate can use, just inside the geometric limit
+    # (then every start inside it is covered: the largest proven start radius); where it fails
+    # there, on the largest ball a certificate of this start uses
     needed = [c.r for c in (ball, pattern, prefix) if c is not None and c.holds
               and c.r is not None]
-    radius = max(needed) if needed else (
-        ball.radius * _INSIDE if math.isfinite(ball.radius) else None)
-    if radius is not None and radius > 0:
+    largest = ball.radius * _INSIDE if math.isfinite(ball.radius) else None
+    radii = sorted({r for r in (largest, max(needed) if needed else None)
+                    if r is not None and r > 0}, reverse=True)
+    for radius in radii:
         # psi per follower with the ids as exact integers (a float would turn an odd id
         # above 2^53 even), and the targets enclosed rigorously
         dyn, ids = follower_psi_rows(formation)
@@ -520,6 +592,8 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
                 labels=list(formation.follower_ids), displacement=disp,
                 enclose_displacement=enclose, parameters=cls.ranges,
                 max_evaluations=proof_budget_of(formation))
+        if a1.holds is True and (a1_class is None or a1_class.holds is True):
+            break
     ok, why = _gain_limits(formation)
     inputs = input_bound(formation, a, b, eps, psup.value if psup.proven else None)
     return ProofReport(law=law.name, law_covered=law.certifiable, eps=float(eps),

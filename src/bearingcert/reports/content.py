@@ -280,10 +280,12 @@ def key_figures(certificate: Any) -> list[tuple[str, str]]:
             rows.append(("Validated transient (enclosure of [0, T], then the pattern ball)",
                          head + q.reason + (f" [T = {_n(q.T)}, {q.steps} steps, width at T "
                                             f"{_n(q.width_at_T)}]" if q.attempted else "")))
-    over = plots.certificate_overlays(c) if c.trajectory is not None else {}
-    if over.get("ball") is not None:
-        rows.append(("Certified ball", f"every start with ||e(0)|| < {_n(over['ball'])} converges "
-                                       "(proven)"))
+    sr = proof.start_radius if proof is not None else None
+    if sr is not None:
+        e0 = proof.ball.e0_norm
+        rows.append(("Largest proven start radius",
+                     sr.sentence(f.moving_leaders)
+                     + (f"; this start: ||e(0)|| <= {_n(e0)}" if e0 is not None else "")))
     if c.entry_time is not None:
         rows.append(("Entry into the certified ball", f"t = {_n(c.entry_time)}"))
     g = c.gains

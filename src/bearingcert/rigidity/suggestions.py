@@ -17,7 +17,7 @@ from bearingcert.rigidity.laplacian import (
 )
 from bearingcert.types import FloatArray, IntArray, RobotId
 
-__all__ = ['free_followers', 'suggest_edges']
+__all__ = ['free_followers', 'suggest_edges', 'strengthening_edges']
 
 
 def free_followers(
@@ -179,3 +179,72 @@ def suggest_edges(
         if not order:
             break
     return chosen, False
+
+
+def strengthening_edges(
+    targets: FloatArray, edges: IntArray, n_leaders: int, ids: tuple[RobotId, ...], *,
+    top: int = 3, max_robots: int = 60,
+) -> list[dict[str, Any]]:
+    """The single added edges that raise ``lambda_min(B_ff)`` most (a unique formation).
+
+    Every pair with a follower that is not yet an edge is tried: ``B_ff`` plus the pair's
+    projection ``P_k = I - z_k z_k^T`` on its follower blocks (floats, dense
+    ``eigvalsh``: a ranking, not a proof).
+
+    Parameters
+    ----------
+    targets : ndarray, shape (n, p)
+        Target positions (internal order: leaders first).
+    edges : ndarray, shape (m, 2)
+        The sensing graph.
+    n_leaders : int
+        Leaders first.
+    ids : tuple
+        Spec ids by internal index.
+    top : int
+        How many to return.
+    max_robots : int
+        Beyond this many robots nothing is tried (empty list).
+
+    Returns
+    -------
+    list of dict
+        ``edge`` (ids), ``lambda_min`` after adding it, best first.
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]])
+    >>> best = strengthening_edges(x, np.array([[0, 1], [1, 2], [2, 3], [3, 0]]), 2,
+    ...                            (1, 2, 3, 4), top=1)
+    >>> best[0]["edge"], round(best[0]["lambda_min"], 4)
+    ((1, 3), 0.1454)
+    """
+    x = np.asarray(targets, dtype=float)
+    n, p = x.shape
+    E = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if n > max_robots or n - n_leaders < 1:
+        return []
+    B = follower_block(bearing_laplacian(x, E, sparse=False), n_leaders, p)
+    B = np.asarray(B.toarray() if hasattr(B, "toarray") else B, dtype=float)
+    have = {tuple(sorted(map(int, e))) for e in E}
+    out = []
+    for i in range(n):
+        for j in range(max(i + 1, n_leaders), n):
+            if (i, j) in have:
+                continue
+            z = x[j] - x[i]
+            r = float(np.linalg.norm(z))
+            if r == 0.0:
+                continue
+            P = np.eye(p) - np.outer(z, z) / r**2
+            M = B.copy()
+            for u, v in ((i, j), (j, i)):
+                if u >= n_leaders:
+                    a = (u - n_leaders) * p
+                    M[a:a + p, a:a + p] += P
+                    if v >= n_leaders:
+                        b = (v - n_leaders) * p
+                        M[a:a + p, b:b + p] -= P
+            out.append({"edge": (ids[i], ids[j]), "lambda_min": float(np.linalg.eigvalsh(M)[0])})
+    out.sort(key=lambda d: -d["lambda_min"])
+    return out[:top]

@@ -434,4 +434,6 @@ def certified_radius(
     extra = (f"; the set fits from r = {_fmt(rmin, 6)} on" if theorem == 2 else "")
     return CertifiedRadius(condition, theorem, verified, root, True, k0, rmin,
                            f"{label} condition proved at r* = {_fmt(verified, 7)} (float root "
-                           f"{_fmt(root, 10)}){extra}: every ||e(0)|| < r* is certified")
+                           f"{_fmt(root, 10)}){extra}: every ||e(0)|| < r* meets it "
+                           "(conditional: it assumes no bearing error is ever exactly 0; law "
+                           "(3) slides, so not a proof)")

@@ -86,14 +86,9 @@ def certificate_overlays(certificate: Any, t: FloatArray | None = None) -> dict[
         out["bound"] = proven_bound(cert.formation, proof, tt, e0)
         out["bound_t"] = tt
     out["proven"] = bool(proof.holds)
-    ball = proof.ball
-    a1 = proof.assumption1
-    others = (proof.law_covered and proof.psitilde_sup.proven
-              and (proof.vtilde is None or proof.vtilde.proven)
-              and (proof.limit is None or proof.limit.vanishes is True))
-    if ball.r_min is not None and ball.r_min < ball.radius and a1 is not None \
-            and a1.holds is True and others:
-        out["ball"] = float(min(ball.radius, a1.radius))
+    sr = proof.start_radius
+    if sr is not None:
+        out["ball"] = sr.radius
     ap = getattr(cert.gains, "apriori", None)
     if ap is not None:
         r = getattr(getattr(ap, "sharpened", None), "radius", None)

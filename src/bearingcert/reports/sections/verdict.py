@@ -25,6 +25,10 @@ def _verdict(c: Any, methods: _Methods) -> Section:
                    "evidence (shown, never decisive). Methods: see the Methods section.",
                    wrap=(0, 3))
     paras = [f"Verdict: {c.verdict.upper()} (exit code {c.exit_code}).", c.headline]
+    steps = tuple(getattr(c, "next_steps", ()) or ())
+    if steps:
+        paras.append("What would make it certified (computed for this spec; nearest first):")
+        paras += [f"{k}. {s.text} [{s.method}]" for k, s in enumerate(steps, start=1)]
     said = c.headline.lower()
     after = [f"Also: {r}" for r in c.reasons[1:] if r.rstrip(".").lower() not in said]
     after += [f"Note: {n}" for n in c.notes]

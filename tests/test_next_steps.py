@@ -1,0 +1,117 @@
+"""The verdict says what to do next: computed steps, each checked by a second method."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import bearingcert as bc
+from bearingcert.cli.app import app
+from bearingcert.proofs.ball import compensation_free_certificate
+from bearingcert.proofs.pattern import pattern_certificate
+from bearingcert.spec.loader import formation_from_dict
+
+
+@pytest.fixture(scope="module")
+def case1_cert():
+    return bc.certify(bc.load_formation("paper-case1"))
+
+
+def _step(cert, kind):
+    return next((s for s in cert.next_steps if s.kind == kind), None)
+
+
+def test_paper_case1_says_what_would_certify_it(case1_cert):
+    c = case1_cert
+    assert c.verdict == "empirical"
+    kinds = [s.kind for s in c.next_steps]
+    assert kinds[:2] == ["law3", "eps"] and {"gains", "transient", "edges"} <= set(kinds)
+    assert c.to_dict()["next_steps"] == [s.to_dict() for s in c.next_steps]
+    law3 = _step(c, "law3")
+    assert law3.values["radius"] == pytest.approx(2.1213203, rel=1e-7)
+    assert law3.values["entry_time"] == pytest.approx(1.4)
+
+
+def test_the_gain_step_is_the_invariant_balls_threshold(case1_cert):
+    f = bc.load_formation("paper-case1")
+    step = _step(case1_cert, "gains")
+    a_min = step.values["a_min"]
+    assert "158.2" in step.text and "gain limits allow a <= 50" in step.text
+    lam = case1_cert.rigidity.lambda_min_lower_bound
+    # second method: the certificate itself, just above and just below the threshold
+    near = f.targets.copy()
+    near[f.n_leaders:] += 0.01
+    above = compensation_free_certificate(f, lam, psitilde_sup=1.0, vtilde=0.0,
+                                          a=a_min * 1.0001, x0=near)
+    below = compensation_free_certificate(f, lam, psitilde_sup=1.0, vtilde=0.0,
+                                          a=a_min * 0.9999, x0=near)
+    assert above.r_min is not None and above.holds
+    assert below.r_min is None and not below.holds and "no invariant ball" in below.reason
+
+
+def test_the_eps_step_is_the_pattern_certificate_at_that_eps(case1_cert):
+    step = _step(case1_cert, "eps")
+    assert step.values["eps"] == pytest.approx(1e-10)
+    q = pattern_certificate(bc.load_formation("paper-case1"),
+                            case1_cert.rigidity.lambda_min_lower_bound, a=10, b=2, eps=1e-10,
+                            vtilde=0.0)
+    assert q.radius_practical == pytest.approx(step.values["practical_radius"])
+    # and the spec's own eps has none (that is why the step exists)
+    assert case1_cert.proof.pattern.radius_practical is None
+
+
+def test_the_edge_step_matches_the_rigidity_analysis_of_the_new_graph(case1_cert):
+    step = _step(case1_cert, "edges")
+    f = bc.load_formation("paper-case1")
+    spec = f.spec.model_dump(mode="json", exclude_none=True)
+    spec["edges"] = [*spec["edges"], step.values["edge"]]
+    rig = bc.analyze_rigidity(formation_from_dict(spec))
+    assert rig.lambda_min == pytest.approx(step.values["lambda_min"], rel=1e-9)
+    assert rig.lambda_min > case1_cert.rigidity.lambda_min
+    # no other single edge does better (brute force over every non-edge pair with a follower)
+    have = {tuple(sorted(e)) for e in spec["edges"][:-1]}
+    best = 0.0
+    ids = list(f.ids)
+    for i in ids:
+        for j in ids:
+            if i < j and (i, j) not in have and not (i in (1, 2) and j in (1, 2)):
+                s2 = dict(spec, edges=[*spec["edges"][:-1], [i, j]])
+                fs = formation_from_dict(s2)
+                B = np.asarray(bc.rigidity.laplacian.formation_follower_block(fs, sparse=False))
+                best = max(best, float(np.linalg.eigvalsh(B)[0]))
+    assert best == pytest.approx(step.values["lambda_min"], rel=1e-12)
+
+
+def test_a_certified_verdict_has_no_next_steps():
+    c = bc.certify(bc.load_formation("square"))
+    assert c.verdict == "certified" and c.next_steps == () and c.to_dict()["next_steps"] == []
+
+
+def test_one_leader_is_told_it_needs_two_not_an_edge():
+    f = bc.load_formation("square")
+    spec = f.spec.model_dump(mode="json", exclude_none=True)
+    spec["robots"][1]["role"] = "follower"
+    spec["robots"][1]["initial"] = spec["robots"][1]["target"]
+    c = bc.certify(formation_from_dict(spec))
+    assert c.verdict == "failed"
+    kinds = [s.kind for s in c.next_steps]
+    assert kinds == ["leaders"], kinds
+    assert "scaling" in c.next_steps[0].text and "no edge can fix it" in c.next_steps[0].text
+
+
+def test_cli_prints_the_next_steps_and_json_carries_them(tmp_path):
+    r = CliRunner().invoke(app, ["certify", "triangle-constant", "--out", str(tmp_path),
+                                 "--json", "--quiet"])
+    data = json.loads(r.stdout)
+    assert data["next_steps"] == [] if data["verdict"] == "certified" else data["next_steps"]
+    f = bc.load_formation("square")
+    spec = f.spec.model_dump(mode="json", exclude_none=True)
+    spec["robots"][1]["role"] = "follower"
+    spec["robots"][1]["initial"] = spec["robots"][1]["target"]
+    path = tmp_path / "one-leader.json"
+    path.write_text(json.dumps(spec))
+    r = CliRunner().invoke(app, ["certify", str(path), "--out", str(tmp_path), "--quiet"])
+    assert r.exit_code == 1 and "next (leaders): Make at least 1 more robot a leader" in r.stdout
