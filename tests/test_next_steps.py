@@ -115,3 +115,30 @@ def test_cli_prints_the_next_steps_and_json_carries_them(tmp_path):
     path.write_text(json.dumps(spec))
     r = CliRunner().invoke(app, ["certify", str(path), "--out", str(tmp_path), "--quiet"])
     assert r.exit_code == 1 and "next (leaders): Make at least 1 more robot a leader" in r.stdout
+
+
+def test_one_certified_radius_in_the_report_and_the_campaign():
+    # the square's report said "every start with ||e(0)|| < 0.6164" (its own start, excluded by
+    # the strict <) while its campaign said 0.7071: one radius now, Assumption 1 proven on it
+    from bearingcert.campaigns.certified import level_certificate, prove_model
+    from bearingcert.dynamics.laws import get_law
+    from bearingcert.reports.content import key_figures
+
+    f = bc.load_formation("square")
+    c = bc.certify(f)
+    sr = c.proof.start_radius
+    assert sr.radius == pytest.approx(2 ** -0.5, rel=2e-6) and sr.radius < 2 ** -0.5
+    assert "sliding-pattern certificate" in sr.by and "invariant ball" in sr.by
+    lam = c.rigidity.lambda_min_lower_bound
+    model = prove_model(f, lam, get_law("compensated"), 1e-6)
+    assert level_certificate(f, lam, get_law("compensated"), model).limit == pytest.approx(
+        sr.radius, rel=1e-6)
+    row = dict(key_figures(c))["Largest proven start radius"]
+    assert "||e(0)|| <= 0.707106" in row and "this start: ||e(0)|| <= 0.6164" in row
+    # a start just inside that radius, farther than the spec's own, is certified
+    spec = f.spec.model_dump(mode="json", exclude_none=True)
+    for r in spec["robots"]:
+        if r["role"] == "follower":
+            r["initial"] = [float(r["target"][0]) + 0.49, float(r["target"][1])]
+    far = bc.certify(formation_from_dict(spec))
+    assert 0.6164 < far.proof.ball.e0_norm < sr.radius and far.verdict == "certified"

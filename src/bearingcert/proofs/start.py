@@ -277,9 +277,11 @@ class ProofReport:
             found.append((float(p.radius), True, "sliding-pattern certificate"))
         if not found:
             return None
-        radius, strict, by = max(found, key=lambda c: c[0])
+        radius, strict, _ = max(found, key=lambda c: c[0])
         if a1.radius < radius:
             radius, strict = float(a1.radius), False
+        # every certificate that reaches the radius (capped by Assumption 1's ball) is named
+        by = " and ".join(name for r, _, name in found if min(r, a1.radius) >= radius)
         return StartRadius(radius, strict, by)
 
     @property
