@@ -740,19 +740,19 @@ def analyze_gains(
                     f"every start within r = {r_design:.6g} by the sliding-pattern certificate "
                     "(the repaired condition (8)): a·b >= kappa_P(r) (1 + margin), rate "
                     "alpha >= c1 a - c2 / b; no floor on a (the pattern proof needs none).")
-    elif math.isfinite(a_ball) and a_ball > 0:
+    floor_a = None
+    if not use_pattern and math.isfinite(a_ball) and a_ball > 0:
         floor_a = a_ball * (1 + margin)
         if floor_a > a_lim[1] and infeasible is None:
             infeasible = (f"the invariant ball needs a > {a_ball:.6g}, above the limit "
                           f"a <= {a_lim[1]:g}")
-        a_lim = (max(a_lim[0], min(floor_a, a_lim[1])), a_lim[1])
-    elif not math.isfinite(a_ball) and infeasible is None and lam > 0:
+    elif not use_pattern and not math.isfinite(a_ball) and infeasible is None and lam > 0:
         infeasible = "no invariant ball can be proven (see the proof), so no gains certify it"
     region = admissible_region(
         k_region, margin, a_lim, b_lim, u_max=spec.u_max,
         max_degree=max_degree, psitilde_max=psi_max,
         regularization=spec.simulation.regularization, limits_source=lsrc,
-        b_max=b_max, b_max_source=b_max_src, infeasible_reason=infeasible)
+        b_max=b_max, b_max_source=b_max_src, infeasible_reason=infeasible, a_floor=floor_a)
     try:
         design = design_gains(region, objective, rate_coeffs=(d1, d2), bound_coeff=bound_coeff,
                               rate_floor=rate_floor, solver_options=solver_options)

@@ -56,6 +56,12 @@ class AdmissibleRegion:
     b_max : float or None
         An upper bound on ``b`` from the certificate (Theorem 2's set must fit
         in the ball), already applied to ``b_limits`` when it lies inside them.
+    a_floor : float or None
+        The invariant ball's floor on ``a`` (margin included), already applied to
+        ``a_limits`` (clipped to them).
+    gain_limits : ((float, float), (float, float)) or None
+        The limits on ``a`` and ``b`` before the floor and the cap: the spec's
+        (or the defaults, see ``limits_source``).
     """
 
     kappa: float
@@ -69,6 +75,8 @@ class AdmissibleRegion:
     regularization: float | None = None
     max_product: float = field(default=math.nan)
     b_max: float | None = None
+    a_floor: float | None = None
+    gain_limits: tuple[tuple[float, float], tuple[float, float]] | None = None
     _reason: str = field(default="", repr=False)
 
     @property
@@ -184,7 +192,9 @@ class AdmissibleRegion:
             "limits_source": self.limits_source, "u_max": self.u_max,
             "max_degree": self.max_degree, "effort_coeff": self.effort_coeff,
             "regularization": self.regularization, "max_product": self.max_product,
-            "b_max": self.b_max,
+            "b_max": self.b_max, "a_floor": self.a_floor,
+            "gain_limits": None if self.gain_limits is None else [list(v) for v in
+                                                                   self.gain_limits],
         }
 
 
@@ -231,6 +241,7 @@ def admissible_region(
     b_max: float | None = None,
     b_max_source: str = "",
     infeasible_reason: str | None = None,
+    a_floor: float | None = None,
 ) -> AdmissibleRegion:
     """Build the admissible region and explain whether it is empty.
 
@@ -259,6 +270,9 @@ def admissible_region(
         Why ``b_max`` applies (stated in the reason).
     infeasible_reason : str, optional
         The reason stated when ``kappa`` is infinite (default: Assumption 3 fails).
+    a_floor : float, optional
+        A lower bound on ``a`` (the invariant ball's, margin included), clipped to
+        ``a_limits`` and applied to them.
 
     Returns
     -------
@@ -275,6 +289,10 @@ def admissible_region(
     b_lim = (float(b_limits[0]), float(b_limits[1]))
     if not (0 < a_lim[0] <= a_lim[1] and 0 < b_lim[0] <= b_lim[1]):
         raise ArgumentError(f"gain limits must be positive intervals, got a {a_lim}, b {b_lim}")
+    given = (a_lim, b_lim)
+    if a_floor is not None:
+        a_floor = float(a_floor)
+        a_lim = (max(a_lim[0], min(a_floor, a_lim[1])), a_lim[1])
     threshold = kappa * (1 + margin)
     capped = ""
     if b_max is not None and b_max < b_lim[1] and b_max >= b_lim[0]:
@@ -292,7 +310,8 @@ def admissible_region(
     fields = dict(kappa=kappa, margin=float(margin), a_limits=a_lim, b_limits=b_lim,
                   limits_source=limits_source, u_max=u_max,
                   max_degree=int(max_degree), effort_coeff=coeff, regularization=regularization,
-                  b_max=None if b_max is None else float(b_max))
+                  b_max=None if b_max is None else float(b_max), a_floor=a_floor,
+                  gain_limits=given)
     need = f"needs a·b >= {_fmt(threshold)}"
     if not math.isfinite(kappa):
         return AdmissibleRegion(**fields, max_product=-math.inf, _reason=infeasible_reason or (
