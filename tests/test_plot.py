@@ -41,7 +41,8 @@ def cert3d():
 
 def _labels(ax) -> list[str]:
     legend = ax.get_legend()
-    return [t.get_text() for t in legend.get_texts()] if legend is not None else []
+    # a legend outside the data wraps its entries: read them as one line each
+    return [t.get_text().replace("\n", " ") for t in legend.get_texts()] if legend else []
 
 
 # --------------------------------------------------------------------------- the API
@@ -126,7 +127,7 @@ def test_dense_output_draws_the_transient(cert3d):
 def test_inputs_u_max_line_and_stats(cert):
     traj = cert.trajectory
     ax = bc.plot.inputs(traj, u_max=5.0)
-    assert any("u_max = 5" in t for t in _labels(ax))
+    assert r"$u_{\max}$ = 5" in _labels(ax)  # mathtext: u_max renders as u with max below
     st = bc.plot.input_stats(traj)
     u = np.asarray(traj.control)[:, traj.n_leaders:]
     assert st["peak"] == pytest.approx(u.max())
@@ -445,9 +446,15 @@ def test_read_csv_refuses_other_files(tmp_path):
 def test_to_latex_table(cert):
     tex = cert.to_latex()
     assert tex.startswith("\\begin{table}") and tex.rstrip().endswith("\\end{table}")
-    for needle in ("lambda\\_min(B\\_ff)", "kappa1", "certified", "invariant ball",
-                   f"{cert.rigidity.lambda_min:.4g}", "paper-style radii"):
+    for needle in (r"$\lambda_{\min}(B_{ff})$ &", r"$\kappa_1$ (8)", r"$\|e(0)\|$, geometric",
+                   "certified", "invariant ball", f"{cert.rigidity.lambda_min:.4g}",
+                   "paper-style radii", r"rate $\beta$"):
         assert needle in tex, needle
+    # every row's mathematics is closed: an even number of unescaped $ per line
+    import re
+
+    assert all(len(re.findall(r"(?<!\\)\$", line)) % 2 == 0 for line in tex.splitlines())
+    assert "lambda_min" not in tex and "kappa1" not in tex  # no plain spelling left
     assert tex.count("\\\\") >= 8  # one row per quantity
 
 

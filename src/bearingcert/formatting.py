@@ -17,9 +17,11 @@ Examples
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Callable
 from typing import Any, Literal
 
-__all__ = ["number", "seconds"]
+__all__ = ["number", "seconds", "key_values", "SYMBOLS", "math_text"]
 
 #: Below / from these magnitudes, ``scientific=True`` writes ``d.ddde±xx``.
 _SCIENTIFIC_BELOW = 1e-3
@@ -90,3 +92,135 @@ def seconds(s: float) -> str:
     str
     """
     return f"{s:.3g} s"
+
+
+def key_values(data: Any, indent: str = "  ") -> str:
+    """Options as readable lines, one ``key = value`` a line (nested keys dotted).
+
+    Parameters
+    ----------
+    data : Mapping
+        The options (e.g. a pydantic model's ``model_dump()``).
+    indent : str
+        Put before every line.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(key_values({"samples": 20, "radii": [0.1, 0.2], "gains": {"a": [1, 2]},
+    ...                   "horizon": None, "sampling": "sphere"}))
+      samples = 20
+      radii = 0.1, 0.2
+      gains.a = 1, 2
+      horizon = none (the default)
+      sampling = sphere
+    """
+    lines: list[str] = []
+
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict) and value:
+            for key, item in value.items():
+                walk(f"{prefix}.{key}" if prefix else str(key), item)
+            return
+        if value is None:
+            text = "none (the default)"
+        elif isinstance(value, (list, tuple)):
+            text = ", ".join(number(v, 6, floats_only=True) for v in value) or "none"
+        else:
+            text = number(value, 6, floats_only=True, yes_no=True)
+        lines.append(f"{indent}{prefix} = {text}")
+
+    walk("", data)
+    return "\n".join(lines)
+
+
+#: Each symbol's plain spelling (tables, messages, the command line) and its mathematics:
+#: matplotlib mathtext, which is also LaTeX. The one table of the figures' labels and legends
+#: (:func:`bearingcert.reports.plots.style.plot_math`) and of ``Certificate.to_latex``.
+SYMBOLS: dict[str, str] = {
+    "lambda_min(B_ff)": r"\lambda_{\min}(B_{ff})",
+    "max_i ||u_i(t)||": r"\max_i \|u_i(t)\|",
+    "||e_i(t)||": r"\|e_i(t)\|",
+    "||e(t)||": r"\|e(t)\|",
+    "||e(0)||": r"\|e(0)\|",
+    "||e(T)||": r"\|e(T)\|",
+    "||e||": r"\|e\|",
+    "||xi_k(t)||": r"\|\xi_k(t)\|",
+    "||xi_k||": r"\|\xi_k\|",
+    "||xi||": r"\|\xi\|",
+    "||u_i(t)||": r"\|u_i(t)\|",
+    "||u_i||": r"\|u_i\|",
+    "psitilde": r"\tilde\psi",
+    "vtilde": r"\tilde v",
+    "kappa1": r"\kappa_1",
+    "kappa2": r"\kappa_2",
+    "kappa": r"\kappa",
+    "sigma": r"\sigma",
+    "sqrt(eps)": r"\sqrt{\varepsilon}",
+    "eps": r"\varepsilon",
+    "beta": r"\beta",
+    "xi": r"\xi",
+    "S0": r"S_0",
+    "S(t)": r"S(t)",
+    "u_max": r"u_{\max}",
+    "a b": r"a\,b",
+    "t >= 0": r"t \geq 0",
+    ">=": r"\geq",
+    "<=": r"\leq",
+}
+_WORD = "A-Za-z0-9_"
+_SYMBOL = re.compile("|".join(
+    (f"(?<![{_WORD}])" if k[0].isalnum() else "") + re.escape(k)
+    + (f"(?![{_WORD}])" if k[-1].isalnum() else "")
+    for k in sorted(SYMBOLS, key=len, reverse=True)))
+
+
+def math_text(text: str, escape: Callable[[str], str] = str) -> str:
+    """Text with the plain spellings of :data:`SYMBOLS` written as mathematics (``$...$``).
+
+    Symbols separated only by spaces share one ``$...$``; the text between them
+    goes through ``escape`` (a figure's or LaTeX's escaping of spec text).
+
+    Parameters
+    ----------
+    text : str
+        Plain text (``"lambda_min(B_ff) >= 0.29"``).
+    escape : callable
+        Applied to the text that is not a symbol.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(math_text("lambda_min(B_ff) >= 0.2926, sigma_source"))
+    $\\lambda_{\\min}(B_{ff}) \\geq$ 0.2926, sigma_source
+    >>> print(math_text("||e(0)||, geometric limit"))
+    $\\|e(0)\\|$, geometric limit
+    """
+    out: list[str] = []
+    pending: list[str] = []  # symbols and the spaces between them, not yet closed
+
+    def close() -> None:
+        if pending:
+            body = "".join(pending)
+            out.append("$" + body.rstrip() + "$" + body[len(body.rstrip()):])
+            pending.clear()
+
+    pos = 0
+    for match in _SYMBOL.finditer(text):
+        gap = text[pos:match.start()]
+        if pending and gap.strip() == "":
+            pending.append(gap)
+        else:
+            close()
+            out.append(escape(gap))
+        pending.append(SYMBOLS[match.group(0)])
+        pos = match.end()
+    close()
+    out.append(escape(text[pos:]))
+    return "".join(out)

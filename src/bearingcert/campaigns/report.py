@@ -40,7 +40,7 @@ from matplotlib.figure import Figure
 
 from bearingcert.campaigns.result import IMPLEMENTATION_EVIDENCE
 from bearingcert.reports.plots import figure_svg, report_style
-from bearingcert.formatting import number
+from bearingcert.formatting import key_values, number
 
 __all__ = [
     "campaign_figures",
@@ -583,8 +583,8 @@ def _context(result: Any) -> dict[str, Any]:
     status = "fail" if result.violations else ("warn" if result.exit_code else "ok")
     ex = result.execution
     run = "\n".join([
-        f"options: {plan.options.model_dump()}",
-        f"settings: {plan.settings.model_dump()}",
+        "options:\n" + key_values(plan.options.model_dump()),
+        "settings:\n" + key_values(plan.settings.model_dump()),
         f"lambda_min(B_ff) >= {_fmt(plan.lambda_lower, 8)} ({plan.lambda_method})",
         f"batches computed {ex.get('batches_computed')}, reused {ex.get('batches_reused')}; "
         f"scheduler {ex.get('scheduler')}, workers {ex.get('workers')}; wall "

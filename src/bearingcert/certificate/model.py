@@ -20,6 +20,7 @@ from bearingcert.certificate.promise import (
     Corroboration,
 )
 from bearingcert.proofs.start import ProofReport, apriori_section
+from bearingcert.formatting import math_text
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import (
     SimulationSettings,
@@ -336,7 +337,7 @@ class Certificate:
                          "(sharpened)"))
         if self.trajectory is not None:
             rows.append(("||e(T)||", f"{fmt(float(self.trajectory.error_norm[-1]))} at t = "
-                                     f"{fmt(float(self.trajectory.t[-1]))}"))
+                                     f"{fmt(float(self.trajectory.t[-1]))} s"))
         return rows
 
     def __repr__(self) -> str:
@@ -390,11 +391,11 @@ class Certificate:
         special = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
                    "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\^{}"}
 
-        def esc(text: str) -> str:
-            out = "".join(special.get(ch, ch) for ch in str(text))
-            for a, b in (("||", r"$\|$"), (">=", r"$\geq$"), ("<=", r"$\leq$")):
-                out = out.replace(a, b)
-            return out
+        def plain(text: str) -> str:
+            return "".join(special.get(ch, ch) for ch in text).replace("||", r"$\|$")
+
+        def esc(text: str) -> str:  # the figures' symbols (formatting.SYMBOLS) as mathematics
+            return math_text(str(text), escape=plain)
 
         lines = [r"\begin{table}[ht]", r"\centering", r"\begin{tabular}{ll}", r"\toprule",
                  r"quantity & value \\", r"\midrule"]

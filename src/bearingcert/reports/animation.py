@@ -161,12 +161,12 @@ def animate(trajectory: Any, *, frames: int = 120, interval: float = 60.0, trail
     shown = plots.plotted_followers(nl, n)
     colours = plots.follower_colours(n - nl)
     ids = tuple(getattr(traj, "ids", ())) or tuple(range(1, n + 1))
-    fig = Figure(figsize=size)  # fixed margins: no layout engine at every frame
+    fig = Figure(figsize=size)  # laid out once below: no layout engine at every frame
     if p == 3:
-        ax = fig.add_axes((0.02, 0.02, 0.96, 0.9), projection="3d")
+        ax = fig.add_axes((0.02, 0.02, 0.96, 0.88), projection="3d")
         _equal_space(ax, np.concatenate([x.reshape(-1, p), tg.reshape(-1, p)]), p)
     else:
-        ax = fig.add_axes((0.1, 0.08, 0.86, 0.84))
+        ax = fig.add_subplot()
         _fixed_equal_limits(ax, np.concatenate([x.reshape(-1, p), tg.reshape(-1, p)]), size)
     from matplotlib.collections import LineCollection
 
@@ -198,10 +198,17 @@ def animate(trajectory: Any, *, frames: int = 120, interval: float = 60.0, trail
     span = float(np.nanmax(np.ptp(x.reshape(-1, p), axis=0))) or 1.0
     texts = [ax.text(*(x[idx[0], k] + 0.02 * span), plots.plot_text(ids[k]), fontsize=7)
              for k in range(n)] if named else []
-    clock = ax.text2D(0.02, 0.95, "", transform=ax.transAxes) if p == 3 else \
-        ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top")
-    ax.set_title(title if title is not None else
-                 plots.plot_text(getattr(traj, "formation_name", "") or "formation"))
+    name = title if title is not None else \
+        plots.plot_text(getattr(traj, "formation_name", "") or "formation")
+    # the clock is the title's second line: above the data, never over a robot
+    enorm = np.asarray(traj.error_norm, dtype=float)
+
+    def clock_text(k: int) -> str:
+        return f"{name}\n{plots.time_text(t[k])}   " + plots.plot_math(f"||e|| = {enorm[k]:.3g}")
+
+    clock = ax.set_title(clock_text(int(idx[0])))
+    if p != 3:  # the labels inside the figure, computed once for the fixed limits
+        fig.tight_layout(pad=0.4)
 
     def update(j: int) -> list[Any]:
         k = int(idx[j])
@@ -226,8 +233,7 @@ def animate(trajectory: Any, *, frames: int = 120, interval: float = 60.0, trail
                 txt.set_position_3d(pos[r] + 0.02 * span)
             else:
                 txt.set_position(pos[r] + 0.02 * span)
-        e = float(np.asarray(traj.error_norm)[k])
-        clock.set_text(f"t = {t[k]:.3g}   ||e|| = {e:.3g}")
+        clock.set_text(clock_text(k))
         return [sensing, target_edges, fol, lead, clock, *trails, *texts]
 
     anim = FuncAnimation(fig, update, frames=len(idx), interval=interval, blit=False,

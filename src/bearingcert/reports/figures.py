@@ -197,22 +197,12 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
     rep = cert.gains
     kappa = None if rep is None else (rep.kappa2 if f.moving_leaders else rep.kappa1)
     if rep is not None and kappa is not None and math.isfinite(kappa) and kappa > 0:
-        front = bool(getattr(rep.recommended, "pareto", None))
-
         def draw_gains(fig: Figure, box: Box) -> None:
             plots.gains(rep, axes_in(fig, box, right=_LEGEND_ROOM + 0.35), legend="outside",
                         title="Gains: the (a, b) plane")
 
-        which = "kappa2 (18) applies (moving leaders)" if f.moving_leaders \
-            else "kappa1 (8) applies (fixed leaders)"
-        out.append(ReportFigure(
-            "gains", "Gains: the (a, b) plane",
-            "Log axes. Shaded: the gains the compensation-free proof certifies from this start "
-            f"(margin and limits included); black: the paper's hyperbolas a b = kappa, {which}, "
-            "evaluated with the sigma and S0 they assume (not a proof); X the spec's gains, star "
-            "the recommended ones" + (("; the Pareto front of rate against the bound radius." if
-                                       f.moving_leaders else "; the Pareto sweep of rate "
-                                       "against b.") if front else "."), 3.3, draw_gains))
+        out.append(ReportFigure("gains", "Gains: the (a, b) plane", _gains_caption(cert), 3.3,
+                                draw_gains))
 
     traj = plots.figure_trajectory(cert) if cert.trajectory is not None else None
     if traj is None:
@@ -223,7 +213,7 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
     grid = (f" Drawn from the same simulation re-run on a {len(traj.t)}-point output grid (same "
             "integrator and tolerances) so that fast transients are curves." if dense else "")
     T = float(traj.t[-1])
-    traj_title = f"Trajectories over [0, {T:g}]"
+    traj_title = f"Trajectories over [0, {T:g}] s"
 
     def draw_trajectories(fig: Figure, box: Box) -> None:
         ax = axes_in(fig, box, right=_LEGEND_ROOM, projection="3d" if p3 else None,
@@ -234,7 +224,7 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
     out.append(ReportFigure(
         "trajectories", traj_title, partial + "One colour per follower (its id at the start): hollow "
         f"circle x(0), dot x(T); leaders red stars{moving}; dashed: the target formation at "
-        f"t = {T:g}. Equal axis scaling." + grid, 4.3 if p3 else 3.9, draw_trajectories))
+        f"t = {T:g} s. Equal axis scaling." + grid, 4.3 if p3 else 3.9, draw_trajectories))
 
     over = plots.certificate_overlays(cert)
     if over["bound"] is None:
@@ -253,10 +243,10 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
 
     def draw_errors(fig: Figure, box: Box) -> None:
         plots.errors(cert, axes_in(fig, box, right=_LEGEND_ROOM), legend="outside",
-                     title="Formation errors ||e_i(t)||")
+                     title="Formation errors")
 
     out.append(ReportFigure(
-        "errors", "Formation errors ||e_i(t)||", partial + "Log axis; per follower in its "
+        "errors", "Formation errors", partial + "Log axis; per follower in its "
         "colour, ||e(t)|| (all robots) in black. " + bound_text, 3.4, draw_errors))
 
     q = getattr(cert.proof, "prefix", None)
@@ -289,14 +279,14 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
 
     def draw_bearing(fig: Figure, box: Box) -> None:
         plots.bearing_errors(traj, axes_in(fig, box, right=_LEGEND_ROOM), legend="outside",
-                             title="Bearing errors ||xi_k(t)||")
+                             title="Bearing errors")
 
     sliding = _sliding_edges(traj, eps)
     slide_text = (f" {sliding} of {m_f} follower edges spend time below 10 sqrt(eps): sliding on "
                   "xi = 0, where the compensation term is switched off by the regularisation."
                   if sliding else "")
     out.append(ReportFigure(
-        "bearing_errors", "Bearing errors ||xi_k(t)||", partial + "The quantity the law acts on, "
+        "bearing_errors", "Bearing errors", partial + "The quantity the law acts on, "
         f"per edge with a follower (m_f = {m_f}), log axis; black: the largest." + (
             f" Red dotted: sqrt(eps) = {_num(math.sqrt(eps))}." if eps > 0 and
             law_uses_eps(cert.simulation.settings.law) else "") + slide_text, 3.0, draw_bearing))
@@ -306,12 +296,12 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
 
     def draw_inputs(fig: Figure, box: Box) -> None:
         plots.inputs(traj, axes_in(fig, box, right=_LEGEND_ROOM), u_max=u_max,
-                     legend="outside", title="Control inputs ||u_i(t)||")
+                     legend="outside", title="Control inputs")
 
     limit = (f"u_max = {_num(u_max)} (dashed)" if u_max is not None
              else "the spec sets no u_max")
     out.append(ReportFigure(
-        "inputs", "Control inputs ||u_i(t)||", partial + f"Peak ||u_i|| = {_num(stats['peak'])} "
+        "inputs", "Control inputs", partial + f"Peak ||u_i|| = {_num(stats['peak'])} "
         f"(robot {stats['peak_robot']}, t = {_num(stats['peak_time'])}); RMS "
         f"{_num(stats['rms'])} (sqrt of the time average of (1/n_f) sum_i ||u_i||^2); {limit}. "
         "Log axis.", 3.0, draw_inputs))
@@ -330,7 +320,7 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
         plots.distances(traj, axes_in(fig, left), sigma=sigma, collision=collide,
                         legend="best", title="Smallest distances (Assumption 4)")
         plots.scale(traj, axes_in(fig, right), S0=S0, legend="best",
-                    title="Formation scale S(t) (Assumption 2)")
+                    title=plots.plot_math("Formation scale S(t) (Assumption 2)"))
 
     src = "" if trep is None else f" ({trep.sigma_source})"
     out.append(ReportFigure(
@@ -351,9 +341,9 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
             inner = _box_title(fig, box, "Compensated law (3) vs the plain bearing law")
             left, right = _split(inner, 2, gap=0.1)
             plots.comparison(base, runs.other, axes_in(fig, left), quantity="error",
-                             labels=labels, title="||e(t)||")
+                             labels=labels, title=plots.plot_math("||e(t)||"))
             plots.comparison(base, runs.other, axes_in(fig, right), quantity="input",
-                             labels=labels, title="max_i ||u_i(t)||")
+                             labels=labels, title=plots.plot_math("max_i ||u_i(t)||"))
 
         fail = "" if runs.other_failure is None else (
             f" The {other_label} run stopped early: {runs.other_failure}.")
@@ -366,6 +356,38 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
             "right: the largest input. For the figures only: the other run is not part of the "
             "verdict." + fail, 2.9, draw_comparison))
     return out
+
+
+def _gains_caption(cert: Any) -> str:
+    """The gain plane's caption: what :func:`bearingcert.reports.plots.gains` draws, no more."""
+    f, rep = cert.formation, cert.gains
+    parts = plots.gains_parts(rep)
+    which = "kappa2 (18) applies (moving leaders)" if f.moving_leaders \
+        else "kappa1 (8) applies (fixed leaders)"
+    region = rep.region
+    said = ["Log axes. " + (
+        "Shaded: the gains the compensation-free proof certifies from this start (margin and "
+        "limits included)" if parts["shaded"] else
+        f"No region is shaded: no gains in the limits are certified from this start "
+        f"({region.reason})")]
+    if parts["limits"]:
+        source = "the spec's" if region.limits_source == "spec" else "the default"
+        said.append(f"dotted box: {source} gain limits")
+    if parts["floor"]:
+        said.append(f"blue: the invariant ball's floor a >= {_num(region.a_floor)} (the proof)")
+    if parts["cap"]:
+        said.append(f"gold: the certificate's cap b <= {_num(region.b_limits[1])}")
+    if parts["effort"]:
+        said.append("dash-dot: the input limit u_max")
+    said.append(f"black: the paper's hyperbolas a b = kappa, {which}, evaluated with the sigma "
+                "and S0 they assume (not a proof)")
+    said.append("X the spec's gains")
+    if parts["recommended"]:
+        said.append("star the recommended ones")
+    if parts["front"]:
+        said.append("the Pareto front of rate against the bound radius" if f.moving_leaders
+                    else "the Pareto sweep of rate against b")
+    return "; ".join(said) + "."
 
 
 def _sliding_edges(traj: Any, eps: float) -> int:

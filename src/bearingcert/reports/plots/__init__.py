@@ -43,6 +43,10 @@ from bearingcert.reports.plots.style import (
     figure_trajectory,
     figure_svg,
     plot_text,
+    plot_math,
+    robot_symbol,
+    TIME_LABEL,
+    time_text,
     plotted_followers,
 )
 from bearingcert.reports.plots.geometry import (
@@ -64,6 +68,7 @@ from bearingcert.reports.plots.gain_plane import (
     gains,
     pareto,
     pareto_front,
+    gains_parts,
 )
 
 __all__ = [
@@ -83,6 +88,7 @@ __all__ = [
     "gains",
     "pareto",
     "pareto_front",
+    "gains_parts",
     "input_stats",
     "min_pair_distance",
     "plot_index",
@@ -92,5 +98,9 @@ __all__ = [
     "figure_trajectory",
     "figure_svg",
     "plot_text",
+    "plot_math",
+    "robot_symbol",
+    "TIME_LABEL",
+    "time_text",
     "plotted_followers",
 ]

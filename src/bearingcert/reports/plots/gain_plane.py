@@ -18,10 +18,12 @@ from bearingcert.reports.plots.style import (
     _log_y,
     _new_axes,
     _title,
+    plot_math,
 )
 
 __all__ = [
     "gains",
+    "gains_parts",
     "pareto",
     "pareto_front",
 ]
@@ -34,14 +36,54 @@ def _finite(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def _limits_text(lim: tuple[float, float], name: str) -> str:
+    lo, hi = lim
+    return f"${name} = {lo:.4g}$" if lo == hi else f"${name} \\in [{lo:.4g}, {hi:.4g}]$"
+
+
+def gains_parts(report: Any, *, pareto: bool = True) -> dict[str, bool]:
+    """What :func:`gains` draws for a gain analysis (its caption says exactly this).
+
+    Parameters
+    ----------
+    report : GainReport or Certificate
+        The gain analysis (a certificate's is used).
+    pareto : bool
+        The Pareto front is drawn when the design has one.
+
+    Returns
+    -------
+    dict of bool
+        ``shaded`` (the admissible region, non-empty), ``limits`` (the spec's or
+        the default gain limits, a box), ``floor`` (the invariant ball's floor on
+        ``a``, a vertical line), ``cap`` (the certificate's cap on ``b``),
+        ``effort`` (the input limit's line), ``front``, ``recommended`` (a star).
+    """
+    rep = report.gains if _is_certificate(report) else report
+    region = getattr(rep, "region", None)
+    rec = rep.to_dict().get("recommended") or {}
+    given = None if region is None else region.gain_limits
+    floor = region is not None and region.a_floor is not None and given is not None \
+        and region.a_limits[0] > given[0][0]
+    cap = region is not None and given is not None and region.b_limits[1] < given[1][1]
+    effort = region is not None and not bool(region.empty) and region.has_effort_limit
+    return {"shaded": region is not None and not bool(region.empty),
+            "limits": given is not None, "floor": bool(floor), "cap": bool(cap),
+            "effort": bool(effort), "front": bool(pareto and pareto_front(rep)),
+            "recommended": bool(_finite(rec.get("a")) and _finite(rec.get("b")))}
+
+
 def gains(report: Any, ax: Any = None, *, spec_gains: tuple[float, float] | None = None,
           pareto: bool = True, legend: str | None = "outside", title: str | None = None) -> Any:
     """The gain plane ``(a, b)`` (log axes): the paper's kappa hyperbolas and the admissible region.
 
     The region is shaded where ``region.contains(a, b)`` holds (the gains the
-    compensation-free proof certifies, with the margin and limits); the
-    spec's gains are an X, the recommended ones a star, and with
-    ``objective="pareto"`` the swept front is drawn.
+    compensation-free proof certifies, with the margin and limits); each line
+    is named for what it is: the spec's gain limits (a box), the invariant
+    ball's floor on ``a`` and the certificate's cap on ``b`` where they cut
+    into them; the spec's gains are an X, the recommended ones a star, and
+    with ``objective="pareto"`` the swept front is drawn
+    (:func:`gains_parts` says which of these a report has).
 
     Parameters
     ----------
@@ -79,14 +121,19 @@ def gains(report: Any, ax: Any = None, *, spec_gains: tuple[float, float] | None
         if k is not None and k > 0:
             a_vals.append(math.sqrt(k))
             b_vals.append(math.sqrt(k))
+    parts = gains_parts(rep, pareto=pareto)
+    given = None if region is None else region.gain_limits
     if region is not None:
-        a_vals.extend(float(v) for v in region.a_limits if v > 0)
-        b_vals.extend(float(v) for v in region.b_limits if v > 0)
+        for (alim, blim) in ((region.a_limits, region.b_limits), given or ((), ())):
+            a_vals.extend(float(v) for v in alim if v > 0)
+            b_vals.extend(float(v) for v in blim if v > 0)
+    if parts["floor"]:
+        a_vals.append(float(region.a_floor))
     a_lo, a_hi = min(a_vals) / 4, max(a_vals) * 4
     b_lo, b_hi = min(b_vals) / 4, max(b_vals) * 4
-    ax = _new_axes(ax)
+    ax = _new_axes(ax, legend=legend)
     aa = np.geomspace(a_lo, a_hi, 160)
-    if region is not None and not bool(region.empty):
+    if parts["shaded"]:
         bb = np.geomspace(b_lo, b_hi, 160)
         A, B = np.meshgrid(aa, bb)
         inside = np.asarray(region.contains(A, B), dtype=float)
@@ -95,21 +142,32 @@ def gains(report: Any, ax: Any = None, *, spec_gains: tuple[float, float] | None
         threshold = region.threshold
         text = f"a b >= {threshold:.4g}, " if threshold is not None else ""
         ax.plot([], [], lw=8, color=_PROVEN, alpha=0.25,
-                label=f"admissible (proof): {text}margin {region.margin:g}")
-        bounds = region.boundary(160)
-        box = bounds.get("limits")
-        if box is not None and len(box):
-            ax.plot(box[:, 0], box[:, 1], ":", color="0.3", lw=1.0, label="gain limits")
-        effort = bounds.get("effort")
+                label=plot_math(f"admissible (proof): {text}margin {region.margin:g}"))
+    if parts["limits"]:
+        (alo, ahi), (blo, bhi) = given
+        source = "spec" if region.limits_source == "spec" else "default"
+        ax.plot([alo, ahi, ahi, alo, alo], [blo, blo, bhi, bhi, blo], ":", color="0.3", lw=1.0,
+                label=f"gain limits ({source}): {_limits_text((alo, ahi), 'a')}, "
+                      f"{_limits_text((blo, bhi), 'b')}")
+    if parts["floor"]:
+        lo_b, hi_b = region.b_limits
+        ax.plot([region.a_floor] * 2, [lo_b, hi_b], "-", color="#0969da", lw=1.4,
+                label=f"invariant ball's floor $a \\geq {region.a_floor:.4g}$ (the proof)")
+    if parts["cap"]:
+        ax.plot(list(region.a_limits), [region.b_limits[1]] * 2, "-", color="#bf8700", lw=1.4,
+                label=f"certificate's cap $b \\leq {region.b_limits[1]:.4g}$")
+    if parts["effort"]:
+        effort = region.boundary(160).get("effort")
         if effort is not None and len(effort) >= 2:
             ax.plot(effort[:, 0], effort[:, 1], "-.", color="#9467bd", lw=1.0,
-                    label="input limit u_max")
+                    label=plot_math("input limit u_max"))
     for k, name, style in ((k1, "kappa1 (8)", "-"), (k2, "kappa2 (18)", "--")):
         if k is not None and k > 0:
             applies = (name.startswith("kappa2")) == moving
             ax.plot(aa, k / aa, style, color="k", lw=1.2 if applies else 0.8,
                     alpha=1.0 if applies else 0.5,
-                    label=f"a b = {name} = {k:.4g}" + ("" if applies else " (does not apply)"))
+                    label=plot_math(f"a b = {name} = {k:.4g}")
+                    + ("" if applies else " (does not apply)"))
     if front:
         fa, fb = zip(*front)
         ax.plot(fa, fb, "o-", color="#ff7f0e", ms=3, lw=1.0,
@@ -123,8 +181,8 @@ def gains(report: Any, ax: Any = None, *, spec_gains: tuple[float, float] | None
     _log_y(ax)
     ax.set_xlim(a_lo, a_hi)
     ax.set_ylim(b_lo, b_hi)
-    ax.set_xlabel("a")
-    ax.set_ylabel("b")
+    ax.set_xlabel("gain $a$")
+    ax.set_ylabel("gain $b$")
     _title(ax, title, "Gains: the (a, b) plane")
     _legend(ax, legend)
     return ax
@@ -192,8 +250,8 @@ def pareto(report: Any, ax: Any = None, *, legend: str | None = "outside",
         raise ArgumentError("pareto: the gain design has no Pareto front (use "
                             f"objective='pareto'; design status: {status})")
     moving = bool(getattr(rep, "moving_leaders", False))
-    key, xlabel = ("bound_radius", "ultimate-bound radius") if moving else ("b", "b")
-    ax = _new_axes(ax)
+    key, xlabel = ("bound_radius", "ultimate-bound radius") if moving else ("b", "gain $b$")
+    ax = _new_axes(ax, legend=legend)
     ax.plot([p[key] for p in front], [p["rate"] for p in front], "o-", color="#ff7f0e", ms=3,
             lw=1.0, gid="pareto-front",
             label=f"Pareto front ({len(front)} points): rate vs " + (

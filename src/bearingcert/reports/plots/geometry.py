@@ -62,7 +62,7 @@ def topology(formation: Any, ax: Any = None, *, labels: bool | None = None,
     f = formation.formation if _is_certificate(formation) else formation
     pos = np.asarray(f.targets, dtype=float)
     p, nl = f.dimension, f.n_leaders
-    ax = _new_axes(ax, "3d" if p == 3 else None)
+    ax = _new_axes(ax, "3d" if p == 3 else None, legend=legend)
     _segments(ax, _edge_segments(pos, f.edges), p, colors="0.5", linewidths=0.9, zorder=1)
     size = 34 if f.n <= 200 else 7
     ax.scatter(*_coords(pos[nl:]), s=size, marker="o", facecolors="white",
@@ -81,7 +81,7 @@ def topology(formation: Any, ax: Any = None, *, labels: bool | None = None,
 
 def trajectories(trajectory: Any, ax: Any = None, *, targets: bool = True,
                  labels: bool | None = None, max_followers: int = MAX_PLOTTED_ROBOTS,
-                 legend: str | None = "best", title: str | None = None) -> Any:
+                 legend: str | None = "outside", title: str | None = None) -> Any:
     """Robot paths: one colour per follower with its id, leaders red stars (paths when moving).
 
     The target formation at the final time is drawn dashed; hollow markers
@@ -101,7 +101,8 @@ def trajectories(trajectory: Any, ax: Any = None, *, targets: bool = True,
     max_followers : int
         Followers drawn individually (an even subsample beyond).
     legend : str or None
-        Legend location, or None.
+        ``"outside"`` (right of the axes, clear of the data and the inset: the
+        default), a matplotlib location (``"best"`` avoids the inset too), or None.
     title : str, optional
         Axes title.
 
@@ -112,7 +113,7 @@ def trajectories(trajectory: Any, ax: Any = None, *, targets: bool = True,
     traj, _ = _trajectory(trajectory)
     x = np.asarray(traj.x, dtype=float)
     p, nl, n = traj.dimension, traj.n_leaders, traj.n
-    ax = _new_axes(ax, "3d" if p == 3 else None)
+    ax = _new_axes(ax, "3d" if p == 3 else None, legend=legend)
     idx = plot_index(traj)
     shown = plotted_followers(nl, n, max_followers)
     colours = follower_colours(n - nl)
@@ -143,13 +144,14 @@ def trajectories(trajectory: Any, ax: Any = None, *, targets: bool = True,
     _equal_space(ax, np.concatenate([x[idx].reshape(-1, p), final_targets]), p)
     handles = [Line2D([], [], color=colours[0] if colours else _PALETTE[0], lw=1.0,
                       label="follower path (colour per robot, id at start)"),
-               Line2D([], [], ls="none", marker="o", mfc="none", color="0.3", label="start x(0)"),
-               Line2D([], [], ls="none", marker="o", color="0.3", ms=4, label="end x(T)"),
+               Line2D([], [], ls="none", marker="o", mfc="none", color="0.3",
+                      label="start $x(0)$"),
+               Line2D([], [], ls="none", marker="o", color="0.3", ms=4, label="end $x(T)$"),
                Line2D([], [], ls="none", marker="*", color=_LEADER, ms=10,
                       label="leader (path in red)" if moving else "leader (fixed)")]
     if targets:
         handles.append(Line2D([], [], color="0.55", ls="--", lw=0.8,
-                              label="target formation at T"))
+                              label="target formation at $T$"))
     if legend:
         kw = dict(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0) \
             if legend == "outside" else dict(loc=legend)
@@ -158,5 +160,5 @@ def trajectories(trajectory: Any, ax: Any = None, *, targets: bool = True,
                 h.set_label(_wrap_label(h.get_label()))
         ax.legend(handles=handles, **kw)
     extra = "" if shown.size == n - nl else f" ({shown.size} of {n - nl} followers shown)"
-    _title(ax, title, f"Trajectories over [0, {float(traj.t[-1]):g}]{extra}")
+    _title(ax, title, f"Trajectories over [0, {float(traj.t[-1]):g}] s{extra}")
     return ax

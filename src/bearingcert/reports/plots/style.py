@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 import sys
 import textwrap
 from collections.abc import Iterator, Mapping, Sequence
@@ -16,9 +17,11 @@ import numpy as np
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from bearingcert.checks.trajectory import transient_end
 from bearingcert.errors import ArgumentError
+from bearingcert.formatting import math_text
 from bearingcert.types import FloatArray
 
 __all__ = [
@@ -33,6 +36,10 @@ __all__ = [
     "figure_trajectory",
     "figure_svg",
     "plot_text",
+    "plot_math",
+    "robot_symbol",
+    "TIME_LABEL",
+    "time_text",
     "plotted_followers",
 ]
 
@@ -56,6 +63,8 @@ RC_PARAMS: dict[str, Any] = {
     "axes.titley": 1.0,  # a fixed title position: no tight-bbox search at every draw
     "axes.titlepad": 5.0,
 }
+#: The time axis of every figure (the spec's time is in seconds).
+TIME_LABEL = "time $t$ (s)"
 #: Followers drawn individually in the trajectory, error and input plots (an even subsample beyond).
 MAX_PLOTTED_ROBOTS = 40
 #: Robots numbered in the topology and trajectory figures (beyond this, too many labels to read).
@@ -124,6 +133,81 @@ def plot_text(text: object) -> str:
     '\\\\$x\\\\$'
     """
     return str(text).replace("\\", "\\\\").replace("$", r"\$")
+
+
+def plot_math(text: str) -> str:
+    """A figure label with its mathematics rendered (mathtext), the rest as plain text.
+
+    The symbols are those of :data:`bearingcert.formatting.SYMBOLS` (the
+    table ``Certificate.to_latex`` uses too), written in their plain spelling
+    here (``"sigma = 1"``, ``"||e(t)||"``); any other ``$`` or backslash is
+    escaped, so numbers and spec text print as they are.
+
+    Parameters
+    ----------
+    text : str
+        The label in plain spelling.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(plot_math("u_max = 5"))
+    $u_{\\max}$ = 5
+    """
+    return math_text(text, escape=plot_text)
+
+
+def robot_symbol(symbol: str, rid: object, argument: str = "(t)") -> str:
+    """``||symbol_id(t)||`` in mathtext for one robot or edge (``$\\|e_{3}(t)\\|$``).
+
+    Parameters
+    ----------
+    symbol : str
+        ``e``, ``u`` or ``xi``.
+    rid : object
+        The spec id (subscript; upright); an id mathtext cannot hold is written plainly.
+    argument : str
+        What follows the subscript inside the norm.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(robot_symbol("e", 3))
+    $\\|e_{\\mathrm{3}}(t)\\|$
+    >>> print(robot_symbol("u", "a b"))
+    ||u_a b(t)||
+    """
+    text = str(rid)
+    head = "\\xi" if symbol == "xi" else symbol
+    if text and all(ch.isascii() and (ch.isalnum() or ch in "-") for ch in text):
+        return f"$\\|{head}_{{\\mathrm{{{text}}}}}{argument}\\|$"
+    return plot_text(f"||{symbol}_{text}{argument}||")
+
+
+def time_text(t: float) -> str:
+    """A time for a figure: ``"t = 0.413 s"`` (mathtext ``t``).
+
+    Parameters
+    ----------
+    t : float
+        Seconds.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> time_text(0.41256)
+    '$t$ = 0.413 s'
+    """
+    return f"$t$ = {t:.3g} s"
 
 
 def plotted_followers(n_leaders: int, n: int, limit: int = MAX_PLOTTED_ROBOTS) -> np.ndarray:
@@ -238,7 +322,10 @@ def plot_index(trajectory: Any, limit: int = MAX_POINTS) -> np.ndarray:
 # --------------------------------------------------------------------------- helpers
 
 
-def _new_axes(ax: Any, projection: str | None = None, size: tuple[float, float] = (6.4, 4.4)):
+def _new_axes(ax: Any, projection: str | None = None, size: tuple[float, float] | None = None,
+              legend: str | None = None):
+    """The Axes to draw on: ``ax``, or a new figure's (wider for a legend outside the data)."""
+    size = size or ((8.4, 4.4) if legend == "outside" else (6.4, 4.4))
     if ax is not None:
         if projection == "3d" and getattr(ax, "name", "") != "3d":
             raise ArgumentError("ax: a 3-D formation needs a 3-D Axes "
@@ -300,7 +387,11 @@ def _legend(ax: Any, where: str | None, ncol: int = 1) -> None:
 
 
 def _wrap_label(text: str, width: int = _LABEL_WIDTH) -> str:
-    return "\n".join(textwrap.wrap(text, width=width, break_on_hyphens=False)) or text
+    """Wrap a legend entry, never inside a ``$...$`` (a split would break its mathtext)."""
+    parts = re.split(r"((?<!\\)\$.*?(?<!\\)\$)", text)
+    glued = "".join(p.replace(" ", "\0") if p.startswith("$") else p for p in parts)
+    lines = textwrap.wrap(glued, width=width, break_on_hyphens=False)
+    return "\n".join(lines).replace("\0", " ") or text
 
 
 def _title(ax: Any, title: str | None, default: str) -> None:
@@ -465,6 +556,12 @@ def _draw_inset(ax: Any, curves: list[tuple[FloatArray, FloatArray, dict]], wind
     if rect is None:
         return None
     ins = ax.inset_axes(rect)
+    # an invisible box where the inset is, in data coordinates: a legend placed "best" avoids
+    # it as it avoids the data (matplotlib's search sees the parent's patches, not its insets)
+    (x0, y0), (x1, y1) = (ax.transAxes + ax.transData.inverted()).transform(
+        [(rect[0], rect[1]), (rect[0] + rect[2], rect[1] + rect[3])])
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, visible=False, gid="inset-area",
+                           label="_inset"))
     lo, hi = math.inf, -math.inf
     for t, y, style in curves:
         keep = t <= window
@@ -490,7 +587,7 @@ def _draw_inset(ax: Any, curves: list[tuple[FloatArray, FloatArray, dict]], wind
 
     ins.xaxis.set_major_locator(MaxNLocator(nbins=3))
     ins.tick_params(labelsize=6)
-    ins.set_title(f"zoom: t in [0, {window:.3g}]", fontsize=6.5)
+    ins.set_title(f"zoom: $t \\in [0, {window:.3g}]$ s", fontsize=6.5)
     ins.grid(True, alpha=0.3)
     return ins
 

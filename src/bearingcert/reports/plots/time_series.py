@@ -17,6 +17,7 @@ from bearingcert.types import FloatArray
 from bearingcert.reports.plots.style import (
     MAX_PLOTTED_ROBOTS,
     MAX_POINTS,
+    TIME_LABEL,
     _LEADER,
     _LEGEND_NAMED,
     _PALETTE,
@@ -37,8 +38,9 @@ from bearingcert.reports.plots.style import (
     figure_trajectory,
     follower_colours,
     plot_index,
-    plot_text,
+    plot_math,
     plotted_followers,
+    robot_symbol,
 )
 
 __all__ = [
@@ -107,7 +109,7 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
            ball: float | None = None, entry_time: float | None = None,
            conditional: float | None = None, total: bool = True,
            max_followers: int = MAX_PLOTTED_ROBOTS, inset: bool | None = None,
-           legend: str | None = "best", title: str | None = None) -> Any:
+           legend: str | None = "outside", title: str | None = None) -> Any:
     """Formation errors ``||e_i(t)||`` per follower on a log axis, with the proof's bound.
 
     Given a certificate, its bound on ``||e(t)||`` (the compensation-free
@@ -141,7 +143,8 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         Zoom on a fast transient in an inset (None: when ``||e||`` falls to 5 %
         of ``||e(0)||`` within the first 10 % of the horizon).
     legend : str or None
-        Legend location, or None.
+        ``"outside"`` (right of the axes, clear of the data and the inset: the
+        default), a matplotlib location (``"best"`` avoids the inset too), or None.
     title : str, optional
         Axes title.
 
@@ -158,7 +161,7 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         ball = over["ball"] if ball is None else ball
         entry_time = over["entry_time"] if entry_time is None else entry_time
         conditional = over["conditional"] if conditional is None else conditional
-    ax = _new_axes(ax)
+    ax = _new_axes(ax, legend=legend)
     t = np.asarray(traj.t, dtype=float)
     idx = plot_index(traj)
     errs = np.asarray(traj.errors, dtype=float)
@@ -169,14 +172,14 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
     ids = _ids(traj)
     curves: list[tuple[FloatArray, FloatArray, dict]] = []
     for j, k in enumerate(shown):
-        label = (f"||e_{plot_text(ids[k])}(t)||" if shown.size <= _LEGEND_NAMED
-                 else ("followers ||e_i(t)||" if j == 0 else None))
+        label = (robot_symbol("e", ids[k]) if shown.size <= _LEGEND_NAMED
+                 else (plot_math("followers ||e_i(t)||") if j == 0 else None))
         ax.plot(t[idx], np.maximum(errs[idx, k], _TINY), color=colours[k - nl], lw=0.9,
                 label=label)
         curves.append((t, np.maximum(errs[:, k], _TINY), {"color": colours[k - nl], "lw": 0.7}))
     values = [errs[:, shown], enorm]
     if total:
-        ax.plot(t[idx], np.maximum(enorm[idx], _TINY), color=_TOTAL, lw=1.8, label="||e(t)||")
+        ax.plot(t[idx], np.maximum(enorm[idx], _TINY), color=_TOTAL, lw=1.8, label=plot_math("||e(t)||"))
         curves.append((t, np.maximum(enorm, _TINY), {"color": _TOTAL, "lw": 1.4}))
     if bound is not None:
         b = np.asarray(bound, dtype=float)
@@ -185,13 +188,14 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         style = {"color": _PROVEN, "lw": 1.6} if proven else \
             {"color": _UNPROVEN, "lw": 1.3, "ls": "--"}
         ax.plot(bt[bi], np.maximum(b[bi], _TINY), **style,
-                label="proven bound on ||e(t)|| (all t >= 0)" if proven else
+                label=plot_math("proven bound on ||e(t)|| (all t >= 0)") if proven else
                 "ball bound: NOT guaranteed (the proof does not cover this start)")
         curves.append((bt, np.maximum(b, _TINY), style))
         values.append(b[np.isfinite(b)])
     if ball is not None and math.isfinite(ball) and ball > 0:
         ax.axhline(ball, color=_PROVEN, lw=1.0, ls="-.",
-                   label=f"certified ball ||e|| < {ball:.4g} (proven: every start inside converges)")
+                   label=plot_math(f"certified ball ||e|| < {ball:.4g} (proven: every start "
+                                   "inside converges)"))
         values.append(np.array([ball]))
     if conditional is not None and math.isfinite(conditional) and conditional > 0:
         ax.axhline(conditional, color="#8250df", lw=1.0, ls=":",
@@ -199,24 +203,24 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         values.append(np.array([conditional]))
     if entry_time is not None and math.isfinite(entry_time):
         ax.axvline(entry_time, color=_PROVEN, lw=0.9, ls=":",
-                   label=f"enters the certified ball (t = {entry_time:.4g})")
+                   label=f"enters the certified ball ($t$ = {entry_time:.4g} s)")
     _log_y(ax)
     _positive_limits(ax, values)
     ax.set_xlim(float(t[0]), float(t[-1]))
     window = _inset_window(traj, inset)
     if window is not None:
         _draw_inset(ax, curves, window)
-    ax.set_xlabel("t")
-    ax.set_ylabel("error norm")
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel(plot_math("error norm ||e_i(t)||"))
     extra = "" if shown.size == n - nl else f" ({shown.size} of {n - nl} followers shown)"
-    _title(ax, title, "Formation errors ||e_i(t)||" + extra)
+    _title(ax, title, "Formation errors" + extra)
     _legend(ax, legend)
     return ax
 
 
 def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOTTED_ROBOTS,
                    eps: float | None = None, inset: bool | None = None,
-                   legend: str | None = "best", title: str | None = None) -> Any:
+                   legend: str | None = "outside", title: str | None = None) -> Any:
     """Bearing errors ``||xi_k(t)|| = ||z_k(t) - z*_k||`` per edge on a log axis.
 
     The quantity the law acts on. Leader-leader edges (``xi = 0`` for ever)
@@ -237,7 +241,8 @@ def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOT
         Zoom on a fast transient in an inset (None: when ``||e||`` falls to 5 %
         of ``||e(0)||`` within the first 10 % of the horizon).
     legend : str or None
-        Legend location, or None.
+        ``"outside"`` (right of the axes, clear of the data and the inset: the
+        default), a matplotlib location (``"best"`` avoids the inset too), or None.
     title : str, optional
         Axes title.
 
@@ -246,7 +251,7 @@ def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOT
     matplotlib.axes.Axes
     """
     traj, _ = _trajectory(trajectory)
-    ax = _new_axes(ax)
+    ax = _new_axes(ax, legend=legend)
     t = np.asarray(traj.t, dtype=float)
     idx = plot_index(traj)
     xi = np.asarray(traj.xi_norm, dtype=float)
@@ -261,8 +266,8 @@ def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOT
     curves: list[tuple[FloatArray, FloatArray, dict]] = []
     for j, k in enumerate(pick):
         u, v = edges[k]
-        label = (f"||xi|| {plot_text(ids[u])}-{plot_text(ids[v])}" if pick.size <= _LEGEND_NAMED
-                 else ("edges ||xi_k(t)||" if j == 0 else None))
+        label = (robot_symbol("xi", f"{ids[u]}-{ids[v]}") if pick.size <= _LEGEND_NAMED
+                 else (plot_math("edges ||xi_k(t)||") if j == 0 else None))
         colour = cmap(0.9 * j / max(pick.size - 1, 1))
         ax.plot(t[idx], np.maximum(xi[idx, k], _TINY), color=colour, lw=0.8, label=label)
         curves.append((t, np.maximum(xi[:, k], _TINY), {"color": colour, "lw": 0.6}))
@@ -277,7 +282,7 @@ def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOT
         eps = float(getattr(stats, "regularization", 0.0) or 0.0)
     if eps is not None and eps > 0:
         ax.axhline(math.sqrt(eps), color=_LEADER, lw=0.9, ls=":",
-                   label=f"sqrt(eps) = {math.sqrt(eps):.3g} (regularisation scale)")
+                   label=plot_math(f"sqrt(eps) = {math.sqrt(eps):.3g} (regularisation scale)"))
         values.append(np.array([math.sqrt(eps)]))
     _log_y(ax)
     _positive_limits(ax, values, floor=1e-16)
@@ -285,11 +290,11 @@ def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOT
     window = _inset_window(traj, inset)
     if window is not None and curves:
         _draw_inset(ax, curves, window)
-    ax.set_xlabel("t")
-    ax.set_ylabel("bearing error ||xi_k||")
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel(plot_math("bearing error ||xi_k(t)||"))
     extra = "" if pick.size == follower_edges.size else (
         f" ({pick.size} of {follower_edges.size} edges shown)")
-    _title(ax, title, "Bearing errors ||xi_k(t)||" + extra)
+    _title(ax, title, "Bearing errors" + extra)
     _legend(ax, legend)
     return ax
 
@@ -345,7 +350,7 @@ def input_stats(trajectory: Any) -> dict[str, Any]:
 
 def inputs(trajectory: Any, ax: Any = None, *, u_max: float | None = None,
            max_followers: int = MAX_PLOTTED_ROBOTS, log: bool = True,
-           inset: bool | None = None, legend: str | None = "best",
+           inset: bool | None = None, legend: str | None = "outside",
            title: str | None = None) -> Any:
     """Control inputs ``||u_i(t)||`` per follower, with ``u_max`` as a line when set.
 
@@ -368,7 +373,8 @@ def inputs(trajectory: Any, ax: Any = None, *, u_max: float | None = None,
         Zoom on a fast transient in an inset (None: when ``||e||`` falls to 5 %
         of ``||e(0)||`` within the first 10 % of the horizon).
     legend : str or None
-        Legend location, or None.
+        ``"outside"`` (right of the axes, clear of the data and the inset: the
+        default), a matplotlib location (``"best"`` avoids the inset too), or None.
     title : str, optional
         Axes title.
 
@@ -379,7 +385,7 @@ def inputs(trajectory: Any, ax: Any = None, *, u_max: float | None = None,
     traj, cert = _trajectory(trajectory)
     if cert is not None and u_max is None and cert.formation is not None:
         u_max = cert.formation.spec.u_max
-    ax = _new_axes(ax)
+    ax = _new_axes(ax, legend=legend)
     t = np.asarray(traj.t, dtype=float)
     idx = plot_index(traj)
     u = np.asarray(traj.control, dtype=float)
@@ -390,14 +396,14 @@ def inputs(trajectory: Any, ax: Any = None, *, u_max: float | None = None,
     floor = _TINY if log else 0.0
     curves: list[tuple[FloatArray, FloatArray, dict]] = []
     for j, k in enumerate(shown):
-        label = (f"||u_{plot_text(ids[k])}(t)||" if shown.size <= _LEGEND_NAMED
-                 else ("followers ||u_i(t)||" if j == 0 else None))
+        label = (robot_symbol("u", ids[k]) if shown.size <= _LEGEND_NAMED
+                 else (plot_math("followers ||u_i(t)||") if j == 0 else None))
         ax.plot(t[idx], np.maximum(u[idx, k], floor), color=colours[k - nl], lw=0.9,
                 label=label)
         curves.append((t, np.maximum(u[:, k], floor), {"color": colours[k - nl], "lw": 0.7}))
     values = [u[:, shown]]
     if u_max is not None:
-        ax.axhline(u_max, color=_LEADER, lw=1.2, ls="--", label=f"u_max = {u_max:.4g}")
+        ax.axhline(u_max, color=_LEADER, lw=1.2, ls="--", label=plot_math(f"u_max = {u_max:.4g}"))
         values.append(np.array([u_max]))
     if log:
         _log_y(ax)
@@ -409,10 +415,10 @@ def inputs(trajectory: Any, ax: Any = None, *, u_max: float | None = None,
     window = _inset_window(traj, inset)
     if window is not None and curves:
         _draw_inset(ax, curves, window, log=log)
-    ax.set_xlabel("t")
-    ax.set_ylabel("input norm ||u_i||")
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel(plot_math("input norm ||u_i(t)||"))
     extra = "" if shown.size == n - nl else f" ({shown.size} of {n - nl} followers shown)"
-    _title(ax, title, "Control inputs ||u_i(t)||" + extra)
+    _title(ax, title, "Control inputs" + extra)
     _legend(ax, legend)
     return ax
 
@@ -493,29 +499,42 @@ def distances(trajectory: Any, ax: Any = None, *, sigma: float | None = None,
             from bearingcert.rigidity.graph import collision_distance
 
             collision = collision_distance(cert.formation.targets, cert.formation.edges)
-    ax = _new_axes(ax)
+    ax = _new_axes(ax, legend=legend)
     t = np.asarray(traj.t, dtype=float)
     idx = plot_index(traj)
     pairs = min_pair_distance(traj)
-    ax.plot(t[idx], pairs[idx], color=_PALETTE[1], lw=1.3, label="min over all pairs")
+    # the pairs wide and pale under the edges (dashed): both show where they coincide
+    ax.plot(t[idx], pairs[idx], color=_PALETTE[1], lw=2.4, alpha=0.8, zorder=3,
+            label="min over all pairs")
     st = np.asarray(getattr(traj, "step_times", np.zeros(0)), dtype=float)
     se = np.asarray(getattr(traj, "step_min_edge_length", np.zeros(0)), dtype=float)
-    if st.size > t.size:
+    if st.size <= t.size:
+        st, se = t[idx], np.asarray(traj.min_edge_length, dtype=float)[idx]
+    else:
         si = np.unique(np.linspace(0, st.size - 1, min(st.size, 3 * MAX_POINTS))
                        .round().astype(int))
-        ax.plot(st[si], se[si], color=_PALETTE[0], lw=1.1, label="min over sensing edges")
-    else:
-        ax.plot(t[idx], np.asarray(traj.min_edge_length)[idx], color=_PALETTE[0], lw=1.1,
-                label="min over sensing edges")
+        st, se = st[si], se[si]
+    ax.plot(st, se, color=_PALETTE[0], lw=1.1, ls=(0, (4, 2)), zorder=4,
+            label="min over sensing edges")
+    top = float(np.nanmax(np.concatenate([pairs, np.asarray(traj.min_edge_length, float)])))
+    top = top if math.isfinite(top) and top > 0 else 1.0
     if sigma is not None and math.isfinite(sigma):
-        ax.axhline(sigma, color=_LEADER, lw=1.0, ls="--", label=f"sigma = {sigma:.4g}")
+        # a wide translucent band behind the data, named at the right end below the line:
+        # told apart from a distance curve that sits on it (a posterior sigma is its minimum)
+        on_curve = bool(np.nanmin(se) - sigma <= 0.02 * top) if se.size else False
+        ax.axhline(sigma, color=_LEADER, lw=5.0, alpha=0.3, zorder=1,
+                   label=plot_math(f"sigma = {sigma:.4g}" + (
+                       " (Assumption 4), on the edge curve" if on_curve else " (Assumption 4)")))
+        ax.annotate(plot_math(f"sigma = {sigma:.4g}"), xy=(1.0, sigma),
+                    xycoords=("axes fraction", "data"), xytext=(-4, -5),
+                    textcoords="offset points", ha="right", va="top", color=_LEADER,
+                    fontsize=7.5, zorder=5)
     if collision is not None and collision > 0:
         ax.axhline(collision, color=_TOTAL, lw=1.0, ls=":",
                    label=f"collision distance = {collision:.3g}")
-    top = float(np.nanmax(np.concatenate([pairs, np.asarray(traj.min_edge_length, float)])))
-    ax.set_ylim(0.0, 1.1 * top if math.isfinite(top) and top > 0 else 1.0)
+    ax.set_ylim(0.0, 1.1 * top)
     ax.set_xlim(float(t[0]), float(t[-1]))
-    ax.set_xlabel("t")
+    ax.set_xlabel(TIME_LABEL)
     ax.set_ylabel("distance")
     _title(ax, title, "Smallest distances")
     _legend(ax, legend)
@@ -546,17 +565,17 @@ def scale(trajectory: Any, ax: Any = None, *, S0: float | None = None,
     traj, cert = _trajectory(trajectory)
     if cert is not None and S0 is None and cert.trajectory_report is not None:
         S0 = cert.trajectory_report.S0
-    ax = _new_axes(ax)
+    ax = _new_axes(ax, legend=legend)
     t = np.asarray(traj.t, dtype=float)
     idx = plot_index(traj)
     ax.plot(t[idx], np.asarray(traj.scale, dtype=float)[idx], color=_PALETTE[0], lw=1.3,
-            label="S(t)")
+            label="$S(t)$")
     if S0 is not None and math.isfinite(S0):
-        ax.axhline(S0, color=_LEADER, lw=1.0, ls="--", label=f"S0 = {S0:.4g}")
+        ax.axhline(S0, color=_LEADER, lw=1.0, ls="--", label=plot_math(f"S0 = {S0:.4g}"))
     ax.set_xlim(float(t[0]), float(t[-1]))
-    ax.set_xlabel("t")
-    ax.set_ylabel("formation scale S")
-    _title(ax, title, "Formation scale S(t) <= S0 (Assumption 2)")
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel("formation scale $S$")
+    _title(ax, title, plot_math("Formation scale S(t) <= S0 (Assumption 2)"))
     _legend(ax, legend)
     return ax
 
@@ -596,7 +615,7 @@ def comparison(trajectory: Any, plain: Any = None, ax: Any = None, *, quantity: 
                             "formation small enough for the overlay)")
     if quantity not in ("error", "input"):
         raise ArgumentError(f"quantity: expected 'error' or 'input', got {quantity!r}")
-    ax = _new_axes(ax)
+    ax = _new_axes(ax, legend=legend)
     for run, colour, style, label in ((traj, _TOTAL, "-", labels[0]),
                                       (plain, _PALETTE[1], "--", labels[1])):
         t = np.asarray(run.t, dtype=float)
@@ -611,8 +630,8 @@ def comparison(trajectory: Any, plain: Any = None, ax: Any = None, *, quantity: 
     ys = [np.asarray(r.error_norm if quantity == "error" else
                      np.asarray(r.control)[:, r.n_leaders:], dtype=float) for r in (traj, plain)]
     _positive_limits(ax, ys)
-    ax.set_xlabel("t")
-    ax.set_ylabel("||e(t)||" if quantity == "error" else "max_i ||u_i(t)||")
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel(plot_math("||e(t)||" if quantity == "error" else "max_i ||u_i(t)||"))
     _title(ax, title, "Error norm: compensated vs plain" if quantity == "error"
            else "Largest input: compensated vs plain")
     _legend(ax, legend)
