@@ -295,6 +295,9 @@ def test_square_every_certified_start_converges(tmp_path):
     html = (tmp_path / "square" / "campaign.html").read_text()
     assert "<svg" in html and "http" not in html.split("<svg", 1)[0].replace(
         "http://www.w3.org", "")
+    run = html.split("<h2>Run</h2>", 1)[1]  # the options as key = value lines, not a dict
+    assert "\n  samples = 60\n" in run and "\n  radii = 0.2, 0.45, 0.65, 0.7, 1\n" in run
+    assert "{&#39;" not in run and "{'" not in run
     assert (tmp_path / "square" / "campaign.pdf").read_bytes().startswith(b"%PDF")
 
 

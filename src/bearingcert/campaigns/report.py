@@ -39,7 +39,7 @@ from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
 from bearingcert.campaigns.result import IMPLEMENTATION_EVIDENCE
-from bearingcert.reports.plots import figure_svg, report_style
+from bearingcert.reports.plots import figure_svg, plot_math, report_style
 from bearingcert.formatting import key_values, number
 
 __all__ = [
@@ -157,7 +157,7 @@ def figure_convergence(result: Any) -> Figure:
             transform=ax.transAxes, fontsize=7, color="#57606a")
     ax.set_ylim(-0.03, 1.03)
     ax.set_xlim(left=0)
-    ax.set_xlabel("||e(0)|| (initial error of the followers)")
+    ax.set_xlabel(plot_math("||e(0)|| (initial error of the followers)"))
     ax.set_ylabel(_success_label(result))
     ax.set_title(f"{plan.name}: empirical basin (95 % Clopper-Pearson band) and certified radii")
     _legend(ax, fontsize=7, loc="lower left" if plan.nominal.holds else "center left")
@@ -212,7 +212,7 @@ def figure_gain_map(result: Any) -> Figure | None:
                     bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8})
         ax.set_xlim(a_grid[0], a_grid[-1])
         ax.set_ylim(max(b_all.min() - pad_b, 0), b_all.max() + pad_b)
-        ax.set_title(f"||e(0)|| = {r:.3g}", fontsize=9)
+        ax.set_title(plot_math(f"||e(0)|| = {r:.3g}"), fontsize=9)
         ax.set_xlabel("a")
     axes[0].set_ylabel("b")
     if sc is not None:
@@ -249,7 +249,7 @@ def figure_speeds(result: Any) -> Figure | None:
                 x[1] += lv.n
         xs = sorted(acc)
         ax.plot(xs, [acc[s][0] / max(acc[s][1], 1) for s in xs], marker="o", ms=4,
-                label=f"||e(0)|| = {r:.3g}")
+                label=plot_math(f"||e(0)|| = {r:.3g}"))
     ax.set_xlabel("factor on the leaders' velocity")
     ax.set_ylabel(_success_label(result))
     ax.set_ylim(-0.03, 1.03)
@@ -317,7 +317,7 @@ def figure_implementation(result: Any) -> Figure | None:
                        label="continuous law, same starts (median)")
         ax.set_yscale("log")
         ax.set_xlabel(xlabel)
-        ax.set_ylabel("ultimate ||e|| (median, 5-95 %)")
+        ax.set_ylabel(plot_math("ultimate ||e|| (median, 5-95 %)"))
         _legend(ax, fontsize=6)
     ax_noise.set_title("Error floor against noise", fontsize=9)
     ax_h.set_title("Error floor against h", fontsize=9)
@@ -410,14 +410,14 @@ def figure_histograms(result: Any) -> Figure:
                       dtype=float)
     peak = np.array([r["peak_control"] for r in recs if r["peak_control"] is not None],
                     dtype=float)
-    for ax, values, title, log in ((axes[0], final, "final ||e(T)||", True),
-                                   (axes[1], settle, "settling time", False),
-                                   (axes[2], peak, "peak ||u_i||", False)):
+    for ax, values, title, log in ((axes[0], final, plot_math("final ||e(T)||"), True),
+                                   (axes[1], settle, "settling time (s)", False),
+                                   (axes[2], peak, plot_math("peak ||u_i||"), False)):
         values = values[np.isfinite(values) & ((values > 0) if log else True)]
         if values.size:
             if log:
                 ax.hist(np.log10(values), bins=30, color="#1f77b4")
-                ax.set_xlabel(f"log10 {title}")
+                ax.set_xlabel(f"$\\log_{{10}}$ {title}")
             else:
                 ax.hist(values, bins=30, color="#1f77b4")
                 ax.set_xlabel(title)
