@@ -42,3 +42,24 @@ def square_dict() -> dict[str, Any]:
 def square(square_dict: dict[str, Any]) -> Formation:
     """The square-with-diagonals formation."""
     return formation_from_dict(square_dict)
+
+
+# certificates the figure tests share (test_plot.py, test_figure_layout.py): computed once a session
+
+
+@pytest.fixture(scope="session")
+def plot_square():
+    """The square over 3 s: certified, so its bound is proven."""
+    from bearingcert.certificate import certify
+
+    return certify(formation_from_dict(make_spec(gains={"a": 20, "b": 2},
+                                                 simulation={"horizon": 3})))
+
+
+@pytest.fixture(scope="session")
+def plot_unproven():
+    """paper-case1 over a short horizon: no invariant ball covers its start, the region is empty."""
+    from bearingcert.certificate import certify
+    from bearingcert.spec import load_formation
+
+    return certify(load_formation("paper-case1"), horizon=4)

@@ -22,16 +22,15 @@ MAX_REPR = 500
 
 
 @pytest.fixture(scope="module")
-def cert():
-    """The square: certified, so its bound is proven."""
-    return certify(formation_from_dict(make_spec(gains={"a": 20, "b": 2},
-                                                 simulation={"horizon": 3})))
+def cert(plot_square):
+    """The square: certified, so its bound is proven (conftest's, shared by the figure tests)."""
+    return plot_square
 
 
 @pytest.fixture(scope="module")
-def unproven():
+def unproven(plot_unproven):
     """paper-case1 over a short horizon: no invariant ball covers its start."""
-    return certify(load_formation("paper-case1"), horizon=4)
+    return plot_unproven
 
 
 @pytest.fixture(scope="module")
