@@ -344,19 +344,45 @@ def test_write_report_error(cert, tmp_path):
 @pytest.mark.skipif(shutil.which("chromium") is None,
                     reason="chromium is not on PATH: headless screenshot not possible here")
 def test_html_renders_in_chromium(written, tmp_path):
+    """The report's first screen (1200 x 900) in headless Chromium: the verdict box is there.
+
+    Its fill and border colours are read from the report's own CSS for its verdict; the box
+    must be a wide block of the fill colour starting in the upper half of the screen, framed
+    by the border colour (the word CERTIFIED is drawn in it too).
+    """
+    import matplotlib.image as mpimg
+    import numpy as np
+
     png = tmp_path / "shot.png"
     profile = tmp_path / "profile"
-    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
+    width, height = 1200, 900
+    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
                     "--disable-background-networking", "--disable-component-update",
-                    "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
-                    "--window-size=1200,2000", f"--screenshot={png}",
-                    written["html"].resolve().as_uri()], capture_output=True, timeout=120,
-                   check=True)
-    import matplotlib.image as mpimg
+                    "--disable-sync", "--no-first-run", "--hide-scrollbars",
+                    f"--user-data-dir={profile}", f"--window-size={width},{height}",
+                    f"--screenshot={png}", written["html"].resolve().as_uri()],
+                   capture_output=True, timeout=120, check=True)
+    img = mpimg.imread(str(png))[..., :3]
+    assert img.shape[:2] == (height, width)
+    assert float(img.std()) > 0.02  # not a blank page
+    html = written["html"].read_text()
+    verdict = json.loads(written["json"].read_text())["verdict"]
+    css = re.search(r"\.verdict-%s \{ border-color: (#[0-9a-f]{6}); background: (#[0-9a-f]{6}); \}"
+                    % verdict, html)
+    assert css, verdict
 
-    img = mpimg.imread(str(png))
-    assert img.shape[0] > 100 and img.shape[1] > 100
-    assert float(img[..., :3].std()) > 0.02  # not a blank page
+    def near(colour: str) -> np.ndarray:
+        rgb = np.array([int(colour[k:k + 2], 16) for k in (1, 3, 5)]) / 255.0
+        return np.all(np.abs(img - rgb) <= 4 / 255.0, axis=-1)
+
+    fill, border = near(css.group(2)), near(css.group(1))
+    rows = np.flatnonzero(fill.sum(axis=1) > 0.5 * width)  # rows the box spans, wall to wall
+    assert rows.size >= 60, rows.size                      # a box, not a stray line
+    assert rows[0] < height / 2                            # on the first screen, near the top
+    top, bottom = rows[0], rows[-1]
+    framed = border[max(top - 10, 0):bottom + 10]
+    assert framed.sum() > 2 * (bottom - top) + width       # its border (and the word) around it
+    assert fill.mean() > 0.05 and not border[: max(top - 10, 0)].any()
 
 
 def test_cli_certify_json(tmp_path):
