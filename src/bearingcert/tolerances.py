@@ -40,6 +40,10 @@ __all__ = [
     "PREFIX_MAX_STEP",
     "PREFIX_MAX_T",
     "PREFIX_TIME_BUDGET_S",
+    "LEADER_ENUMERATION_MAX",
+    "LEADER_DENSE_MAX",
+    "LEADER_BATCH_BYTES",
+    "LEADER_BOUND_RTOL",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -152,3 +156,23 @@ PREFIX_MAX_STEP = 1e-3
 PREFIX_MAX_T = 20.0
 #: Wall time (seconds) of one enclosure; when spent it stops and says where ("not proven").
 PREFIX_TIME_BUDGET_S = 30.0
+
+#: Leader selection (:mod:`bearingcert.design.leaders`) is exact — every one of the
+#: ``C(n, K)`` leader sets evaluated — when there are at most this many sets; beyond,
+#: greedy with single swaps and a proven upper bound (the gap reported). About a
+#: minute of batched ``eigvalsh`` at ``p (n - K) = 40``, far less for the shipped specs.
+LEADER_ENUMERATION_MAX = 20_000
+
+#: Largest ``p n`` for leader selection: it works on the dense bearing Laplacian
+#: (every candidate set is a principal submatrix, decomposed densely).
+LEADER_DENSE_MAX = 600
+
+#: Memory per batch of stacked ``B_ff`` submatrices handed to ``eigvalsh`` (bytes).
+LEADER_BATCH_BYTES = 32 * 2**20
+
+#: The leader-selection upper bound (Cauchy interlacing, a theorem) is evaluated with a
+#: float ``eigvalsh`` of ``B``; it is raised by ``LEADER_BOUND_RTOL * ||B||_inf`` to
+#: cover LAPACK's backward error (``O(N u ||B||)``), so it is an upper bound up to that
+#: float evaluation, not a verified one; the chosen set's own ``lambda_min`` is
+#: bounded below rigorously (:mod:`bearingcert.rigidity.verified`).
+LEADER_BOUND_RTOL = 1e-12

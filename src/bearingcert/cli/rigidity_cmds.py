@@ -81,6 +81,11 @@ def render_report(report) -> None:
             dirs = "; ".join("(" + ", ".join(f"{c:.3f}" for c in d) + ")" for d in f["directions"])
             ft.add_row(str(f["id"]), str(f["dof"]), dirs)
         con.print(ft)
+    lead = report.leader_suggestion
+    if lead is not None:
+        con.print(f"[bold red]leaders[/]: {lead['summary']}")
+        con.print(f"  why: {lead['reason']}")
+        con.print(f"  ({lead['method']})")
     if report.suggested_edges:
         done = "makes B_ff nonsingular" if report.suggestions_complete else "NOT sufficient"
         st = Table(title=f"suggested edges (greedy, cumulative; {done})")

@@ -14,6 +14,7 @@ from bearingcert.rigidity.eigen import (
     EigenResult,
     ShiftInvertFactor,
     lambda_min,
+    leader_set_spectra,
     null_space,
     rigidity_rank,
     schur_rank,
@@ -47,8 +48,10 @@ from bearingcert.rigidity.singular import (
     verify_null_vector,
 )
 from bearingcert.rigidity.suggestions import (
+    TWO_LEADERS_WHY,
     free_followers,
     suggest_edges,
+    suggest_leaders,
 )
 from bearingcert.rigidity.verified import (
     DELTA_FACTORS,
@@ -93,6 +96,7 @@ __all__ = [
     "rigidity_rank",
     "schur_rank",
     "ShiftInvertFactor",
+    "leader_set_spectra",
     "EXACT_MAX",
     "VERIFIED_MAX",
     "DELTA_FACTORS",
@@ -114,6 +118,8 @@ __all__ = [
     "verify_null_vector",
     "free_followers",
     "suggest_edges",
+    "suggest_leaders",
+    "TWO_LEADERS_WHY",
     "RigidityReport",
     "analyze_targets",
     "analyze_rigidity",

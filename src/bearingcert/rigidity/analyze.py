@@ -52,7 +52,7 @@ from bearingcert.rigidity.singular import (
     exact_bound_search,
     prove_singular,
 )
-from bearingcert.rigidity.suggestions import free_followers, suggest_edges
+from bearingcert.rigidity.suggestions import free_followers, suggest_edges, suggest_leaders
 from bearingcert.rigidity.verified import LowerBound, lower_bound_lambda_min
 from bearingcert.types import FloatArray, IntArray, RobotId
 
@@ -107,9 +107,14 @@ class RigidityReport:
         when it was computed (``null_dimension_exact``), otherwise from the
         float one (numerical evidence) when ``B_ff`` is numerically singular.
     suggested_edges : list of dict
-        Edges (spec ids) whose addition makes ``B_ff`` nonsingular, with the resulting ``lambda_min``.
+        Edges (spec ids) whose addition makes ``B_ff`` nonsingular, with the resulting
+        ``lambda_min``; empty when ``leader_suggestion`` says no edge can.
     suggestions_complete : bool
         True when the suggested edges suffice.
+    leader_suggestion : dict or None
+        With fewer than two leaders at distinct targets, ``B_ff`` is singular for
+        every graph: why, and which robot(s) to make leaders
+        (:func:`~bearingcert.rigidity.suggestions.suggest_leaders`); None otherwise.
     bound : LowerBound or None
         The full record of the rigorous bound attempt.
     """
@@ -139,6 +144,7 @@ class RigidityReport:
     bound: LowerBound | None = None
     null_dimension_exact: bool = False
     singularity: SingularityProof | None = None
+    leader_suggestion: dict[str, Any] | None = None
 
     @property
     def status(self) -> str:
@@ -179,7 +185,10 @@ class RigidityReport:
         if self.unique is False:
             dim = (f"nullity {self.null_dimension}" if self.null_dimension_exact
                    else f"nullity >= {self.singularity.dimension}")
-            return f"B_ff is singular ({dim}), proven by exactly verified null vectors"
+            text = f"B_ff is singular ({dim}), proven by exactly verified null vectors"
+            if self.leader_suggestion is not None:
+                text += f"; {self.leader_suggestion['summary']}"
+            return text
         if not self.unique_numerical:
             return (f"numerically singular (lambda_min <= {self.null_tolerance:.3g}) "
                     "but no exactly verified null vector, and no rigorous lower bound")
@@ -211,6 +220,8 @@ class RigidityReport:
             "rigidity_rank": self.rigidity_rank, "expected_rank": self.expected_rank,
             "rank_method": self.rank_method,
             "suggestions_complete": self.suggestions_complete,
+            "leader_suggestion": (None if self.leader_suggestion is None
+                                  else dict(self.leader_suggestion)),
             "null_dimension_exact": self.null_dimension_exact,
             "singularity_method": self.singularity_method,
             "singularity": None if self.singularity is None else self.singularity.to_dict(),
@@ -293,7 +304,8 @@ def analyze_targets(
     null_rtol : float
         Relative tolerance of the *numerical* singularity test (evidence only).
     suggest : bool
-        Suggest edges when ``B_ff`` is (numerically) singular.
+        Suggest edges when ``B_ff`` is (numerically) singular, or, with fewer
+        than two leaders at distinct targets (which no edge can fix), a leader.
     exact_max, verified_max, verified_sparse_max : int, optional
         Size limits ``p n_f`` of the exact, verified (dense) and verified
         (sparse Cholesky) lower bounds (default
@@ -409,6 +421,7 @@ def analyze_targets(
     null_exact = False
     if proof is not None and proof.singular is not None and proof.dimension_exact:
         null_dim, null_exact = int(proof.dimension), True
+    leaders = suggest_leaders(x, edges, n_leaders, ids) if suggest else None
     if (unique is False or (unique is None and numerically_singular)) and basis is None:
         basis, _ = null_space(Bff, tol, ordering=ordering)
     if unique is False or (unique is None and numerically_singular):
@@ -418,7 +431,9 @@ def analyze_targets(
             vecs = basis
             null_dim = basis.shape[1]
         free = free_followers(vecs, n_leaders, p, ids)
-        if suggest and free:
+        if leaders is not None:
+            complete = False  # no edge can fix it: the report says which robot should lead
+        elif suggest and free:
             small = N <= DENSE_MAX
             suggested, complete = suggest_edges(
                 x, edges, n_leaders, [f["index"] for f in free], ids, null_rtol,
@@ -439,7 +454,7 @@ def analyze_targets(
         infinitesimally_bearing_rigid=rank == expected, rigidity_rank=rank,
         expected_rank=expected, rank_method=rank_method, free_followers=free,
         suggested_edges=suggested, suggestions_complete=complete, bound=bound,
-        null_dimension_exact=null_exact, singularity=proof,
+        null_dimension_exact=null_exact, singularity=proof, leader_suggestion=leaders,
     )
 
 

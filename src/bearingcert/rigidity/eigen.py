@@ -21,11 +21,11 @@ from bearingcert.rigidity.laplacian import (
     laplacian_row_bound,
     nested_dissection_order,
 )
-from bearingcert.tolerances import NULL_RTOL
+from bearingcert.tolerances import LEADER_BATCH_BYTES, NULL_RTOL
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = ['NULL_RTOL', 'RANK_SVD_MAX', 'EigenResult', 'ShiftInvertFactor', 'smallest_eigenpairs',
-           'lambda_min', 'null_space', 'rigidity_rank', 'schur_rank']
+           'lambda_min', 'null_space', 'rigidity_rank', 'schur_rank', 'leader_set_spectra']
 
 
 
@@ -291,6 +291,54 @@ def null_space(
             note = "" if d < k else f" (truncated at {k})"
             return r.vectors[:, :d], f"{r.method}, eigenvalues <= {tol:.3g}{note}"
         k = min(2 * k, MAX_NULL_VECTORS, N - 2)
+
+
+def leader_set_spectra(B: FloatArray, leader_sets: IntArray, p: int) -> FloatArray:
+    """Spectra of ``B_ff`` for many leader sets: ``B`` without the leaders' blocks.
+
+    For a leader set ``L`` the follower block ``B_ff(L)`` is the principal
+    submatrix of the bearing Laplacian ``B`` that keeps the rows and columns of
+    the robots outside ``L`` (its eigenvalues do not depend on the followers'
+    order). The submatrices are stacked and handed to LAPACK's batched
+    ``eigvalsh`` a few at a time (at most ``LEADER_BATCH_BYTES`` each batch).
+
+    Parameters
+    ----------
+    B : ndarray, shape (p n, p n)
+        A dense bearing Laplacian.
+    leader_sets : ndarray of int, shape (s, K)
+        Robot indices of each leader set (distinct within a row).
+    p : int
+        Dimension.
+
+    Returns
+    -------
+    ndarray, shape (s, p (n - K))
+        The ascending eigenvalues of each ``B_ff(L)`` (float ``eigvalsh``).
+
+    Examples
+    --------
+    >>> B = np.diag(np.arange(6.0))  # three "robots" in p = 2
+    >>> leader_set_spectra(B, np.array([[0], [2]]), 2).tolist()
+    [[2.0, 3.0, 4.0, 5.0], [0.0, 1.0, 2.0, 3.0]]
+    """
+    B = np.asarray(B, dtype=float)
+    n = B.shape[0] // p
+    sets = np.asarray(leader_sets, dtype=np.int64).reshape(len(leader_sets), -1)
+    s, K = sets.shape
+    d = p * (n - K)
+    if s == 0 or d == 0:
+        return np.zeros((s, d))
+    keep = np.ones((s, n), dtype=bool)
+    keep[np.arange(s)[:, None], sets] = False
+    robots = np.nonzero(keep)[1].reshape(s, n - K)
+    rows = (robots[:, :, None] * p + np.arange(p)[None, None, :]).reshape(s, d)
+    chunk = max(1, int(LEADER_BATCH_BYTES // (8 * d * d)))
+    out = np.empty((s, d))
+    for a in range(0, s, chunk):
+        r = rows[a:a + chunk]
+        out[a:a + chunk] = np.linalg.eigvalsh(B[r[:, :, None], r[:, None, :]])
+    return out
 
 
 def rigidity_rank(positions: FloatArray, edges: IntArray, *, svd_max: int = RANK_SVD_MAX) -> tuple[int, str]:

@@ -1,4 +1,6 @@
-"""When the formation is not unique: which followers are free, which edges fix it.
+"""When the formation is not unique: which followers are free, which edges fix it,
+and — with fewer than two leaders at distinct targets, which no edge can fix — which
+robot should lead.
 """
 
 from __future__ import annotations
@@ -9,15 +11,29 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bearingcert.rigidity.eigen import MAX_NULL_VECTORS, NULL_RTOL, smallest_eigenpairs
+from bearingcert.rigidity.eigen import (
+    MAX_NULL_VECTORS,
+    NULL_RTOL,
+    leader_set_spectra,
+    smallest_eigenpairs,
+)
 from bearingcert.rigidity.laplacian import (
     bearing_laplacian,
     follower_block,
     laplacian_row_bound,
 )
+from bearingcert.tolerances import LEADER_DENSE_MAX, LEADER_ENUMERATION_MAX
 from bearingcert.types import FloatArray, IntArray, RobotId
 
-__all__ = ['free_followers', 'suggest_edges']
+__all__ = ['free_followers', 'suggest_edges', 'suggest_leaders', 'TWO_LEADERS_WHY']
+
+#: Why one leader never suffices, in one sentence (the rigidity report and leader selection).
+TWO_LEADERS_WHY = (
+    "the null space of the bearing Laplacian always holds the translations (1 (x) c) and the "
+    "scaling (v = x*); one leader l removes the translations but not the scaling about itself "
+    "(v_i = x*_i - x*_l gives B_ff v_f = 0 for every graph), so bearing-only formations need at "
+    "least two leaders at distinct targets (necessary; sufficient when the framework is "
+    "infinitesimally bearing rigid)")
 
 
 def free_followers(
@@ -179,3 +195,97 @@ def suggest_edges(
         if not order:
             break
     return chosen, False
+
+
+def suggest_leaders(
+    targets: FloatArray,
+    edges: IntArray,
+    n_leaders: int,
+    ids: tuple[RobotId, ...],
+    *,
+    dense_max: int = LEADER_DENSE_MAX,
+    max_sets: int = LEADER_ENUMERATION_MAX,
+) -> dict[str, Any] | None:
+    """With fewer than two leaders at distinct targets: why no edge helps, and who should lead.
+
+    The scaling about a leader ``l``, ``v_i = x*_i - x*_l``, satisfies ``B v = 0``
+    for every sensing graph and vanishes on every leader at ``x*_l``, so ``B_ff``
+    is singular whatever edges are added (:data:`TWO_LEADERS_WHY`). The robot
+    (or, with no leader, the pair of robots) to promote is the one whose
+    ``B_ff`` has the largest float ``lambda_min``, found by evaluating every
+    candidate (:func:`~bearingcert.rigidity.eigen.leader_set_spectra`; the exact
+    case of :func:`bearingcert.design.leaders.select_leaders` with ``k = 2``
+    keeping the leader).
+
+    Parameters
+    ----------
+    targets : ndarray, shape (n, p)
+        Targets, leaders first.
+    edges : ndarray, shape (m, 2)
+        Edges.
+    n_leaders : int
+        Number of leaders (0 allowed).
+    ids : tuple
+        Spec ids, leaders first.
+    dense_max : int
+        No candidate is evaluated when ``p n`` exceeds this (dense ``B``).
+    max_sets : int
+        No candidate is evaluated when there are more candidate sets than this.
+
+    Returns
+    -------
+    dict or None
+        None when at least two leaders have distinct targets. Otherwise
+        ``{"leaders_needed", "distinct_leader_targets", "edges_can_fix",
+        "summary", "reason", "add_leaders", "lambda_min_after", "method"}``: the
+        robots to make leaders (spec ids; empty when not evaluated) and the float
+        ``lambda_min(B_ff)`` with them; ``summary`` is one line, ``reason`` the why.
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.], [0., 1.]])
+    >>> e = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]])
+    >>> s = suggest_leaders(x, e, 1, (1, 2, 3, 4))
+    >>> s["edges_can_fix"], s["add_leaders"], round(s["lambda_min_after"], 6)
+    (False, [3], 1.0)
+    >>> suggest_leaders(x, e, 2, (1, 2, 3, 4)) is None
+    True
+    """
+    x = np.asarray(targets, dtype=float)
+    n, p = x.shape
+    distinct = int(np.unique(x[:n_leaders], axis=0).shape[0]) if n_leaders else 0
+    if distinct >= 2:
+        return None
+    where = ("no leader" if n_leaders == 0 else
+             f"one leader ({ids[0]})" if n_leaders == 1 else
+             f"{n_leaders} leaders, all at the same target ({', '.join(map(str, ids[:n_leaders]))})")
+    need = 2 - distinct
+    reason = f"no edge can fix B_ff: {TWO_LEADERS_WHY}"
+    out: dict[str, Any] = {"leaders_needed": 2, "distinct_leader_targets": distinct,
+                           "edges_can_fix": False,
+                           "summary": f"{where}: no edge can fix B_ff; "
+                                      + ("a second leader, at another target, is needed"
+                                         if need == 1 else
+                                         "two leaders at distinct targets are needed"),
+                           "reason": reason, "add_leaders": [], "lambda_min_after": None}
+    kept = list(range(n_leaders))
+    pool = [i for i in range(n_leaders, n) if not (distinct and np.array_equal(x[i], x[0]))]
+    sets = ([kept + [c] for c in pool] if need == 1 else
+            [kept + [a, b] for k, a in enumerate(pool) for b in pool[k + 1:]
+             if not np.array_equal(x[a], x[b])])
+    if p * n > dense_max or len(sets) > max_sets or not sets:
+        out["method"] = (f"not evaluated: p n = {p * n} > {dense_max} or {len(sets)} candidate "
+                         f"sets > {max_sets}" if sets else "no candidate at a distinct target")
+        return out
+    B = np.asarray(bearing_laplacian(x, np.asarray(edges, dtype=np.int64), sparse=False))
+    values = leader_set_spectra(B, np.array(sets, dtype=np.int64), p)[:, 0]
+    best = int(np.argmax(values))
+    out["add_leaders"] = [ids[i] for i in sets[best][n_leaders:]]
+    out["lambda_min_after"] = float(values[best])
+    add = " and ".join(str(v) for v in out["add_leaders"])
+    out["summary"] = (f"{out['summary']}: make robot{'s' if need == 2 else ''} {add} "
+                      f"{'a leader' if need == 1 else 'leaders'} (then lambda_min(B_ff) = "
+                      f"{values[best]:.6g}, the largest among the candidates)")
+    out["method"] = (f"every one of the {len(sets)} candidate leader sets keeping the existing "
+                     "leaders evaluated (float eigvalsh of B_ff); the largest lambda_min is chosen")
+    return out

@@ -36,6 +36,9 @@ def _rigidity(c: Any, methods: _Methods, have: set[str]) -> Section:
                 ("Bearing rigidity rank", f"{rig.rigidity_rank} of {rig.expected_rank} "
                                           f"({'infinitesimally bearing rigid' if rig.infinitesimally_bearing_rigid else 'not infinitesimally bearing rigid'}; "
                                           f"{methods.ref(rig.rank_method)})")]
+        lead = rig.leader_suggestion
+        if lead is not None:
+            rows.append(("Leaders", f"{lead['summary']}. Why: {lead['reason']}"))
         tables.append(_kv(rows, "Lemma 1: the leaders and the bearings fix the target formation "
                                 "iff B_ff is nonsingular (Assumption 3)."))
         if rig.free_followers:
