@@ -50,6 +50,8 @@ _LAZY = {
     "plot": "bearingcert.plot",
     "animate": "bearingcert.reports.animation",
     "design_topology": "bearingcert.design.topology",
+    "select_leaders": "bearingcert.design.leaders",
+    "LeaderSelection": "bearingcert.design.leaders",
     "generate_spec": "bearingcert.design.generators",
     "campaign": "bearingcert.campaigns.api",
     "CampaignResult": "bearingcert.campaigns.result",

@@ -21,6 +21,8 @@ import numpy.typing as npt
 __all__ = [
     "ReportFormat",
     "REPORT_FORMATS",
+    "LeaderMethod",
+    "LEADER_METHODS",
     "RobotId",
     "Coordinate",
     "Role",
@@ -129,6 +131,10 @@ KernelBackend: TypeAlias = Literal["numba", "numpy"]
 IMPLEMENTATION_MODES: tuple[str, ...] = get_args(ImplementationMode)
 SAMPLED_INTEGRATORS: tuple[str, ...] = get_args(SampledIntegrator)
 KERNEL_BACKENDS: tuple[str, ...] = get_args(KernelBackend)
+
+#: How :func:`bearingcert.design.leaders.select_leaders` searches: every set, greedy, or by size.
+LeaderMethod: TypeAlias = Literal["auto", "exact", "greedy"]
+LEADER_METHODS: tuple[str, ...] = get_args(LeaderMethod)
 
 #: A report format written by ``certify`` (the keys of ``reports.writer.REPORT_FILES``).
 ReportFormat: TypeAlias = Literal["html", "pdf", "json"]

@@ -1,4 +1,4 @@
-"""Design tools: formation generators (grid, Delaunay) and sensing-topology design."""
+"""Design tools: formation generators (grid, Delaunay), sensing-topology design, leader selection."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from bearingcert.design.generators import (
     make_layout,
     spec_to_yaml,
 )
+from bearingcert.design.leaders import LeaderSelection, leader_upper_bounds, select_leaders
 from bearingcert.design.topology import (
     TopologyDesign,
     candidate_pairs,
@@ -36,4 +37,7 @@ __all__ = [
     "design_topology",
     "edge_contributions",
     "exhaustive_topology",
+    "LeaderSelection",
+    "leader_upper_bounds",
+    "select_leaders",
 ]
