@@ -200,3 +200,22 @@ def test_readme_documents_design_leaders():
     s = select_leaders("paper-case1", 2)
     assert int(claim.group(1)) == s.sets and [int(claim.group(2)), int(claim.group(3))] == s.leaders
     assert float(claim.group(4)) == pytest.approx(s.lambda_min, abs=5e-5)
+
+
+def test_cli_design_leaders_refuses_beyond_the_dense_size():
+    res = runner.invoke(app, ["design", "grid-1000", "--leaders", "2"])
+    assert res.exit_code == 2 and "p*n = 2000 exceeds" in res.stderr
+    assert "grid-1000" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_theory_figures_paper_case1():
+    """docs/theory.md 17.3: K = 2 optimum 0.1718 (interlacing 0.4628, diagonal 1.191);
+    K = 4: greedy 0.884, optimum 1.070, bound 1.191."""
+    two = select_leaders("paper-case1", 2)
+    assert two.bounds["interlacing"] == pytest.approx(0.4628, abs=5e-5)
+    assert two.bounds["diagonal"] == pytest.approx(1.191, abs=5e-4)
+    exact, greedy = select_leaders("paper-case1", 4), select_leaders("paper-case1", 4, method="greedy")
+    assert exact.lambda_min == pytest.approx(1.070, abs=5e-4)
+    assert greedy.lambda_min == pytest.approx(0.884, abs=5e-4)
+    assert greedy.upper_bound == pytest.approx(1.191, abs=5e-4)
+    assert greedy.optimality_gap == pytest.approx(0.307, abs=5e-4)

@@ -159,13 +159,15 @@ PREFIX_TIME_BUDGET_S = 30.0
 
 #: Leader selection (:mod:`bearingcert.design.leaders`) is exact — every one of the
 #: ``C(n, K)`` leader sets evaluated — when there are at most this many sets; beyond,
-#: greedy with single swaps and a proven upper bound (the gap reported). About a
-#: minute of batched ``eigvalsh`` at ``p (n - K) = 40``, far less for the shipped specs.
+#: greedy with single swaps and a proven upper bound (the gap reported). Measured:
+#: 12,650 sets of order ``p (n - K) = 42`` in 2 s (batched ``eigvalsh``).
 LEADER_ENUMERATION_MAX = 20_000
 
 #: Largest ``p n`` for leader selection: it works on the dense bearing Laplacian
-#: (every candidate set is a principal submatrix, decomposed densely).
-LEADER_DENSE_MAX = 600
+#: (every candidate set is a principal submatrix, decomposed densely; the greedy
+#: decomposes about ``(K + 2K) n`` of them). Measured on a loaded 2-core machine:
+#: ``n = 150``, ``p = 2``, ``K = 3`` in 52 s; ``n = 300`` (``p n = 600``), ``K = 2`` took 9 minutes.
+LEADER_DENSE_MAX = 400
 
 #: Memory per batch of stacked ``B_ff`` submatrices handed to ``eigvalsh`` (bytes).
 LEADER_BATCH_BYTES = 32 * 2**20
