@@ -298,7 +298,7 @@ def certify(
                      "frozen-time equilibrium next to the target, at the regularisation floor "
                      f"{fmt(trep.regularisation_floor)} at t = {fmt(sim_settings.horizon)} "
                      "(it grows as psitilde decays, and shrinks with eps; docs/theory.md section "
-                     f"17); the run converged when ||e(T)|| <= max({CONVERGENCE_RTOL:g} ||e(0)||, "
+                     f"18); the run converged when ||e(T)|| <= max({CONVERGENCE_RTOL:g} ||e(0)||, "
                      f"{FLOOR_FACTOR:g} x the floor).")
     if entry is not None:
         notes.append(f"From t = {fmt(entry)} s on the simulated state lies in the certified ball: "

@@ -4,7 +4,7 @@ With fixed leaders and the regularised law ``a xi + b psitilde^2 xi / (||xi||^2 
 the error does not go to 0: near the target the compensation is a finite gain
 ``a + b psitilde(t)^2 / eps`` against the disturbance ``psi``, and the run follows the
 *frozen-time equilibrium* ``x_eq(t)``, the zero of the closed-loop field at the time ``t``
-held fixed, next to the target (docs/theory.md section 17). Its distance
+held fixed, next to the target (docs/theory.md section 18). Its distance
 ``floor(t) = ||x_eq(t) - x*||`` is the **regularisation floor**; it grows while
 ``psitilde`` decays as long as ``b psitilde^2 >> a eps`` (the gain falls faster than the
 disturbance), and shrinks in proportion to ``eps``. paper-case1: 2.9e-5 at t = 2, 2.0e-3
