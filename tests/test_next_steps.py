@@ -63,6 +63,13 @@ def test_the_eps_step_is_the_pattern_certificate_at_that_eps(case1_cert):
     assert case1_cert.proof.pattern.radius_practical is None
 
 
+def test_the_leader_step_is_the_best_leader_set(case1_cert):
+    step = next(s for s in case1_cert.next_steps if s.kind == "leaders")
+    sel = bc.select_leaders("paper-case1", 2, method="exact")
+    assert step.values["leaders"] == [4, 7] and sorted(sel.leaders) == [4, 7]
+    assert step.values["lambda_min"] == pytest.approx(sel.lambda_min, rel=1e-12)
+
+
 def test_the_edge_step_matches_the_rigidity_analysis_of_the_new_graph(case1_cert):
     step = _step(case1_cert, "edges")
     f = bc.load_formation("paper-case1")
@@ -99,7 +106,9 @@ def test_one_leader_is_told_it_needs_two_not_an_edge():
     assert c.verdict == "failed"
     kinds = [s.kind for s in c.next_steps]
     assert kinds == ["leaders"], kinds
-    assert "scaling" in c.next_steps[0].text and "no edge can fix it" in c.next_steps[0].text
+    text = c.next_steps[0].text
+    assert "make robot 3 a leader" in text and "No sensing edge can fix" in text
+    assert "scaling" in text and c.next_steps[0].values["add_leaders"] == [3]
 
 
 def test_cli_prints_the_next_steps_and_json_carries_them(tmp_path):
@@ -114,7 +123,7 @@ def test_cli_prints_the_next_steps_and_json_carries_them(tmp_path):
     path = tmp_path / "one-leader.json"
     path.write_text(json.dumps(spec))
     r = CliRunner().invoke(app, ["certify", str(path), "--out", str(tmp_path), "--quiet"])
-    assert r.exit_code == 1 and "next (leaders): Make at least 1 more robot a leader" in r.stdout
+    assert r.exit_code == 1 and "next (leaders): Leaders: make robot 3 a leader" in r.stdout
 
 
 def test_one_certified_radius_in_the_report_and_the_campaign():

@@ -19,7 +19,9 @@ not generic, and says how (its ``method``):
   (:func:`bearingcert.rigidity.suggestions.strengthening_edges`, floats: a ranking) with the
   gain threshold ``a`` scales to (it is proportional to ``1 / lambda``), or, for a
   formation that is not unique, the edges that fix it;
-* ``leaders`` — fewer than two leaders: what bearing-only formations need, and why.
+* ``leaders`` — fewer than two leaders at distinct targets: what bearing-only formations need,
+  why, and which robot to promote (the rigidity analysis's ``leader_suggestion``); otherwise the
+  leader set of the same size with the largest ``lambda_min(B_ff)``, by enumeration (floats).
 
 A certified verdict has none.
 
@@ -33,6 +35,7 @@ Examples
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -42,11 +45,19 @@ from bearingcert.certificate.checks import Check, fmt
 from bearingcert.proofs.ball import minimal_gain
 from bearingcert.proofs.pattern import pattern_certificate
 from bearingcert.proofs.start import ProofReport
-from bearingcert.rigidity.suggestions import strengthening_edges
+import numpy as np
+
+from bearingcert.rigidity.eigen import leader_set_spectra
+from bearingcert.rigidity.laplacian import bearing_laplacian
+from bearingcert.rigidity.suggestions import TWO_LEADERS_WHY, strengthening_edges
+from bearingcert.tolerances import LEADER_DENSE_MAX, LEADER_ENUMERATION_MAX
 from bearingcert.spec.formation import Formation
 from bearingcert.types import NextStepKind, Verdict
 
-__all__ = ["NextStep", "next_steps", "EPS_STEP"]
+__all__ = ["NextStep", "next_steps", "EPS_STEP", "LEADER_GAIN_RTOL"]
+
+#: A leader set is suggested when its ``lambda_min(B_ff)`` beats the spec's by this fraction.
+LEADER_GAIN_RTOL = 0.05
 
 #: The smaller ``eps`` a ``law3`` step tries (a factor on the spec's): one more pattern
 #: certificate, no search.
@@ -94,20 +105,45 @@ def _with_edge(formation: Formation, edge: tuple[Any, Any]) -> Formation:
     return formation_from_dict(spec)
 
 
-def _leaders(formation: Formation) -> list[NextStep]:
-    nl = formation.n_leaders
-    if nl >= 2:
+def _leaders(formation: Formation, rigidity: Any) -> list[NextStep]:
+    """Fewer than two leaders at distinct targets: the rigidity analysis's suggestion."""
+    sug = getattr(rigidity, "leader_suggestion", None)
+    if sug is None:
         return []
+    add = sug.get("add_leaders") or []
+    who = (f"make robot{'s' if len(add) > 1 else ''} {' and '.join(map(str, add))} "
+           f"{'a leader' if len(add) == 1 else 'leaders'} (then lambda_min(B_ff) = "
+           f"{fmt(sug['lambda_min_after'])})" if add else "add a leader at another target")
     return [NextStep(
-        "leaders",
-        f"Make at least {2 - nl} more robot{'s' if 2 - nl > 1 else ''} a leader: with "
-        f"{'one leader' if nl == 1 else 'no leader'} the bearings fix the formation only up to "
-        + ("a scaling about that leader" if nl == 1 else "translation and scaling")
-        + " (x - x_l -> s (x - x_l) keeps every bearing), so lambda_min(B_ff) = 0 for every "
-        "sensing graph and no edge can fix it; two leaders at distinct positions remove the "
-        "scaling (uniqueness then needs the graph to be infinitesimally bearing rigid).",
-        "exact (Lemma 1: the scaling direction is in the null space of B_ff)",
-        {"leaders": nl, "needed": 2})]
+        "leaders", f"Leaders: {who}. No sensing edge can fix this formation: "
+        f"{TWO_LEADERS_WHY}.",
+        "exact (the scaling about the leader is in the null space of B_ff for every graph); "
+        "the robot to promote: " + str(sug.get("method", "")),
+        {"add_leaders": list(add), "lambda_min_after": sug.get("lambda_min_after"),
+         "leaders_needed": sug.get("leaders_needed", 2)})]
+
+
+def _better_leaders(formation: Formation, base: float | None) -> list[NextStep]:
+    """The leader set of the same size with the largest ``lambda_min(B_ff)`` (enumerated)."""
+    n, k, p = formation.n, formation.n_leaders, formation.dimension
+    if base is None or k < 2 or formation.moving_leaders or p * n > LEADER_DENSE_MAX \
+            or math.comb(n, k) > LEADER_ENUMERATION_MAX:
+        return []
+    sets = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)
+    B = np.asarray(bearing_laplacian(formation.targets, formation.edges, sparse=False))
+    values = leader_set_spectra(B, sets, p)[:, 0]
+    best = int(np.argmax(values))
+    if not values[best] > base * (1 + LEADER_GAIN_RTOL):
+        return []
+    ids = [formation.ids[i] for i in sets[best]]
+    return [NextStep(
+        "leaders", f"Leaders {', '.join(map(str, ids))} (instead of "
+        f"{', '.join(map(str, formation.ids[:k]))}) give lambda_min(B_ff) = {fmt(values[best])}, "
+        f"against {fmt(base)} now: the same graph and targets, a larger margin in every "
+        "condition that has lambda (bearingcert design --leaders "
+        f"{k} {formation.name}).",
+        f"numerical: all {len(sets)} leader sets of size {k} enumerated (float eigvalsh)",
+        {"leaders": ids, "lambda_min": float(values[best]), "baseline": base})]
 
 
 def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None,
@@ -139,7 +175,7 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
     """
     if verdict == "certified":
         return []
-    steps = _leaders(formation)
+    steps = _leaders(formation, rigidity)
     by_key = {c.key: c for c in checks}
     uniq = by_key.get("uniqueness")
     if uniq is not None and uniq.status == "fail":
@@ -221,6 +257,7 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
             + " (docs/theory.md section 16).",
             "validated integration (research, issue 20)",
             {"T": q.T, "stopped_at": stop}))
+    steps += _better_leaders(formation, getattr(rigidity, "lambda_min", None))
     if not steps or (lam and formation.n <= 60 and not moving):
         best = strengthening_edges(formation.targets, formation.edges, formation.n_leaders,
                                    formation.ids, top=1)
