@@ -13,6 +13,7 @@ import numpy as np
 from bearingcert.dynamics.laws import law_uses_eps
 from bearingcert.errors import ArgumentError
 from bearingcert.types import FloatArray
+from bearingcert.tolerances import FLOOR_FACTOR
 
 from bearingcert.reports.plots.style import (
     MAX_PLOTTED_ROBOTS,
@@ -70,7 +71,8 @@ def certificate_overlays(certificate: Any, t: FloatArray | None = None) -> dict[
     dict
         ``bound`` (ndarray or None) on ``bound_t``, ``proven`` (bool), ``ball``
         (the radius of the proven invariant ball, or None), ``entry_time``,
-        ``conditional`` (the paper-style radius, not guaranteed, or None).
+        ``conditional`` (the paper-style radius, not guaranteed, or None), ``floor`` (the
+        regularisation floor of the run, or None).
     """
     from bearingcert.certificate.promise import proven_bound
 
@@ -78,7 +80,8 @@ def certificate_overlays(certificate: Any, t: FloatArray | None = None) -> dict[
     traj = figure_trajectory(cert)
     proof = cert.proof
     out: dict[str, Any] = {"bound": None, "bound_t": None, "proven": False, "ball": None,
-                           "entry_time": cert.entry_time, "conditional": None}
+                           "entry_time": cert.entry_time, "conditional": None,
+                           "floor": getattr(cert.trajectory_report, "floor", None)}
     if proof is None or traj is None:
         return out
     tt = np.asarray(traj.t if t is None else t, dtype=float)
@@ -102,7 +105,7 @@ def certificate_overlays(certificate: Any, t: FloatArray | None = None) -> dict[
 def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
            bound_t: FloatArray | None = None, proven: bool | None = None,
            ball: float | None = None, entry_time: float | None = None,
-           conditional: float | None = None, total: bool = True,
+           conditional: float | None = None, floor: Any = None, total: bool = True,
            max_followers: int = MAX_PLOTTED_ROBOTS, inset: bool | None = None,
            legend: str | None = "outside", title: str | None = None) -> Any:
     """Formation errors ``||e_i(t)||`` per follower on a log axis, with the proof's bound.
@@ -130,6 +133,9 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         When the run enters that ball.
     conditional : float, optional
         A paper-style radius (conditional on no sliding): drawn as NOT guaranteed.
+    floor : Floor, optional
+        The regularisation floor (:func:`bearingcert.checks.convergence.regularisation_floor`,
+        numerical: where the regularised law settles); from a certificate by default.
     total : bool
         Draw ``||e(t)||`` (all robots stacked) in black.
     max_followers : int
@@ -156,6 +162,7 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         ball = over["ball"] if ball is None else ball
         entry_time = over["entry_time"] if entry_time is None else entry_time
         conditional = over["conditional"] if conditional is None else conditional
+        floor = over["floor"] if floor is None else floor
     ax = _new_axes(ax, legend=legend)
     t = np.asarray(traj.t, dtype=float)
     idx = plot_index(traj)
@@ -196,6 +203,14 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
         ax.axhline(conditional, color="#8250df", lw=1.0, ls=":",
                    label=f"paper-style radius {conditional:.4g}: NOT guaranteed (assumes no sliding)")
         values.append(np.array([conditional]))
+    if floor is not None:
+        ft, fv = np.asarray(floor.t, dtype=float), np.asarray(floor.value, dtype=float)
+        ok = np.isfinite(fv) & (fv > 0)
+        if ok.any():
+            ax.plot(ft[ok], fv[ok], color="#6e7781", lw=1.1, ls=(0, (4, 2)),
+                    label=plot_math("regularisation floor (frozen-time equilibrium; "
+                                    f"converged: ||e(T)|| <= {FLOOR_FACTOR:g} x floor)"))
+            values.append(fv[ok])
     if entry_time is not None and math.isfinite(entry_time):
         ax.axvline(entry_time, color=_PROVEN, lw=0.9, ls=":",
                    label=f"enters the certified ball ($t$ = {entry_time:.4g} s)")
