@@ -28,6 +28,7 @@ _LAZY = {
     "Formation": "bearingcert.spec",
     "FormationSpec": "bearingcert.spec",
     "load_formation": "bearingcert.spec",
+    "as_formation": "bearingcert.spec",
     "loads_formation": "bearingcert.spec",
     "parse_expression": "bearingcert.spec",
     "shipped_formations": "bearingcert.spec",

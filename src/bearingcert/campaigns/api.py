@@ -41,6 +41,7 @@ from bearingcert.errors import ArgumentError
 from bearingcert.fileio import atomic_write
 from bearingcert.jsonutil import dumps
 from bearingcert.spec.formation import Formation
+from bearingcert.spec.loader import DEFAULT_FORMATION, FormationLike, as_formation
 from bearingcert.spec.model import CampaignSpec
 
 __all__ = ["campaign", "replay", "campaign_dir", "CAMPAIGN_FILES"]
@@ -75,16 +76,8 @@ def campaign_dir(out: str | os.PathLike[str], name: str) -> Path:
     return Path(out) / slug
 
 
-def _load(formation: Formation | str | os.PathLike[str] | None) -> Formation:
-    if isinstance(formation, Formation):
-        return formation
-    from bearingcert.spec import load_formation
-
-    return load_formation(formation)
-
-
 def campaign(
-    formation: Formation | str | os.PathLike[str] | None = None,
+    formation: FormationLike | None = None,
     options: CampaignSpec | None = None,
     *,
     out: str | os.PathLike[str] | None = None,
@@ -147,7 +140,7 @@ def campaign(
     >>> r.certified_radius["ball"]["holds"], sum(x["certified"] for x in r.records)
     (True, 4)
     """
-    f = _load(formation)
+    f = as_formation(formation, default=DEFAULT_FORMATION)
     opts = resolve_campaign(f, options, **overrides)
     plan = plan_campaign(f, opts, lambda_lower)
     cdir = None if out is None else campaign_dir(out, f.name)
@@ -264,7 +257,7 @@ def _parse_id(sample_id: str) -> tuple[int, int]:
 def replay(
     sample_id: str,
     out: str | os.PathLike[str],
-    formation: Formation | str | os.PathLike[str] | None = None,
+    formation: FormationLike | None = None,
     *,
     save: bool = True,
 ) -> ReplayResult:
@@ -293,7 +286,7 @@ def replay(
     """
     root = Path(out)
     if formation is not None and not (root / PLAN_FILE).is_file():
-        root = campaign_dir(out, _load(formation).name)
+        root = campaign_dir(out, as_formation(formation).name)
     plan_file = root / PLAN_FILE
     if not plan_file.is_file():
         raise ArgumentError(f"no campaign in {root} (no {PLAN_FILE}): run the campaign first")

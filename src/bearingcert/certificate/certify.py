@@ -69,6 +69,7 @@ from bearingcert.simulation.settings import (
     split_overrides,
 )
 from bearingcert.spec.formation import Formation
+from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.types import FloatArray, Objective
 
@@ -114,7 +115,7 @@ class _Stages:
 
 
 def certify(
-    formation: Formation,
+    formation: FormationLike,
     *,
     settings: CertifySettings | None = None,
     simulation: SimulationSettings | None = None,
@@ -127,8 +128,10 @@ def certify(
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         The formation (see :func:`bearingcert.spec.load_formation`).
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     settings : CertifySettings, optional
         The gain-design objective and margin.
     simulation : SimulationSettings, optional
@@ -162,6 +165,7 @@ def certify(
     >>> cert.verdict, cert.check("ball").status
     ('certified', 'pass')
     """
+    formation = as_formation(formation)
     from bearingcert.checks.trajectory import analyze_trajectory
     from bearingcert.gains import analyze_gains
     from bearingcert.rigidity import analyze_rigidity

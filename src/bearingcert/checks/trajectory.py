@@ -36,6 +36,7 @@ import numpy as np
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation
+from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression, sympy_to_backend
 from bearingcert.types import FloatArray
 
@@ -408,7 +409,7 @@ def _boxes(traj: Any, n_leaders: int) -> FloatArray:
 
 def analyze_trajectory(
     traj: Any,
-    formation: Formation,
+    formation: FormationLike,
     *,
     scale_rtol: float | None = None,
     box_check: bool = True,
@@ -419,8 +420,10 @@ def analyze_trajectory(
     ----------
     traj : Trajectory
         A simulated trajectory of ``formation``.
-    formation : Formation
+    formation : Formation or str or path-like
         The formation it was simulated from.
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     scale_rtol : float, optional
         Relative slack of ``S(t) <= S0``; default 0: the comparison is exact on
         the sampled values (a slack scaled by the integrator's ``rtol`` would
@@ -444,6 +447,7 @@ def analyze_trajectory(
     >>> rep.assumption1_holds, rep.assumption4_holds, rep.converged
     (True, True, True)
     """
+    formation = as_formation(formation)
     from bearingcert.symbolic.intervals import verify_psi_bound
 
     t = np.asarray(traj.t, dtype=float)

@@ -28,7 +28,7 @@ import numpy as np
 from bearingcert.errors import SolverError, SpecError
 from bearingcert.rigidity.laplacian import projection_blocks
 from bearingcert.spec.formation import Formation
-from bearingcert.spec.loader import formation_from_dict
+from bearingcert.spec.loader import FormationLike, as_formation, formation_from_dict
 from bearingcert.types import FloatArray, IntArray, RobotId
 
 __all__ = [
@@ -310,7 +310,7 @@ def _uniqueness(formation: Formation) -> tuple[str, str]:
 
 
 def design_topology(
-    formation: Formation,
+    formation: FormationLike,
     budget: int,
     *,
     radius: float | None = None,
@@ -321,8 +321,10 @@ def design_topology(
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         The formation whose targets are kept (its edges are replaced).
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     budget : int
         Number of edges with at least one follower to choose.
     radius : float, optional
@@ -351,6 +353,7 @@ def design_topology(
     >>> round(d.lambda_min, 3), d.lambda_min <= d.relaxation_bound + 1e-6
     (0.191, True)
     """
+    formation = as_formation(formation)
     x, nl, p = formation.targets, formation.n_leaders, formation.dimension
     d = p * formation.n_followers
     if d > SDP_MAX_DIMENSION:

@@ -48,6 +48,7 @@ from bearingcert.proofs.ball import minimal_gain
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
 from bearingcert.proofs.start import ProofReport, apriori_section, prove_start
+from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.gains.region import (
     DEFAULT_GAIN_LIMITS,
@@ -469,7 +470,7 @@ def _S0_from(formation, S0, S0_source) -> tuple[float, str, tuple | None]:
 
 
 def analyze_gains(
-    formation,
+    formation: FormationLike,
     *,
     rigidity=None,
     objective: Objective = "max-rate",
@@ -505,8 +506,10 @@ def analyze_gains(
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         A loaded formation.
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     rigidity : RigidityReport, optional
         A precomputed :func:`bearingcert.rigidity.analyze.analyze_rigidity` report.
     objective : {"max-rate", "min-bound", "min-gain", "pareto"}
@@ -556,6 +559,7 @@ def analyze_gains(
     >>> round(r.apriori.sharpened.radius, 3), r.verdict
     (1.203, 'not certified')
     """
+    formation = as_formation(formation)
     if objective not in OBJECTIVES:
         raise SpecError(f"unknown objective {objective!r} (choose from {', '.join(OBJECTIVES)})",
                         field="objective")

@@ -72,6 +72,7 @@ from bearingcert.simulation.settings import (
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.spec.formation import Formation, leader_displacement
+from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.spec.model import ImplementationSpec
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.tolerances import RK4_STABILITY_LIMIT
@@ -478,8 +479,10 @@ class SampledSimulator:
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         The formation.
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     implementation : ImplementationSpec or dict, optional
         Replaces the spec's ``implementation:`` section.
     settings : SimulationSettings, optional
@@ -504,9 +507,10 @@ class SampledSimulator:
     (40, 'sampled-zoh(rk4)', [0.0, 0.5, 1.0, 1.5, 2.0])
     """
 
-    def __init__(self, formation: Formation, implementation: Any = None,
+    def __init__(self, formation: FormationLike, implementation: Any = None,
                  settings: SimulationSettings | None = None, *, law: str | ControlLaw | None = None,
                  kernels: KernelBackend | None = None, **overrides: Any) -> None:
+        formation = as_formation(formation)
         start = time.perf_counter()
         sim, impl = _split(overrides)
         if law is not None:
@@ -577,7 +581,7 @@ class SampledSimulator:
 
 
 def simulate_sampled(
-    formation: Formation,
+    formation: FormationLike,
     *,
     x0: FloatArray | None = None,
     implementation: Any = None,
@@ -591,8 +595,10 @@ def simulate_sampled(
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         The formation.
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     x0 : array_like, shape (n, p) or (n_f, p), optional
         Initial positions replacing the spec's.
     implementation : ImplementationSpec or dict, optional
@@ -636,6 +642,7 @@ def simulate_sampled(
     >>> run.samples, run.trajectory.x.shape, bool(run.trajectory.final_error < 0.05)
     (500, (11, 4, 2), True)
     """
+    formation = as_formation(formation)
     sim = SampledSimulator(formation, implementation, settings, law=law, kernels=kernels,
                            **overrides)
     return sim.run(x0, record=record)

@@ -27,7 +27,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -55,6 +55,9 @@ from bearingcert.rigidity.singular import (
 from bearingcert.rigidity.suggestions import free_followers, suggest_edges
 from bearingcert.rigidity.verified import LowerBound, lower_bound_lambda_min
 from bearingcert.types import FloatArray, IntArray, RobotId
+
+if TYPE_CHECKING:
+    from bearingcert.spec.loader import FormationLike
 
 __all__ = ['RigidityReport', 'analyze_targets', 'analyze_rigidity', 'rigidity_from_graph']
 
@@ -443,13 +446,14 @@ def analyze_targets(
     )
 
 
-def analyze_rigidity(formation, *, rigorous: bool = True) -> RigidityReport:
+def analyze_rigidity(formation: FormationLike, *, rigorous: bool = True) -> RigidityReport:
     """Analyse a formation: ``lambda_min(B_ff)``, a rigorous bound, uniqueness, rank test.
 
     Parameters
     ----------
-    formation : Formation
-        A loaded formation (:func:`bearingcert.load_formation`).
+    formation : Formation or str or path-like
+        A loaded formation (:func:`bearingcert.load_formation`), a shipped
+        formation's name or a spec file's path (:func:`bearingcert.spec.as_formation`).
     rigorous : bool
         Prove a lower bound on ``lambda_min(B_ff)`` (exact or verified
         floating point, by size); without it the verdict can only be
@@ -466,6 +470,9 @@ def analyze_rigidity(formation, *, rigorous: bool = True) -> RigidityReport:
     >>> r.unique, round(r.lambda_min, 3), r.lambda_min_lower_bound <= r.lambda_min
     (True, 0.102, True)
     """
+    from bearingcert.spec.loader import as_formation  # the spec layer imports rigidity lazily
+
+    formation = as_formation(formation)
     return analyze_targets(
         formation.targets, formation.edges, formation.n_leaders, ids=formation.ids,
         name=formation.name, targets_exact=lambda: formation.targets_exact, rigorous=rigorous,

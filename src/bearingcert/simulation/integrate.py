@@ -72,6 +72,7 @@ from bearingcert.simulation.closedloop import ClosedLoop, build_closed_loop, ini
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.formation import Formation
+from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
@@ -387,8 +388,10 @@ class Simulator:
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         The formation.
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     settings : SimulationSettings, optional
         Replaces the spec's ``simulation`` section.
     law : str or ControlLaw, optional
@@ -419,8 +422,9 @@ class Simulator:
     (True, 2)
     """
 
-    def __init__(self, formation: Formation, settings: SimulationSettings | None = None, *,
+    def __init__(self, formation: FormationLike, settings: SimulationSettings | None = None, *,
                  law: str | ControlLaw | None = None, **overrides: Any) -> None:
+        formation = as_formation(formation)
         control_law = None
         if law is not None:
             control_law = get_law(law)
@@ -505,7 +509,7 @@ class Simulator:
 
 
 def simulate(
-    formation: Formation,
+    formation: FormationLike,
     *,
     x0: FloatArray | None = None,
     law: str | ControlLaw | None = None,
@@ -518,8 +522,10 @@ def simulate(
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         The formation.
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     x0 : array_like, shape (n, p) or (n_f, p), optional
         Initial positions replacing the spec's (all robots, or the followers).
     law : str or ControlLaw, optional
@@ -563,6 +569,7 @@ def simulate(
     >>> bool(traj.final_error < 1e-3)
     True
     """
+    formation = as_formation(formation)
     sim = Simulator(formation, settings, law=law, **overrides)
     return sim.run(x0, chunks=chunks, progress=progress)
 

@@ -10,6 +10,8 @@ from bearingcert.spec.expressions import (
 from bearingcert.spec.formation import Formation, build_formation
 from bearingcert.spec.loader import (
     DEFAULT_FORMATION,
+    FormationLike,
+    as_formation,
     formation_from_dict,
     formations_dir,
     load_formation,
@@ -22,6 +24,8 @@ from bearingcert.spec.model import FormationSpec, spec_json_schema
 __all__ = [
     "DEFAULT_FORMATION",
     "Formation",
+    "FormationLike",
+    "as_formation",
     "FormationSpec",
     "build_formation",
     "formation_from_dict",

@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeAlias
 
 import yaml
 from pydantic import ValidationError
 
-from bearingcert.errors import SpecError, SpecFileError
+from bearingcert.errors import ArgumentError, SpecError, SpecFileError
 from bearingcert.spec.formation import Formation, build_formation
 from bearingcert.spec.model import FormationSpec
 
@@ -24,11 +25,16 @@ __all__ = [
     "resolve_spec_path",
     "load_formation",
     "loads_formation",
+    "as_formation",
+    "FormationLike",
     "formation_from_dict",
 ]
 
 #: The formation that commands use when none is given.
 DEFAULT_FORMATION = "paper-case1"
+#: What every public function that takes a formation accepts: a loaded
+#: :class:`Formation`, a shipped formation's name or a spec file's path.
+FormationLike: TypeAlias = "Formation | str | os.PathLike[str]"
 #: File extensions understood, and the format each means.
 SPEC_SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".toml": "toml", ".json": "json"}
 
@@ -335,3 +341,43 @@ def load_formation(spec: str | Path | None = None) -> Formation:
         raise SpecFileError("not a text file (not UTF-8)", file=source) from None
     data = _parse(text, fmt, source)
     return formation_from_dict(data, source, hashlib.sha256(raw).hexdigest())
+
+
+def as_formation(formation: FormationLike | None, *, default: str | None = None) -> Formation:
+    """The one place a public function's ``formation`` argument becomes a :class:`Formation`.
+
+    Parameters
+    ----------
+    formation : Formation or str or path-like or None
+        A loaded formation (returned as it is), a shipped formation's name
+        (``"square"``) or a spec file's path.
+    default : str, optional
+        What None stands for (a shipped name or a path); without it None is refused.
+
+    Returns
+    -------
+    Formation
+
+    Raises
+    ------
+    SpecError
+        For a name that is neither a file nor a shipped formation, or a bad spec.
+    ArgumentError
+        For anything else (None without a default, a number, a dict ...).
+
+    Examples
+    --------
+    >>> as_formation("square").name
+    'square'
+    >>> f = load_formation("square"); as_formation(f) is f
+    True
+    """
+    if isinstance(formation, Formation):
+        return formation
+    if formation is None and default is not None:
+        formation = default
+    if isinstance(formation, (str, os.PathLike)):
+        return load_formation(formation)
+    raise ArgumentError(
+        f"formation: expected a Formation, a shipped formation's name or a spec file's path, "
+        f"got {type(formation).__name__} (load a dict with bearingcert.spec.formation_from_dict)")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.lines import Line2D
@@ -30,12 +30,16 @@ from bearingcert.reports.plots.style import (
     plotted_followers,
 )
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+    from bearingcert.spec.loader import FormationLike
+
 __all__ = [
     "topology",
     "trajectories",
 ]
 
-def topology(formation: Any, ax: Any = None, *, labels: bool | None = None,
+def topology(formation: FormationLike | Certificate, ax: Any = None, *, labels: bool | None = None,
              legend: str | None = "best", title: str | None = None) -> Any:
     """The sensing graph on the target formation (as the paper's Fig. 1).
 
@@ -44,8 +48,9 @@ def topology(formation: Any, ax: Any = None, *, labels: bool | None = None,
 
     Parameters
     ----------
-    formation : Formation or Certificate
-        The formation (a certificate's formation is used).
+    formation : Formation or Certificate or str or path-like
+        The formation (a certificate's formation is used; a shipped formation's
+        name or a spec file's path is loaded, :func:`bearingcert.spec.as_formation`).
     ax : matplotlib Axes, optional
         Where to draw (3-D for a 3-D formation); a new figure when None.
     labels : bool, optional
@@ -59,7 +64,9 @@ def topology(formation: Any, ax: Any = None, *, labels: bool | None = None,
     -------
     matplotlib.axes.Axes
     """
-    f = formation.formation if _is_certificate(formation) else formation
+    from bearingcert.spec.loader import as_formation
+
+    f = as_formation(formation.formation if _is_certificate(formation) else formation)
     pos = np.asarray(f.targets, dtype=float)
     p, nl = f.dimension, f.n_leaders
     ax = _new_axes(ax, "3d" if p == 3 else None)
