@@ -112,7 +112,7 @@ def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float, float, fl
         after = client.run(_cpu)
         workers = sum(after[w] - before[w] for w in after)
     assert ex.computed == len(plan.batches)
-    return startup, run, sum(r["wall_time_s"] for r in ex.records), workers, here
+    return startup, run, sum(ex.sample_times.values()), workers, here
 
 
 def main() -> None:

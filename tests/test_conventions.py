@@ -5,6 +5,7 @@ bump does not change."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -34,8 +35,9 @@ def test_version_flag_prints_the_package_version():
     # the console script is this app's main
     scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["bearingcert"] == "bearingcert.cli.app:main"
-    run = subprocess.run([sys.executable, "-c", "import sys; sys.argv = ['bearingcert', '--version'];"
-                          " from bearingcert.cli.app import main; main()"],
+    script = ("import sys; sys.argv = ['bearingcert', '--version'];"
+              " from bearingcert.cli.app import main; main()")
+    run = subprocess.run([sys.executable, "-c", script],
                          capture_output=True, text=True, env=_env(), timeout=120)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == f"bearingcert {expected}"
@@ -166,3 +168,148 @@ def test_a_spec_path_is_accepted():
     path = shipped_formations()["cycle"]
     assert bearingcert.analyze_rigidity(path).unique is False
     assert bearingcert.analyze_rigidity(str(path)).unique is False
+
+
+# -- campaigns: repr, to_pandas, exactly N samples, progress, reproducible files ---------
+
+def _tiny(samples, **kw):
+    from bearingcert import campaign
+
+    return campaign("square", scheduler="none", samples=samples, horizon=1.0, report=False,
+                    **kw)
+
+
+def test_campaign_repr_is_short_and_says_what_matters():
+    r = _tiny(6, radii=[0.3, 0.6])
+    text = repr(r)
+    assert len(text) < 1000 and len(text.splitlines()) <= 6, text
+    assert text.startswith("<CampaignResult 'square': 6 samples, 2 levels, exit code 0")
+    assert r.headline in text
+    assert "r=0.3: 3/3" in text and "r=0.6: 3/3" in text  # P(success) per level
+    ball = r.certified_radius["ball"]["radius"]
+    assert f"ball {ball:.4g}" in text
+    # many levels: the first few listed, the rest counted
+    many = _tiny(9)
+    assert len(repr(many)) < 1200 and f"{len(many.levels) - 6} more levels" in repr(many)
+
+
+def test_campaign_to_pandas_is_the_record_table():
+    import pyarrow.parquet as pq
+
+    from bearingcert.campaigns.store import RECORD_FIELDS, _schema
+
+    r = _tiny(5, radii=[0.3, 0.6])
+    df = r.to_pandas()
+    assert len(df) == r.n_samples == 5
+    assert list(df.columns) == _schema(r.plan.parameter_names).names
+    assert set(df.columns) == set(RECORD_FIELDS) - {"parameters"}  # square has no parameters
+    assert df["id"].tolist() == [rec["id"] for rec in r.records]
+    assert df["final_error"].tolist() == [rec["final_error"] for rec in r.records]
+    # the same table as the stored samples.parquet
+    out = _tiny(5, radii=[0.3, 0.6])
+    assert out.to_pandas().equals(df)
+
+
+def test_campaign_with_parameters_has_one_column_per_parameter():
+    from bearingcert import campaign
+    from bearingcert.campaigns.store import _schema
+
+    r = campaign("square-class", scheduler="none", samples=2, radii=[0.3], horizon=1.0,
+                 report=False, parameter_sampling="grid", parameter_points=2)
+    df = r.to_pandas()
+    assert r.plan.parameter_names and len(r.plan.models) >= 2
+    assert len(df) == r.n_samples == 2 * len(r.plan.models)
+    assert list(df.columns) == _schema(r.plan.parameter_names).names
+    for p in r.plan.parameter_names:
+        assert df[f"param_{p}"].tolist() == [rec["parameters"][p] for rec in r.records]
+
+
+def test_samples_means_exactly_n():
+    from bearingcert.campaigns.plan import samples_per_radius
+
+    for n in (5, 7, 20):
+        r = _tiny(n)  # 8 automatic radii by default: 5 and 7 use fewer radii, 20 uses all 8
+        assert len(r.records) == n and sum(lv.n for lv in r.levels) == n
+        assert len(r.levels) == min(n, 8)
+        counts = [lv.n for lv in r.levels]
+        assert max(counts) - min(counts) <= 1
+    assert samples_per_radius(20, 8) == (3, 3, 3, 3, 2, 2, 2, 2)
+    two = _tiny(7, radii=[0.2, 0.4], batch_size=2)
+    assert [lv.n for lv in two.levels] == [4, 3] and len(two.records) == 7
+    # exactly N per gain point
+    sweep = _tiny(5, radii=[0.3], gains={"a": [2, 4, 2], "b": [1, 1, 1]})
+    assert len(sweep.plan.models) == 2 and len(sweep.records) == 10
+
+
+def test_fewer_samples_than_given_radii_is_an_argument_error():
+    import pytest
+
+    from bearingcert.errors import ArgumentError
+
+    with pytest.raises(ArgumentError, match="samples: 2 samples cannot cover 3 radii"):
+        _tiny(2, radii=[0.1, 0.2, 0.3])
+
+
+def test_cli_samples_is_exact_and_progress_is_lines_on_a_pipe(tmp_path):
+    import json
+
+    args = [sys.executable, "-m", "bearingcert", "campaign", "square", "--samples", "7",
+            "--horizon", "1", "--scheduler", "none", "--batch-size", "1", "--out",
+            str(tmp_path / "c"), "--no-report", "--json"]
+    run = subprocess.run(args, capture_output=True, text=True, env=_env(), timeout=600)
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(run.stdout)
+    assert doc["n_samples"] == 7
+    lines = run.stderr.splitlines()
+    assert lines and all(line.strip() for line in lines), repr(run.stderr)
+    progress = [line for line in lines if line.startswith("bearingcert: campaign: ")]
+    assert progress[0].startswith("bearingcert: campaign: 0/7 samples (0 %)")
+    assert progress[-1].startswith("bearingcert: campaign: 7/7 samples (100 %)")
+    assert len(progress) >= 3  # a line at least every 10 % (batches of one sample)
+    assert "\x1b" not in run.stderr  # no terminal control codes
+
+
+def test_progress_lines_are_thinned():
+    import io
+    from contextlib import redirect_stderr
+
+    from bearingcert.cli.campaign_cmds import CampaignProgress
+
+    buf = io.StringIO()
+    with redirect_stderr(buf):
+        p = CampaignProgress(tty=False)
+        for done in range(0, 1001):
+            p(done, 1000)
+    lines = buf.getvalue().splitlines()
+    # the first, one per 10 % (or per LINE_EVERY seconds, never in this fast loop), the last
+    assert 11 <= len(lines) <= 12, lines
+    assert lines[0].startswith("bearingcert: campaign: 0/1000") and "100 %" in lines[-1]
+
+
+def test_two_runs_write_identical_files_but_timing(tmp_path, monkeypatch):
+    from bearingcert import campaign
+    from bearingcert.campaigns.api import TIMING_FILE
+
+    trees = []
+    for name in ("one", "two", "two"):  # the third resumes the second (every batch reused)
+        (tmp_path / name).mkdir(exist_ok=True)
+        monkeypatch.chdir(tmp_path / name)
+        r = campaign("square", scheduler="none", samples=5, horizon=1.0, out="campaigns",
+                     batch_size=2)
+        root = tmp_path / name / "campaigns" / "square"
+        trees.append({p.relative_to(root).as_posix(): p.read_bytes()
+                      for p in sorted(root.rglob("*")) if p.is_file()})
+        assert {"campaign.json", "campaign.html", "campaign.pdf", "samples.parquet",
+                TIMING_FILE} <= set(trees[-1])
+        assert "execution" not in json.loads(trees[-1]["campaign.json"])
+        timing = json.loads(trees[-1][TIMING_FILE])
+        assert timing["execution"]["scheduler"] == r.execution["scheduler"]
+        assert set(timing["sample_wall_time_s"]) == {rec["id"] for rec in r.records}
+    assert r.execution["batches_reused"] == len(r.plan.batches)
+    for other in trees[1:]:
+        assert set(other) == set(trees[0])
+        differ = sorted(k for k in trees[0] if trees[0][k] != other[k])
+        assert differ in ([], [TIMING_FILE]), differ
+    assert trees[0][TIMING_FILE] != trees[1][TIMING_FILE]
+    # the stored records carry no wall time
+    assert b"wall_time_s" not in trees[0]["samples.parquet"]

@@ -6,6 +6,9 @@ A campaign's directory ``OUT/<name>/`` holds:
 * ``samples/batch-NNNNNN.parquet``: the raw records, one atomic file per
   batch, written as each batch finishes; ``samples.parquet``: all of them;
 * ``campaign.json``, ``campaign.html``, ``campaign.pdf``: the summary and the report;
+* ``timing.json``: how it ran (scheduler, workers, batches computed and reused, the wall
+  times, each sample's wall time): the one file that differs between two runs of the
+  same campaign; every other file depends only on the spec, the options and the seed;
 * ``worst/<id>.x0.json`` and ``worst/<id>.spec.json``: each worst case's
   followers' start (``n_f`` rows) and the spec of its gain / speed /
   parameter point with the campaign's simulation settings, so that
@@ -44,11 +47,16 @@ from bearingcert.spec.formation import Formation
 from bearingcert.spec.loader import DEFAULT_FORMATION, FormationLike, as_formation
 from bearingcert.spec.model import CampaignSpec
 
-__all__ = ["campaign", "replay", "campaign_dir", "CAMPAIGN_FILES"]
+__all__ = ["campaign", "replay", "campaign_dir", "CAMPAIGN_FILES", "TIMING_FILE",
+           "TIMING_FORMAT"]
 
 #: The summary and report files of a campaign, by format.
 CAMPAIGN_FILES: dict[str, str] = {"json": "campaign.json", "html": "campaign.html",
                                   "pdf": "campaign.pdf"}
+#: The execution record of a campaign's directory: everything that differs run to run.
+TIMING_FILE = "timing.json"
+#: Format tag of ``timing.json``.
+TIMING_FORMAT = "bearingcert-campaign-timing-1"
 
 
 def campaign_dir(out: str | os.PathLike[str], name: str) -> Path:
@@ -154,24 +162,46 @@ def campaign(
     execution = {"batches_computed": ex.computed, "batches_reused": ex.reused,
                  "scheduler": ex.scheduler, "workers": ex.workers,
                  "wall_time_s": ex.wall_time_s,
-                 "sample_time_s": float(sum(r["wall_time_s"] for r in records)),
-                 "samples_per_s": (len(records) / ex.wall_time_s if ex.wall_time_s > 0 and ex.computed
-                                   else None)}
+                 "sample_time_s": float(sum(ex.sample_times.values())),
+                 "samples_per_s": (len(ex.sample_times) / ex.wall_time_s
+                                   if ex.wall_time_s > 0 and ex.computed else None)}
     result = CampaignResult(plan=plan, levels=levels, worst=tuple(worst), records=records,
                             gain_boundaries=tuple(boundaries), execution=execution,
                             campaign_dir=cdir, implementation=implemented)
     if cdir is not None:
-        files = _write_outputs(result, cdir, report)
+        files = _write_outputs(result, cdir, report, ex.sample_times)
         result = dataclasses.replace(result, files=files)
     return result
 
 
-def _write_outputs(result: CampaignResult, cdir: Path, report: bool) -> dict[str, Path]:
+def _timing(result: CampaignResult, cdir: Path, sample_times: dict[str, float]) -> dict[str, Any]:
+    """``timing.json``: this run's execution, and every sample's wall time (those of the
+    batches an earlier run of the same plan computed kept from its ``timing.json``)."""
+    times: dict[str, float] = {}
+    try:
+        old = json.loads((cdir / TIMING_FILE).read_text(encoding="utf-8"))
+        if old.get("config_hash") == result.plan.config_hash:
+            times.update(old.get("sample_wall_time_s") or {})
+    except (OSError, ValueError, AttributeError):
+        pass
+    times.update(sample_times)
+    ids = [r["id"] for r in result.records]
+    return {"format": TIMING_FORMAT, "config_hash": result.plan.config_hash,
+            "execution": dict(result.execution),
+            "sample_wall_time_s": {i: times[i] for i in ids if i in times}}
+
+
+def _write_outputs(result: CampaignResult, cdir: Path, report: bool,
+                   sample_times: dict[str, float]) -> dict[str, Path]:
     plan = result.plan
     files: dict[str, Path] = {}
     files["samples"] = write_batch(cdir / "samples.parquet", result.records,
                                    plan.parameter_names, plan.config_hash, -1)
-    files["json"] = atomic_write(cdir / CAMPAIGN_FILES["json"], dumps(result.to_dict()) + "\n")
+    # the summary without the wall-clock figures: those go to timing.json
+    files["json"] = atomic_write(cdir / CAMPAIGN_FILES["json"],
+                                 dumps(result.to_dict(timings=False)) + "\n")
+    files["timing"] = atomic_write(cdir / TIMING_FILE,
+                                   dumps(_timing(result, cdir, sample_times)) + "\n")
     if report:
         from bearingcert.campaigns.report import render_campaign_html, render_campaign_pdf
 
@@ -277,7 +307,7 @@ def replay(
     Returns
     -------
     ReplayResult
-        ``reproduced`` when every field but the wall time equals the stored record.
+        ``reproduced`` when every field equals the stored record.
 
     Raises
     ------
@@ -301,7 +331,7 @@ def replay(
     record, traj = simulate_sample(model_runtime(plan.spec, job), job, index)
     diffs: tuple[str, ...] = ()
     if stored is not None:
-        diffs = tuple(k for k in record if k != "wall_time_s" and record[k] != stored.get(k))
+        diffs = tuple(k for k in record if record[k] != stored.get(k))
     files: dict[str, Path] = {}
     if save and traj is not None:
         target = root / "replay" / f"{record['id']}.npz"

@@ -10,8 +10,8 @@ killed resumes with the same plan and computes only the batches without a
 file. Results depend only on the plan: a sample's start comes from the seed
 and its (radius, index) (:mod:`bearingcert.campaigns.sampling`), so neither
 the batching, the number of workers nor the completion order changes them
-(wall times excepted). Dask reruns a batch whose worker died
-(:data:`RETRIES`).
+(the wall times are kept apart from the records, in ``timing.json``). Dask
+reruns a batch whose worker died (:data:`RETRIES`).
 """
 
 from __future__ import annotations
@@ -20,13 +20,19 @@ import os
 import time
 import uuid
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 
 from bearingcert.campaigns.plan import PLAN_FILE, Batch, CampaignPlan
-from bearingcert.campaigns.store import SAMPLES_DIR, batch_path, read_batch, write_batch
+from bearingcert.campaigns.store import (
+    SAMPLES_DIR,
+    TIMING_FIELD,
+    batch_path,
+    read_batch,
+    write_batch,
+)
 from bearingcert.campaigns.worker import run_batch
 from bearingcert.dynamics.laws import user_laws
 from bearingcert.errors import ArgumentError
@@ -64,6 +70,8 @@ class ExecutionReport:
         Worker processes (1 in-process).
     wall_time_s : float
         Wall time of the execution (cluster start-up included).
+    sample_times : dict of str to float
+        Wall time of each sample computed by this call, by id (not in the records).
     """
 
     records: tuple[dict[str, Any], ...]
@@ -72,6 +80,7 @@ class ExecutionReport:
     scheduler: str
     workers: int
     wall_time_s: float
+    sample_times: dict[str, float] = field(default_factory=dict)
 
 
 def default_workers() -> int:
@@ -170,7 +179,11 @@ def execute(
     if progress is not None:
         progress(count["samples"], total)
 
+    sample_times: dict[str, float] = {}
+
     def finished(index: int, records: list[dict[str, Any]]) -> None:
+        for rec in records:
+            sample_times[rec["id"]] = float(rec.pop(TIMING_FIELD))
         if cdir is not None:
             write_batch(batch_path(cdir, index), records, plan.parameter_names,
                         plan.config_hash, index)
@@ -200,7 +213,8 @@ def execute(
     records.sort(key=lambda r: (r["level"], r["index"]))
     return ExecutionReport(records=tuple(records), computed=len(pending), reused=len(done),
                            scheduler=name if pending else "none (all batches on disk)",
-                           workers=n_workers, wall_time_s=time.perf_counter() - clock)
+                           workers=n_workers, wall_time_s=time.perf_counter() - clock,
+                           sample_times=sample_times)
 
 
 def _warm() -> bool:

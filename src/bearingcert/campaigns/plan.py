@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -58,11 +57,12 @@ __all__ = [
     "Batch",
     "CampaignPlan",
     "plan_campaign",
+    "samples_per_radius",
     "level_formation",
 ]
 
 #: Format tag of ``campaign-plan.json``.
-PLAN_FORMAT = "bearingcert-campaign-plan-2"
+PLAN_FORMAT = "bearingcert-campaign-plan-3"
 #: The plan's file name in a campaign's directory.
 PLAN_FILE = "campaign-plan.json"
 
@@ -379,6 +379,32 @@ def _hash(obj: Any) -> str:
     return hashlib.sha256(dumps(obj, indent=None).encode()).hexdigest()
 
 
+def samples_per_radius(samples: int, n_radii: int) -> tuple[int, ...]:
+    """Exactly ``samples`` spread over the radii as evenly as possible (the first get one more).
+
+    Parameters
+    ----------
+    samples : int
+        The samples per gain / speed / parameter point (and implementation level).
+    n_radii : int
+        The number of radii (at most ``samples``).
+
+    Returns
+    -------
+    tuple of int
+        Samples per radius; they add up to ``samples``.
+
+    Examples
+    --------
+    >>> samples_per_radius(20, 8)
+    (3, 3, 3, 3, 2, 2, 2, 2)
+    >>> samples_per_radius(7, 1)
+    (7,)
+    """
+    q, rem = divmod(int(samples), int(n_radii))
+    return tuple(q + (1 if k < rem else 0) for k in range(int(n_radii)))
+
+
 def plan_campaign(formation: Formation, options: CampaignSpec,
                   lambda_lower: float | None = None, lambda_method: str | None = None,
                   ) -> CampaignPlan:
@@ -467,9 +493,14 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
         reference, kind = nominal.radius, "the invariant ball's geometric limit r_sigma"
     if options.radii is not None:
         radii = tuple(float(r) for r in options.radii)
-    else:
-        radii = tuple(default_radii(reference, options.levels, options.max_radius_factor))
-    per = math.ceil(options.samples / len(radii))
+        if options.samples < len(radii):
+            raise ArgumentError(f"samples: {options.samples} samples cannot cover "
+                                f"{len(radii)} radii (give at least one sample per radius, "
+                                "or fewer radii)")
+    else:  # at most one automatic radius per sample
+        radii = tuple(default_radii(reference, min(options.levels, options.samples),
+                                    options.max_radius_factor))
+    per_radius = samples_per_radius(options.samples, len(radii))
     impls = implementation_levels(formation, options, settings)
     levels: list[Level] = []
     batches: list[Batch] = []
@@ -477,6 +508,7 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
         with_continuous = not impls or bool(options.implementation.continuous)
         for impl in ((None,) if with_continuous else ()) + impls:
             for ri, r in enumerate(radii):
+                per = per_radius[ri]
                 lv = Level(len(levels), m.index, ri, r, per,
                            None if impl is None else impl.index)
                 levels.append(lv)

@@ -581,14 +581,12 @@ def _context(result: Any) -> dict[str, Any]:
         certified[key] = {"radius_text": _fmt(radius, 6) if radius else "none",
                           "kind": c["kind"], "reason": c.get("reason", "")}
     status = "fail" if result.violations else ("warn" if result.exit_code else "ok")
-    ex = result.execution
     run = "\n".join([
         f"options: {plan.options.model_dump()}",
         f"settings: {plan.settings.model_dump()}",
         f"lambda_min(B_ff) >= {_fmt(plan.lambda_lower, 8)} ({plan.lambda_method})",
-        f"batches computed {ex.get('batches_computed')}, reused {ex.get('batches_reused')}; "
-        f"scheduler {ex.get('scheduler')}, workers {ex.get('workers')}; wall "
-        f"{_fmt(ex.get('wall_time_s'))} s, simulation time {_fmt(ex.get('sample_time_s'))} s",
+        # the report depends only on the plan: how it ran differs run to run
+        "scheduler, workers, batches and wall times: timing.json beside this report",
         f"config hash {plan.config_hash}",
     ])
     proofs = []

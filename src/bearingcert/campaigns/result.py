@@ -10,7 +10,10 @@ from typing import Any
 from bearingcert.jsonutil import to_jsonable
 
 __all__ = ["LevelSummary", "ImplementationSummary", "WorstCase", "CampaignResult",
-           "ReplayResult", "CAMPAIGN_FORMAT", "IMPLEMENTATION_EVIDENCE"]
+           "ReplayResult", "CAMPAIGN_FORMAT", "IMPLEMENTATION_EVIDENCE", "REPR_LEVELS"]
+
+#: Levels that :meth:`CampaignResult.__repr__` lists (the rest are counted).
+REPR_LEVELS = 6
 
 #: Format tag of ``campaign.json``.
 CAMPAIGN_FORMAT = "bearingcert-campaign-2"
@@ -236,7 +239,7 @@ class WorstCase:
                             "replay": list(self.commands)})
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class CampaignResult:
     """Everything a campaign found (``bearingcert.campaign``, ``bearingcert campaign``).
 
@@ -255,7 +258,8 @@ class CampaignResult:
         ``kappa_sharpened`` (the paper-style region is ``a b > kappa``) and
         ``a_ball`` (the compensation-free region is ``a > a_ball``).
     execution : dict
-        Batches computed and reused, the scheduler, the workers, wall time.
+        Batches computed and reused, the scheduler, the workers, wall time (what differs
+        run to run: written to ``timing.json``, not to ``campaign.json``).
     campaign_dir : pathlib.Path or None
         Where the campaign's files are.
     files : dict of str to pathlib.Path
@@ -273,6 +277,49 @@ class CampaignResult:
     campaign_dir: Path | None = None
     files: dict[str, Path] = field(default_factory=dict)
     implementation: tuple[ImplementationSummary, ...] = ()
+
+    def __repr__(self) -> str:
+        """A few lines: the name, samples and levels, the headline, the certified radii and
+        P(success) per level (the first :data:`REPR_LEVELS`); ``records`` holds the rest."""
+        def num(v: Any) -> str:
+            return "none" if v is None else f"{v:.4g}"
+
+        cr = self.certified_radius
+        several = len({(m.a, m.b, m.speed, tuple(m.parameters.items()))
+                       for m in self.plan.models}) > 1
+        parts = []
+        for lv in self.levels[:REPR_LEVELS]:
+            where = f"r={lv.radius:.4g}" + (f" a={lv.a:.4g} b={lv.b:.4g}" if several else "")
+            where += "" if lv.implementation is None else f" impl {lv.implementation}"
+            parts.append(f"{where}: {lv.success}/{lv.n} [{lv.ci[0]:.2f}, {lv.ci[1]:.2f}]")
+        more = len(self.levels) - REPR_LEVELS
+        where = "in memory" if self.campaign_dir is None else f"in {self.campaign_dir}"
+        return "\n".join([
+            f"<CampaignResult {self.name!r}: {self.n_samples} samples, {len(self.levels)} "
+            f"levels, exit code {self.exit_code}, {where}>",
+            f"  {self.headline}",
+            f"  certified radius (proofs): ball {num(cr['ball']['radius'])}, pattern "
+            f"{num(cr['pattern']['radius'])}; conditional on no sliding: paper "
+            f"{num(cr['paper']['radius'])}, sharpened {num(cr['sharpened']['radius'])}",
+            "  P(success) with 95 % interval: " + "; ".join(parts)
+            + (f"; ... {more} more levels" if more > 0 else ""),
+            "  (.levels, .worst, .records, .to_pandas(), .to_dict())",
+        ])
+
+    def to_pandas(self) -> Any:
+        """The sample records as a pandas DataFrame, one row per sample.
+
+        The columns are the Arrow schema of the stored records
+        (:class:`bearingcert.campaigns.store.SampleRecord`, one ``param_<name>``
+        column per dynamics parameter): the same table as ``samples.parquet``.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
+        from bearingcert.campaigns.store import records_table
+
+        return records_table(self.records, self.plan.parameter_names).to_pandas()
 
     @property
     def name(self) -> str:
@@ -381,8 +428,9 @@ class CampaignResult:
         Parameters
         ----------
         timings : bool
-            Include the wall-clock figures (``execution``); without them the
-            document depends only on the spec, the options and the seed.
+            Include how it ran (``execution``: wall times, batches reused ...); without
+            it the document depends only on the spec, the options and the seed
+            (``campaign.json`` is written without it, ``timing.json`` holds it).
 
         Returns
         -------
@@ -437,7 +485,7 @@ class ReplayResult:
     stored : dict or None
         The record the campaign stored (None when its batch is not on disk).
     differences : tuple of str
-        Fields that differ (wall time excluded); empty when reproduced.
+        Fields that differ; empty when reproduced.
     trajectory : Trajectory or None
         The replayed trajectory (None when the integration failed without one).
     files : dict of str to pathlib.Path
@@ -453,7 +501,7 @@ class ReplayResult:
 
     @property
     def reproduced(self) -> bool:
-        """True when the replay's record equals the stored one (wall time excluded)."""
+        """True when the replay's record equals the stored one."""
         return self.stored is not None and not self.differences
 
     def to_dict(self) -> dict[str, Any]:

@@ -19,7 +19,9 @@ __all__ = [
     "SampleRecord",
     "RECORD_FIELDS",
     "IMPLEMENTATION_RECORD_FIELDS",
+    "TIMING_FIELD",
     "batch_path",
+    "records_table",
     "write_batch",
     "read_batch",
 ]
@@ -83,9 +85,13 @@ class SampleRecord:
     intersample_excess: float | None = _col("float64")
     steps: int | None = _col("int64")
     t_end: float | None = _col("float64")
-    wall_time_s: float | None = _col("float64")
 
 
+#: The per-sample wall time that a batch task (``worker.run_batch``) adds to each record: not a
+#: record field (it differs run to run); :func:`bearingcert.campaigns.execution.execute`
+#: splits it off and the campaign keeps it in ``timing.json``, so that the stored records
+#: depend on the plan only.
+TIMING_FIELD = "wall_time_s"
 #: Every field of a sample record, in order (:class:`SampleRecord`).
 RECORD_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SampleRecord))
 #: The record fields of a sampled-data level (null for the continuous law's samples).
@@ -157,6 +163,35 @@ def write_batch(path: str | os.PathLike[str], records: Sequence[dict[str, Any]],
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    table = records_table(records, parameter_names)
+    table = table.replace_schema_metadata(
+        {"bearingcert.campaign": config_hash, "bearingcert.batch": str(int(index))})
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return atomic_write(path, sink.getvalue().to_pybytes())
+
+
+def records_table(records: Sequence[dict[str, Any]], parameter_names: Sequence[str]) -> Any:
+    """The records as an Arrow table of :class:`SampleRecord`'s schema (a batch file's rows).
+
+    Parameters
+    ----------
+    records : sequence of dict
+        The records (exactly :data:`RECORD_FIELDS`).
+    parameter_names : sequence of str
+        The dynamics parameters (one ``param_<name>`` column each).
+
+    Returns
+    -------
+    pyarrow.Table
+
+    Raises
+    ------
+    ValueError
+        For a record whose keys are not :data:`RECORD_FIELDS`.
+    """
+    import pyarrow as pa
+
     rows = []
     for rec in records:
         if rec.keys() != _FIELD_SET:
@@ -167,12 +202,7 @@ def write_batch(path: str | os.PathLike[str], records: Sequence[dict[str, Any]],
         for p in parameter_names:
             row[f"param_{p}"] = rec["parameters"].get(p)
         rows.append(row)
-    schema = _schema(parameter_names).with_metadata(
-        {"bearingcert.campaign": config_hash, "bearingcert.batch": str(int(index))})
-    table = pa.Table.from_pylist(rows, schema=schema)
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink)
-    return atomic_write(path, sink.getvalue().to_pybytes())
+    return pa.Table.from_pylist(rows, schema=_schema(parameter_names))
 
 
 def read_batch(path: str | os.PathLike[str], config_hash: str | None = None,

@@ -78,6 +78,7 @@ from bearingcert.campaigns.sampling import (
     noise_seed,
     sample_start,
 )
+from bearingcert.campaigns.store import TIMING_FIELD
 from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.implementation.compare import ultimate_error
@@ -201,11 +202,17 @@ def run_batch(job: dict[str, Any], spec: dict[str, Any],
     Returns
     -------
     list of dict
-        One record per sample (:data:`RECORD_FIELDS`).
+        One record per sample (:data:`RECORD_FIELDS` and the sample's wall time,
+        :data:`~bearingcert.campaigns.store.TIMING_FIELD`).
     """
     ensure_laws(laws)
     rt = _runtime(spec, job)
-    return [simulate_sample(rt, job, j)[0] for j in range(int(job["start"]), int(job["stop"]))]
+    out = []
+    for j in range(int(job["start"]), int(job["stop"])):
+        clock = time.perf_counter()
+        record = simulate_sample(rt, job, j)[0]
+        out.append({**record, TIMING_FIELD: time.perf_counter() - clock})
+    return out
 
 
 def _finite_or_none(v: Any) -> float | None:
@@ -380,9 +387,9 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
     Returns
     -------
     record : dict
+        The record (:data:`~bearingcert.campaigns.store.RECORD_FIELDS`).
     trajectory : Trajectory or None
     """
-    clock = time.perf_counter()
     f = rt.formation
     level, model = job["level"], job["model"]
     nl = f.n_leaders
@@ -451,6 +458,6 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
         "rk4_stable": None if run is None else run.rk4_stable,
         "intersample_excess": None if run is None else _finite_or_none(run.intersample_excess),
         "steps": int(m["steps"]),
-        "t_end": float(m["t_end"]), "wall_time_s": time.perf_counter() - clock,
+        "t_end": float(m["t_end"]),
     }
     return record, traj

@@ -15,18 +15,67 @@ __all__ = ["register", "CampaignProgress"]
 
 
 class CampaignProgress:
-    """A progress bar on stderr: samples done, rate and estimated time left.
+    """Progress on stderr: samples done, rate and estimated time left.
 
-    Called as ``progress(done, total)`` by :func:`bearingcert.campaigns.campaign`.
+    Called as ``progress(done, total)`` by :func:`bearingcert.campaigns.campaign`
+    (at the start and after every batch). On a terminal, a rich progress bar;
+    otherwise (a log, a pipe, CI) plain lines, ``bearingcert: campaign: 10/40
+    samples (25 %) ...``: the first call, then whenever another
+    :attr:`LINE_FRACTION` of the samples is done or :attr:`LINE_EVERY` seconds
+    have passed, and the last.
+
+    Parameters
+    ----------
+    tty : bool, optional
+        Draw the bar (default: when stderr is a terminal).
     """
 
-    def __init__(self) -> None:
+    #: Seconds between plain lines at most (when a batch finishes).
+    LINE_EVERY = 5.0
+    #: A plain line at least every this fraction of the samples.
+    LINE_FRACTION = 0.1
+
+    def __init__(self, tty: bool | None = None) -> None:
         self.bar: Any = None
         self.task: Any = None
         self.start = time.perf_counter()
         self.first: int | None = None
+        self.tty = sys.stderr.isatty() if tty is None else bool(tty)
+        self.last_line: tuple[int, float] | None = None
+
+    def _rate(self, done: int, total: int) -> tuple[float, float | None]:
+        elapsed = time.perf_counter() - self.start
+        new = done - (self.first or 0)
+        rate = new / elapsed if elapsed > 0 and new > 0 else 0.0
+        return rate, ((total - done) / rate if rate > 0 else None)
+
+    def _line(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if self.last_line is not None and done < total:
+            last_done, last_time = self.last_line
+            if (done - last_done < self.LINE_FRACTION * total
+                    and now - last_time < self.LINE_EVERY):
+                return
+        if self.last_line is not None and done == self.last_line[0]:
+            return
+        self.last_line = (done, now)
+        rate, eta = self._rate(done, total)
+        text = f"campaign: {done}/{total} samples ({100 * done / max(total, 1):.0f} %)"
+        if self.first:
+            text += f", {self.first} from an earlier run"
+        if rate:
+            text += f", {rate:.3g} samples/s"
+        if eta is not None and done < total:
+            text += f", about {eta:.0f} s left"
+        print(f"bearingcert: {text}", file=sys.stderr, flush=True)
 
     def __call__(self, done: int, total: int) -> None:
+        if self.first is None:
+            self.first = done
+            self.start = time.perf_counter()
+        if not self.tty:
+            self._line(done, total)
+            return
         if self.bar is None:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
@@ -37,12 +86,7 @@ class CampaignProgress:
                                 console=err_console(), transient=True)
             self.bar.start()
             self.task = self.bar.add_task("campaign", total=total, rate="", eta="")
-            self.first = done
-            self.start = time.perf_counter()
-        elapsed = time.perf_counter() - self.start
-        new = done - (self.first or 0)
-        rate = new / elapsed if elapsed > 0 and new > 0 else 0.0
-        eta = (total - done) / rate if rate > 0 else None
+        rate, eta = self._rate(done, total)
         self.bar.update(self.task, completed=done,
                         rate=f"{rate:.1f}/s" if rate else "",
                         eta="" if eta is None else f"{eta:.0f} s left")
@@ -145,7 +189,8 @@ def register(app: typer.Typer) -> None:
     def campaign(
         spec: Annotated[str, typer.Argument(help=SPEC_HELP)] = "paper-case1",
         samples: Annotated[int | None, typer.Option(
-            help="Starts per gain/speed/parameter point, spread over the radii.")] = None,
+            help="Exactly N starts per gain/speed/parameter point (and implementation level), "
+            "spread over the radii as evenly as possible.")] = None,
         radii: Annotated[str | None, typer.Option(
             help="Radii ||e(0)||, comma separated (default: 8 up to twice the certified "
             "radius).")] = None,

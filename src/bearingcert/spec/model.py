@@ -374,7 +374,8 @@ class CampaignSpec(_Model):
 
     samples: Annotated[int, Field(ge=1, le=10_000_000)] = Field(
         default=200, description="Starts per gain point, speed factor and parameter point, "
-        "spread evenly over the radii (rounded up).")
+        "exactly: spread over the radii as evenly as possible (at most one automatic radius "
+        "per start).")
     radii: Annotated[list[PositiveFloat], Field(min_length=1, max_length=1000)] | None = Field(
         default=None, description="Radii ||e(0)||; default: 'levels' radii evenly spaced up to "
         "max_radius_factor times the certified radius.")
