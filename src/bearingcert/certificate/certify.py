@@ -70,6 +70,7 @@ from bearingcert.simulation.settings import (
     split_overrides,
 )
 from bearingcert.spec.formation import Formation
+from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.types import FloatArray, Objective
 from bearingcert.tolerances import CONVERGENCE_RTOL, FLOOR_FACTOR
@@ -116,7 +117,7 @@ class _Stages:
 
 
 def certify(
-    formation: Formation,
+    formation: FormationLike,
     *,
     settings: CertifySettings | None = None,
     simulation: SimulationSettings | None = None,
@@ -129,8 +130,10 @@ def certify(
 
     Parameters
     ----------
-    formation : Formation
+    formation : Formation or str or path-like
         The formation (see :func:`bearingcert.spec.load_formation`).
+        A shipped formation's name or a spec file's path is loaded
+        (:func:`bearingcert.spec.as_formation`).
     settings : CertifySettings, optional
         The gain-design objective and margin.
     simulation : SimulationSettings, optional
@@ -164,6 +167,7 @@ def certify(
     >>> cert.verdict, cert.check("ball").status
     ('certified', 'pass')
     """
+    formation = as_formation(formation)
     from bearingcert.checks.trajectory import analyze_trajectory
     from bearingcert.gains import analyze_gains
     from bearingcert.rigidity import analyze_rigidity
