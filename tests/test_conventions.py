@@ -112,11 +112,13 @@ _BY_NAME = {
     "bearingcert.SampledSimulator": (lambda f: f("square", horizon=1.0, points=5, period=0.05),
                                      lambda r: r.formation.name == "square"),
     "bearingcert.plot.topology": (lambda f: f("square"), lambda r: "n = 4, m = 6" in r.get_title()),
+    "bearingcert.select_leaders": (lambda f: f("square", 2), lambda r: r.lambda_min > 0.99),
 }
 
 #: The other arguments a formation-taking function needs before it reads the formation.
 _OTHER_ARGS = {"bearingcert.analyze_trajectory": lambda f, spec: f(None, spec),
-               "bearingcert.design_topology": lambda f, spec: f(spec, 4)}
+               "bearingcert.design_topology": lambda f, spec: f(spec, 4),
+               "bearingcert.select_leaders": lambda f, spec: f(spec, 2)}
 
 
 def test_every_formation_taking_function_is_covered():

@@ -12,7 +12,7 @@ not generic, and says how (its ``method``):
   same certificate covers the simulated law, when it does (exact);
 * ``gains`` — the smallest ``a`` that makes the compensation-free ball invariant
   (:func:`bearingcert.proofs.ball.minimal_gain`, exact rational arithmetic, rounded up),
-  against the spec's gain limits;
+  against the spec's gain limits (when no start radius is proven at all);
 * ``transient`` — a start outside every ball that the run enters later: the validated
   enclosure of ``[0, T]`` it would need, and where it stopped;
 * ``edges`` — the single added edges that raise ``lambda_min(B_ff)`` most
@@ -233,7 +233,7 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
     a_min = minimal_gain(formation, lam, psitilde_sup=psup, vtilde=vt) if lam else math.inf
     a, b = formation.gains
     ball = proof.ball
-    if math.isfinite(a_min) and not proof.ball_holds and a <= a_min:
+    if math.isfinite(a_min) and sr is None and not proof.ball_holds and a <= a_min:
         lim = formation.spec.gain_limits
         a_hi = None if lim is None or getattr(lim, "a", None) is None else float(lim.a[1])
         outside = ("" if a_hi is None or a_min < a_hi else

@@ -59,7 +59,6 @@ import itertools
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -70,6 +69,7 @@ from bearingcert.rigidity.eigen import leader_set_spectra
 from bearingcert.rigidity.laplacian import formation_laplacian, laplacian_row_bound
 from bearingcert.rigidity.suggestions import TWO_LEADERS_WHY
 from bearingcert.spec.formation import Formation
+from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.tolerances import (
     LEADER_BOUND_RTOL,
     LEADER_DENSE_MAX,
@@ -321,7 +321,7 @@ def _reindex(edges: IntArray, order: list[int]) -> IntArray:
 
 
 def select_leaders(
-    formation: Formation | str | Path,
+    formation: FormationLike,
     k: int,
     *,
     method: LeaderMethod = "auto",
@@ -366,10 +366,7 @@ def select_leaders(
     >>> s.method, s.sets, s.lambda_min >= s.baseline_lambda_min
     ('enumeration', 28, True)
     """
-    if not isinstance(formation, Formation):
-        from bearingcert.spec.loader import load_formation
-
-        formation = load_formation(formation)
+    formation = as_formation(formation)
     if method not in LEADER_METHODS:
         raise ArgumentError(f"method: unknown leader-selection method {method!r} (use "
                             f"{', '.join(LEADER_METHODS)})")
