@@ -313,3 +313,55 @@ def test_two_runs_write_identical_files_but_timing(tmp_path, monkeypatch):
     assert trees[0][TIMING_FILE] != trees[1][TIMING_FILE]
     # the stored records carry no wall time
     assert b"wall_time_s" not in trees[0]["samples.parquet"]
+
+
+# -- a dependency bump alone does not change the reports -------------------------------
+
+def test_dependency_versions_do_not_change_the_report_files(tmp_path, monkeypatch):
+    import importlib
+
+    from bearingcert.certificate.model import environment_versions
+    from bearingcert.reports.writer import VERSIONS_FILE, write_report
+
+    certify_mod = importlib.import_module("bearingcert.certificate.certify")
+    real = environment_versions()
+    bumped = {k: ("99.0.1" if k != "bearingcert" else v) for k, v in real.items()}
+    trees, certs = [], []
+    for name, versions in (("real", real), ("bumped", bumped)):
+        monkeypatch.setattr(certify_mod, "environment_versions", lambda v=versions: dict(v))
+        cert = bearingcert.certify("square")
+        assert dict(cert.versions) == versions  # the library keeps them
+        certs.append(cert)
+        write_report(cert, tmp_path / name, ("html", "pdf", "json"))
+        root = tmp_path / name / "square"
+        trees.append({p.relative_to(root).as_posix(): p.read_bytes()
+                      for p in sorted(root.rglob("*")) if p.is_file()})
+    assert set(trees[0]) == set(trees[1])
+    assert {"certificate.json", "report.html", "report.pdf", VERSIONS_FILE} <= set(trees[0])
+    differ = sorted(k for k in trees[0] if trees[0][k] != trees[1][k])
+    assert differ == [VERSIONS_FILE], differ
+    assert json.loads(trees[1][VERSIONS_FILE])["versions"] == bumped
+    doc = json.loads(trees[0]["certificate.json"])
+    assert "versions" not in doc and doc["bearingcert_version"] == real["bearingcert"]
+    assert not [k for k, data in trees[1].items() if b"99.0.1" in data and k != VERSIONS_FILE]
+    assert "versions.json" in trees[0]["report.html"].decode()
+    # the full versions stay in the library's data and the command line's --json
+    assert certs[1].to_dict()["versions"] == bumped
+    # the certificate.json written now follows the checked-in schema
+    jsonschema = __import__("pytest").importorskip("jsonschema")
+    schema = json.loads((REPO / "schema" / "certificate.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    assert not [e.message for e in validator.iter_errors(doc)]
+    assert validator.is_valid(certs[1].to_dict(timings=False))  # with versions: valid too
+
+
+def test_the_reports_folder_ignores_the_versions_file():
+    from bearingcert.reports.writer import VERSIONS_FILE
+
+    ignore = (REPO / "reports" / ".gitignore").read_text().splitlines()
+    assert VERSIONS_FILE in ignore
+    run = subprocess.run(["git", "check-ignore", "-q", f"reports/square/{VERSIONS_FILE}"],
+                         cwd=REPO, capture_output=True, text=True)
+    assert run.returncode in (0, 128), run.stderr  # 128: not a git checkout (an sdist)
+    if run.returncode != 128:
+        assert run.returncode == 0

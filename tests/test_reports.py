@@ -97,7 +97,7 @@ def test_write_report_files(written, cert):
     # no temporary files left behind; every figure as a separate SVG and PDF
     folder = written["json"].parent
     assert sorted(p.name for p in folder.iterdir()) == [
-        "certificate.json", "figures", "report.html", "report.pdf"]
+        "certificate.json", "figures", "report.html", "report.pdf", "versions.json"]
     assert sorted(p.name for p in (folder / "figures").iterdir()) == sorted(
         f"{key}.{ext}" for key in FIGURES for ext in ("pdf", "svg"))
     for key in FIGURES:
@@ -331,7 +331,8 @@ def test_write_report_interrupted_leaves_no_partial_file(cert, tmp_path, monkeyp
         write_report(cert, tmp_path)
     folder = tmp_path / "square-diagonals"
     names = sorted(p.name for p in folder.iterdir())
-    assert names == ["figures", "report.html"]  # html finished before; no pdf, no temporaries
+    # html finished before (and versions.json, first); no pdf, no temporaries
+    assert names == ["figures", "report.html", "versions.json"]
     assert sorted(p.name for p in (folder / "figures").iterdir()) == sorted(
         f"{key}.svg" for key in FIGURES)
 

@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 #: Version of the certificate's JSON layout (``schema/certificate.schema.json``).
-CERTIFICATE_SCHEMA_VERSION = 4
+CERTIFICATE_SCHEMA_VERSION = 5
 #: Keys holding wall-clock durations, and the evaluation engine of a simulation (which
 #: depends on this machine's compiler and cache, not on the numbers); dropped from
 #: deterministic outputs.
@@ -222,7 +222,8 @@ class Certificate:
     settings : CertifySettings
         The certification settings.
     versions : Mapping of str to str
-        Versions of Python and the numerical packages.
+        Versions of Python and the numerical packages (in ``versions.json`` beside the
+        report, not in the report files: :func:`bearingcert.reports.writer.write_report`).
     timings : Mapping of str to float
         Wall-clock durations of the steps (excluded from deterministic outputs).
     formation : Formation
@@ -404,7 +405,7 @@ class Certificate:
                   f"{esc(self.verdict)}.}}", r"\end{table}"]
         return "\n".join(lines) + "\n"
 
-    def to_dict(self, timings: bool = True) -> dict[str, Any]:
+    def to_dict(self, timings: bool = True, versions: bool = True) -> dict[str, Any]:
         """Return the certificate as JSON-ready data.
 
         Parameters
@@ -412,6 +413,11 @@ class Certificate:
         timings : bool
             Include wall-clock durations. The report files leave them out, so
             the same spec and version give byte-identical files.
+        versions : bool
+            Include the versions of Python and the dependencies (``versions``).
+            ``certificate.json`` leaves them out (they are in ``versions.json``
+            beside it), so a dependency bump alone does not change it;
+            ``bearingcert_version`` is always there.
 
         Returns
         -------
@@ -438,12 +444,15 @@ class Certificate:
             "entry_time": self.entry_time,
             "settings": {"certify": self.settings.to_dict(),
                          "simulation": self.simulation.settings.model_dump()},
+            "bearingcert_version": self.versions.get("bearingcert", "?"),
             "versions": dict(self.versions),
             "comparison": None if self.figure_runs is None
             else self.figure_runs.to_dict(self.trajectory),
             "implementation": None if self.implementation is None
             else self.implementation.to_dict(),
         }
+        if not versions:
+            del out["versions"]
         data = to_jsonable(out)
         if timings:
             data["timings"] = to_jsonable(dict(self.timings))

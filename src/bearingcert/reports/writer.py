@@ -10,7 +10,9 @@
   font Helvetica (no embedding, fast); text it cannot encode and the
   figures use DejaVu Sans. Bare Figures rendered by the PDF canvas: no
   matplotlib backend is selected and the user's ``rcParams`` are left alone.
-* JSON: ``certificate.json``, the certificate without wall-clock timings.
+* JSON: ``certificate.json``, the certificate without wall-clock timings and without
+  the dependencies' versions; those are in ``versions.json`` (:data:`VERSIONS_FILE`),
+  which every write also writes and the reports folder's ``.gitignore`` ignores.
 * ``figures/<key>.svg`` and ``figures/<key>.pdf``: every figure on its own.
 * ``index.json`` and ``index.html`` of a reports directory
   (:func:`write_manifest`): every report with its verdict and links.
@@ -56,6 +58,7 @@ __all__ = [
     "MANIFEST_NAME",
     "INDEX_NAME",
     "FIGURES_DIR",
+    "VERSIONS_FILE",
     "atomic_write",
     "report_dirname",
     "certificate_json",
@@ -78,6 +81,8 @@ MANIFEST_NAME = "index.json"
 INDEX_NAME = "index.html"
 #: Subdirectory of a report holding its figures as separate files.
 FIGURES_DIR = "figures"
+#: The versions of Python and the dependencies, beside the report (not in it).
+VERSIONS_FILE = "versions.json"
 
 def report_dirname(name: str) -> str:
     """A safe directory name for a spec's reports (letters, digits, ``.``, ``_``, ``-``).
@@ -103,7 +108,7 @@ def report_dirname(name: str) -> str:
 
 
 def certificate_json(certificate: Any) -> str:
-    """The certificate as deterministic JSON text (no wall-clock timings).
+    """The certificate as deterministic JSON text (no wall-clock timings, no dependency versions).
 
     Parameters
     ----------
@@ -114,7 +119,7 @@ def certificate_json(certificate: Any) -> str:
     -------
     str
     """
-    return dumps(certificate.to_dict(timings=False)) + "\n"
+    return dumps(certificate.to_dict(timings=False, versions=False)) + "\n"
 
 
 # --------------------------------------------------------------------------- HTML
@@ -199,8 +204,9 @@ def write_report(
     """Write ``out_dir/<name>/report.html``, ``report.pdf``, ``certificate.json`` and the figures.
 
     With ``html``, every figure is also written as ``figures/<key>.svg``;
-    with ``pdf``, as ``figures/<key>.pdf``. Each file is written atomically
-    (:func:`atomic_write`).
+    with ``pdf``, as ``figures/<key>.pdf``; always ``versions.json`` (the
+    dependencies' versions, which the report files leave out). Each file is
+    written atomically (:func:`atomic_write`).
 
     Parameters
     ----------
@@ -259,6 +265,11 @@ def write_report(
         return atomic_write(target / REPORT_FILES[fmt], data)
 
     todo = [f for f in FORMATS if f in formats]
+    # the versions of Python and the dependencies: beside the report, not in it (the
+    # reports folder's .gitignore leaves this file out, so a dependency bump alone
+    # changes no tracked file)
+    atomic_write(target / VERSIONS_FILE,
+                 dumps({"name": certificate.name, "versions": dict(certificate.versions)}) + "\n")
     child = fork_child(lambda: write("html")) if parallel and {"html", "pdf"} <= set(todo) \
         else None
     written: dict[str, Path] = {}

@@ -1,4 +1,9 @@
-"""The report section: what reproduces the report (versions, hashes)."""
+"""The report section: what reproduces the report (bearingcert's version, hashes).
+
+The dependencies' versions are not in the report (a bump of one would change every
+shipped report): they are in ``versions.json`` beside it
+(:data:`bearingcert.reports.writer.VERSIONS_FILE`, written by ``write_report``).
+"""
 
 from __future__ import annotations
 
@@ -24,8 +29,11 @@ def _reproducibility(c: Any) -> Section:
              + ("" if c.settings.objective == "max-rate" else "")]
     if date is not None:
         paras.append(f"Generated (SOURCE_DATE_EPOCH): {date.strftime('%Y-%m-%d %H:%M:%S UTC')}.")
-    versions = tuple((k, str(v)) for k, v in sorted(c.versions.items()))
-    tables = [Table(("package", "version"), versions, "Versions."),
+    paras.append("The versions of Python and of the numerical packages this report was "
+                 "computed with are in versions.json beside it, not in the report: a "
+                 "dependency update alone does not change the report.")
+    own = (("bearingcert", str(c.versions.get("bearingcert", "?"))),)
+    tables = [Table(("package", "version"), own, "Version (the others: versions.json)."),
               _kv([("Gain-design objective", c.settings.objective),
                    ("Gain-design margin", c.settings.margin)], "Certification settings.")]
     return Section("reproducibility", "Reproducibility", tuple(paras), tuple(tables))
