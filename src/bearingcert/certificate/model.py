@@ -224,7 +224,8 @@ class Certificate:
     settings : CertifySettings
         The certification settings.
     versions : Mapping of str to str
-        Versions of Python and the numerical packages.
+        Versions of Python and the numerical packages (in ``versions.json`` beside the
+        report, not in the report files: :func:`bearingcert.reports.writer.write_report`).
     timings : Mapping of str to float
         Wall-clock durations of the steps (excluded from deterministic outputs).
     formation : Formation
@@ -410,7 +411,7 @@ class Certificate:
                   f"{esc(self.verdict)}.}}", r"\end{table}"]
         return "\n".join(lines) + "\n"
 
-    def to_dict(self, timings: bool = True) -> dict[str, Any]:
+    def to_dict(self, timings: bool = True, versions: bool = True) -> dict[str, Any]:
         """Return the certificate as JSON-ready data.
 
         Parameters
@@ -418,6 +419,11 @@ class Certificate:
         timings : bool
             Include wall-clock durations. The report files leave them out, so
             the same spec and version give byte-identical files.
+        versions : bool
+            Include the versions of Python and the dependencies (``versions``).
+            ``certificate.json`` leaves them out (they are in ``versions.json``
+            beside it), so a dependency bump alone does not change it;
+            ``bearingcert_version`` is always there.
 
         Returns
         -------
@@ -445,12 +451,15 @@ class Certificate:
             "entry_time": self.entry_time,
             "settings": {"certify": self.settings.to_dict(),
                          "simulation": self.simulation.settings.model_dump()},
+            "bearingcert_version": self.versions.get("bearingcert", "?"),
             "versions": dict(self.versions),
             "comparison": None if self.figure_runs is None
             else self.figure_runs.to_dict(self.trajectory),
             "implementation": None if self.implementation is None
             else self.implementation.to_dict(),
         }
+        if not versions:
+            del out["versions"]
         data = to_jsonable(out)
         if timings:
             data["timings"] = to_jsonable(dict(self.timings))
