@@ -26,7 +26,11 @@ THEORY = REPO / "docs" / "theory.md"
 #: values, the rigidity proof, the all-time bounds, the ball, the proof report).
 PROOF_MODULES = (
     "spec/expressions.py",
-    "spec/formation.py",
+    "spec/formation/values.py",
+    "spec/formation/resolved.py",
+    "spec/formation/claims.py",
+    "spec/formation/build.py",
+    "spec/formation/displacement.py",
     "proofs/alltime.py",
     "proofs/forms.py",
     "proofs/sups.py",
