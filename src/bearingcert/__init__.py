@@ -37,7 +37,7 @@ _LAZY = {
     "RigidityReport": "bearingcert.rigidity.analyze",
     "rigidity_from_graph": "bearingcert.rigidity.analyze",
     "analyze_gains": "bearingcert.gains.analyze",
-    "GainReport": "bearingcert.gains.analyze",
+    "GainReport": "bearingcert.gains.report",
     "analyze_trajectory": "bearingcert.checks.trajectory",
     "simulate": "bearingcert.simulation.integrate",
     "Simulator": "bearingcert.simulation.integrate",

@@ -3,10 +3,7 @@ region and recommended gains."""
 
 from __future__ import annotations
 
-from bearingcert.gains.analyze import (
-    GainReport,
-    analyze_gains,
-)
+from bearingcert.gains.analyze import analyze_gains
 from bearingcert.gains.apriori import (
     AprioriCertificate,
     BallEdgeData,
@@ -37,6 +34,7 @@ from bearingcert.gains.region import (
     AdmissibleRegion,
     admissible_region,
 )
+from bearingcert.gains.report import GainReport
 
 __all__ = [
     "AprioriCertificate",
