@@ -42,12 +42,22 @@ def test_gains_raise_the_package_argument_error():
 
     from bearingcert.errors import ArgumentError
     from bearingcert.gains.apriori.edges import _check_theorem
+    from bearingcert.gains.conditions import kappa_threshold
+    from bearingcert.gains.design import design_gains
     from bearingcert.gains.region import admissible_region
 
     with pytest.raises(ArgumentError, match="theorem must be 1 or 2"):
         _check_theorem(3)
     with pytest.raises(ArgumentError, match="margin must be >= 0"):
         admissible_region(1.0, -1.0, (1, 5), (1, 5))
+    with pytest.raises(ArgumentError, match="theorem must be 1 or 2"):
+        kappa_threshold(4, 6, 1.0, 1.0, 0.5, theorem=3)
+    with pytest.raises(ArgumentError, match="unknown objective 'fastest'"):
+        design_gains(admissible_region(10.0, 0.1, (1, 5), (1, 5)), "fastest",
+                     rate_coeffs=(0.1, 0.5))
+    for bad in ValueError, ArgumentError:  # callers catching ValueError keep working
+        with pytest.raises(bad):
+            kappa_threshold(4, 6, 1.0, 1.0, 0.5, theorem=0)
 
 
 def test_laws_carry_their_label_and_comparison():

@@ -203,6 +203,17 @@ def test_ball_e0_bound_encloses_the_exact_value_inside_the_ball():
     assert why is None and e0_hi >= float(exact)
 
 
+def test_a_start_of_the_wrong_shape_is_an_argument_error():
+    """``start_enclosure(x0)`` names the shape it wants, as the package's ArgumentError."""
+    from bearingcert.errors import ArgumentError
+
+    f = load_formation("square")
+    with pytest.raises(ArgumentError, match=r"x0 must have shape \(4, 2\), got \(4, 3\)"):
+        f.start_enclosure(np.zeros((4, 3)))
+    box = f.start_enclosure(np.ones((4, 2)))  # the right shape: the floats exactly as given
+    assert not box.exact and box.lo == box.hi == [[1, 1]] * 4
+
+
 def test_simulated_start_off_the_exact_start_is_not_proven():
     """A float start that is not the spec's exact start (the old sympy.N float): not proven."""
     d = _square()

@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 
+from bearingcert.errors import ArgumentError
+
 __all__ = ['kappa_threshold', 'convergence_rate', 'envelope', 'ultimate_bound_radius']
 
 
@@ -35,6 +37,11 @@ def kappa_threshold(n: int, m: int, S0: float, sigma: float, lambda_min: float,
     float
         ``inf`` when ``lambda_min <= 0`` (Assumption 3 fails: no gains work).
 
+    Raises
+    ------
+    ArgumentError
+        When ``theorem`` is not 1 or 2.
+
     Examples
     --------
     >>> kappa_threshold(4, 6, 1.0, 1.0, 0.5)
@@ -43,7 +50,7 @@ def kappa_threshold(n: int, m: int, S0: float, sigma: float, lambda_min: float,
     21.333333333333332
     """
     if theorem not in (1, 2):
-        raise ValueError(f"theorem must be 1 or 2, got {theorem}")
+        raise ArgumentError(f"theorem must be 1 or 2, got {theorem}")
     if lambda_min <= 0 or sigma <= 0 or m <= 0:
         return math.inf
     # one factor at a time: a product of tiny numbers must not underflow to 0 (floats:

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.errors import SolverError
+from bearingcert.errors import ArgumentError, SolverError
 from bearingcert.gains.region import AdmissibleRegion
 from bearingcert.types import Objective
 
@@ -195,6 +195,8 @@ def design_gains(
 
     Raises
     ------
+    ArgumentError
+        For an unknown ``objective``.
     SolverError
         When Clarabel does not return an optimal status (the design is
         inconclusive; exit code 3).
@@ -208,7 +210,7 @@ def design_gains(
     ('optimal', 5.0, 5.0)
     """
     if objective not in OBJECTIVES:
-        raise ValueError(f"unknown objective {objective!r} (choose from {', '.join(OBJECTIVES)})")
+        raise ArgumentError(f"unknown objective {objective!r} (choose from {', '.join(OBJECTIVES)})")
     c1, c2 = (float(v) for v in rate_coeffs)
     settings: dict[str, Any] = {
         "formulation": {

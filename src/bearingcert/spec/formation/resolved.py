@@ -18,7 +18,7 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from bearingcert.errors import ExpressionError, SpecError
+from bearingcert.errors import ArgumentError, ExpressionError, SpecError
 from bearingcert.spec.expressions import ROBOT_ID
 from bearingcert.spec.formation.values import _enclosure, _exact_number
 from bearingcert.spec.model import FormationSpec, SimulationSpec
@@ -269,6 +269,11 @@ class Formation:
         -------
         StartEnclosure
 
+        Raises
+        ------
+        ArgumentError
+            When ``x0`` does not have the shape ``(n, p)``.
+
         Examples
         --------
         >>> from bearingcert.spec import load_formation
@@ -279,7 +284,7 @@ class Formation:
         if x0 is not None or self.initial_exact is None:
             arr = np.asarray(self.initial if x0 is None else x0, dtype=float)
             if arr.shape != (self.n, self.dimension):
-                raise ValueError(f"x0 must have shape {(self.n, self.dimension)}, got {arr.shape}")
+                raise ArgumentError(f"x0 must have shape {(self.n, self.dimension)}, got {arr.shape}")
             if not np.isfinite(arr).all():
                 return StartEnclosure([], [], False, "the start x(0) is not finite")
             cells = [[Fraction(float(v)) for v in row] for row in arr.tolist()]
