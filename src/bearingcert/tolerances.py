@@ -49,6 +49,7 @@ __all__ = [
     "LEADER_DENSE_MAX",
     "LEADER_BATCH_BYTES",
     "LEADER_BOUND_RTOL",
+    "DESIGN_B_MAX_SHRINK",
 ]
 
 #: Two points closer than ``COINCIDENT_RTOL * max(1, max |coordinate|)`` are the
@@ -197,3 +198,10 @@ LEADER_BATCH_BYTES = 32 * 2**20
 #: float evaluation, not a verified one; the chosen set's own ``lambda_min`` is
 #: bounded below rigorously (:mod:`bearingcert.rigidity.verified`).
 LEADER_BOUND_RTOL = 1e-12
+
+#: The gain design for moving leaders caps ``b`` so that Theorem 2's set fits in the
+#: ball of radius ``||e(0)||`` (``rho(||e(0)||) <= ||e(0)||``); the cap is computed in
+#: floats and shrunk by this relative amount, so that designed gains on the cap still
+#: pass the exact check (:func:`bearingcert.gains.apriori.check_condition`), which alone
+#: decides whether they certify the start.
+DESIGN_B_MAX_SHRINK = 1e-9

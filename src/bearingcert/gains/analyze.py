@@ -49,6 +49,7 @@ from bearingcert.gains.report import GainReport, LeaderSpeed, PaperCondition, Sp
 from bearingcert.proofs.start import ProofReport, prove_start
 from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
+from bearingcert.tolerances import DESIGN_B_MAX_SHRINK
 from bearingcert.gains.region import (
     DEFAULT_GAIN_LIMITS,
     admissible_region,
@@ -57,11 +58,6 @@ from bearingcert.rigidity.graph import edge_lengths, formation_scale
 from bearingcert.types import Objective
 
 __all__ = ["PaperCondition", "LeaderSpeed", "SpecGains", "GainReport", "analyze_gains"]
-
-
-# Relative shrink of Theorem 2's cap on b (rho(||e(0)||) <= ||e(0)||), computed in floats, so
-# that designed gains on the cap still pass the exact check.
-_B_MAX_SHRINK = 1e-9
 
 
 def _interval_or_number(value, name: str, worst: str):
@@ -351,7 +347,7 @@ def analyze_gains(
             elif vrec_all.value > 0:
                 # rho(r) = 2 b m_f sigma vtilde / sqrt(n_f) <= r at r = ||e(0)||
                 b_max = r0 * math.sqrt(data.n_followers) / (
-                    2 * data.m_f * float(sig0) * vrec_all.value) * (1 - _B_MAX_SHRINK)
+                    2 * data.m_f * float(sig0) * vrec_all.value) * (1 - DESIGN_B_MAX_SHRINK)
                 b_max_src = ("Theorem 2's set must fit in the ball of radius "
                              f"||e(0)|| = {apriori.e0_norm:.4g}")
     r_design = r0
