@@ -47,13 +47,9 @@ from bearingcert.rigidity.laplacian import (
     follower_ordering,
     laplacian_row_bound,
 )
-from bearingcert.rigidity.singular import (
-    SingularityProof,
-    exact_bound_search,
-    prove_singular,
-)
+from bearingcert.rigidity.singular import SingularityProof, prove_singular
 from bearingcert.rigidity.suggestions import free_followers, suggest_edges, suggest_leaders
-from bearingcert.rigidity.verified import LowerBound, lower_bound_lambda_min
+from bearingcert.rigidity.verified import LowerBound, exact_bound_search, lower_bound_lambda_min
 from bearingcert.types import FloatArray, IntArray, RobotId
 
 if TYPE_CHECKING:

@@ -39,7 +39,6 @@ undecided ("not proven: <reason>"), never raises.
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
@@ -50,11 +49,16 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from bearingcert.errors import CasFailure
-from bearingcert.rigidity.verified import (
-    LowerBound,
-    exact_follower_block,
-    lower_bound_lambda_min,
+from bearingcert.rigidity.exact import exact_follower_block
+from bearingcert.rigidity.null_vectors import (
+    NULL_DENOMINATOR_MAX,
+    _edge_data,
+    _to_dense,
+    rational_null_candidates,
+    structural_null_vectors,
+    verify_null_vector,
 )
+from bearingcert.rigidity.verified import SEARCH_EXPONENTS, exact_bound_search
 from bearingcert.symbolic.cas import cas_call
 from bearingcert.types import FloatArray, IntArray
 
@@ -76,13 +80,6 @@ __all__ = [
 #: Largest ``p n_f`` for which the null space of ``B_ff`` is computed exactly
 #: (the same size as the exact LDL^T bound: dense exact elimination).
 EXACT_NULL_MAX = 60
-#: Largest denominator tried when a float null vector (in reduced form) is
-#: rounded to rationals before its exact verification. The rounding only
-#: proposes a candidate; the exact product ``B_ff v = 0`` is the proof.
-NULL_DENOMINATOR_MAX = 2**20
-#: Shifts ``||B_ff|| 2^-k`` tried (then bisected in ``k``) for a positive lower
-#: bound once the exact rank has proven ``B_ff`` nonsingular.
-SEARCH_EXPONENTS = (8, 16, 32, 64, 128, 256, 512, 1000)
 
 
 @dataclass(frozen=True)
@@ -369,198 +366,7 @@ def _exact_null_space(
         d, True, _orthonormal(V), settings)
 
 
-# ----------------------------------------------------- larger: verify vectors
-
-
-def _edge_data(rat: list[list[Fraction]], edges: IntArray):
-    p = len(rat[0])
-    out = []
-    for t, h in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
-        t, h = int(t), int(h)
-        y = [rat[h][a] - rat[t][a] for a in range(p)]
-        out.append((t, h, y, sum(c * c for c in y)))
-    return out
-
-
-def verify_null_vector(
-    rat: list[list[Fraction]],
-    edges: IntArray,
-    n_leaders: int,
-    vector: dict[int, list[Fraction]],
-    *,
-    edge_data: list | None = None,
-) -> bool:
-    """Check ``B_ff v = 0`` exactly, by a sparse product over the rationals.
-
-    ``(B_ff v)_i = sum_{k = (i, j)} P_k (v_i - v_j)`` with ``v_leader = 0`` and
-    ``P_k w = w - y_k (y_k . w) / (y_k . y_k)``, every term a fraction.
-
-    Parameters
-    ----------
-    rat : list of list of Fraction
-        Exact (rational) targets, leaders first.
-    edges : ndarray, shape (m, 2)
-        Edges as (tail, head).
-    n_leaders : int
-        Number of leaders.
-    vector : dict
-        Follower index (``0 .. n_f-1``) -> its p-block of ``v``; absent = 0.
-    edge_data : list, optional
-        Precomputed ``(tail, head, y_k, y_k . y_k)`` per edge, to verify many
-        vectors against the same targets (computed when omitted).
-
-    Returns
-    -------
-    bool
-        True when ``v != 0`` and ``B_ff v = 0`` exactly.
-
-    Examples
-    --------
-    >>> F = Fraction
-    >>> x = [[F(0), F(0)], [F(1), F(0)], [F(2), F(0)]]
-    >>> verify_null_vector(x, np.array([[0, 2], [1, 2]]), 2, {0: [F(1), F(0)]})
-    True
-    >>> verify_null_vector(x, np.array([[0, 2], [1, 2]]), 2, {0: [F(0), F(1)]})
-    False
-    """
-    if not any(c != 0 for blk in vector.values() for c in blk):
-        return False
-    p = len(rat[0])
-    data = _edge_data(rat, edges) if edge_data is None else edge_data
-    zero = [Fraction(0)] * p
-    out: dict[int, list[Fraction]] = {}
-    for t, h, y, s in data:
-        ft, fh = t - n_leaders, h - n_leaders
-        vt = vector.get(ft, zero) if ft >= 0 else zero
-        vh = vector.get(fh, zero) if fh >= 0 else zero
-        w = [vt[a] - vh[a] for a in range(p)]
-        if not any(w):
-            continue
-        c = sum(y[a] * w[a] for a in range(p)) / s
-        pw = [w[a] - c * y[a] for a in range(p)]
-        for f, sgn in ((ft, 1), (fh, -1)):
-            if f < 0:
-                continue
-            acc = out.setdefault(f, [Fraction(0)] * p)
-            for a in range(p):
-                acc[a] += sgn * pw[a]
-    return all(c == 0 for blk in out.values() for c in blk)
-
-
-def structural_null_vectors(
-    rat: list[list[Fraction]], edges: IntArray, n_leaders: int
-) -> list[tuple[int, dict[int, list[Fraction]], str]]:
-    """Null vectors of ``B_ff`` read off the graph: free followers.
-
-    A follower without edges can move in any direction (``p`` vectors
-    ``e_i (x) e_a``); one whose edges all have collinear target bearings can
-    slide along that line (``e_i (x) y``, since ``P_k y = 0`` for every
-    incident edge). The vectors are candidates: :func:`verify_null_vector`
-    proves them.
-
-    Parameters
-    ----------
-    rat : list of list of Fraction
-        Exact targets, leaders first.
-    edges : ndarray, shape (m, 2)
-        Edges.
-    n_leaders : int
-        Number of leaders.
-
-    Returns
-    -------
-    list of (int, dict, str)
-        ``(robot index, vector, reason)``.
-
-    Examples
-    --------
-    >>> F = Fraction
-    >>> x = [[F(0), F(0)], [F(1), F(0)], [F(2), F(0)]]
-    >>> [(i, why) for i, _, why in structural_null_vectors(x, np.array([[0, 2], [1, 2]]), 2)]
-    [(2, 'all 2 edges collinear')]
-    """
-    n, p = len(rat), len(rat[0])
-    inc: list[list[list[Fraction]]] = [[] for _ in range(n)]
-    for t, h in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
-        t, h = int(t), int(h)
-        y = [rat[h][a] - rat[t][a] for a in range(p)]
-        inc[t].append(y)
-        inc[h].append(y)
-    out = []
-    for i in range(n_leaders, n):
-        f = i - n_leaders
-        ys = inc[i]
-        if not ys:
-            for a in range(p):
-                out.append((i, {f: [Fraction(int(a == b)) for b in range(p)]}, "no edges"))
-            continue
-        d = ys[0]
-        pairs = [(a, b) for a in range(p) for b in range(a + 1, p)]
-        if all(d[a] * y[b] - d[b] * y[a] == 0 for y in ys[1:] for a, b in pairs):
-            out.append((i, {f: list(d)}, f"all {len(ys)} edges collinear" if len(ys) > 1
-                        else "a single edge"))
-    return out
-
-
-def rational_null_candidates(
-    basis: FloatArray, p: int, *, max_denominator: int = NULL_DENOMINATOR_MAX
-) -> list[dict[int, list[Fraction]]]:
-    """Round a float null basis to rational candidates in reduced form.
-
-    The basis ``V`` is replaced by ``W = V V[piv]^{-1}`` (pivot rows chosen by
-    QR with column pivoting on ``V^T``), the unique basis of the same space
-    with the identity on the pivot rows; a rational null space has a rational
-    ``W``. Entries are rounded with :meth:`fractions.Fraction.limit_denominator`
-    and the pivot rows set exactly to the identity (so the candidates are
-    independent).
-
-    Parameters
-    ----------
-    basis : ndarray, shape (N, d)
-        A float null basis.
-    p : int
-        Block size (dimension).
-    max_denominator : int
-        Largest denominator of the rounding.
-
-    Returns
-    -------
-    list of dict
-        Sparse candidates, follower index -> p-block.
-
-    Examples
-    --------
-    >>> V = np.array([[0.0], [0.6], [0.0], [0.8]])
-    >>> c = rational_null_candidates(V, 2)
-    >>> c == [{0: [Fraction(0), Fraction(3, 4)], 1: [Fraction(0), Fraction(1)]}]
-    True
-    """
-    V = np.asarray(basis, dtype=float)
-    N, d = V.shape
-    if d == 0:
-        return []
-    _, _, piv = sla.qr(V.T, mode="economic", pivoting=True)
-    piv = piv[:d]
-    W = V @ np.linalg.inv(V[piv])
-    out = []
-    for c in range(d):
-        col = [Fraction(float(v)).limit_denominator(max_denominator) for v in W[:, c]]
-        for r, pr in enumerate(piv):
-            col[pr] = Fraction(int(r == c))
-        vec: dict[int, list[Fraction]] = {}
-        for f in range(N // p):
-            blk = col[f * p:(f + 1) * p]
-            if any(blk):
-                vec[f] = blk
-        out.append(vec)
-    return out
-
-
-def _to_dense(vec: dict[int, list[Fraction]], N: int, p: int) -> FloatArray:
-    v = np.zeros(N)
-    for f, blk in vec.items():
-        v[f * p:(f + 1) * p] = [float(c) for c in blk]
-    return v
+# ----------------------------------------------------- the proof, at any size
 
 
 def prove_singular(
@@ -661,80 +467,3 @@ def prove_singular(
         f"targets) for {len(found)} candidate null vector(s), {' and '.join(kinds)}; they span "
         f"dimension {d}, so the nullity is at least {d}",
         d, False, Q, settings)
-
-
-def exact_bound_search(
-    targets: FloatArray,
-    edges: IntArray,
-    n_leaders: int,
-    scale: float,
-    lambda_float: float,
-    *,
-    targets_exact: Any = None,
-    exponents: tuple[int, ...] = SEARCH_EXPONENTS,
-) -> LowerBound:
-    """A positive lower bound ``scale 2^-k`` by exact LDL^T, for a ``B_ff`` known nonsingular.
-
-    Used when the float estimate is useless (at or below the rounding level)
-    but the exact rank has proven nonsingularity: ``k`` is doubled through
-    ``exponents`` until the exact test succeeds, then bisected.
-
-    Parameters
-    ----------
-    targets : ndarray, shape (n, p)
-        Float targets, leaders first.
-    edges : ndarray, shape (m, 2)
-        Edges.
-    n_leaders : int
-        Number of leaders.
-    scale : float
-        A positive scale, e.g. the row-sum bound of ``||B_ff||``.
-    lambda_float : float
-        The float estimate (reported only).
-    targets_exact : sympy.Matrix, optional
-        Exact targets.
-    exponents : tuple of int
-        Increasing ``k`` tried.
-
-    Returns
-    -------
-    LowerBound
-
-    Examples
-    --------
-    >>> x = np.array([[0., 0.], [2., 0.], [1., 1e-9]])
-    >>> lb = exact_bound_search(x, np.array([[0, 2], [1, 2]]), 2, 2.0, 0.0)
-    >>> lb.proven and 1e-18 < lb.value < 2e-18
-    True
-    """
-    def attempt(k: int) -> LowerBound:
-        return lower_bound_lambda_min(targets, edges, n_leaders, scale, targets_exact=targets_exact,
-                                      method="exact", factors=(2.0**-k,))
-
-    last_fail, best, k_best = 0, None, None
-    for k in exponents:
-        lb = attempt(k)
-        if lb.proven:
-            best, k_best = lb, k
-            break
-        last_fail = k
-    if best is None:
-        return LowerBound(None, False, "exact",
-                          f"exact LDL^T could not prove B_ff - {scale:.3g} 2^-k I PD for k up to "
-                          f"{exponents[-1]}", lambda_float, None, {})
-    lo, hi = last_fail, k_best  # lo fails (or 0), hi succeeds
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        lb = attempt(mid)
-        if lb.proven:
-            best, hi = lb, mid
-        else:
-            lo = mid
-    gap = None
-    if lambda_float > 0 and math.isfinite(lambda_float):
-        gap = (lambda_float - best.value) / lambda_float
-    return LowerBound(
-        best.value, True, "exact",
-        f"{best.description} (shift {scale:.3g} 2^-{hi}, found by an exact search after the exact "
-        "rank proved B_ff nonsingular; the float estimate is below its rounding level)",
-        lambda_float, gap, {**best.settings, "search_exponent": hi})
