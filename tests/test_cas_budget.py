@@ -309,7 +309,7 @@ def test_exp_of_a_huge_argument_is_enclosed_not_evaluated():
     -2^40; within, the plain enclosure (checked against mpmath at 50 digits)."""
     from mpmath import iv
 
-    from bearingcert.symbolic.intervals import _exp, compile_interval
+    from bearingcert.symbolic.intervals.arithmetic import _exp, compile_interval
 
     big = sp.Integer(2**53 + 1)
     start = time.monotonic()

@@ -47,14 +47,13 @@ from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.symbolic.cas import (
     out_of_search_time,
 )
-from bearingcert.symbolic.intervals import (
+from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,
-    _branch_and_bound,
-    _Forms,
     _hi,
     _lo,
     _make,
 )
+from bearingcert.symbolic.intervals.search import _branch_and_bound, _Forms
 
 __all__ = [
     "AllTimeBound",

@@ -41,7 +41,7 @@ from bearingcert.symbolic.cas import (
     out_of_search_time,
     search_time_budget,
 )
-from bearingcert.symbolic.intervals import (
+from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,
     _entire,
     _hi,

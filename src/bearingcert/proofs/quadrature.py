@@ -39,7 +39,12 @@ from mpmath import iv, mp
 
 from bearingcert.spec.expressions import TIME
 from bearingcert.spec.formation import Formation, checked_integrals
-from bearingcert.symbolic.intervals import IntervalUnsupported, _hi, _lo, compile_interval
+from bearingcert.symbolic.intervals.arithmetic import (
+    IntervalUnsupported,
+    _hi,
+    _lo,
+    compile_interval,
+)
 
 __all__ = ["QUADRATURE_STEP", "QUADRATURE_MAX_CELLS", "QUADRATURE_METHOD",
            "DisplacementEnclosure", "displacement_enclosure", "leader_displacement_enclosure",

@@ -10,7 +10,6 @@
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-import heapq
 import math
 from typing import Any
 
@@ -30,16 +29,14 @@ from bearingcert.proofs.forms import (
 )
 from bearingcert.rounding import float_down, float_up
 from bearingcert.spec.expressions import TIME
-from bearingcert.symbolic.cas import (
-    out_of_search_time,
-)
-from bearingcert.symbolic.intervals import (
+from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,
     _hi,
     _lo,
     _make,
     compile_interval,
 )
+from bearingcert.symbolic.intervals.search import best_first_sup
 
 __all__ = [
     "AllTimeSupNorm",
@@ -158,47 +155,21 @@ def sup_norm_all_time(
 def _sup_norm_search(f: _SquareSum, rtol: float, atol: float, max_evaluations: int,
                      settings: dict[str, Any]) -> AllTimeSupNorm:
     """Best-first bisection of ``s in [0, 1]`` for :func:`sup_norm_all_time`."""
-    evals = 0
 
-    def item(a: float, b: float) -> tuple:
-        nonlocal evals
-        evals += 2
+    def upper(a: float, b: float):
         env = [iv.mpf([a, b])]
-        up = min(_hi(f(env)), f.upper(env))  # plain, and monotone / mean-value forms
-        key = -float(up) if mp.isfinite(up) else -math.inf
-        return (key, a, b, up)
+        return min(_hi(f(env)), f.upper(env))  # plain, and monotone / mean-value forms
 
     def lower_at(c: float):
-        nonlocal evals
-        evals += 1
         v = f([iv.mpf(c)])
         return _lo(v) if mp.isfinite(_lo(v)) else mp.mpf(0)
 
     lower = max(lower_at(0.0), mp.mpf(0))
-    heap = [item(0.0, 1.0)]
-    converged = timed_out = False
-    while True:
-        top = heap[0][3]
-        up_norm = float(mp.sqrt(top)) if mp.isfinite(top) else math.inf
-        lo_norm = float(mp.sqrt(lower))
-        if up_norm - lo_norm <= rtol * lo_norm + atol:
-            converged = True
-            break
-        if evals >= max_evaluations:
-            break
-        if out_of_search_time():
-            timed_out = True
-            break
-        entry = heapq.heappop(heap)
-        a, b = entry[1], entry[2]
-        c = 0.5 * (a + b)
-        if not a < c < b:
-            heapq.heappush(heap, entry)
-            break
-        lower = max(lower, lower_at(c))
-        heapq.heappush(heap, item(a, c))
-        heapq.heappush(heap, item(c, b))
-    top_exact = max(entry[3] for entry in heap)
+    res = best_first_sup(upper, lower_at, 0.0, 1.0, lower, rtol=rtol, atol=atol,
+                         max_evaluations=max_evaluations, evaluations=1, box_cost=2,
+                         time_limited=True)
+    heap, lower, evals, top_exact = res.heap, res.lower, res.evaluations, res.upper
+    converged, timed_out = res.converged, res.timed_out
     lo_f = float_down(mp.sqrt(lower))
     settings.update({"evaluations": evals, "converged": converged, "timed_out": timed_out})
     if not mp.isfinite(top_exact):
