@@ -5,7 +5,10 @@ The spec's ``implementation:`` section
 controller; :mod:`~bearingcert.implementation.model` says what its fields
 mean (the measurement model), :mod:`~bearingcert.implementation.sampled`
 integrates the sampled-data loop (:func:`simulate_sampled`,
-:class:`SampledSimulator`), :mod:`~bearingcert.implementation.compare` holds
+:class:`SampledSimulator`; the controller in
+:mod:`~bearingcert.implementation.controller`, the loop in
+:mod:`~bearingcert.implementation.loop`, the run in
+:mod:`~bearingcert.implementation.result`), :mod:`~bearingcert.implementation.compare` holds
 it against the continuous law for ``certify`` (evidence beside the verdict,
 never part of it), and :mod:`~bearingcert.implementation.command` is the
 logic of ``bearingcert simulate --implementation sampled``.
