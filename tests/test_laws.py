@@ -145,7 +145,7 @@ def test_simulator_builds_once(square, monkeypatch):
     import bearingcert.simulation.integrate as integrate
 
     monkeypatch.setattr(integrate, "build_closed_loop", count_loop)
-    monkeypatch.setattr(integrate.ca, "integrator", count_integrator)
+    monkeypatch.setattr(ca, "integrator", count_integrator)
     sim = Simulator(square, horizon=1, points=11)
     rng = np.random.default_rng(0)
     finals = []

@@ -353,15 +353,15 @@ def test_cli_simulate_exit_codes():
 
 def test_large_formation_state_ordering_matches_natural_order(monkeypatch):
     """Nested-dissection state order + csparse gives the same trajectory as CasADi's default."""
-    import bearingcert.simulation.integrate as integrate
+    import bearingcert.simulation.casadi_backend as casadi_backend
     from bearingcert.design.generators import generate_spec
     from bearingcert.spec import formation_from_dict
 
     f = formation_from_dict(generate_spec("grid", 225, seed=3))
-    assert 2 * f.n >= integrate.ORDERING_MIN_STATES
+    assert 2 * f.n >= casadi_backend.ORDERING_MIN_STATES
     ordered = simulate(f, horizon=0.5, points=11, integrator="casadi-cvodes")
     assert "nested-dissection" in ordered.stats.linear_solver
-    monkeypatch.setattr(integrate, "ORDERING_MIN_STATES", 10**9)
+    monkeypatch.setattr(casadi_backend, "ORDERING_MIN_STATES", 10**9)
     natural = simulate(f, horizon=0.5, points=11, integrator="casadi-cvodes")
     assert natural.stats.linear_solver.startswith("qr")
     np.testing.assert_allclose(ordered.x, natural.x, atol=1e-4)
