@@ -47,10 +47,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
-import sympy as sp
 
-from bearingcert.dynamics.laws import CompensatedLaw, ControlLaw, PlainLaw
-from bearingcert.errors import ArgumentError, IntegrationError
+from bearingcert.errors import IntegrationError
 from bearingcert.rigidity.graph import formation_scale
 from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation.assemble import (
@@ -59,11 +57,13 @@ from bearingcert.simulation.assemble import (
     finish_trajectory,
     step_summary,
 )
-from bearingcert.simulation.closedloop import target_bearings
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-from bearingcert.spec.formation import Formation
-from bearingcert.symbolic.backends import compile_expression
-from bearingcert.types import FloatArray, IntArray
+from bearingcert.simulation.compiled_loop import (
+    CompiledClosedLoop,
+    available,
+    backend_modules,
+    missing_reason,
+)
+from bearingcert.types import FloatArray
 
 __all__ = [
     "available",
@@ -74,27 +74,6 @@ __all__ = [
     "REFACTOR_RATIO",
     "KRYLOV_DIM",
 ]
-
-# scikit-sundae and numba are imported on first use (importing numba costs a few tenths
-# of a second, which small formations on CasADi's CVODES should not pay)
-_sun: Any = None
-_k: Any = None
-_MISSING: str | None = None
-
-
-def _load() -> str:
-    """Import scikit-sundae and the compiled kernels once; '' or why they are missing."""
-    global _sun, _k, _MISSING
-    if _MISSING is None:
-        try:
-            import sksundae
-
-            from bearingcert.simulation import kernels
-
-            _sun, _k, _MISSING = sksundae, kernels, ""
-        except ImportError as exc:  # pragma: no cover - only without the packages
-            _MISSING = str(exc) or "scikit-sundae or numba is not installed"
-    return _MISSING
 
 #: ILU(0) preconditions the Newton matrix while ``gamma * max_i |J_ii|`` is below this;
 #: above it (large steps: the Newton matrix is far from the identity), a sparse LU.
@@ -127,357 +106,11 @@ _FLAGS = {
 }
 
 
-def available() -> bool:
-    """True when scikit-sundae and numba can be imported (imports them).
-
-    Returns
-    -------
-    bool
-    """
-    return _load() == ""
-
-
-def missing_reason() -> str:
-    """Why the back end is unavailable ('' when it is available).
-
-    Returns
-    -------
-    str
-    """
-    return _load()
-
-
-def _law_kind(law: ControlLaw) -> int:
-    if type(law) is CompensatedLaw:
-        return _k.LAW_COMPENSATED
-    if type(law) is PlainLaw:
-        return _k.LAW_PLAIN
-    return _k.LAW_GENERIC
-
-
-class CompiledClosedLoop:
-    """The closed loop (11) as compiled kernels: ``f(t, x)`` and its sparse Jacobian.
-
-    Parameters
-    ----------
-    formation : Formation
-        The formation.
-    law : ControlLaw
-        A registered law (the built-in ones run fully compiled; any other law's
-        NumPy term and CasADi Jacobian are used per edge).
-    regularization : float
-        ``eps``.
-
-    Attributes
-    ----------
-    n_states : int
-        ``n p``.
-    indptr, indices : ndarray of int
-        The CSR pattern of the Jacobian, with the full diagonal.
-    diag : ndarray of int
-        Data index of every diagonal entry.
-
-    Examples
-    --------
-    >>> from bearingcert.spec import load_formation
-    >>> from bearingcert.dynamics.laws import get_law
-    >>> f = load_formation("paper-case1")
-    >>> cl = CompiledClosedLoop(f, get_law("compensated"), 1e-6)
-    >>> dx = cl.rhs(0.0, f.initial.ravel(), np.zeros(cl.n_states))
-    >>> dx.shape, dx[:4].tolist()
-    ((16,), [0.0, 0.0, 0.0, 0.0])
-    """
-
-    def __init__(self, formation: Formation, law: ControlLaw, regularization: float) -> None:
-        if _load():
-            raise ArgumentError(f"the cvode back end needs scikit-sundae and numba ({_MISSING})")
-        f = formation
-        self.formation, self.law = f, law
-        n, p, nl = f.n, f.dimension, f.n_leaders
-        self.n, self.p, self.nl = n, p, nl
-        self.n_states = n * p
-        self.a, self.b = law.effective_gains(*f.gains)
-        self.eps = float(regularization)
-        self.kind = _law_kind(law)
-        self.tails = np.ascontiguousarray(f.edges[:, 0], dtype=np.int64)
-        self.heads = np.ascontiguousarray(f.edges[:, 1], dtype=np.int64)
-        m = self.tails.size
-        self.zstar = np.ascontiguousarray(target_bearings(f)) if m else np.zeros((0, p))
-        self._xi = np.empty((m, p))
-        self._z = np.empty((m, p))
-        self._inv_len = np.empty(m)
-        self._G = np.empty((m, p, p))
-        self.edge_blocks = np.zeros((m, p, p))  # A_k = G_k P_k at the last Jacobian
-        self.psi_blocks = np.zeros((n, p, p))  # d psi_i / d x_i at the last Jacobian
-        self._bound = compile_expression(f.bound, (TIME,))
-        self._velocity = (None if f.leader_velocity is None else
-                          [compile_expression(v, (TIME,)) for v in f.leader_velocity])
-        self._generic = None
-        if self.kind == _k.LAW_GENERIC:
-            self._generic = _generic_jacobian(law, p, self.a, self.b, self.eps)
-        self._build_pattern()
-        self._build_psi()
-        self.jdata = np.zeros(self.indices.size)
-
-    # -- structure -------------------------------------------------------------------
-    def _build_pattern(self) -> None:
-        n, p, nl, N = self.n, self.p, self.nl, self.n_states
-        t, h = self.tails, self.heads
-        rows = np.concatenate([t, h])
-        cols = np.concatenate([h, t])
-        adj = sps.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n)).tocsr()
-        adj = adj + sps.identity(n, format="csr")
-        keep = sps.diags((np.arange(n) >= nl).astype(float))
-        pat = sps.kron(keep @ adj, np.ones((p, p)), format="csr") + sps.identity(N, format="csr")
-        pat = sps.csr_matrix(pat)
-        pat.sum_duplicates()
-        pat.sort_indices()
-        self.indptr = pat.indptr.astype(np.int64)
-        self.indices = pat.indices.astype(np.int64)
-        row_of = np.repeat(np.arange(N, dtype=np.int64), np.diff(self.indptr))
-        self._keys = row_of * N + self.indices  # sorted (CSR order)
-        self.diag = self._lookup(np.arange(N), np.arange(N))
-        m = t.size
-        pos = -np.ones((m, 4, p, p), dtype=np.int64)
-        d = np.arange(p)
-        for s, (R, C) in enumerate(((t, t), (t, h), (h, t), (h, h))):
-            ok = R >= nl
-            if not ok.any():
-                continue
-            rr = np.broadcast_to(R[ok, None, None] * p + d[None, :, None], (ok.sum(), p, p))
-            cc = np.broadcast_to(C[ok, None, None] * p + d[None, None, :], (ok.sum(), p, p))
-            pos[ok, s] = self._lookup(rr.ravel(), cc.ravel()).reshape(-1, p, p)
-        self._pos = pos
-
-    def _lookup(self, rows: IntArray, cols: IntArray) -> IntArray:
-        key = np.asarray(rows, dtype=np.int64) * self.n_states + np.asarray(cols, dtype=np.int64)
-        q = np.searchsorted(self._keys, key)
-        if not np.array_equal(self._keys[np.minimum(q, self._keys.size - 1)], key):
-            raise AssertionError("entry outside the Jacobian pattern")  # pragma: no cover
-        return q
-
-    def _build_psi(self) -> None:
-        f, n, p, nl = self.formation, self.n, self.p, self.nl
-        xs = position_symbols(p)
-        args = (TIME, ROBOT_ID, *xs)
-        self._psi_zero = f.psi_is_zero
-        self._psi_groups: list[tuple[Any, ...]] = []
-        if self._psi_zero:
-            return
-        g = f.dynamics_groups
-        nf = f.n_followers
-        groups: list[tuple[IntArray, FloatArray, tuple[sp.Expr, ...]]] = []
-        if g.default_followers.size:
-            groups.append((g.default_followers, g.default_ids, g.default))
-        for pos in g.override_followers.tolist():
-            groups.append((np.array([pos]), np.zeros(1), tuple(f.dynamics[pos])))
-        for cols, ids, exprs in groups:
-            rows = nl + np.asarray(cols, dtype=np.int64)
-            contiguous = rows.size == nf and np.array_equal(rows, np.arange(nl, n))
-            fns = [compile_expression(e, args) for e in exprs]
-            derivs = []
-            for dd in range(p):
-                for ee in range(p):
-                    de = sp.diff(exprs[dd], xs[ee])
-                    if de != 0:
-                        idx = self._lookup(rows * p + dd, rows * p + ee)
-                        derivs.append((idx, dd, ee, compile_expression(de, args)))
-            self._psi_groups.append((rows, np.asarray(ids, dtype=float), fns, derivs, contiguous))
-
-    # -- evaluation ------------------------------------------------------------------
-    def _coords(self, X: FloatArray, rows: IntArray, contiguous: bool) -> list[FloatArray]:
-        if contiguous:
-            return [X[self.nl:, k] for k in range(self.p)]
-        return [X[rows, k] for k in range(self.p)]
-
-    def psitilde(self, t: float) -> float:
-        """``psitilde(t)``.
-
-        Parameters
-        ----------
-        t : float
-            Time.
-
-        Returns
-        -------
-        float
-        """
-        return float(self._bound(t))
-
-    def rhs(self, t: float, x: FloatArray, out: FloatArray) -> FloatArray:
-        """Write ``f(t, x)`` into ``out`` and return it.
-
-        Parameters
-        ----------
-        t : float
-        x : ndarray, shape (n p,)
-        out : ndarray, shape (n p,)
-
-        Returns
-        -------
-        ndarray
-            ``out``.
-        """
-        p, nl = self.p, self.nl
-        self.control(t, x, out)
-        if not self._psi_zero:
-            X = x.reshape(self.n, p)
-            O = out.reshape(self.n, p)
-            for rows, ids, fns, _, contiguous in self._psi_groups:
-                coords = self._coords(X, rows, contiguous)
-                for k, fn in enumerate(fns):
-                    if contiguous:
-                        O[nl:, k] += fn(t, ids, *coords)
-                    else:
-                        O[rows, k] += fn(t, ids, *coords)
-        if self._velocity is not None:
-            O = out.reshape(self.n, p)
-            O[:nl] = [float(v(t)) for v in self._velocity]
-        return out
-
-    def control(self, t: float, x: FloatArray, out: FloatArray) -> FloatArray:
-        """Write the controls ``u_i`` (zero for leaders), robot after robot, into ``out``.
-
-        Parameters
-        ----------
-        t : float
-        x : ndarray, shape (n p,)
-        out : ndarray, shape (n p,)
-
-        Returns
-        -------
-        ndarray
-            ``out``.
-        """
-        p, nl = self.p, self.nl
-        if self.kind == _k.LAW_GENERIC:
-            _k.edge_geometry(x, self.tails, self.heads, self.zstar, p, self._xi, self._z,
-                             self._inv_len)
-            term = np.ascontiguousarray(self.law.numpy_term(
-                self._xi, a=self.a, b=self.b, psitilde=self.psitilde(t), eps=self.eps), float)
-            _k.scatter_terms(term, self.tails, self.heads, p, nl, out)
-        elif p == 2:
-            _k.rhs_edges_2d(x, self.tails, self.heads, self.zstar, nl, self.kind, self.a,
-                            self.b * self.psitilde(t) ** 2, self.eps, out)
-        else:
-            _k.rhs_edges(x, self.tails, self.heads, self.zstar, p, nl, self.kind, self.a,
-                         self.b * self.psitilde(t) ** 2, self.eps, out)
-        return out
-
-    def control_series(self, t: FloatArray, x: FloatArray) -> FloatArray:
-        """The controls along a trajectory.
-
-        Parameters
-        ----------
-        t : ndarray, shape (T,)
-        x : ndarray, shape (T, n, p)
-
-        Returns
-        -------
-        ndarray, shape (T, n, p)
-        """
-        out = np.zeros((len(t), self.n_states))
-        flat = np.ascontiguousarray(np.asarray(x, dtype=float).reshape(len(t), -1))
-        for k, tk in enumerate(np.asarray(t, dtype=float)):
-            self.control(float(tk), flat[k], out[k])
-        return out.reshape(len(t), self.n, self.p)
-
-    def jacobian(self, t: float, x: FloatArray) -> FloatArray:
-        """Evaluate ``df/dx`` at ``(t, x)`` into :attr:`jdata` (CSR data) and return it.
-
-        Parameters
-        ----------
-        t : float
-        x : ndarray, shape (n p,)
-
-        Returns
-        -------
-        ndarray
-            The CSR data on (:attr:`indptr`, :attr:`indices`).
-        """
-        p = self.p
-        _k.edge_geometry(x, self.tails, self.heads, self.zstar, p, self._xi, self._z,
-                         self._inv_len)
-        if self.kind == _k.LAW_GENERIC:
-            self._G[...] = self._generic(self._xi, self.psitilde(t))
-        else:
-            _k.law_term_jacobian(self._xi, self.kind, self.a, self.b * self.psitilde(t) ** 2,
-                                 self.eps, self._G)
-        _k.jacobian_edges(self._G, self._z, self._inv_len, self._pos, p, self.jdata,
-                          self.edge_blocks)
-        if not self._psi_zero:
-            X = x.reshape(self.n, p)
-            for rows, ids, _, derivs, contiguous in self._psi_groups:
-                coords = self._coords(X, rows, contiguous)
-                for idx, dd, ee, fn in derivs:
-                    value = fn(t, ids, *coords)
-                    self.jdata[idx] += value
-                    self.psi_blocks[rows, dd, ee] = value
-        return self.jdata
-
-    def jacobian_times(self, v: FloatArray, out: FloatArray) -> FloatArray:
-        """``out = J v`` with the Jacobian of the last :meth:`jacobian` call.
-
-        Parameters
-        ----------
-        v, out : ndarray, shape (n p,)
-
-        Returns
-        -------
-        ndarray
-            ``out``.
-        """
-        if self.p == 2:
-            _k.edge_matvec_2d(self.edge_blocks, self.psi_blocks, self.tails, self.heads, self.nl,
-                              v, out)
-        else:
-            _k.edge_matvec(self.edge_blocks, self.psi_blocks, self.tails, self.heads, self.p,
-                           self.nl, v, out)
-        return out
-
-    def jacobian_matrix(self, t: float, x: FloatArray) -> sps.csr_matrix:
-        """``df/dx`` as a SciPy CSR matrix (a copy).
-
-        Parameters
-        ----------
-        t : float
-        x : ndarray, shape (n p,)
-
-        Returns
-        -------
-        scipy.sparse.csr_matrix
-        """
-        data = self.jacobian(t, x).copy()
-        return sps.csr_matrix((data, self.indices, self.indptr),
-                              shape=(self.n_states, self.n_states))
-
-
-def _generic_jacobian(law: ControlLaw, p: int, a: float, b: float,
-                      eps: float) -> Callable[[FloatArray, float], FloatArray]:
-    """``d term / d xi`` of any law from its CasADi term, one edge mapped over all."""
-    import casadi as ca
-
-    xi = ca.SX.sym("xi", p, 1)
-    ps = ca.SX.sym("psitilde")
-    term = law.casadi_term(xi, a=a, b=b, psitilde=ps, eps=eps)
-    fn = ca.Function("law_jacobian", [xi, ps], [ca.jacobian(term, xi)])
-    cache: dict[int, Any] = {}
-
-    def evaluate(xis: FloatArray, psit: float) -> FloatArray:
-        m = xis.shape[0]
-        if m not in cache:
-            cache[m] = fn.map(m)
-        out = np.asarray(cache[m](xis.T, psit))  # p x (p m), block k = columns k p .. k p + p
-        return out.reshape(p, m, p).transpose(1, 0, 2)
-
-    return evaluate
-
-
 class _Newton:
     """CVODE's Newton linear algebra: stored Jacobian, ILU(0) or SuperLU preconditioner."""
 
-    def __init__(self, cl: CompiledClosedLoop) -> None:
-        self.cl = cl
+    def __init__(self, cl: CompiledClosedLoop, kernels: Any) -> None:
+        self.cl, self.k = cl, kernels
         N = cl.n_states
         self.m_data = np.zeros(cl.indices.size)
         self.ilu_data = np.zeros(cl.indices.size)
@@ -534,12 +167,12 @@ class _Newton:
         elif self.kind == "lu":
             self.force_lu = self.force_lu and gamma * self.dmax >= ILU_GAMMA_LIMIT / 10
         self._since = (c["jtimes"], c["rhs"])
-        _k.newton_matrix(cl.jdata, gamma, cl.diag, self.m_data)
+        self.k.newton_matrix(cl.jdata, gamma, cl.diag, self.m_data)
         self.gamma = gamma
         self._have_last = False
         if gamma * self.dmax < ILU_GAMMA_LIMIT and not self.force_lu:
             self.ilu_data[:] = self.m_data
-            if _k.ilu0(cl.indptr, cl.indices, cl.diag, self.ilu_data):
+            if self.k.ilu0(cl.indptr, cl.indices, cl.diag, self.ilu_data):
                 self.kind = "ilu"
                 c["ilu"] += 1
                 return
@@ -560,13 +193,13 @@ class _Newton:
         if self._have_last:
             # GMRES with right preconditioning ends with P^-1 of a multiple of the vector
             # it preconditioned first: after one iteration, reuse that solve
-            alpha = _k.proportional(rv, self._last_in, PROPORTIONAL_RTOL)
+            alpha = self.k.proportional(rv, self._last_in, PROPORTIONAL_RTOL)
             if alpha == alpha:
                 np.multiply(self._last_out, alpha, out=zv)
                 self.counts["reused"] += 1
                 return
         if self.kind == "ilu":
-            _k.ilu_solve(cl.indptr, cl.indices, cl.diag, self.ilu_data, rv, zv)
+            self.k.ilu_solve(cl.indptr, cl.indices, cl.diag, self.ilu_data, rv, zv)
         else:
             zv[self.perm] = self.lu.solve(rv[self.perm])
         self._last_in[:] = rv
@@ -624,7 +257,8 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
     q = math.ceil(n_int / chunks)
     report_at = set(range(q, n_int, q)) | {n_int}
     collide = collision_distance(formation.targets, formation.edges)
-    newton = _Newton(cl)
+    sun, kernels = backend_modules()
+    newton = _Newton(cl, kernels)
     build_start = time.perf_counter()
 
     def rhsfn(t: float, y: FloatArray, yp: FloatArray) -> None:
@@ -634,11 +268,11 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
         if not np.isfinite(yp).all():
             raise _NotFinite(t)
 
-    solver = _sun.cvode.CVODE(
+    solver = sun.cvode.CVODE(
         rhsfn, method="BDF", rtol=s.rtol, atol=s.atol, linsolver="gmres",
         krylov_dim=KRYLOV_DIM, max_order=MAX_ORDER, max_num_steps=max(10, s.max_steps),
-        precond=_sun.cvode.CVODEPrecond(newton.setup, newton.solve, side="right"),
-        jactimes=_sun.cvode.CVODEJacTimes(None, newton.jtimes),
+        precond=sun.cvode.CVODEPrecond(newton.setup, newton.solve, side="right"),
+        jactimes=sun.cvode.CVODEJacTimes(None, newton.jtimes),
     )
     x0 = x_init.ravel().astype(float)
     solver.init_step(0.0, x0)
@@ -725,7 +359,7 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
         scale = np.atleast_1d(formation_scale(pos))
         mind = np.full(r, math.inf)
         if formation.m:
-            _k.min_edge_lengths(block, cl.tails, cl.heads, p, mind)
+            kernels.min_edge_lengths(block, cl.tails, cl.heads, p, mind)
         hit = mind <= collide
         if hit.any():
             wall += time.perf_counter() - start

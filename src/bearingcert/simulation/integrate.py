@@ -105,16 +105,16 @@ def select_route(s: SimulationSettings, n_states: int) -> str:
     >>> select_route(SimulationSpec(), 16), select_route(SimulationSpec(integrator="cvode"), 16)
     ('casadi', 'cvode')
     """
-    from bearingcert.simulation import cvode_backend
+    from bearingcert.simulation import compiled_loop
 
     if s.integrator == "cvode":
-        if not cvode_backend.available():
+        if not compiled_loop.available():
             raise ArgumentError("integrator 'cvode' needs scikit-sundae and numba "
                                 "(pip install scikit-sundae numba): "
-                                f"{cvode_backend.missing_reason()}")
+                                f"{compiled_loop.missing_reason()}")
         return "cvode"
     if s.integrator == "cvodes" and s.newton == "direct" and n_states >= CVODE_MIN_STATES:
-        return "cvode" if cvode_backend.available() else "casadi"
+        return "cvode" if compiled_loop.available() else "casadi"
     return "casadi"
 
 
@@ -217,7 +217,7 @@ class Simulator:
         self._runner: _Runner | None = None
         self._check_runner: _Runner | None = None
         if self.route == "cvode":
-            from bearingcert.simulation.cvode_backend import CompiledClosedLoop
+            from bearingcert.simulation.compiled_loop import CompiledClosedLoop
 
             start = time.perf_counter()
             self.compiled = CompiledClosedLoop(formation, self.law, s.regularization)
