@@ -14,7 +14,8 @@ Modules: :mod:`~bearingcert.campaigns.spec` (options),
 :mod:`~bearingcert.campaigns.plan`, :mod:`~bearingcert.campaigns.worker`,
 :mod:`~bearingcert.campaigns.store`, :mod:`~bearingcert.campaigns.execution` (Dask),
 :mod:`~bearingcert.campaigns.stats`, :mod:`~bearingcert.campaigns.result`,
-:mod:`~bearingcert.campaigns.report`, :mod:`~bearingcert.campaigns.api`.
+:mod:`~bearingcert.campaigns.figures`, :mod:`~bearingcert.campaigns.report`,
+:mod:`~bearingcert.campaigns.api`.
 """
 
 from __future__ import annotations
