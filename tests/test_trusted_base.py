@@ -147,8 +147,8 @@ def _code_rows():
     rows = {}
     for rel in PROOF_MODULES:
         path = PACKAGE / rel
-        if not path.exists():
-            continue
+        # a listed module that moved would drop out of the check silently: list its new home
+        assert path.exists(), f"PROOF_MODULES lists {rel}, which does not exist"
         for scope, op, budgeted in _calls(path):
             rows[(rel, scope, op)] = budgeted
     return rows

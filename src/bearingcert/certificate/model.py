@@ -20,7 +20,8 @@ from bearingcert.certificate.promise import (
     Corroboration,
 )
 from bearingcert.certificate.next_steps import NextStep
-from bearingcert.proofs.start import ProofReport, apriori_section
+from bearingcert.proofs.start import ProofReport
+from bearingcert.proofs.summary import AprioriSummary, apriori_summary
 from bearingcert.formatting import math_text
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import (
@@ -41,6 +42,7 @@ __all__ = [
     "strip_timings",
     "is_timing_key",
     "spec_summary",
+    "SpecSummary",
 ]
 
 #: Version of the certificate's JSON layout (``schema/certificate.schema.json``).
@@ -253,7 +255,7 @@ class Certificate:
     reasons: tuple[str, ...]
     notes: tuple[str, ...]
     checks: tuple[Check, ...]
-    spec: Mapping[str, Any]
+    spec: SpecSummary
     rigidity: Any
     gains: Any
     proof: ProofReport | None
@@ -301,15 +303,14 @@ class Certificate:
         """
         return next((c for c in self.checks if c.key == key), None)
 
-    def apriori(self) -> dict[str, Any]:
-        """The a-priori figures in one flat section (``certificate.json``'s ``apriori``).
+    def apriori(self) -> AprioriSummary:
+        """The a-priori figures in one typed section (``certificate.json``'s ``apriori``).
 
         Returns
         -------
-        dict
+        AprioriSummary
         """
-        return apriori_section(self.formation, self.proof,
-                               getattr(self.gains, "apriori", None))
+        return apriori_summary(self.formation, self.proof, getattr(self.gains, "apriori", None))
 
     def _key_rows(self) -> list[tuple[str, str]]:
         """The certificate's key numbers, labelled (for the notebook and LaTeX views)."""
@@ -321,7 +322,7 @@ class Certificate:
                          if rig.lambda_min_lower_bound is not None else
                          f"{fmt(rig.lambda_min)} ({rig.status})"))
         a, b = (self.formation.gains if self.formation is not None
-                else (self.spec.get("gains", {}).get("a"), self.spec.get("gains", {}).get("b")))
+                else (self.spec.a, self.spec.b))
         rows.append(("gains a, b", f"{fmt(a)}, {fmt(b)}"))
         g = self.gains
         if g is not None:
@@ -437,9 +438,9 @@ class Certificate:
             "notes": list(self.notes),
             "next_steps": [s.to_dict() for s in self.next_steps],
             "exit_code": self.exit_code,
-            "spec": dict(self.spec),
+            "spec": self.spec.to_dict(),
             "checks": [c.to_dict() for c in self.checks],
-            "apriori": self.apriori(),
+            "apriori": self.apriori().to_dict(),
             "rigidity": None if self.rigidity is None else self.rigidity.to_dict(),
             "gains": None if self.gains is None else self.gains.to_dict(),
             "proof": None if self.proof is None else self.proof.to_dict(),
@@ -535,7 +536,87 @@ def environment_versions() -> dict[str, str]:
     return out
 
 
-def spec_summary(formation: Formation) -> dict[str, Any]:
+@dataclass(frozen=True)
+class SpecSummary:
+    """The spec as the user wrote it, for the report (ids as in the spec).
+
+    Attributes
+    ----------
+    name, description, notes, source, sha256 : str or None
+        Identity and provenance.
+    dimension, n, m : int
+        Sizes.
+    leaders, followers : tuple
+        Spec ids.
+    moving_leaders : bool
+        The leaders move.
+    leader_velocity : tuple of str or None
+        The leaders' velocity expressions.
+    dynamics : mapping of str to tuple of str
+        ``psi`` rows by key (``default`` or a robot id).
+    bound : str
+        ``psitilde(t)``.
+    psi_is_zero : bool
+        No disturbance.
+    a, b : float
+        Gains.
+    gain_limits : mapping or None
+        ``{"a": [lo, hi], "b": [lo, hi]}`` as written.
+    u_max : float or None
+        Input limit.
+    sigma, S0 : object
+        As written (``auto``, a number or an interval).
+    simulation : mapping
+        The spec's simulation section.
+    """
+
+    name: str
+    description: str | None
+    notes: str | None
+    source: str | None
+    sha256: str | None
+    dimension: int
+    n: int
+    m: int
+    leaders: tuple[Any, ...]
+    followers: tuple[Any, ...]
+    moving_leaders: bool
+    leader_velocity: tuple[str, ...] | None
+    dynamics: Mapping[str, tuple[str, ...]]
+    bound: str
+    psi_is_zero: bool
+    a: float
+    b: float
+    gain_limits: Mapping[str, Any] | None
+    u_max: float | None
+    sigma: Any
+    S0: Any
+    simulation: Mapping[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``certificate.json``'s ``spec`` section.
+
+        Returns
+        -------
+        dict
+        """
+        return {
+            "name": self.name, "description": self.description, "notes": self.notes,
+            "source": self.source, "sha256": self.sha256,
+            "dimension": self.dimension, "n": self.n, "m": self.m,
+            "leaders": list(self.leaders), "followers": list(self.followers),
+            "moving_leaders": self.moving_leaders,
+            "leader_velocity": None if self.leader_velocity is None
+            else list(self.leader_velocity),
+            "dynamics": {k: list(v) for k, v in self.dynamics.items()}, "bound": self.bound,
+            "psi_is_zero": self.psi_is_zero, "gains": {"a": self.a, "b": self.b},
+            "gain_limits": None if self.gain_limits is None else dict(self.gain_limits),
+            "u_max": self.u_max, "sigma": self.sigma, "S0": self.S0,
+            "simulation": dict(self.simulation),
+        }
+
+
+def spec_summary(formation: Formation) -> SpecSummary:
     """The spec as the user wrote it, for the report (ids as in the spec).
 
     Parameters
@@ -545,22 +626,19 @@ def spec_summary(formation: Formation) -> dict[str, Any]:
 
     Returns
     -------
-    dict
+    SpecSummary
     """
     s = formation.spec
     a, b = formation.gains
-    dyn = {str(k): [str(v) for v in vals] for k, vals in (s.dynamics or {}).items()}
-    return {
-        "name": formation.name, "description": s.description, "notes": s.notes,
-        "source": formation.source, "sha256": formation.sha256,
-        "dimension": formation.dimension, "n": formation.n, "m": formation.m,
-        "leaders": list(formation.leader_ids), "followers": list(formation.follower_ids),
-        "moving_leaders": formation.moving_leaders,
-        "leader_velocity": None if formation.leader_velocity is None
-        else [str(v) for v in formation.leader_velocity],
-        "dynamics": dyn, "bound": str(formation.bound), "psi_is_zero": formation.psi_is_zero,
-        "gains": {"a": a, "b": b},
-        "gain_limits": None if s.gain_limits is None else s.gain_limits.model_dump(),
-        "u_max": s.u_max, "sigma": s.sigma, "S0": s.S0,
-        "simulation": s.simulation.model_dump(),
-    }
+    dyn = {str(k): tuple(str(v) for v in vals) for k, vals in (s.dynamics or {}).items()}
+    return SpecSummary(
+        name=formation.name, description=s.description, notes=s.notes,
+        source=formation.source, sha256=formation.sha256,
+        dimension=formation.dimension, n=formation.n, m=formation.m,
+        leaders=tuple(formation.leader_ids), followers=tuple(formation.follower_ids),
+        moving_leaders=formation.moving_leaders,
+        leader_velocity=None if formation.leader_velocity is None
+        else tuple(str(v) for v in formation.leader_velocity),
+        dynamics=dyn, bound=str(formation.bound), psi_is_zero=formation.psi_is_zero,
+        a=a, b=b, gain_limits=None if s.gain_limits is None else s.gain_limits.model_dump(),
+        u_max=s.u_max, sigma=s.sigma, S0=s.S0, simulation=s.simulation.model_dump())

@@ -206,6 +206,10 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
     if sr is None and p is not None and p.radius_rate is not None and p.radius > 0:
         inside = ("" if law3_entry_time is None else
                   f"; the simulated run is inside it from t = {fmt(law3_entry_time)} on")
+        if e0 is not None and e0 >= p.radius:
+            inside += (f"; this start (||e(0)|| = {fmt(e0)}) lies outside it, so no change of "
+                       "gains or eps alone certifies it: the transient before it enters is what "
+                       "remains to prove")
         steps.append(NextStep(
             "law3", f"Law (3) itself (eps -> 0) is proven to {what} from every start with "
             f"||e(0)|| < {fmt(p.radius)} (sliding-pattern certificate, rate >= "

@@ -47,7 +47,8 @@ from bearingcert.gains.apriori import (
 from bearingcert.proofs.ball import minimal_gain
 from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
-from bearingcert.proofs.start import ProofReport, apriori_section, prove_start
+from bearingcert.proofs.start import ProofReport, prove_start
+from bearingcert.proofs.summary import apriori_section
 from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.gains.region import (

@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # imported where it runs: it imports target_boxes from here
     from bearingcert.proofs.prefix.certificate import PrefixCertificate
 
 __all__ = ["ProofReport", "StartRadius", "LimitCheck", "InputBound", "prove_start", "vanishes_at_infinity",
-           "proof_budget_of", "input_bound", "apriori_section", "follower_psi_rows",
+           "proof_budget_of", "input_bound", "follower_psi_rows",
            "target_boxes"]
 
 #: The ball's radius is kept this far inside the geometric limit when Assumption 1 is
@@ -604,72 +604,3 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
                        parameter_class=a1_class,
                        class_declared=formation.dynamics_class is not None, pattern=pattern,
                        prefix=prefix)
-
-
-def apriori_section(formation: Formation | None, proof: ProofReport | None,
-                    conditional: Any = None) -> dict[str, Any]:
-    """The flat ``apriori`` section: radii, what certifies the start, Assumption 1 for all t.
-
-    Parameters
-    ----------
-    formation : Formation or None
-        The formation.
-    proof : ProofReport or None
-        The a-priori proof.
-    conditional : AprioriCertificate or None
-        The paper-style conditions (:mod:`bearingcert.gains.apriori`), reported
-        as conditional radii.
-
-    Returns
-    -------
-    dict
-    """
-    paper = conditional.to_dict() if conditional is not None else {}
-    if proof is None:
-        return {"e0_norm": None, "certified_by": None, "radius_ball": None, "r_min": None,
-                "radius_paper": paper.get("radius_paper"),
-                "radius_sharpened": paper.get("radius_sharpened"),
-                "assumption1_all_time": None, "assumption1_reason": "no proof attempted",
-                "sigma": None, "Y": None, "Sbar": None, "rate": None,
-                "method": "not attempted", "conditional": paper or None, "pattern": None,
-                "prefix": None}
-    ball = proof.ball
-    a1 = proof.assumption1
-    sbar = None
-    if formation is not None and ball.r is not None:
-        c = formation.targets - formation.targets.mean(axis=0)
-        sbar = float(np.linalg.norm(c) / math.sqrt(formation.n) + ball.r / math.sqrt(formation.n))
-    return {
-        "e0_norm": ball.e0_norm,
-        "certified_by": proof.certified_by,
-        "proof_holds": proof.holds,
-        "radius_ball": ball.radius, "r_min": ball.r_min, "r": ball.r,
-        "radius_paper": paper.get("radius_paper"),
-        "radius_sharpened": paper.get("radius_sharpened"),
-        "assumption1_all_time": None if a1 is None else a1.holds,
-        "assumption1_reason": "no ball radius to prove it on" if a1 is None else a1.reason,
-        "sigma": ball.sigma, "Y": ball.Y, "Sbar": sbar, "rate": ball.beta,
-        "psitilde_sup": proof.psitilde_sup.value,
-        "vtilde": None if proof.vtilde is None else proof.vtilde.value,
-        "method": ball.method,
-        "conditional": paper or None,
-        "pattern": _pattern_section(proof.pattern, proof.pattern_holds),
-        "prefix": None if proof.prefix is None else {**proof.prefix.to_dict(),
-                                                     "holds": proof.prefix_holds},
-    }
-
-
-def _pattern_section(p: PatternCertificate | None, holds: bool) -> dict[str, Any] | None:
-    """``apriori.pattern``: the sliding-pattern certificate's figures (None when not run)."""
-    if p is None:
-        return None
-    return {"holds": holds, "attempted": p.attempted, "reason": p.reason,
-            "kappa0": p.kappa0, "kappa_limit": p.kappa_limit, "ab": p.ab,
-            "radius": p.radius, "r_sigma": p.r_sigma, "r": p.r, "rate": p.rate,
-            "radius_rate": p.radius_rate, "radius_practical_radius": p.radius_practical,
-            "practical_radius": p.practical_radius, "practical_rate": p.practical_rate,
-            "practical_K": p.practical_K, "eps": p.eps, "patterns": p.patterns,
-            "vtilde": p.vtilde, "ultimate_radius": p.ultimate_radius,
-            "exact_ranks": p.exact_ranks, "supports_exact": p.supports_exact,
-            "mu_verified": p.mu_verified, "worst_pattern": p.worst_pattern,
-            "method": p.method}

@@ -631,8 +631,8 @@ def _layout(certificate: Any, plans: Sequence[ReportFigure]) -> _Pages:
     appendix: list[tuple[str, Table]] = []
     pages = _Pages(certificate.name, certificate.verdict)
     pages.lines(f"bearingcert report: {certificate.name}", "title", bold=True)
-    if certificate.spec.get("description"):
-        pages.lines(str(certificate.spec["description"]), "caption", colour="#57606a")
+    if certificate.spec.description:
+        pages.lines(str(certificate.spec.description), "caption", colour="#57606a")
     if date is not None:
         pages.lines(f"Generated {date.strftime('%Y-%m-%d %H:%M:%S UTC')}", "caption",
                     colour="#57606a")

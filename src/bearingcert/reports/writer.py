@@ -168,7 +168,7 @@ def render_html(certificate: Any, figures: Sequence[ReportFigure] | None = None,
     date = source_date()
     return _jinja_env().get_template("report.html.j2").render(
         name=certificate.name,
-        description=certificate.spec.get("description", ""),
+        description=certificate.spec.description or "",
         verdict=certificate.verdict,
         headline=certificate.headline,
         sections=sections,

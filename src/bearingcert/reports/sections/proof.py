@@ -34,10 +34,10 @@ def _proof(c: Any, methods: _Methods) -> Section:
     paras = []
     if proof is not None and proof.holds:
         paras.append(f"Proven for all t >= 0 by the compensation-free invariant ball (docs/theory.md "
-                     f"9b): ||e(0)|| = {_n(ap['e0_norm'])} <= r = {_n(ap['r'])} < the geometric "
-                     f"limit {_n(ap['radius_ball'])}; ||e(t)|| <= exp(-beta t) ||e(0)|| + "
+                     f"9b): ||e(0)|| = {_n(ap.e0_norm)} <= r = {_n(ap.r)} < the geometric "
+                     f"limit {_n(ap.radius_ball)}; ||e(t)|| <= exp(-beta t) ||e(0)|| + "
                      f"sqrt(n_f) int exp(-beta (t - s)) (psitilde(s) + vtilde) ds with beta = "
-                     f"{_n(ap['rate'])}. It needs no condition on b and covers the regularised "
+                     f"{_n(ap.rate)}. It needs no condition on b and covers the regularised "
                      "law that is simulated.")
     else:
         paras.append("No proof covers this start; the parts are listed below with the first one "
@@ -48,16 +48,16 @@ def _proof(c: Any, methods: _Methods) -> Section:
     tables = [Table(("part of the proof", "status", "finding", "method"), rows,
                     "The a-priori proof, for all t >= 0 (nothing here looks at the simulation).",
                     wrap=(0, 2))]
-    nums = [("||e(0)||", ap.get("e0_norm")),
-            ("Geometric limit r_sigma = min ||y*_k|| / c_k", ap.get("radius_ball")),
-            ("Smallest invariant radius r_min", ap.get("r_min")),
-            ("Ball radius used r", ap.get("r")),
-            ("Decay rate beta = a lambda / (2 Y(r))", ap.get("rate")),
-            ("sigma(r) (edge lengths stay above)", ap.get("sigma")),
-            ("Y(r) (edge lengths stay below)", ap.get("Y")),
-            ("Sbar(r) (scale stays below)", ap.get("Sbar")),
-            ("sup psitilde over t >= 0", ap.get("psitilde_sup")),
-            ("sup ||v|| over t >= 0 (vtilde)", ap.get("vtilde"))]
+    nums = [("||e(0)||", ap.e0_norm),
+            ("Geometric limit r_sigma = min ||y*_k|| / c_k", ap.radius_ball),
+            ("Smallest invariant radius r_min", ap.r_min),
+            ("Ball radius used r", ap.r),
+            ("Decay rate beta = a lambda / (2 Y(r))", ap.rate),
+            ("sigma(r) (edge lengths stay above)", ap.sigma),
+            ("Y(r) (edge lengths stay below)", ap.Y),
+            ("Sbar(r) (scale stays below)", ap.Sbar),
+            ("sup psitilde over t >= 0", ap.psitilde_sup),
+            ("sup ||v|| over t >= 0 (vtilde)", ap.vtilde)]
     tables.append(_kv([(k, "n/a" if v is None else _n(v)) for k, v in nums],
                       "The ball's figures (n/a: no invariant ball)."))
     a1 = None if proof is None else proof.assumption1

@@ -24,8 +24,8 @@ __all__ = ["build"]
 def _reproducibility(c: Any) -> Section:
     s = c.spec
     date = source_date()
-    paras = [f"Spec sha256: {s.get('sha256')} (source: {s.get('source')}).",
-             f"Reproduce: bearingcert certify {s.get('source')}"
+    paras = [f"Spec sha256: {s.sha256} (source: {s.source}).",
+             f"Reproduce: bearingcert certify {s.source}"
              + ("" if c.settings.objective == "max-rate" else "")]
     if date is not None:
         paras.append(f"Generated (SOURCE_DATE_EPOCH): {date.strftime('%Y-%m-%d %H:%M:%S UTC')}.")

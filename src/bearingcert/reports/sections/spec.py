@@ -41,7 +41,7 @@ def _robot_rows(f: Any) -> list[tuple[str, ...]]:
 
 def _dynamics_rows(c: Any) -> list[tuple[str, str]]:
     f = c.formation
-    spec_dyn = c.spec.get("dynamics") or {}
+    spec_dyn = c.spec.dynamics
     if not spec_dyn or f.psi_is_zero:
         return [("all followers", "0 (no disturbance)")]
     rows = []
@@ -61,9 +61,9 @@ def _spec(c: Any) -> Section:
     f = c.formation
     s = c.spec
     spec = f.spec
-    lv = s.get("leader_velocity")
+    lv = s.leader_velocity
     edges = [f"{f.ids[u]}-{f.ids[v]}" for u, v in np.asarray(f.edges).tolist()]
-    limits = s.get("gain_limits")
+    limits = s.gain_limits
     lim_text = "none" if not limits else "; ".join(
         f"{k} in [{_n(v[0])}, {_n(v[1])}]" for k, v in limits.items() if v)
     sigma = spec.sigma
@@ -71,18 +71,18 @@ def _spec(c: Any) -> Section:
                   "conditions); the proof needs none" if sigma == "auto" else format_value(sigma))
     S0 = spec.S0
     params = f.parameters or {}
-    rows = [("Name", s["name"]), ("Description", s.get("description") or "—"),
-            ("Source", f"{s.get('source')} (sha256 {str(s.get('sha256'))[:16]}…)"),
+    rows = [("Name", s.name), ("Description", s.description or "—"),
+            ("Source", f"{s.source} (sha256 {str(s.sha256)[:16]}…)"),
             ("Dimension", f"p = {f.dimension}"),
             ("Robots", f"n = {f.n}: leaders {_ids_text(f.leader_ids)}; followers "
                        f"{_ids_text(f.follower_ids)}"),
             ("Leaders", "fixed (Theorem 1)" if lv is None else
              f"moving with v(t) = {_point(lv)} (Theorem 2)"),
             ("Sensing edges", f"m = {f.m}: {_abbreviated(edges, _MAX_EDGES, 30)}"),
-            ("Bound psitilde(t) (Assumption 1)", s.get("bound")),
-            ("Gains", f"a = {_n(s['gains']['a'])}, b = {_n(s['gains']['b'])}"),
+            ("Bound psitilde(t) (Assumption 1)", s.bound),
+            ("Gains", f"a = {_n(s.a)}, b = {_n(s.b)}"),
             ("Gain limits", lim_text),
-            ("Input limit u_max", "none" if s.get("u_max") is None else _n(s["u_max"])),
+            ("Input limit u_max", "none" if s.u_max is None else _n(s.u_max)),
             ("sigma (Assumption 4)", sigma_text),
             ("S0 (Assumption 2)", "S(0) of the start (default)" if S0 is None
              else format_value(S0))]
@@ -105,7 +105,7 @@ def _spec(c: Any) -> Section:
         if len(robots) <= 200:
             tables.append(Table(header, tuple(robots), f"All {f.n} robots.", collapsed=True,
                                 wrap=(2, 3)))
-    paras = [s["notes"]] if s.get("notes") else []
+    paras = [s.notes] if s.notes else []
     return Section("spec", "What was certified", tuple(paras), tuple(tables))
 
 
