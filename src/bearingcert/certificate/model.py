@@ -8,7 +8,7 @@ import platform
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,13 @@ from bearingcert.simulation.settings import (
 )
 from bearingcert.spec.formation import Formation
 from bearingcert.types import FloatArray, Objective, Verdict
+
+if TYPE_CHECKING:  # annotations only: the certificate's parts, imported where they are made
+    from bearingcert.checks.trajectory import TrajectoryReport
+    from bearingcert.gains.analyze import GainReport
+    from bearingcert.implementation.compare import ImplementationComparison
+    from bearingcert.rigidity.analyze import RigidityReport
+    from bearingcert.simulation.trajectory import SolverStats, Trajectory
 
 __all__ = [
     "CERTIFICATE_SCHEMA_VERSION",
@@ -102,7 +109,7 @@ class SimulationRecord:
 
     settings: SimulationSettings
     law: str
-    stats: Any = None
+    stats: SolverStats | None = None
     failure: str | None = None
     failure_time: float | None = None
 
@@ -151,14 +158,14 @@ class FigureRuns:
         When.
     """
 
-    dense: Any
-    other: Any
+    dense: Trajectory | None
+    other: Trajectory | None
     other_law: str
     other_text: str
     other_failure: str | None = None
     other_failure_time: float | None = None
 
-    def to_dict(self, certified: Any = None) -> dict[str, Any]:
+    def to_dict(self, certified: Trajectory | None = None) -> dict[str, Any]:
         """Return a summary of the comparison run as JSON-ready data.
 
         Parameters
@@ -170,7 +177,7 @@ class FigureRuns:
         -------
         dict
         """
-        def figures(traj: Any) -> dict[str, Any]:
+        def figures(traj: Trajectory | None) -> dict[str, Any]:
             if traj is None:
                 return {"final_error": None, "peak_input": None, "horizon": None}
             u = np.asarray(traj.control, dtype=float)[:, traj.n_leaders:]
@@ -256,22 +263,22 @@ class Certificate:
     notes: tuple[str, ...]
     checks: tuple[Check, ...]
     spec: SpecSummary
-    rigidity: Any
-    gains: Any
+    rigidity: RigidityReport | None
+    gains: GainReport | None
     proof: ProofReport | None
     simulation: SimulationRecord
-    trajectory_report: Any
+    trajectory_report: TrajectoryReport | None
     corroboration: Corroboration | None
     entry_time: float | None
     settings: CertifySettings
     versions: Mapping[str, str]
     timings: Mapping[str, float] = field(default_factory=dict)
     formation: Formation | None = field(default=None, repr=False)
-    trajectory: Any = field(default=None, repr=False)
+    trajectory: Trajectory | None = field(default=None, repr=False)
     trajectory_complete: bool = True
     series: Mapping[str, FloatArray] = field(default_factory=dict, repr=False)
     figure_runs: FigureRuns | None = field(default=None, repr=False)
-    implementation: Any = field(default=None, repr=False)
+    implementation: ImplementationComparison | None = field(default=None, repr=False)
     next_steps: tuple[NextStep, ...] = ()
 
     @property

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import Section
 from bearingcert.reports.figures import ReportFigure, report_figures
 
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__: list[str] = []
 
@@ -26,5 +29,5 @@ def _numbers(sections: Sequence[Section]) -> dict[str, int]:
     return out
 
 
-def _plans(certificate: Any, plans: Sequence[ReportFigure] | None) -> list[ReportFigure]:
+def _plans(certificate: Certificate, plans: Sequence[ReportFigure] | None) -> list[ReportFigure]:
     return list(report_figures(certificate) if plans is None else plans)

@@ -21,11 +21,14 @@ import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from bearingcert.dynamics.laws import law_label
 from bearingcert.formatting import number
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__ = ["Table", "Section", "format_value", "source_date",
            "key_figures", "STATUS_WORDS"]
@@ -220,7 +223,7 @@ def _ids_text(ids: Sequence[Any]) -> str:
 # --------------------------------------------------------------------------- key figures
 
 
-def key_figures(certificate: Any) -> list[tuple[str, str]]:
+def key_figures(certificate: Certificate) -> list[tuple[str, str]]:
     """The verdict's key figures, one labelled line each (the top table of the report).
 
     Parameters

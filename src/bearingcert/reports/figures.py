@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -22,6 +22,9 @@ from bearingcert.reports import plots
 from bearingcert.reports.plots import report_style
 from bearingcert.dynamics.laws import law_label, law_uses_eps
 from bearingcert.formatting import number
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__ = ["FIGURE_WIDTH", "ReportFigure", "report_figures", "standalone", "axes_in",
            "gains_figure"]
@@ -163,7 +166,7 @@ def _num(x: Any, digits: int = 4) -> str:
     return number(x, digits, scientific=True, unconvertible="missing")
 
 
-def report_figures(certificate: Any) -> list[ReportFigure]:
+def report_figures(certificate: Certificate) -> list[ReportFigure]:
     """The figures of a certificate's report, in report order.
 
     Parameters
@@ -358,7 +361,7 @@ def report_figures(certificate: Any) -> list[ReportFigure]:
     return out
 
 
-def _gains_caption(cert: Any) -> str:
+def _gains_caption(cert: Certificate) -> str:
     """The gain plane's caption: what :func:`bearingcert.reports.plots.gains` draws, no more."""
     f, rep = cert.formation, cert.gains
     parts = plots.gains_parts(rep)

@@ -9,7 +9,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 from matplotlib.backends.backend_pdf import Name, Op, PdfFile, PdfPages, RendererPdf
@@ -24,6 +24,9 @@ from bearingcert.reports.figures import FIGURE_WIDTH, ReportFigure
 from bearingcert.reports.plots import report_style
 
 from bearingcert.reports.common import _STATUS_COLOURS, _VERDICT_COLOURS, _numbers, _plans
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__ = ["render_pdf"]
 
@@ -576,14 +579,14 @@ def _copying(page: Figure, figures: Iterable[tuple[Sequence[Artist], _FigureFile
             del artist.draw
 
 
-def _core_fonts_for(certificate: Any) -> bool:
+def _core_fonts_for(certificate: Certificate) -> bool:
     """The figures' text can use the PDF core fonts: every spec-supplied label is encodable."""
     f = certificate.formation
     texts = [certificate.name, *(str(i) for i in getattr(f, "ids", ()))]
     return all(_encodable(t) for t in texts)
 
 
-def render_pdf(certificate: Any, figures: Sequence[ReportFigure] | None = None) -> bytes:
+def render_pdf(certificate: Certificate, figures: Sequence[ReportFigure] | None = None) -> bytes:
     """Render the PDF report with matplotlib's PdfPages.
 
     Metadata dates come from ``SOURCE_DATE_EPOCH`` when set, else are left out.
@@ -605,7 +608,7 @@ def render_pdf(certificate: Any, figures: Sequence[ReportFigure] | None = None) 
         return _save_pdf(certificate, _layout(certificate, plans))[0]
 
 
-def _save_pdf(certificate: Any, pages: _Pages,
+def _save_pdf(certificate: Certificate, pages: _Pages,
               files: Mapping[str, str] | None = None) -> tuple[bytes, dict[str, bytes]]:
     """The laid-out pages as a PDF file, and the figures' own files (inside :func:`report_style`).
 
@@ -622,7 +625,7 @@ def _save_pdf(certificate: Any, pages: _Pages,
     return buf.getvalue(), figure_files
 
 
-def _layout(certificate: Any, plans: Sequence[ReportFigure]) -> _Pages:
+def _layout(certificate: Certificate, plans: Sequence[ReportFigure]) -> _Pages:
     """Lay out the PDF's pages, the figures drawn in place (inside :func:`report_style`)."""
     by_key = {p.key: p for p in plans}
     sections = report_sections(certificate, tuple(by_key))

@@ -36,7 +36,7 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 
 from bearingcert.certificate.model import CERTIFICATE_SCHEMA_VERSION
@@ -51,6 +51,9 @@ from bearingcert.reports.plots import report_style
 
 from bearingcert.reports.common import _numbers, _plans
 from bearingcert.reports.pdf import _crop_svg, _layout, _quiet_fonts, _save_pdf, render_pdf
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__ = [
     "FORMATS",
@@ -107,7 +110,7 @@ def report_dirname(name: str) -> str:
     return slug[:100] or "formation"
 
 
-def certificate_json(certificate: Any) -> str:
+def certificate_json(certificate: Certificate) -> str:
     """The certificate as deterministic JSON text (no wall-clock timings, no dependency versions).
 
     Parameters
@@ -137,7 +140,7 @@ def _jinja_env():
     )
 
 
-def render_html(certificate: Any, figures: Sequence[ReportFigure] | None = None,
+def render_html(certificate: Certificate, figures: Sequence[ReportFigure] | None = None,
                 svgs: Mapping[str, str] | None = None) -> str:
     """Render the self-contained HTML report.
 

@@ -9,15 +9,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from importlib import import_module
-from typing import Any
+from typing import TYPE_CHECKING
 
 from bearingcert.reports.content import Section
 from bearingcert.reports.sections.registry import ORDER, Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["report_sections", "ORDER", "Context"]
 
 
-def report_sections(certificate: Any, figures: Sequence[str] = ()) -> list[Section]:
+def report_sections(certificate: Certificate, figures: Sequence[str] = ()) -> list[Section]:
     """Build the report's sections, in order.
 
     Parameters

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,10 +14,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _psi_counterexamples(c: Any) -> list[tuple[str, ...]]:
+def _psi_counterexamples(c: Certificate) -> list[tuple[str, ...]]:
     """Per follower, the worst sampled point where ||psi_i|| exceeds psitilde (if any)."""
     tr = c.trajectory_report
     if tr is None or tr.assumption1_holds is not False or c.trajectory is None:
@@ -42,7 +45,7 @@ def _psi_counterexamples(c: Any) -> list[tuple[str, ...]]:
     return rows
 
 
-def _assumptions(c: Any, methods: _Methods) -> Section:
+def _assumptions(c: Certificate, methods: _Methods) -> Section:
     rows = []
     for key in ("assumption1", "assumption2", "assumption4"):
         chk = c.check(key)

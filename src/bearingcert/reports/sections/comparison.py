@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bearingcert.checks.trajectory import TRANSIENT_FRACTION
 from bearingcert.dynamics.laws import law_label
@@ -14,10 +14,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _comparison(c: Any) -> Section:
+def _comparison(c: Certificate) -> Section:
     runs = c.figure_runs
     base = runs.dense if runs.dense is not None else c.trajectory
     other = runs.other

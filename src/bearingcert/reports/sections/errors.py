@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import (
@@ -13,10 +13,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _errors(c: Any, methods: _Methods) -> Section:
+def _errors(c: Certificate, methods: _Methods) -> Section:
     paras = []
     for key in ("corroboration", "convergence", "boundedness"):
         chk = c.check(key)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import (
@@ -14,10 +14,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _gains(c: Any, methods: _Methods, have: set[str]) -> Section:
+def _gains(c: Certificate, methods: _Methods, have: set[str]) -> Section:
     g = c.gains
     chk = c.check("paper_condition")
     paras = [chk.message] if chk is not None else []

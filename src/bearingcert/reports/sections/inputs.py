@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import (
@@ -13,10 +13,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _inputs(c: Any) -> Section:
+def _inputs(c: Certificate) -> Section:
     from bearingcert.reports import plots
 
     traj = plots.figure_trajectory(c)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import (
@@ -12,6 +12,9 @@ from bearingcert.reports.content import (
     _n,
 )
 from bearingcert.reports.sections.registry import Context
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__ = ["build"]
 
@@ -31,7 +34,7 @@ _SETTING_LABELS = (("horizon", "Horizon T"), ("points", "Output points"),
                    ("check_refine", "Check-grid refinement"), ("step_size", "Fixed step size"))
 
 
-def _integrator(c: Any, methods: _Methods) -> Section:
+def _integrator(c: Certificate, methods: _Methods) -> Section:
     sim = c.simulation
     st = sim.stats
     paras = [f"Simulated: {sim.law}."]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 
 from bearingcert.reports.content import (
@@ -15,6 +15,9 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
@@ -26,7 +29,7 @@ def _a1_counterexample_rows(a1: Any) -> list[tuple[str, ...]]:
              _n(cx.get("psi_norm")), _n(cx.get("psitilde")))]
 
 
-def _proof(c: Any, methods: _Methods) -> Section:
+def _proof(c: Certificate, methods: _Methods) -> Section:
     proof = c.proof
     ap = c.apriori()
     rows = tuple((ch.title, ch.status, ch.message, methods.ref(ch.method, ch.tolerance))

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bearingcert.reports.content import Section, _Methods
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__ = ["Context", "ORDER"]
 
@@ -38,7 +41,7 @@ class Context:
         The methods table, filled as the sections are built.
     """
 
-    certificate: Any
+    certificate: Certificate
     have: set[str] = field(default_factory=set)
     methods: _Methods = field(default_factory=_Methods)
 

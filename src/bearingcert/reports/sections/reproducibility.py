@@ -7,7 +7,7 @@ shipped report): they are in ``versions.json`` beside it
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import (
@@ -18,10 +18,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _reproducibility(c: Any) -> Section:
+def _reproducibility(c: Certificate) -> Section:
     s = c.spec
     date = source_date()
     paras = [f"Spec sha256: {s.sha256} (source: {s.source}).",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import (
@@ -15,10 +15,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _rigidity(c: Any, methods: _Methods, have: set[str]) -> Section:
+def _rigidity(c: Certificate, methods: _Methods, have: set[str]) -> Section:
     rig = c.rigidity
     chk = c.check("uniqueness")
     paras = [chk.message] if chk is not None else []

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,6 +19,9 @@ from bearingcert.reports.content import (
     format_value,
 )
 from bearingcert.reports.sections.registry import Context
+
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
 
 __all__ = ["build"]
 
@@ -39,7 +42,7 @@ def _robot_rows(f: Any) -> list[tuple[str, ...]]:
     return rows
 
 
-def _dynamics_rows(c: Any) -> list[tuple[str, str]]:
+def _dynamics_rows(c: Certificate) -> list[tuple[str, str]]:
     f = c.formation
     spec_dyn = c.spec.dynamics
     if not spec_dyn or f.psi_is_zero:
@@ -57,7 +60,7 @@ def _dynamics_rows(c: Any) -> list[tuple[str, str]]:
     return rows
 
 
-def _spec(c: Any) -> Section:
+def _spec(c: Certificate) -> Section:
     f = c.formation
     s = c.spec
     spec = f.spec

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 
 from bearingcert.reports.content import (
@@ -13,10 +13,13 @@ from bearingcert.reports.content import (
 )
 from bearingcert.reports.sections.registry import Context
 
+if TYPE_CHECKING:
+    from bearingcert.certificate.model import Certificate
+
 __all__ = ["build"]
 
 
-def _verdict(c: Any, methods: _Methods) -> Section:
+def _verdict(c: Certificate, methods: _Methods) -> Section:
     rows = tuple((ch.title, ch.role, ch.status, ch.message, methods.ref(ch.method, ch.tolerance))
                  for ch in c.checks)
     checks = Table(("check", "role", "status", "finding", "method"), rows,
