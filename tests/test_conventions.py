@@ -367,3 +367,13 @@ def test_the_reports_folder_ignores_the_versions_file():
     assert run.returncode in (0, 128), run.stderr  # 128: not a git checkout (an sdist)
     if run.returncode != 128:
         assert run.returncode == 0
+
+
+def test_the_public_namespace_holds_only_what_all_names():
+    # a helper imported at the top of bearingcert/__init__.py (importlib's version, say) must
+    # not show up as bearingcert.version
+    import types
+
+    stray = [n for n in dir(bearingcert) if not n.startswith("_") and n not in bearingcert.__all__
+             and not isinstance(getattr(bearingcert, n), types.ModuleType)]
+    assert stray == []

@@ -8,7 +8,7 @@ checked along the trajectory (:mod:`bearingcert.checks`), certified
 See ``docs/architecture.md``.
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from importlib.metadata import PackageNotFoundError as _PackageNotFoundError, version as _version
 
 from bearingcert.errors import (
     ArgumentError,
@@ -81,8 +81,8 @@ def __dir__() -> list[str]:
 
 
 try:
-    __version__ = version("bearingcert")
-except PackageNotFoundError:  # pragma: no cover - source tree without install
+    __version__ = _version("bearingcert")
+except _PackageNotFoundError:  # pragma: no cover - source tree without install
     __version__ = "0.0.0+unknown"
 
 __all__ = [
