@@ -13,7 +13,8 @@ from typing import Any
 from bearingcert.gains.apriori import AprioriCertificate
 from bearingcert.gains.design import GainDesign
 from bearingcert.gains.region import AdmissibleRegion
-from bearingcert.proofs.start import ProofReport, apriori_section
+from bearingcert.proofs.start import ProofReport
+from bearingcert.proofs.summary import apriori_section
 
 __all__ = ["PaperCondition", "LeaderSpeed", "SpecGains", "GainReport"]
 
