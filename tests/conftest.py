@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 import copy
+import sys
 from typing import Any
 
 import pytest
 
 from bearingcert.spec import Formation, formation_from_dict
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Every test starts and ends with no open pyplot figure: a figure left open by one test
+    would add up to matplotlib's "more than 20 figures" warning (an error here) in another."""
+    yield
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close("all")
+
 
 SQUARE: dict[str, Any] = {
     "name": "square-diagonals",
