@@ -56,6 +56,51 @@ __all__ = [
     "certificate_overlays",
 ]
 
+
+def _plot_followers(ax: Any, traj: Any, t: FloatArray, idx: Any, series: FloatArray,
+                    max_followers: int, symbol: str,
+                    floor: float) -> tuple[Any, list[tuple[FloatArray, FloatArray, dict]]]:
+    """Draw ``||symbol_i(t)||`` (``series[:, i]``, at least ``floor``) per plotted follower.
+
+    Returns the followers drawn and their curves for the inset.
+    """
+    nl, n = traj.n_leaders, traj.n
+    shown = plotted_followers(nl, n, max_followers)
+    colours = follower_colours(n - nl)
+    ids = _ids(traj)
+    curves: list[tuple[FloatArray, FloatArray, dict]] = []
+    for j, k in enumerate(shown):
+        label = (robot_symbol(symbol, ids[k]) if shown.size <= _LEGEND_NAMED
+                 else (plot_math(f"followers ||{symbol}_i(t)||") if j == 0 else None))
+        ax.plot(t[idx], np.maximum(series[idx, k], floor), color=colours[k - nl], lw=0.9,
+                label=label)
+        curves.append((t, np.maximum(series[:, k], floor), {"color": colours[k - nl],
+                                                            "lw": 0.7}))
+    return shown, curves
+
+
+def _finish_time_axes(ax: Any, traj: Any, t: FloatArray,
+                      curves: list[tuple[FloatArray, FloatArray, dict]], inset: bool | None,
+                      ylabel: str, heading: str, shown: tuple[int, int, str], title: str | None,
+                      legend: str | None, *, log: bool = True) -> Any:
+    """The common end of a time-series figure: limits, the inset, labels, title and legend.
+
+    ``shown`` is ``(drawn, of, what)``: the title says ``(drawn of of what shown)`` when
+    not all are drawn. No inset is drawn without curves.
+    """
+    ax.set_xlim(float(t[0]), float(t[-1]))
+    window = _inset_window(traj, inset)
+    if window is not None and curves:
+        _draw_inset(ax, curves, window, log=log)
+    ax.set_xlabel(TIME_LABEL)
+    ax.set_ylabel(ylabel)
+    drawn, total, what = shown
+    extra = "" if drawn == total else f" ({drawn} of {total} {what} shown)"
+    _title(ax, title, heading + extra)
+    _legend(ax, legend)
+    return ax
+
+
 def certificate_overlays(certificate: Any, t: FloatArray | None = None) -> dict[str, Any]:
     """What a certificate adds to the error plot: its bound, whether proven, the ball.
 
@@ -169,16 +214,7 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
     errs = np.asarray(traj.errors, dtype=float)
     enorm = np.asarray(traj.error_norm, dtype=float)
     nl, n = traj.n_leaders, traj.n
-    shown = plotted_followers(nl, n, max_followers)
-    colours = follower_colours(n - nl)
-    ids = _ids(traj)
-    curves: list[tuple[FloatArray, FloatArray, dict]] = []
-    for j, k in enumerate(shown):
-        label = (robot_symbol("e", ids[k]) if shown.size <= _LEGEND_NAMED
-                 else (plot_math("followers ||e_i(t)||") if j == 0 else None))
-        ax.plot(t[idx], np.maximum(errs[idx, k], _TINY), color=colours[k - nl], lw=0.9,
-                label=label)
-        curves.append((t, np.maximum(errs[:, k], _TINY), {"color": colours[k - nl], "lw": 0.7}))
+    shown, curves = _plot_followers(ax, traj, t, idx, errs, max_followers, "e", _TINY)
     values = [errs[:, shown], enorm]
     if total:
         ax.plot(t[idx], np.maximum(enorm[idx], _TINY), color=_TOTAL, lw=1.8, label=plot_math("||e(t)||"))
@@ -216,16 +252,9 @@ def errors(trajectory: Any, ax: Any = None, *, bound: FloatArray | None = None,
                    label=f"enters the certified ball ($t$ = {entry_time:.4g} s)")
     _log_y(ax)
     _positive_limits(ax, values)
-    ax.set_xlim(float(t[0]), float(t[-1]))
-    window = _inset_window(traj, inset)
-    if window is not None:
-        _draw_inset(ax, curves, window)
-    ax.set_xlabel(TIME_LABEL)
-    ax.set_ylabel(plot_math("error norm ||e_i(t)||"))
-    extra = "" if shown.size == n - nl else f" ({shown.size} of {n - nl} followers shown)"
-    _title(ax, title, "Formation errors" + extra)
-    _legend(ax, legend)
-    return ax
+    return _finish_time_axes(ax, traj, t, curves, inset, plot_math("error norm ||e_i(t)||"),
+                             "Formation errors", (shown.size, n - nl, "followers"), title,
+                             legend)
 
 
 def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOTTED_ROBOTS,
@@ -296,17 +325,9 @@ def bearing_errors(trajectory: Any, ax: Any = None, *, max_edges: int = MAX_PLOT
         values.append(np.array([math.sqrt(eps)]))
     _log_y(ax)
     _positive_limits(ax, values, floor=1e-16)
-    ax.set_xlim(float(t[0]), float(t[-1]))
-    window = _inset_window(traj, inset)
-    if window is not None and curves:
-        _draw_inset(ax, curves, window)
-    ax.set_xlabel(TIME_LABEL)
-    ax.set_ylabel(plot_math("bearing error ||xi_k(t)||"))
-    extra = "" if pick.size == follower_edges.size else (
-        f" ({pick.size} of {follower_edges.size} edges shown)")
-    _title(ax, title, "Bearing errors" + extra)
-    _legend(ax, legend)
-    return ax
+    return _finish_time_axes(ax, traj, t, curves, inset, plot_math("bearing error ||xi_k(t)||"),
+                             "Bearing errors", (pick.size, follower_edges.size, "edges"), title,
+                             legend)
 
 
 def input_stats(trajectory: Any) -> dict[str, Any]:
@@ -400,17 +421,8 @@ def inputs(trajectory: Any, ax: Any = None, *, u_max: float | None = None,
     idx = plot_index(traj)
     u = np.asarray(traj.control, dtype=float)
     nl, n = traj.n_leaders, traj.n
-    shown = plotted_followers(nl, n, max_followers)
-    colours = follower_colours(n - nl)
-    ids = _ids(traj)
-    floor = _TINY if log else 0.0
-    curves: list[tuple[FloatArray, FloatArray, dict]] = []
-    for j, k in enumerate(shown):
-        label = (robot_symbol("u", ids[k]) if shown.size <= _LEGEND_NAMED
-                 else (plot_math("followers ||u_i(t)||") if j == 0 else None))
-        ax.plot(t[idx], np.maximum(u[idx, k], floor), color=colours[k - nl], lw=0.9,
-                label=label)
-        curves.append((t, np.maximum(u[:, k], floor), {"color": colours[k - nl], "lw": 0.7}))
+    shown, curves = _plot_followers(ax, traj, t, idx, u, max_followers, "u",
+                                    _TINY if log else 0.0)
     values = [u[:, shown]]
     if u_max is not None:
         ax.axhline(u_max, color=_LEADER, lw=1.2, ls="--", label=plot_math(f"u_max = {u_max:.4g}"))
@@ -421,16 +433,9 @@ def inputs(trajectory: Any, ax: Any = None, *, u_max: float | None = None,
     else:
         top = max(float(np.nanmax(v)) for v in values if np.size(v)) if values else 1.0
         ax.set_ylim(0.0, 1.08 * top if top > 0 else 1.0)
-    ax.set_xlim(float(t[0]), float(t[-1]))
-    window = _inset_window(traj, inset)
-    if window is not None and curves:
-        _draw_inset(ax, curves, window, log=log)
-    ax.set_xlabel(TIME_LABEL)
-    ax.set_ylabel(plot_math("input norm ||u_i(t)||"))
-    extra = "" if shown.size == n - nl else f" ({shown.size} of {n - nl} followers shown)"
-    _title(ax, title, "Control inputs" + extra)
-    _legend(ax, legend)
-    return ax
+    return _finish_time_axes(ax, traj, t, curves, inset, plot_math("input norm ||u_i(t)||"),
+                             "Control inputs", (shown.size, n - nl, "followers"), title, legend,
+                             log=log)
 
 
 def min_pair_distance(trajectory: Any) -> FloatArray:
