@@ -230,16 +230,12 @@ def parse_implementation_axis(items: Sequence[str] | None) -> dict[str, Any]:
     {'substeps': 4}
     """
     from bearingcert.campaigns.implemented import AXIS_FIELDS
-    from bearingcert.implementation.command import parse_assignments
+    from bearingcert.implementation.command import parse_assignments, split_assignment
 
     keys = (*AXIS_FIELDS, "substeps", "continuous")
     out: dict[str, Any] = {}
     for item in items or ():
-        key, sep, raw = str(item).partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ArgumentError(f"--impl {item!r}: expected KEY=V1,V2,... (keys: "
-                                f"{', '.join(keys)})")
+        key, raw = split_assignment(item, "KEY=V1,V2,...", keys)
         if key in out:
             raise ArgumentError(f"--impl {item!r}: {key} given twice (list its values once, "
                                 "comma separated)")

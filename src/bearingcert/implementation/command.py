@@ -29,7 +29,47 @@ from bearingcert.spec.formation import Formation
 from bearingcert.tolerances import RK4_STABILITY_LIMIT
 from bearingcert.types import FloatArray, ImplementationMode
 
-__all__ = ["SampledCommandResult", "parse_assignments", "sampled_command", "sampled_lines"]
+__all__ = [
+    "SampledCommandResult",
+    "parse_assignments",
+    "sampled_command",
+    "sampled_lines",
+    "split_assignment",
+]
+
+
+def split_assignment(item: str, form: str, keys: Sequence[str]) -> tuple[str, str]:
+    """Split one ``--impl`` item at its first ``=`` into the key (stripped) and the raw value.
+
+    Parameters
+    ----------
+    item : str
+        The ``--impl`` value.
+    form : str
+        The expected form, named in the error (``"KEY=VALUE"``).
+    keys : sequence of str
+        The keys the error lists.
+
+    Returns
+    -------
+    tuple of str
+        ``(key, raw)``.
+
+    Raises
+    ------
+    ArgumentError
+        For an item without ``=`` or with an empty key.
+
+    Examples
+    --------
+    >>> split_assignment(" period =0.02", "KEY=VALUE", ["period"])
+    ('period', '0.02')
+    """
+    key, sep, raw = str(item).partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ArgumentError(f"--impl {item!r}: expected {form} (keys: {', '.join(keys)})")
+    return key, raw
 
 
 def parse_assignments(items: Sequence[str] | None) -> dict[str, Any]:
@@ -52,11 +92,7 @@ def parse_assignments(items: Sequence[str] | None) -> dict[str, Any]:
     """
     out: dict[str, Any] = {}
     for item in items or ():
-        key, sep, raw = str(item).partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ArgumentError(f"--impl {item!r}: expected KEY=VALUE (keys: "
-                                f"{', '.join(IMPLEMENTATION_FIELDS)})")
+        key, raw = split_assignment(item, "KEY=VALUE", IMPLEMENTATION_FIELDS)
         if key not in IMPLEMENTATION_FIELDS:
             import difflib
 
