@@ -130,20 +130,32 @@ def constraint_rows(formation: Formation, index: np.ndarray) -> list[list[list[A
     for k in index.tolist():
         t, h = (int(v) for v in formation.edges[k])
         y = [rat[h][a] - rat[t][a] for a in range(p)]
-        s = sum(v * v for v in y)
-        P = [[(1 if a == b else 0) - y[a] * y[b] / s for b in range(p)] for a in range(p)]
-        rows = []
-        for a in range(p):
-            row = [Fraction(0)] * N
-            for b in range(p):
-                if h >= nl:
-                    row[(h - nl) * p + b] += P[a][b]
-                if t >= nl:
-                    row[(t - nl) * p + b] -= P[a][b]
-            if any(row):
-                rows.append([flint.fmpq(v.numerator, v.denominator) for v in row])
-        rows_of.append(rows)
+        rows = _projector_rows(t, h, y, sum(v * v for v in y), nl, N, Fraction(0))
+        rows_of.append([[flint.fmpq(v.numerator, v.denominator) for v in row]
+                        for row in rows if any(row)])
     return rows_of
+
+
+def _projector_rows(t: int, h: int, y: list[Any], s: Any, nl: int, N: int,
+                    zero: Any) -> list[list[Any]]:
+    """The ``p`` rows ``P_k (E_h - E_t)`` of the edge ``(t, h)`` in the caller's exact arithmetic.
+
+    ``y`` is ``target_h - target_t`` (``p`` entries), ``s`` its squared norm, ``zero`` the
+    arithmetic's 0; ``P_k = I - y y^T / s`` acts on the ``N = p n_f`` follower coordinates
+    (leaders, below index ``nl``, have no columns).
+    """
+    p = len(y)
+    P = [[(1 if a == b else 0) - y[a] * y[b] / s for b in range(p)] for a in range(p)]
+    rows = []
+    for a in range(p):
+        row = [zero] * N
+        for b in range(p):
+            if h >= nl:
+                row[(h - nl) * p + b] += P[a][b]
+            if t >= nl:
+                row[(t - nl) * p + b] -= P[a][b]
+        rows.append(row)
+    return rows
 
 
 def _field_matrix(formation: Formation, index: np.ndarray) -> Any:
@@ -159,16 +171,8 @@ def _field_matrix(formation: Formation, index: np.ndarray) -> Any:
     for k in index.tolist():
         t, h = (int(v) for v in formation.edges[k])
         y = [T[h, a] - T[t, a] for a in range(p)]
-        s2 = sp.expand(sum(c * c for c in y))
-        P = [[(1 if a == b else 0) - y[a] * y[b] / s2 for b in range(p)] for a in range(p)]
-        for a in range(p):
-            row = [sp.Integer(0)] * N
-            for b in range(p):
-                if h >= nl:
-                    row[(h - nl) * p + b] += P[a][b]
-                if t >= nl:
-                    row[(t - nl) * p + b] -= P[a][b]
-            stacked.append(row)
+        stacked.extend(_projector_rows(t, h, y, sp.expand(sum(c * c for c in y)), nl, N,
+                                       sp.Integer(0)))
     return DomainMatrix.from_Matrix(sp.Matrix(stacked), extension=True)
 
 
