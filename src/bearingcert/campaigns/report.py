@@ -257,6 +257,12 @@ def render_campaign_html(result: Any, figures: dict[str, tuple[Figure, str]] | N
     return env.from_string(_TEMPLATE).render(**ctx)
 
 
+def _hanging(text: str, width: int = 118) -> list[tuple[str, str]]:
+    """``text`` wrapped to ``width`` as PDF lines in the mono style, continuations indented."""
+    return [(("  " if k else "") + part, "mono")
+            for k, part in enumerate(textwrap.wrap(text, width))]
+
+
 def render_campaign_pdf(result: Any, figures: dict[str, tuple[Figure, str]] | None = None
                         ) -> bytes:
     """Render ``campaign.pdf``: text pages (summary, levels, worst cases), then the figures.
@@ -281,8 +287,7 @@ def render_campaign_pdf(result: Any, figures: dict[str, tuple[Figure, str]] | No
     lines.append(("", "body"))
     lines.append(("Certified radii (at the spec's gains)", "h2"))
     for key, c in ctx["certified"].items():
-        for k, text in enumerate(textwrap.wrap(f"{key}: {c['radius_text']} — {c['kind']}", 110)):
-            lines.append((("  " if k else "") + text, "mono"))
+        lines.extend(_hanging(f"{key}: {c['radius_text']} — {c['kind']}", 110))
     lines.append(("", "body"))
     if ctx["implementation_rows"]:
         lines.append(("Implemented controller (sampled-data levels)", "h2"))
@@ -292,21 +297,17 @@ def render_campaign_pdf(result: Any, figures: dict[str, tuple[Figure, str]] | No
             text = (f"{row[0]} {row[1]} h={row[2]} ms noise={row[3]} deg bias={row[4]} deg "
                     f"delay={row[5]} sat={row[6]} n={row[7]} P(conv) {row[8]} P(bounded) "
                     f"{row[9]} ultimate p50 {row[10]} ({row[11]}) sat. duty {row[13]}")
-            for k, part in enumerate(textwrap.wrap(text, 118)):
-                lines.append((("  " if k else "") + part, "mono"))
+            lines.extend(_hanging(text))
         lines.append(("", "body"))
     lines.append(("Levels", "h2"))
     for row in ctx["level_rows"]:
         text = (f"L{row[0]} r={row[1]} {row[2]} n={row[3]} p={row[5]} CI {row[6]} {row[7]} "
                 f"certified {row[8]} violations {row[9]} final p50 {row[10]}")
-        for k, part in enumerate(textwrap.wrap(text, 118)):
-            lines.append((("  " if k else "") + part, "mono"))
+        lines.extend(_hanging(text))
     lines.append(("", "body"))
     lines.append(("Worst cases", "h2"))
     for w in result.worst:
-        for k, part in enumerate(textwrap.wrap(f"{w.id}: {w.why}; {w.record['outcome']} "
-                                               f"({w.record['reason']})", 118)):
-            lines.append((("  " if k else "") + part, "mono"))
+        lines.extend(_hanging(f"{w.id}: {w.why}; {w.record['outcome']} ({w.record['reason']})"))
         for c in w.commands:
             for k, part in enumerate(textwrap.wrap(c, 116)):
                 lines.append(("    " + part, "mono"))
