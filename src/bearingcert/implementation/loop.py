@@ -19,7 +19,7 @@ from bearingcert.implementation.controller import sampled_steps
 from bearingcert.implementation.model import DelayLine, draw_noise, saturate
 from bearingcert.implementation.result import SampledRun, SampleRecord
 from bearingcert.rigidity.graph import formation_scale
-from bearingcert.simulation.assemble import target_trajectory
+from bearingcert.simulation.assemble import derived_series
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.spec.model import ImplementationSpec
 from bearingcert.tolerances import RK4_STABILITY_LIMIT
@@ -304,14 +304,6 @@ def _trajectory(sim: SampledSimulator, t: FloatArray, xs: list, us: list, st: Fl
     nl = f.n_leaders
     t = np.asarray(t, dtype=float)
     x = np.stack(xs)
-    targets, method = target_trajectory(f, t, x)
-    err = np.linalg.norm(x - targets, axis=-1)
-    y = x[:, f.edges[:, 1], :] - x[:, f.edges[:, 0], :]
-    lengths = np.linalg.norm(y, axis=-1)
-    zstar = sim.controller.zstar
-    with np.errstate(invalid="ignore", divide="ignore"):
-        xi = (np.linalg.norm(y / lengths[..., None] - zstar[None], axis=-1) if f.m
-              else np.zeros((t.size, 0)))
     control = np.zeros((t.size, f.n))
     for row, u in enumerate(us[: t.size]):
         control[row, nl:] = u
@@ -320,13 +312,9 @@ def _trajectory(sim: SampledSimulator, t: FloatArray, xs: list, us: list, st: Fl
     times = np.concatenate([sample_t, st])
     order = np.argsort(times, kind="stable")
     return Trajectory(
-        t=t, x=x, targets=targets, errors=err, error_norm=np.sqrt((err**2).sum(axis=1)),
-        scale=np.atleast_1d(formation_scale(x)),
-        min_edge_length=lengths.min(axis=1) if f.m else np.full(t.size, np.inf),
-        edge_lengths=lengths, xi_norm=xi, control=control,
+        t=t, x=x, control=control,
         step_times=times[order], step_scale=np.concatenate([sample_s, ss])[order],
         step_min_edge_length=np.concatenate([sample_e, se])[order],
         step_source="sample instants, RK4 substep ends and substep midpoints (cubic Hermite "
         "interpolation of the substep's ends)",
-        stats=stats, ids=f.ids, n_leaders=nl, edges=f.edges, formation_name=f.name,
-        sha256=f.sha256, moving_leaders=f.moving_leaders, target_method=method)
+        stats=stats, **derived_series(f, t, x))

@@ -26,6 +26,7 @@ __all__ = [
     "REASONS",
     "target_trajectory",
     "step_summary",
+    "derived_series",
     "assemble_trajectory",
     "finish_trajectory",
     "collision_message",
@@ -107,6 +108,54 @@ def step_summary(positions: FloatArray, edges: np.ndarray) -> tuple[FloatArray, 
     return scale, np.atleast_1d(lengths)
 
 
+def derived_series(formation: Formation, t: FloatArray, x: FloatArray) -> dict[str, Any]:
+    """The series and identity fields a :class:`Trajectory` derives from its positions.
+
+    Targets along the run (and how they were evaluated), errors and their norm, the scale,
+    the edge lengths and their minimum, ``||xi_k||``, and the formation's ids, leaders,
+    edges, name, hash and whether its leaders move: the keyword arguments of
+    :class:`Trajectory` that every back end computes the same way.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation that was integrated.
+    t : ndarray, shape (T,)
+        Output times.
+    x : ndarray, shape (T, n, p)
+        Positions at ``t``.
+
+    Returns
+    -------
+    dict
+        Keyword arguments of :class:`Trajectory`.
+    """
+    f = formation
+    targets, method = target_trajectory(f, t, x)
+    err = np.linalg.norm(x - targets, axis=-1)
+    y = x[:, f.edges[:, 1], :] - x[:, f.edges[:, 0], :]
+    lengths = np.linalg.norm(y, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = y / lengths[..., None]
+    xi = np.linalg.norm(z - target_bearings(f)[None], axis=-1) if f.m else np.zeros((t.size, 0))
+    return {
+        "targets": targets,
+        "errors": err,
+        "error_norm": np.sqrt((err**2).sum(axis=1)),
+        "scale": np.atleast_1d(formation_scale(x)),
+        "min_edge_length": lengths.min(axis=1) if f.m else np.full(t.size, np.inf),
+        "edge_lengths": lengths,
+        "xi_norm": xi,
+        "ids": f.ids,
+        "n_leaders": f.n_leaders,
+        "edges": f.edges,
+        "formation_name": f.name,
+        "sha256": f.sha256,
+        "moving_leaders": f.moving_leaders,
+        "target_method": method,
+    }
+
+
 def assemble_trajectory(
     loop: ClosedLoop,
     t: FloatArray,
@@ -146,13 +195,7 @@ def assemble_trajectory(
     f = loop.formation
     t = np.asarray(t, dtype=float)
     x = np.asarray(positions, dtype=float).reshape(t.size, f.n, f.dimension)
-    targets, method = target_trajectory(f, t, x)
-    err = np.linalg.norm(x - targets, axis=-1)
-    y = x[:, f.edges[:, 1], :] - x[:, f.edges[:, 0], :]
-    lengths = np.linalg.norm(y, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        z = y / lengths[..., None]
-    xi = np.linalg.norm(z - target_bearings(f)[None], axis=-1) if f.m else np.zeros((t.size, 0))
+    series = derived_series(f, t, x)
     if hasattr(loop, "control_series"):  # the cvode back end's compiled loop
         u = loop.control_series(t, x)
     else:
@@ -161,26 +204,13 @@ def assemble_trajectory(
     return Trajectory(
         t=t,
         x=x,
-        targets=targets,
-        errors=err,
-        error_norm=np.sqrt((err**2).sum(axis=1)),
-        scale=np.atleast_1d(formation_scale(x)),
-        min_edge_length=lengths.min(axis=1) if f.m else np.full(t.size, np.inf),
-        edge_lengths=lengths,
-        xi_norm=xi,
         control=np.linalg.norm(u, axis=-1),
         step_times=np.asarray(step_times, dtype=float),
         step_scale=np.asarray(step_scale, dtype=float),
         step_min_edge_length=np.asarray(step_min_edge_length, dtype=float),
         step_source=step_source,
         stats=stats,
-        ids=f.ids,
-        n_leaders=f.n_leaders,
-        edges=f.edges,
-        formation_name=f.name,
-        sha256=f.sha256,
-        moving_leaders=f.moving_leaders,
-        target_method=method,
+        **series,
     )
 
 
