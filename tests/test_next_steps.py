@@ -151,3 +151,16 @@ def test_one_certified_radius_in_the_report_and_the_campaign():
             r["initial"] = [float(r["target"][0]) + 0.49, float(r["target"][1])]
     far = bc.certify(formation_from_dict(spec))
     assert 0.6164 < far.proof.ball.e0_norm < sr.radius and far.verdict == "certified"
+
+
+def test_ranking_steps_keep_to_their_work_limit(case1_cert, monkeypatch):
+    # a 200-robot formation would enumerate 19,900 leader pairs of order 396: the steps that rank
+    # candidates by dense eigenvalues stay within NEXT_STEP_FLOPS (here: none allowed)
+    import bearingcert.certificate.next_steps as ns
+
+    c = case1_cert
+    args = (c.verdict, c.formation, c.proof, c.checks, c.rigidity, c.entry_time, 1.4)
+    assert {"leaders", "edges"} <= {s.kind for s in ns.next_steps(*args)}
+    monkeypatch.setattr(ns, "NEXT_STEP_FLOPS", 0.0)
+    kinds = {s.kind for s in ns.next_steps(*args)}
+    assert "leaders" not in kinds and "edges" not in kinds and "gains" in kinds

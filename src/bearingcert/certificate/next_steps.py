@@ -54,10 +54,14 @@ from bearingcert.tolerances import LEADER_DENSE_MAX, LEADER_ENUMERATION_MAX
 from bearingcert.spec.formation import Formation
 from bearingcert.types import NextStepKind, Verdict
 
-__all__ = ["NextStep", "next_steps", "EPS_STEP", "LEADER_GAIN_RTOL"]
+__all__ = ["NextStep", "next_steps", "EPS_STEP", "LEADER_GAIN_RTOL", "NEXT_STEP_FLOPS"]
 
 #: A leader set is suggested when its ``lambda_min(B_ff)`` beats the spec's by this fraction.
 LEADER_GAIN_RTOL = 0.05
+
+#: Work allowed to a step that ranks candidates by dense eigenvalues (candidates x d^3, d the
+#: order of B_ff): beyond it the step is left out, so certify stays fast on large formations.
+NEXT_STEP_FLOPS = 2e9
 
 #: The smaller ``eps`` a ``law3`` step tries (a factor on the spec's): one more pattern
 #: certificate, no search.
@@ -127,7 +131,8 @@ def _better_leaders(formation: Formation, base: float | None) -> list[NextStep]:
     """The leader set of the same size with the largest ``lambda_min(B_ff)`` (enumerated)."""
     n, k, p = formation.n, formation.n_leaders, formation.dimension
     if base is None or k < 2 or formation.moving_leaders or p * n > LEADER_DENSE_MAX \
-            or math.comb(n, k) > LEADER_ENUMERATION_MAX:
+            or math.comb(n, k) > LEADER_ENUMERATION_MAX \
+            or math.comb(n, k) * float(p * (n - k)) ** 3 > NEXT_STEP_FLOPS:
         return []
     sets = np.array(list(itertools.combinations(range(n), k)), dtype=np.int64)
     B = np.asarray(bearing_laplacian(formation.targets, formation.edges, sparse=False))
@@ -223,7 +228,7 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
             and p.eps > 0 and p.radius_practical is None and lam):
         smaller = p.eps * EPS_STEP
         q = pattern_certificate(formation, lam, a=formation.gains[0], b=formation.gains[1],
-                                eps=smaller, vtilde=0.0 if proof.vtilde is None
+                                eps=smaller, data=p.data, vtilde=0.0 if proof.vtilde is None
                                 else (proof.vtilde.value if proof.vtilde.proven else None))
         if q.radius_practical is not None:
             steps.append(NextStep(
@@ -262,7 +267,9 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
             "validated integration (research, issue 20)",
             {"T": q.T, "stopped_at": stop}))
     steps += _better_leaders(formation, getattr(rigidity, "lambda_min", None))
-    if not steps or (lam and formation.n <= 60 and not moving):
+    pairs = formation.n * (formation.n - 1) / 2
+    if (not steps or (lam and not moving)) \
+            and pairs * float(formation.dimension * formation.n_followers) ** 3 <= NEXT_STEP_FLOPS:
         best = strengthening_edges(formation.targets, formation.edges, formation.n_leaders,
                                    formation.ids, top=1)
         base = getattr(rigidity, "lambda_min", None)
