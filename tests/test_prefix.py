@@ -313,3 +313,19 @@ def test_the_transient_keeps_to_an_enclosing_search_deadline():
     pc._MEMO.clear()
     assert not c.holds
     assert "budget" in c.reason
+
+
+def test_the_work_budget_not_the_clock_decides_where_an_enclosure_stops():
+    # under load the wall-time budget made bipyramid-3d stop earlier in one process than in
+    # another; the attempt budget binds first and is the same on every machine
+    from bearingcert.proofs.prefix.enclosure import enclose_transient
+    from bearingcert.proofs.prefix.field import closed_loop_field
+
+    f = load_formation("triangle-far")
+    fld = closed_loop_field(f)
+    x0 = f.initial[f.n_leaders:].ravel()
+    runs = [enclose_transient(fld, x0, x0, 0.122, max_step=1e-3, max_attempts=100)
+            for _ in range(2)]
+    assert [r.steps for r in runs] == [100, 100] and not runs[0].complete
+    assert runs[0].stopped_at == runs[1].stopped_at and "100 step attempts" in runs[0].reason
+    assert enclose_transient(fld, x0, x0, 0.122, max_step=1e-3).complete   # 386 steps

@@ -45,6 +45,7 @@ __all__ = [
     "PREFIX_MAX_STEP",
     "PREFIX_MAX_T",
     "PREFIX_TIME_BUDGET_S",
+    "PREFIX_MAX_ATTEMPTS",
     "LEADER_ENUMERATION_MAX",
     "LEADER_DENSE_MAX",
     "LEADER_BATCH_BYTES",
@@ -174,8 +175,13 @@ PREFIX_BALL_MARGIN = 0.1
 PREFIX_MAX_STEP = 1e-3
 #: The enclosure is not attempted past this time (a limit of effort, never of rigour).
 PREFIX_MAX_T = 20.0
-#: Wall time (seconds) of one enclosure; when spent it stops and says where ("not proven").
-PREFIX_TIME_BUDGET_S = 30.0
+#: Step attempts (validated or rejected) of one enclosure: the work limit, which binds before the
+#: wall-time budget below on any machine that is not heavily loaded, so where an enclosure stops
+#: is the same on every run (the shipped cases stop far earlier, at their sliding onsets).
+PREFIX_MAX_ATTEMPTS = 3000
+#: Wall time (seconds) of one enclosure; when spent it stops and says where ("not proven"): a
+#: safety net (under a load average of 10 on 2 cores bipyramid-3d needed 27 s for 156 steps).
+PREFIX_TIME_BUDGET_S = 90.0
 
 #: Leader selection (:mod:`bearingcert.design.leaders`) is exact — every one of the
 #: ``C(n, K)`` leader sets evaluated — when there are at most this many sets; beyond,

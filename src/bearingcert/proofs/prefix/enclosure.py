@@ -37,6 +37,7 @@ from scipy.integrate import solve_ivp
 from bearingcert.proofs.prefix.field import ClosedLoopField
 from bearingcert.proofs.prefix.jets import NotEnclosable, arb_hull
 from bearingcert.types import FloatArray
+from bearingcert.tolerances import PREFIX_MAX_ATTEMPTS
 
 __all__ = ["PrefixEnclosure", "enclose_transient", "PREFIX_METHOD"]
 
@@ -241,7 +242,7 @@ def enclose_transient(
     max_step: float = 5e-3,
     min_step: float = 1e-10,
     time_budget: float = 120.0,
-    max_steps: int = 200_000,
+    max_attempts: int = PREFIX_MAX_ATTEMPTS,
     refresh: bool = True,
 ) -> PrefixEnclosure:
     """Enclose every trajectory of the closed loop from the box ``[lo0, hi0]`` on ``[0, T]``.
@@ -257,9 +258,11 @@ def enclose_transient(
     max_step, min_step : float
         Bounds of the validation step.
     time_budget : float
-        Wall-time budget in seconds; the enclosure stops (not proven beyond) when spent.
-    max_steps : int
-        Budget of validated steps.
+        Wall-time budget in seconds; the enclosure stops (not proven beyond) when spent (a
+        safety net: where it binds, how far the enclosure got depends on the machine).
+    max_attempts : int
+        Budget of step attempts, validated or rejected: the work limit that binds first in
+        practice, so that where an enclosure stops does not depend on the machine's load.
     refresh : bool
         Take a fresh eigenbasis at every step (else only when a step fails).
 
@@ -294,9 +297,11 @@ def enclose_transient(
     reason = ""
     stopped: float | None = None
     while t0 < T:
-        if time.perf_counter() - started > time_budget or steps >= max_steps:
-            stopped, reason = t0, (f"budget spent ({time_budget:.0f} s or {max_steps} steps) "
-                                   f"at t = {t0:.4g}")
+        if steps + rejected >= max_attempts:
+            stopped, reason = t0, f"budget spent ({max_attempts} step attempts) at t = {t0:.4g}"
+            break
+        if time.perf_counter() - started > time_budget:
+            stopped, reason = t0, f"budget spent ({time_budget:.0f} s) at t = {t0:.4g}"
             break
         got = centre.after(t0, h)
         if got is None:
