@@ -265,7 +265,9 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
                f"today's enclosure: {q.reason}")
             + " (docs/theory.md section 16).",
             "validated integration (research, issue 20)",
-            {"T": q.T, "stopped_at": stop}))
+            # the persisted figures (4 digits): the float centre's last digits are not
+            # reproducible across processes
+            {"T": q.to_dict()["T"], "stopped_at": q.to_dict()["stopped_at"]}))
     steps += _better_leaders(formation, getattr(rigidity, "lambda_min", None))
     pairs = formation.n * (formation.n - 1) / 2
     if (not steps or (lam and not moving)) \
