@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from bearingcert.campaigns.axes import GAINS
 from bearingcert.campaigns.certified import ball_gain_threshold, paper_kappa
 from bearingcert.campaigns.result import CampaignResult, ReplayResult, WorstCase
 from bearingcert.campaigns.execution import execute
@@ -253,7 +254,7 @@ def _sampled_flags(plan: CampaignPlan, rec: dict[str, Any]) -> str:
 
 
 def _gain_boundaries(formation: Formation, plan: CampaignPlan) -> list[dict[str, Any]]:
-    if len({(m.a, m.b) for m in plan.models}) < 2:
+    if not GAINS.varies(plan):
         return []
     from bearingcert.gains.apriori import ball_edge_data
 

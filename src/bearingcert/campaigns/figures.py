@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from bearingcert.campaigns.axes import MODEL_AXES
 from bearingcert.campaigns.result import IMPLEMENTATION_EVIDENCE
 from bearingcert.reports.plots import plot_math, report_style
 
@@ -112,9 +113,7 @@ def figure_convergence(result: Any) -> Figure:
             return (_impl_label(plan, lv.implementation) if plan.implementations else
                     f"pooled over {len(plan.models)} gain / speed / parameter points")
         m = plan.models[lv.model]
-        label = (f"a = {m.a:g}, b = {m.b:g}" + (f", speed x{m.speed:g}" if plan.moving_leaders
-                                                 else "")
-                 + "".join(f", {k} = {v:.3g}" for k, v in m.parameters.items()))
+        label = ", ".join(p for axis in MODEL_AXES for p in axis.point_parts(plan, m, True))
         if plan.implementations:
             label = _impl_label(plan, lv.implementation) + (
                 f" ({label})" if len(plan.models) > 1 else "")

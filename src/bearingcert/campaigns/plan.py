@@ -20,25 +20,26 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
 
+from bearingcert.campaigns.axes import (
+    AXES,
+    IMPLEMENTATION,
+    MODEL_AXES,
+    MODEL_FIELDS,
+    RADII,
+    parameter_ranges,
+)
 from bearingcert.campaigns.certified import (
     LevelCertificate,
     ModelProof,
     level_certificate,
     prove_model,
 )
-from bearingcert.campaigns.implemented import (
-    ImplementationLevel,
-    implementation_levels,
-)
-from bearingcert.campaigns.sampling import (
-    default_radii,
-    gain_points,
-    parameter_points,
-)
+from bearingcert.campaigns.implemented import ImplementationLevel
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError
 from bearingcert.gains.apriori import ball_edge_data
@@ -98,6 +99,18 @@ class ModelPoint:
         """
         return {"index": self.index, "a": self.a, "b": self.b, "speed": self.speed,
                 "parameters": dict(self.parameters)}
+
+    def proof_key(self) -> str:
+        """The values of the axes that change the start-independent proof, as a key: the
+        models that share it share their proof
+        (:attr:`~bearingcert.campaigns.axes.base.Axis.affects_proof`).
+
+        Returns
+        -------
+        str
+        """
+        return dumps([getattr(self, f) for axis in MODEL_AXES if axis.affects_proof
+                      for f in axis.fields], indent=None)
 
 
 @dataclass(frozen=True)
@@ -255,16 +268,17 @@ class CampaignPlan:
         """
         level = self.levels[batch.level]
         model = self.models[level.model]
-        impl = None if level.implementation is None else \
-            self.implementations[level.implementation].to_dict()
-        key = f"{self.config_hash}:{model.index}" + (
-            "" if impl is None else f":sampled-{impl['index']}")
-        return {"batch": batch.index, "level": level.to_dict(), "model": model.to_dict(),
-                "implementation": impl,
-                "start": batch.start, "stop": batch.stop, "seed": self.options.seed,
-                "sampling": self.options.sampling, "settings": self.settings.model_dump(),
-                "cert": self.certificates[level.model].to_dict(), "source": self.source,
-                "runtime_key": key}
+        key = f"{self.config_hash}:{model.index}"
+        job = {"batch": batch.index, "level": level.to_dict(), "model": model.to_dict()}
+        for axis in AXES:
+            extra, suffix = axis.job_fields(self, level)
+            job.update(extra)
+            key += suffix
+        job.update({"start": batch.start, "stop": batch.stop, "seed": self.options.seed,
+                    "sampling": self.options.sampling, "settings": self.settings.model_dump(),
+                    "cert": self.certificates[level.model].to_dict(), "source": self.source,
+                    "runtime_key": key})
+        return job
 
     def to_dict(self) -> dict[str, Any]:
         """Return the plan as plain data (``campaign-plan.json``).
@@ -328,7 +342,8 @@ class CampaignPlan:
 
 def level_formation(spec: dict[str, Any], model: dict[str, Any], settings: dict[str, Any],
                     source: str = "<campaign>") -> Formation:
-    """The formation of one model: the spec with its gains, leader speed and parameters set.
+    """The formation of one model: the spec with its gains, leader speed and parameters set
+    (each model axis's :meth:`~bearingcert.campaigns.axes.base.Axis.apply`).
 
     The spec's ``simulation`` section becomes the campaign's settings and its
     ``campaign`` section is dropped, so the formation's own spec is a replay
@@ -359,17 +374,8 @@ def level_formation(spec: dict[str, Any], model: dict[str, Any], settings: dict[
     ((3.0, 0.5), 1/5)
     """
     data = copy.deepcopy(spec)
-    data["gains"] = {"a": float(model["a"]), "b": float(model["b"])}
-    speed = float(model.get("speed", 1.0))
-    velocity = (data.get("leaders") or {}).get("velocity")
-    if velocity is not None and speed != 1.0:
-        data["leaders"] = {**data["leaders"],
-                           "velocity": [f"({v})*({speed!r})" for v in velocity]}
-    params = model.get("parameters") or {}
-    if params:
-        declared = data.get("parameters") or {}
-        data["parameters"] = {k: {"range": list(declared[k]["range"]), "value": float(v)}
-                              for k, v in params.items()}
+    for axis in MODEL_AXES:
+        axis.apply(data, model)
     data["simulation"] = dict(settings)
     data["campaign"] = None
     return formation_from_dict(data, source)
@@ -447,17 +453,11 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
             lambda_method = "given"
     spec = formation.spec.model_dump()
     sdict = settings.model_dump()
-    ranges = {k: (float(p.range[0]), float(p.range[1]))
-              for k, p in (formation.spec.parameters or {}).items()}
-    params = parameter_points(ranges, formation.parameters, options.parameter_sampling,
-                              options.parameter_points, options.seed)
-    gains = gain_points(None if options.gains is None else options.gains.model_dump(),
-                        options.seed, formation.gains)
-    models: list[ModelPoint] = []
-    for par in params:
-        for speed in options.speed_factors:
-            for a, b in gains:
-                models.append(ModelPoint(len(models), float(a), float(b), float(speed), dict(par)))
+    # the product of the model axes, the first one varying fastest
+    values = [axis.model_values(formation, options) for axis in reversed(MODEL_AXES)]
+    models = [ModelPoint(k, **{f: copy.deepcopy(v) for part in reversed(combo)
+                               for f, v in part.items()})
+              for k, combo in enumerate(itertools.product(*values))]
     data = ball_edge_data(formation.targets, formation.edges, formation.n_leaders,
                           targets_exact=formation.targets_exact)
     # the sliding patterns depend on the targets and the graph only: one search per campaign
@@ -468,7 +468,7 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
     eps = settings.regularization
 
     def certify_model(m: ModelPoint) -> tuple[ModelProof, LevelCertificate]:
-        key = dumps([m.speed, m.parameters], indent=None)
+        key = m.proof_key()
         f_m = level_formation(spec, m.to_dict(), sdict, formation.source)
         if key not in proofs_by_key:
             proofs_by_key[key] = prove_model(f_m, lambda_lower, law, eps)
@@ -479,9 +479,10 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
         proof, cert = certify_model(m)
         proofs.append(proof)
         certs.append(cert)
-    nominal_point = ModelPoint(-1, *formation.gains, 1.0, dict(formation.parameters))
-    same = [k for k, m in enumerate(models) if (m.a, m.b, m.speed, m.parameters)
-            == (nominal_point.a, nominal_point.b, 1.0, nominal_point.parameters)]
+    nominal_point = ModelPoint(-1, **{f: v for axis in MODEL_AXES
+                                      for f, v in axis.nominal(formation).items()})
+    same = [k for k, m in enumerate(models)
+            if all(getattr(m, f) == getattr(nominal_point, f) for f in MODEL_FIELDS)]
     nominal = certs[same[0]] if same else certify_model(nominal_point)[1]
 
     if nominal.holds:
@@ -491,22 +492,13 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
         kind = "the largest paper-style certified radius (conditional on no sliding)"
     else:
         reference, kind = nominal.radius, "the invariant ball's geometric limit r_sigma"
-    if options.radii is not None:
-        radii = tuple(float(r) for r in options.radii)
-        if options.samples < len(radii):
-            raise ArgumentError(f"samples: {options.samples} samples cannot cover "
-                                f"{len(radii)} radii (give at least one sample per radius, "
-                                "or fewer radii)")
-    else:  # at most one automatic radius per sample
-        radii = tuple(default_radii(reference, min(options.levels, options.samples),
-                                    options.max_radius_factor))
+    radii = RADII.radii(options, reference)
     per_radius = samples_per_radius(options.samples, len(radii))
-    impls = implementation_levels(formation, options, settings)
+    impls = IMPLEMENTATION.levels(formation, options, settings)
     levels: list[Level] = []
     batches: list[Batch] = []
     for m in models:
-        with_continuous = not impls or bool(options.implementation.continuous)
-        for impl in ((None,) if with_continuous else ()) + impls:
+        for impl in IMPLEMENTATION.cells(options, impls):
             for ri, r in enumerate(radii):
                 per = per_radius[ri]
                 lv = Level(len(levels), m.index, ri, r, per,
@@ -515,15 +507,18 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
                 for start in range(0, per, options.batch_size):
                     batches.append(Batch(len(batches), lv.index, start,
                                          min(per, start + options.batch_size)))
+    # the radii and the models first (the order of the first plans), then every other level
+    # axis's part
     config = {"format": PLAN_FORMAT, "spec": spec, "options": options.model_dump(),
-              "settings": sdict, "radii": list(radii), "models": [m.to_dict() for m in models],
-              "implementations": [lv.to_dict() for lv in impls],
-              "lambda_lower": lambda_lower}
+              "settings": sdict, "radii": list(radii), "models": [m.to_dict() for m in models]}
+    config.update(IMPLEMENTATION.hash_part(impls))
+    config["lambda_lower"] = lambda_lower
     return CampaignPlan(
         name=formation.name, source=formation.source, sha256=formation.sha256, spec=spec,
         options=options, settings=settings, law=law.name, lambda_lower=lambda_lower,
         lambda_method=lambda_method, radii=radii, reference_radius=float(reference),
         reference_kind=kind, models=tuple(models), model_proofs=tuple(proofs),
         certificates=tuple(certs), nominal=nominal, levels=tuple(levels),
-        batches=tuple(batches), parameter_names=tuple(ranges), config_hash=_hash(config),
+        batches=tuple(batches), parameter_names=tuple(parameter_ranges(formation)),
+        config_hash=_hash(config),
         implementations=impls)

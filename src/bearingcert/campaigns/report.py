@@ -16,8 +16,8 @@ from typing import Any
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
+from bearingcert.campaigns.axes import LEVEL_AXES, MODEL_AXES
 from bearingcert.campaigns.figures import (
-    _impl_label,
     campaign_figures,
     figure_convergence,
     figure_gain_map,
@@ -68,8 +68,7 @@ def implementation_rows(result: Any) -> list[list[str]]:
     rows = []
     for im in result.implementation:
         m = plan.models[im.model]
-        point = f"a={m.a:g} b={m.b:g}" + (f" x{m.speed:g}" if plan.moving_leaders else "") + \
-            "".join(f" {k}={v:.3g}" for k, v in m.parameters.items())
+        point = " ".join(p for axis in MODEL_AXES for p in axis.point_parts(plan, m, False))
         u = im.ultimate_error
         rows.append([
             f"I{im.implementation}", point if len(plan.models) > 1 else "-",
@@ -93,16 +92,8 @@ def _level_rows(result: Any) -> list[list[str]]:
     rows = []
     plan = result.plan
     for lv in result.levels:
-        extra = []
-        if len({(m.a, m.b) for m in plan.models}) > 1:
-            extra.append(f"a={lv.a:g} b={lv.b:g}")
-        if plan.moving_leaders and len({m.speed for m in plan.models}) > 1:
-            extra.append(f"x{lv.speed:g}")
-        extra.extend(f"{k}={v:.3g}" for k, v in lv.parameters.items()
-                     if len(plan.models) > 1)
-        if plan.implementations:
-            extra.insert(0, "continuous" if lv.implementation is None
-                         else f"I{lv.implementation} ({_impl_label(plan, lv.implementation)})")
+        # the level axes' parts (the implementation level), then the model's
+        extra = [p for axis in LEVEL_AXES + MODEL_AXES for p in axis.level_parts(plan, lv)]
         rows.append([str(lv.index), _fmt(lv.radius), " ".join(extra) or "-", str(lv.n),
                      str(lv.success), f"{lv.p:.3f}", f"[{lv.ci[0]:.3f}, {lv.ci[1]:.3f}]",
                      " ".join(f"{k}:{v}" for k, v in lv.outcomes.items() if v),
@@ -206,12 +197,11 @@ def _context(result: Any) -> dict[str, Any]:
     proofs = []
     seen = set()
     for m, p in zip(plan.models, plan.model_proofs):
-        key = (m.speed, tuple(m.parameters.items()))
+        key = m.proof_key()
         if key in seen:
             continue
         seen.add(key)
-        label = (f"speed x{m.speed:g}" if plan.moving_leaders else "fixed leaders") + "".join(
-            f", {k} = {v:.4g}" for k, v in m.parameters.items())
+        label = ", ".join(q for axis in MODEL_AXES for q in axis.proof_parts(plan, m))
         proofs.append((label, p.reason))
     return {
         "name": plan.name, "source": plan.source, "sha256": plan.sha256, "law": plan.law,

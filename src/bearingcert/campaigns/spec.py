@@ -32,6 +32,7 @@ from typing import Any
 import pydantic
 import yaml
 
+from bearingcert.campaigns.axes import AXES
 from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.simulation.settings import split_overrides
 from bearingcert.spec.formation import Formation, check_campaign
@@ -72,7 +73,8 @@ def resolve_campaign(
     -------
     CampaignSpec
         Validated, with the checks that need the rest of the spec (speed
-        factors need moving leaders; parameter sampling needs parameters; the
+        factors need moving leaders; parameter sampling needs parameters; then
+        every axis's :meth:`~bearingcert.campaigns.axes.base.Axis.check`: the
         implementation axis needs a sample period and at most ``max_steps``
         steps per run).
 
@@ -108,11 +110,8 @@ def resolve_campaign(
         check_campaign(formation.spec.model_copy(update={"campaign": out}))
     except SpecError as err:
         raise ArgumentError(f"campaign option {err.field or ''}: {err.message}") from None
-    if out.implementation is not None:
-        from bearingcert.campaigns.implemented import implementation_levels
-        from bearingcert.simulation.settings import resolve_settings
-
-        implementation_levels(formation, out, resolve_settings(formation, horizon=out.horizon))
+    for axis in AXES:
+        axis.check(formation, out)
     return out
 
 

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import field, fields, make_dataclass
 from pathlib import Path
 from typing import Any
 
+from bearingcert.campaigns.axes import AXES, IMPLEMENTATION
 from bearingcert.fileio import atomic_write
 
 __all__ = [
@@ -28,63 +29,57 @@ __all__ = [
 
 #: The raw samples' directory (one Parquet file per batch).
 SAMPLES_DIR = "samples"
-def _col(arrow: str) -> Any:
-    return field(metadata={"arrow": arrow})
 
 
-@dataclass(frozen=True)
-class SampleRecord:
-    """One sample's record: a row of its batch's Parquet file (the fields' Arrow types with them).
+#: The record's own columns, around the axes' slots (:data:`bearingcert.campaigns.axes.SLOTS`):
+#: each entry a (name, Arrow type) or a slot's name.
+_CORE: tuple[tuple[str, str] | str, ...] = (
+    ("id", "string"), ("level", "int32"), ("index", "int32"), ("model", "int32"),
+    ("seed", "int64"), "start", ("e0", "float64"), ("sampling", "string"), "point",
+    ("x0", "list<float64>"), ("outcome", "string"), ("reason", "string"),
+    ("certified", "bool"), ("inside_paper", "bool"), ("inside_sharpened", "bool"),
+    ("proof_check", "string"), ("proof_note", "string"), ("final_error", "float64"),
+    ("ultimate_error", "float64"), ("peak_error", "float64"), ("settling_time", "float64"),
+    ("min_pair_distance", "float64"), ("closest_pair", "string"),
+    ("min_edge_length", "float64"), ("peak_control", "float64"), ("psi_ratio", "float64"),
+    ("bound_respected", "bool"), "run", ("steps", "int64"), ("t_end", "float64"),
+)
+_PY_TYPES = {"string": "str | None", "int32": "int | None", "int64": "int | None",
+             "float64": "float | None", "bool": "bool | None", "list<float64>": "list",
+             "parameters": "dict"}
+
+
+def _record_columns() -> list[tuple[str, str]]:
+    """Every record column with its Arrow type: the record's own and the axes' (in slot)."""
+    cols: list[tuple[str, str]] = []
+    for item in _CORE:
+        if isinstance(item, str):
+            cols.extend((c.name, c.arrow) for axis in AXES for c in axis.columns
+                        if c.slot == item)
+        else:
+            cols.append(item)
+    return cols
+
+
+#: One sample's record: a row of its batch's Parquet file, built from the record's own
+#: columns and every axis's (:data:`bearingcert.campaigns.axes.AXES`), each field's Arrow type
+#: in its metadata (``arrow``).
+SampleRecord = make_dataclass(
+    "SampleRecord",
+    [(name, _PY_TYPES[arrow], field(metadata={"arrow": arrow}))
+     for name, arrow in _record_columns()],
+    frozen=True)
+SampleRecord.__module__ = __name__
+SampleRecord.__doc__ = """One sample's record: a row of its batch's Parquet file (the fields' Arrow types
+    with them).
 
     The worker (:mod:`bearingcert.campaigns.worker`) produces the records as plain dicts with
     exactly these keys; ``parameters`` (a dict) is stored as one ``param_<name>`` column per
     dynamics parameter. The sampled-data fields (:data:`IMPLEMENTATION_RECORD_FIELDS`) are null
-    for the continuous law's samples. Adding a record column is adding a field here.
+    for the continuous law's samples. The fields are the record's own and the axes'
+    (:attr:`bearingcert.campaigns.axes.base.Axis.columns`): adding a record column is adding
+    a column to its axis, or to the record's own.
     """
-
-    id: str = _col("string")
-    level: int = _col("int32")
-    index: int = _col("int32")
-    model: int = _col("int32")
-    seed: int = _col("int64")
-    radius_index: int = _col("int32")
-    radius: float = _col("float64")
-    e0: float = _col("float64")
-    sampling: str = _col("string")
-    a: float = _col("float64")
-    b: float = _col("float64")
-    speed: float = _col("float64")
-    parameters: dict = _col("parameters")
-    implementation: int | None = _col("int32")
-    period: float | None = _col("float64")
-    noise: float | None = _col("float64")
-    bias: float | None = _col("float64")
-    delay: int | None = _col("int32")
-    saturation: float | None = _col("float64")
-    noise_seed: int | None = _col("int64")
-    x0: list = _col("list<float64>")
-    outcome: str = _col("string")
-    reason: str = _col("string")
-    certified: bool = _col("bool")
-    inside_paper: bool = _col("bool")
-    inside_sharpened: bool = _col("bool")
-    proof_check: str = _col("string")
-    proof_note: str = _col("string")
-    final_error: float | None = _col("float64")
-    ultimate_error: float | None = _col("float64")
-    peak_error: float | None = _col("float64")
-    settling_time: float | None = _col("float64")
-    min_pair_distance: float | None = _col("float64")
-    closest_pair: str | None = _col("string")
-    min_edge_length: float | None = _col("float64")
-    peak_control: float | None = _col("float64")
-    psi_ratio: float | None = _col("float64")
-    bound_respected: bool | None = _col("bool")
-    saturation_duty_cycle: float | None = _col("float64")
-    rk4_stable: bool | None = _col("bool")
-    intersample_excess: float | None = _col("float64")
-    steps: int | None = _col("int64")
-    t_end: float | None = _col("float64")
 
 
 #: The per-sample wall time that a batch task (``worker.run_batch``) adds to each record: not a
@@ -95,10 +90,7 @@ TIMING_FIELD = "wall_time_s"
 #: Every field of a sample record, in order (:class:`SampleRecord`).
 RECORD_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SampleRecord))
 #: The record fields of a sampled-data level (null for the continuous law's samples).
-IMPLEMENTATION_RECORD_FIELDS: tuple[str, ...] = (
-    "implementation", "period", "noise", "bias", "delay", "saturation", "noise_seed",
-    "saturation_duty_cycle", "rk4_stable", "intersample_excess",
-)
+IMPLEMENTATION_RECORD_FIELDS: tuple[str, ...] = tuple(c.name for c in IMPLEMENTATION.columns)
 _FIELD_SET = frozenset(RECORD_FIELDS)
 
 

@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from bearingcert.campaigns.axes import AXES, finite_or_none
 from bearingcert.campaigns.plan import level_formation
 from bearingcert.dynamics.laws import ensure_laws
 from bearingcert.campaigns.certified import (
@@ -80,7 +81,7 @@ from bearingcert.campaigns.sampling import (
     noise_seed,
     sample_start,
 )
-from bearingcert.campaigns.store import TIMING_FIELD
+from bearingcert.campaigns.store import RECORD_FIELDS, TIMING_FIELD
 from bearingcert.checks.convergence import Convergence, Floor, convergence, regularisation_floor
 from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.errors import ArgumentError, IntegrationError
@@ -228,13 +229,6 @@ def run_batch(job: dict[str, Any], spec: dict[str, Any],
     return out
 
 
-def _finite_or_none(v: Any) -> float | None:
-    if v is None:
-        return None
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
 def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
     f = rt.formation
     empty = {"final_error": None, "peak_error": None, "settling_time": None,
@@ -251,8 +245,8 @@ def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
     finite = bool(np.all(np.isfinite(e)))
     out.update(t=t, e=e, finite=finite, steps=int(traj.stats.steps), t_end=float(t[-1]))
     with np.errstate(invalid="ignore"):
-        out["final_error"] = _finite_or_none(e[-1])
-        out["peak_error"] = _finite_or_none(np.nanmax(e)) if np.isfinite(e).any() else None
+        out["final_error"] = finite_or_none(e[-1])
+        out["peak_error"] = finite_or_none(np.nanmax(e)) if np.isfinite(e).any() else None
         e0 = float(e[0])
         outside = np.flatnonzero(~(e <= SETTLING_FRACTION * e0))
         if e0 == 0.0 or not outside.size:
@@ -280,13 +274,13 @@ def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
                     qq = int(np.nanargmin(dk)) if np.isfinite(dk).any() else 0
                     if dk[qq] < dmin:
                         dmin, k, q = float(dk[qq]), kk, qq
-            out["min_pair_distance"] = _finite_or_none(dmin)
+            out["min_pair_distance"] = finite_or_none(dmin)
             out["closest_pair"] = f"{f.ids[int(I[q])]}-{f.ids[int(J[q])]}"
             out["closest_time"] = float(t[k])
         sm = np.asarray(traj.step_min_edge_length, dtype=float)
-        out["min_edge_length"] = _finite_or_none(np.nanmin(sm)) if np.isfinite(sm).any() else None
+        out["min_edge_length"] = finite_or_none(np.nanmin(sm)) if np.isfinite(sm).any() else None
         u = np.asarray(traj.control, dtype=float)[:, f.n_leaders:]
-        out["peak_control"] = _finite_or_none(np.nanmax(u)) if np.isfinite(u).any() else None
+        out["peak_control"] = finite_or_none(np.nanmax(u)) if np.isfinite(u).any() else None
         if finite and np.all(np.isfinite(x)):
             r, bound = rt.psi_ratio(t, x)
             out["psi_ratio"] = r if math.isfinite(r) else None
@@ -452,18 +446,11 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
     ultimate = None
     if m["t"] is not None:
         with np.errstate(invalid="ignore"):
-            ultimate = _finite_or_none(ultimate_error(m["t"], m["e"], rt.settings.horizon)[0])
+            ultimate = finite_or_none(ultimate_error(m["t"], m["e"], rt.settings.horizon)[0])
     record = {
         "id": f"L{level['index']}-{index}", "level": int(level["index"]), "index": int(index),
         "model": int(model["index"]), "seed": int(job["seed"]),
-        "radius_index": int(level["radius_index"]), "radius": float(level["radius"]),
-        "e0": e0, "sampling": job["sampling"], "a": float(model["a"]), "b": float(model["b"]),
-        "speed": float(model["speed"]), "parameters": dict(model.get("parameters") or {}),
-        "implementation": None if lvl is None else int(lvl.index),
-        "period": None if lvl is None else lvl.period,
-        "noise": None if lvl is None else lvl.noise, "bias": None if lvl is None else lvl.bias,
-        "delay": None if lvl is None else lvl.delay,
-        "saturation": None if lvl is None else lvl.saturation, "noise_seed": seed_n,
+        "e0": e0, "sampling": job["sampling"],
         "x0": [float(v) for v in x0f.ravel()],
         "outcome": outcome, "reason": reason, "certified": bool(certified),
         "inside_paper": bool(e0 < cert.radius_paper),
@@ -475,10 +462,10 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
         "closest_pair": m["closest_pair"], "min_edge_length": m["min_edge_length"],
         "peak_control": m["peak_control"], "psi_ratio": m["psi_ratio"],
         "bound_respected": m["bound_respected"],
-        "saturation_duty_cycle": None if run is None else float(run.saturation_duty_cycle),
-        "rk4_stable": None if run is None else run.rk4_stable,
-        "intersample_excess": None if run is None else _finite_or_none(run.intersample_excess),
         "steps": int(m["steps"]),
         "t_end": float(m["t_end"]),
     }
-    return record, traj
+    sample = {"level": lvl, "run": run, "noise_seed": seed_n}
+    for axis in AXES:
+        record.update(axis.record(job, sample))
+    return {k: record[k] for k in RECORD_FIELDS}, traj

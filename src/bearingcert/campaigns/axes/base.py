@@ -1,0 +1,274 @@
+"""The campaign axis: one object per dimension of a campaign's grid.
+
+An :class:`Axis` carries what a dimension adds to a campaign: the spec field its
+levels come from (:attr:`Axis.spec_field` of :class:`~bearingcert.spec.model.CampaignSpec`),
+its record columns (:class:`Column`, placed in one of the record's slots: ``start`` after
+``seed``, ``point`` after ``sampling``, ``run`` after ``bound_respected``), the values it
+writes into a sample's record, and its parts of a point's or a level's label in the
+summary, the report and the figures. A *model axis* (``kind = "model"``: gains, speeds,
+parameters) sets fields of a :class:`~bearingcert.campaigns.plan.ModelPoint`; the models
+are the product of the model axes, the first registered varying fastest. A *level axis*
+(``kind = "level"``: the radii, the implementation levels) splits a model's samples into
+levels. An override inherits its base method's docstring (its parameters documented once).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["SLOTS", "Column", "Axis", "finite_or_none"]
+
+#: Where an axis's record columns go: after ``seed``, after ``sampling``, after
+#: ``bound_respected`` (:data:`bearingcert.campaigns.store.RECORD_FIELDS`).
+SLOTS: tuple[str, ...] = ("start", "point", "run")
+
+
+def finite_or_none(v: Any) -> float | None:
+    """A record's float: None for a missing or non-finite value.
+
+    Parameters
+    ----------
+    v : float or None
+        The value.
+
+    Returns
+    -------
+    float or None
+
+    Examples
+    --------
+    >>> finite_or_none(float("nan")), finite_or_none(2)
+    (None, 2.0)
+    """
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class Column:
+    """One record column an axis adds.
+
+    Attributes
+    ----------
+    name : str
+        The record key (and the Parquet column, but for ``parameters``).
+    arrow : str
+        Its Arrow type (``string``, ``int32``, ``int64``, ``float64``, ``bool``,
+        ``list<float64>``, or ``parameters``: one ``param_<name>`` column per dynamics
+        parameter).
+    slot : str
+        Where it goes in the record (:data:`SLOTS`).
+    """
+
+    name: str
+    arrow: str
+    slot: str = "point"
+
+
+class Axis:
+    """A campaign dimension (subclass it and register the instance in
+    :data:`bearingcert.campaigns.axes.AXES`).
+
+    Attributes
+    ----------
+    name : str
+        The axis's name.
+    spec_field : str
+        The :class:`~bearingcert.spec.model.CampaignSpec` field its levels come from.
+    kind : str
+        ``model`` (it sets :class:`~bearingcert.campaigns.plan.ModelPoint` fields) or
+        ``level`` (it splits a model's samples into levels).
+    columns : tuple of Column
+        The record columns it adds.
+    fields : tuple of str
+        The :class:`~bearingcert.campaigns.plan.ModelPoint` fields a model axis sets.
+    affects_proof : bool
+        A model axis whose value changes the start-independent proof (the proof is
+        shared by the models that agree on every such axis).
+    """
+
+    name: str = ""
+    spec_field: str = ""
+    kind: str = "model"
+    columns: tuple[Column, ...] = ()
+    fields: tuple[str, ...] = ()
+    affects_proof: bool = False
+
+    def nominal(self, formation: Any) -> dict[str, Any]:
+        """The :attr:`fields` of the spec's own model (its gains, speed 1, nominal parameters).
+
+        Parameters
+        ----------
+        formation : Formation
+            The formation.
+
+        Returns
+        -------
+        dict
+        """
+        return {}
+
+    def check(self, formation: Any, options: Any) -> None:
+        """Check the axis's options against the rest of the spec (beyond the spec model's own
+        checks, :func:`bearingcert.spec.model.check_campaign`).
+
+        Parameters
+        ----------
+        formation : Formation
+            The formation.
+        options : CampaignSpec
+            The resolved options.
+
+        Raises
+        ------
+        ArgumentError
+            When the options do not fit the spec.
+        """
+
+    def model_values(self, formation: Any, options: Any) -> list[dict[str, Any]]:
+        """A model axis's values: each the :class:`ModelPoint` fields it sets.
+
+        Parameters
+        ----------
+        formation : Formation
+            The formation.
+        options : CampaignSpec
+            The resolved options.
+
+        Returns
+        -------
+        list of dict
+        """
+        return [{}]
+
+    def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
+        """Set a model axis's value in the spec of one model (in place).
+
+        Parameters
+        ----------
+        spec : dict
+            A copy of the spec as plain data.
+        model : dict
+            :meth:`ModelPoint.to_dict`'s data.
+        """
+
+    def hash_part(self, values: Any) -> dict[str, Any]:
+        """A level axis's part of the plan's ``config_hash`` (it decides resume).
+
+        A new axis adds nothing at its default, so that earlier campaigns keep their hash.
+
+        Parameters
+        ----------
+        values : object
+            The axis's levels in the plan.
+
+        Returns
+        -------
+        dict
+        """
+        return {}
+
+    def job_fields(self, plan: Any, level: Any) -> tuple[dict[str, Any], str]:
+        """What a level axis adds to a batch's task, and to its worker's runtime key.
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The plan.
+        level : Level
+            The batch's level.
+
+        Returns
+        -------
+        fields : dict
+            Added to :meth:`CampaignPlan.job`'s data.
+        key : str
+            Appended to the runtime key (the worker builds one simulator per key).
+        """
+        return {}, ""
+
+    def record(self, job: dict[str, Any], sample: dict[str, Any]) -> dict[str, Any]:
+        """The values of this axis's columns in one sample's record.
+
+        Parameters
+        ----------
+        job : dict
+            The batch's plain data (:meth:`CampaignPlan.job`).
+        sample : dict
+            What the worker knows of the sample: ``level`` (the implementation level or
+            None), ``run`` (the sampled-data run or None), ``noise_seed``.
+
+        Returns
+        -------
+        dict
+            One value per :attr:`columns` name.
+        """
+        return {}
+
+    def point_parts(self, plan: Any, point: Any, verbose: bool) -> list[str]:
+        """This axis's part of a model point's label.
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The plan.
+        point : ModelPoint or LevelSummary
+            The point (``a``, ``b``, ``speed``, ``parameters``).
+        verbose : bool
+            ``a = 1, b = 2`` (figures) rather than ``a=1 b=2`` (tables).
+
+        Returns
+        -------
+        list of str
+        """
+        return []
+
+    def varies(self, plan: Any) -> bool:
+        """Whether the level table names this axis's value (it takes several).
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The plan.
+
+        Returns
+        -------
+        bool
+        """
+        return False
+
+    def level_parts(self, plan: Any, level: Any) -> list[str]:
+        """This axis's part of a level's row in the level table (``point`` column).
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The plan.
+        level : LevelSummary
+            The level's statistics.
+
+        Returns
+        -------
+        list of str
+        """
+        return self.point_parts(plan, level, False) if self.varies(plan) else []
+
+    def proof_parts(self, plan: Any, point: Any) -> list[str]:
+        """This axis's part of the label of a start-independent proof (:attr:`affects_proof`).
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The plan.
+        point : ModelPoint
+            The point.
+
+        Returns
+        -------
+        list of str
+        """
+        return []

@@ -1,0 +1,105 @@
+"""The implementation axis: the sampled-data levels of ``campaign: implementation:``
+(``--impl KEY=V1,V2``; the levels themselves: :mod:`bearingcert.campaigns.implemented`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bearingcert.campaigns.axes.base import Axis, Column, finite_or_none
+from bearingcert.campaigns.implemented import implementation_levels
+
+__all__ = ["ImplementationAxis"]
+
+
+class ImplementationAxis(Axis):
+    """The sampled-data controllers: a level axis; its columns are null for the continuous
+    law's samples."""
+
+    name = "implementation"
+    spec_field = "implementation"
+    kind = "level"
+    columns = (Column("implementation", "int32"), Column("period", "float64"),
+               Column("noise", "float64"), Column("bias", "float64"),
+               Column("delay", "int32"), Column("saturation", "float64"),
+               Column("noise_seed", "int64"),
+               Column("saturation_duty_cycle", "float64", "run"),
+               Column("rk4_stable", "bool", "run"),
+               Column("intersample_excess", "float64", "run"))
+
+    def check(self, formation: Any, options: Any) -> None:
+        # The levels must resolve: a sample period, at most ``max_steps`` steps per run.
+        if options.implementation is not None:
+            from bearingcert.simulation.settings import resolve_settings
+
+            self.levels(formation, options, resolve_settings(formation, horizon=options.horizon))
+
+    def levels(self, formation: Any, options: Any, settings: Any) -> tuple[Any, ...]:
+        """The implementation levels
+        (:func:`~bearingcert.campaigns.implemented.implementation_levels`).
+
+        Parameters
+        ----------
+        formation : Formation
+            The formation.
+        options : CampaignSpec
+            The resolved options.
+        settings : SimulationSettings
+            The campaign's settings.
+
+        Returns
+        -------
+        tuple of ImplementationLevel
+        """
+        return implementation_levels(formation, options, settings)
+
+    def cells(self, options: Any, levels: tuple[Any, ...]) -> tuple[Any, ...]:
+        """A model's implementation levels in the plan: None (the continuous law) first unless
+        the axis drops it (``continuous: false``), then every level.
+
+        Parameters
+        ----------
+        options : CampaignSpec
+            The resolved options.
+        levels : tuple of ImplementationLevel
+            The levels (:meth:`levels`).
+
+        Returns
+        -------
+        tuple of (ImplementationLevel or None)
+        """
+        with_continuous = not levels or bool(options.implementation.continuous)
+        return ((None,) if with_continuous else ()) + tuple(levels)
+
+    def hash_part(self, values: Any) -> dict[str, Any]:
+        # ``implementations``: the levels as plain data.
+        return {"implementations": [lv.to_dict() for lv in values]}
+
+    def job_fields(self, plan: Any, level: Any) -> tuple[dict[str, Any], str]:
+        # ``implementation``: the level's controller (None: continuous); one simulator per
+        # model and level
+        if level.implementation is None:
+            return {"implementation": None}, ""
+        impl = plan.implementations[level.implementation].to_dict()
+        return {"implementation": impl}, f":sampled-{impl['index']}"
+
+    def record(self, job: dict[str, Any], sample: dict[str, Any]) -> dict[str, Any]:
+        # The sample's level, noise seed and sampled-data figures (null when continuous).
+        lvl, run = sample["level"], sample["run"]
+        out: dict[str, Any] = {"implementation": None if lvl is None else int(lvl.index)}
+        for k in ("period", "noise", "bias", "delay", "saturation"):
+            out[k] = None if lvl is None else getattr(lvl, k)
+        out["noise_seed"] = sample["noise_seed"]
+        out["saturation_duty_cycle"] = (None if run is None
+                                        else float(run.saturation_duty_cycle))
+        out["rk4_stable"] = None if run is None else run.rk4_stable
+        out["intersample_excess"] = (None if run is None
+                                     else finite_or_none(run.intersample_excess))
+        return out
+
+    def level_parts(self, plan: Any, level: Any) -> list[str]:
+        # ``continuous`` or ``I1 (h = 10 ms, ...)`` when the plan has implementation levels.
+        if not plan.implementations:
+            return []
+        i = level.implementation
+        return ["continuous" if i is None
+                else f"I{i} ({plan.implementations[i].label()})"]

@@ -1,0 +1,72 @@
+"""The parameters axis: points of the dynamics parameters' ranges (``campaign:
+parameter_sampling:``, ``--parameters``, ``--parameter-points``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.sampling import parameter_points
+
+__all__ = ["ParametersAxis", "parameter_ranges"]
+
+
+def parameter_ranges(formation: Any) -> dict[str, tuple[float, float]]:
+    """The declared dynamics parameters' ranges.
+
+    Parameters
+    ----------
+    formation : Formation
+        The formation.
+
+    Returns
+    -------
+    dict of str to (float, float)
+    """
+    return {k: (float(p.range[0]), float(p.range[1]))
+            for k, p in (formation.spec.parameters or {}).items()}
+
+
+class ParametersAxis(Axis):
+    """The dynamics parameter points (:func:`bearingcert.campaigns.sampling.parameter_points`);
+    stored as one ``param_<name>`` column per parameter."""
+
+    name = "parameters"
+    spec_field = "parameter_sampling"
+    kind = "model"
+    columns = (Column("parameters", "parameters"),)
+    fields = ("parameters",)
+    affects_proof = True
+
+    def nominal(self, formation: Any) -> dict[str, Any]:
+        return {"parameters": dict(formation.parameters)}
+
+    def model_values(self, formation: Any, options: Any) -> list[dict[str, Any]]:
+        points = parameter_points(parameter_ranges(formation), formation.parameters,
+                                  options.parameter_sampling,
+                                  options.parameter_points, options.seed)
+        return [{"parameters": dict(p)} for p in points]
+
+    def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
+        # Set the model's parameter values (their ranges kept).
+        params = model.get("parameters") or {}
+        if params:
+            declared = spec.get("parameters") or {}
+            spec["parameters"] = {k: {"range": list(declared[k]["range"]), "value": float(v)}
+                                  for k, v in params.items()}
+
+    def record(self, job: dict[str, Any], sample: dict[str, Any]) -> dict[str, Any]:
+        return {"parameters": dict(job["model"].get("parameters") or {})}
+
+    def point_parts(self, plan: Any, point: Any, verbose: bool) -> list[str]:
+        # ``k = 0.5`` or ``k=0.5`` per parameter.
+        return [f"{k} = {v:.3g}" if verbose else f"{k}={v:.3g}"
+                for k, v in point.parameters.items()]
+
+    def varies(self, plan: Any) -> bool:
+        # Several models (the level table names the parameters whenever there are).
+        return len(plan.models) > 1
+
+    def proof_parts(self, plan: Any, point: Any) -> list[str]:
+        # ``k = 0.5`` per parameter.
+        return [f"{k} = {v:.4g}" for k, v in point.parameters.items()]

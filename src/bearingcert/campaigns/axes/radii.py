@@ -1,0 +1,55 @@
+"""The radii axis: the start's distance ``||e(0)||`` of each level (``campaign: radii:``,
+``levels``, ``max_radius_factor``; ``--radii``, ``--radius``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.sampling import default_radii
+from bearingcert.errors import ArgumentError
+
+__all__ = ["RadiiAxis"]
+
+
+class RadiiAxis(Axis):
+    """The radii: given, or spread up to ``max_radius_factor`` times the reference radius."""
+
+    name = "radii"
+    spec_field = "radii"
+    kind = "level"
+    columns = (Column("radius_index", "int32", "start"), Column("radius", "float64", "start"))
+
+    def radii(self, options: Any, reference: float) -> tuple[float, ...]:
+        """The radii of every model.
+
+        Parameters
+        ----------
+        options : CampaignSpec
+            The resolved options.
+        reference : float
+            The radius the automatic radii are scaled to.
+
+        Returns
+        -------
+        tuple of float
+
+        Raises
+        ------
+        ArgumentError
+            When fewer samples than radii are asked for.
+        """
+        if options.radii is not None:
+            radii = tuple(float(r) for r in options.radii)
+            if options.samples < len(radii):
+                raise ArgumentError(f"samples: {options.samples} samples cannot cover "
+                                    f"{len(radii)} radii (give at least one sample per "
+                                    "radius, or fewer radii)")
+            return radii
+        # at most one automatic radius per sample
+        return tuple(default_radii(reference, min(options.levels, options.samples),
+                                   options.max_radius_factor))
+
+    def record(self, job: dict[str, Any], sample: dict[str, Any]) -> dict[str, Any]:
+        level = job["level"]
+        return {"radius_index": int(level["radius_index"]), "radius": float(level["radius"])}

@@ -1,0 +1,51 @@
+"""The speeds axis: the factors on the leaders' velocity (``campaign: speed_factors:``,
+``--speeds``; moving leaders only)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bearingcert.campaigns.axes.base import Axis, Column
+
+__all__ = ["SpeedsAxis"]
+
+
+class SpeedsAxis(Axis):
+    """The leader-speed factors (1 alone without a sweep)."""
+
+    name = "speeds"
+    spec_field = "speed_factors"
+    kind = "model"
+    columns = (Column("speed", "float64"),)
+    fields = ("speed",)
+    affects_proof = True
+
+    def nominal(self, formation: Any) -> dict[str, Any]:
+        return {"speed": 1.0}
+
+    def model_values(self, formation: Any, options: Any) -> list[dict[str, Any]]:
+        return [{"speed": float(s)} for s in options.speed_factors]
+
+    def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
+        # Scale the leaders' velocity by the model's factor (moving leaders only).
+        speed = float(model.get("speed", 1.0))
+        velocity = (spec.get("leaders") or {}).get("velocity")
+        if velocity is not None and speed != 1.0:
+            spec["leaders"] = {**spec["leaders"],
+                               "velocity": [f"({v})*({speed!r})" for v in velocity]}
+
+    def record(self, job: dict[str, Any], sample: dict[str, Any]) -> dict[str, Any]:
+        return {"speed": float(job["model"]["speed"])}
+
+    def point_parts(self, plan: Any, point: Any, verbose: bool) -> list[str]:
+        # ``speed x2`` or ``x2`` (moving leaders only).
+        if not plan.moving_leaders:
+            return []
+        return [f"speed x{point.speed:g}" if verbose else f"x{point.speed:g}"]
+
+    def varies(self, plan: Any) -> bool:
+        return len({m.speed for m in plan.models}) > 1
+
+    def proof_parts(self, plan: Any, point: Any) -> list[str]:
+        # ``speed x2``, or ``fixed leaders``.
+        return [f"speed x{point.speed:g}" if plan.moving_leaders else "fixed leaders"]
