@@ -9,14 +9,13 @@ start's run contradicts the proof says so first, in red.
 from __future__ import annotations
 
 import io
-import math
 import textwrap
 from typing import Any
 
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
-from bearingcert.campaigns.axes import LEVEL_AXES, MODEL_AXES
+from bearingcert.campaigns.axes import IMPLEMENTATION, LEVEL_AXES, MODEL_AXES
 from bearingcert.campaigns.figures import (
     campaign_figures,
     figure_convergence,
@@ -43,16 +42,15 @@ __all__ = [
     "render_campaign_pdf",
 ]
 
-#: The implementation table's columns.
-IMPLEMENTATION_HEADER: list[str] = [
-    "level", "point", "h (ms)", "noise (deg)", "bias (deg)", "delay", "saturation", "n",
-    "P(converged) [95 % CI]", "P(conv. or bounded) [95 % CI]", "ultimate p50",
-    "ultimate p5-p95", "final p50", "sat. duty", "RK4 unstable"]
+#: The implementation table's columns (:attr:`ImplementationAxis.summary_header
+#: <bearingcert.campaigns.axes.implementation.ImplementationAxis.summary_header>`).
+IMPLEMENTATION_HEADER: list[str] = list(IMPLEMENTATION.summary_header)
 
 
 def implementation_rows(result: Any) -> list[list[str]]:
     """The implementation table: one row per implementation level and gain / speed / parameter
-    point.
+    point (the implementation axis's
+    :meth:`~bearingcert.campaigns.axes.implementation.ImplementationAxis.summary_rows`).
 
     Parameters
     ----------
@@ -64,24 +62,7 @@ def implementation_rows(result: Any) -> list[list[str]]:
     list of list of str
         Columns :data:`IMPLEMENTATION_HEADER`.
     """
-    plan = result.plan
-    rows = []
-    for im in result.implementation:
-        m = plan.models[im.model]
-        point = " ".join(p for axis in MODEL_AXES for p in axis.point_parts(plan, m, False))
-        u = im.ultimate_error
-        rows.append([
-            f"I{im.implementation}", point if len(plan.models) > 1 else "-",
-            f"{im.period * 1000:.4g}", f"{math.degrees(im.noise):.3g}",
-            f"{math.degrees(im.bias):.3g}", str(im.delay),
-            "none" if im.saturation is None else f"{im.saturation:g}", str(im.n),
-            f"{im.p_converged:.3f} [{im.ci_converged[0]:.3f}, {im.ci_converged[1]:.3f}]",
-            f"{im.p_bounded:.3f} [{im.ci_bounded[0]:.3f}, {im.ci_bounded[1]:.3f}]",
-            _fmt(u.get("p50")), f"{_fmt(u.get('p5'))} - {_fmt(u.get('p95'))}",
-            _fmt(im.final_error.get("p50")), _fmt(im.saturation_duty_cycle, 3),
-            str(im.rk4_unstable)])
-    return rows
-
+    return IMPLEMENTATION.summary_rows(result)
 
 
 def _fmt(v: Any, digits: int = 4) -> str:

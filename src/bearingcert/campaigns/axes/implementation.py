@@ -3,12 +3,18 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from bearingcert.campaigns.axes.base import Axis, Column, finite_or_none
 from bearingcert.campaigns.implemented import implementation_levels
+from bearingcert.formatting import number
 
 __all__ = ["ImplementationAxis"]
+
+
+def _fmt(v: Any, digits: int = 4) -> str:
+    return number(v, digits, yes_no=True, floats_only=True, nonfinite="missing")
 
 
 class ImplementationAxis(Axis):
@@ -25,6 +31,45 @@ class ImplementationAxis(Axis):
                Column("saturation_duty_cycle", "float64", "run"),
                Column("rk4_stable", "bool", "run"),
                Column("intersample_excess", "float64", "run"))
+
+    #: The columns of :meth:`summary_rows`.
+    summary_header: tuple[str, ...] = (
+        "level", "point", "h (ms)", "noise (deg)", "bias (deg)", "delay", "saturation", "n",
+        "P(converged) [95 % CI]", "P(conv. or bounded) [95 % CI]", "ultimate p50",
+        "ultimate p5-p95", "final p50", "sat. duty", "RK4 unstable")
+
+    def summary_rows(self, result: Any) -> list[list[str]]:
+        """The implementation table: one row per implementation level and gain / speed /
+        parameter point (:attr:`summary_header`).
+
+        Parameters
+        ----------
+        result : CampaignResult
+            The campaign.
+
+        Returns
+        -------
+        list of list of str
+        """
+        from bearingcert.campaigns.axes import MODEL_AXES  # the registry imports this one
+
+        plan = result.plan
+        rows = []
+        for im in result.implementation:
+            m = plan.models[im.model]
+            point = " ".join(p for axis in MODEL_AXES for p in axis.point_parts(plan, m, False))
+            u = im.ultimate_error
+            rows.append([
+                f"I{im.implementation}", point if len(plan.models) > 1 else "-",
+                f"{im.period * 1000:.4g}", f"{math.degrees(im.noise):.3g}",
+                f"{math.degrees(im.bias):.3g}", str(im.delay),
+                "none" if im.saturation is None else f"{im.saturation:g}", str(im.n),
+                f"{im.p_converged:.3f} [{im.ci_converged[0]:.3f}, {im.ci_converged[1]:.3f}]",
+                f"{im.p_bounded:.3f} [{im.ci_bounded[0]:.3f}, {im.ci_bounded[1]:.3f}]",
+                _fmt(u.get("p50")), f"{_fmt(u.get('p5'))} - {_fmt(u.get('p95'))}",
+                _fmt(im.final_error.get("p50")), _fmt(im.saturation_duty_cycle, 3),
+                str(im.rk4_unstable)])
+        return rows
 
     def check(self, formation: Any, options: Any) -> None:
         # The levels must resolve: a sample period, at most ``max_steps`` steps per run.
