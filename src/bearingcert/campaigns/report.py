@@ -9,15 +9,14 @@ start's run contradicts the proof says so first, in red.
 from __future__ import annotations
 
 import io
-import math
 import textwrap
 from typing import Any
 
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
+from bearingcert.campaigns.axes import IMPLEMENTATION, LEVEL_AXES, MODEL_AXES
 from bearingcert.campaigns.figures import (
-    _impl_label,
     campaign_figures,
     figure_convergence,
     figure_gain_map,
@@ -43,16 +42,15 @@ __all__ = [
     "render_campaign_pdf",
 ]
 
-#: The implementation table's columns.
-IMPLEMENTATION_HEADER: list[str] = [
-    "level", "point", "h (ms)", "noise (deg)", "bias (deg)", "delay", "saturation", "n",
-    "P(converged) [95 % CI]", "P(conv. or bounded) [95 % CI]", "ultimate p50",
-    "ultimate p5-p95", "final p50", "sat. duty", "RK4 unstable"]
+#: The implementation table's columns (:attr:`ImplementationAxis.summary_header
+#: <bearingcert.campaigns.axes.implementation.ImplementationAxis.summary_header>`).
+IMPLEMENTATION_HEADER: list[str] = list(IMPLEMENTATION.summary_header)
 
 
 def implementation_rows(result: Any) -> list[list[str]]:
     """The implementation table: one row per implementation level and gain / speed / parameter
-    point.
+    point (the implementation axis's
+    :meth:`~bearingcert.campaigns.axes.implementation.ImplementationAxis.summary_rows`).
 
     Parameters
     ----------
@@ -64,25 +62,7 @@ def implementation_rows(result: Any) -> list[list[str]]:
     list of list of str
         Columns :data:`IMPLEMENTATION_HEADER`.
     """
-    plan = result.plan
-    rows = []
-    for im in result.implementation:
-        m = plan.models[im.model]
-        point = f"a={m.a:g} b={m.b:g}" + (f" x{m.speed:g}" if plan.moving_leaders else "") + \
-            "".join(f" {k}={v:.3g}" for k, v in m.parameters.items())
-        u = im.ultimate_error
-        rows.append([
-            f"I{im.implementation}", point if len(plan.models) > 1 else "-",
-            f"{im.period * 1000:.4g}", f"{math.degrees(im.noise):.3g}",
-            f"{math.degrees(im.bias):.3g}", str(im.delay),
-            "none" if im.saturation is None else f"{im.saturation:g}", str(im.n),
-            f"{im.p_converged:.3f} [{im.ci_converged[0]:.3f}, {im.ci_converged[1]:.3f}]",
-            f"{im.p_bounded:.3f} [{im.ci_bounded[0]:.3f}, {im.ci_bounded[1]:.3f}]",
-            _fmt(u.get("p50")), f"{_fmt(u.get('p5'))} - {_fmt(u.get('p95'))}",
-            _fmt(im.final_error.get("p50")), _fmt(im.saturation_duty_cycle, 3),
-            str(im.rk4_unstable)])
-    return rows
-
+    return IMPLEMENTATION.summary_rows(result)
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
@@ -93,16 +73,8 @@ def _level_rows(result: Any) -> list[list[str]]:
     rows = []
     plan = result.plan
     for lv in result.levels:
-        extra = []
-        if len({(m.a, m.b) for m in plan.models}) > 1:
-            extra.append(f"a={lv.a:g} b={lv.b:g}")
-        if plan.moving_leaders and len({m.speed for m in plan.models}) > 1:
-            extra.append(f"x{lv.speed:g}")
-        extra.extend(f"{k}={v:.3g}" for k, v in lv.parameters.items()
-                     if len(plan.models) > 1)
-        if plan.implementations:
-            extra.insert(0, "continuous" if lv.implementation is None
-                         else f"I{lv.implementation} ({_impl_label(plan, lv.implementation)})")
+        # the level axes' parts (the implementation level), then the model's
+        extra = [p for axis in LEVEL_AXES + MODEL_AXES for p in axis.level_parts(plan, lv)]
         rows.append([str(lv.index), _fmt(lv.radius), " ".join(extra) or "-", str(lv.n),
                      str(lv.success), f"{lv.p:.3f}", f"[{lv.ci[0]:.3f}, {lv.ci[1]:.3f}]",
                      " ".join(f"{k}:{v}" for k, v in lv.outcomes.items() if v),
@@ -206,12 +178,11 @@ def _context(result: Any) -> dict[str, Any]:
     proofs = []
     seen = set()
     for m, p in zip(plan.models, plan.model_proofs):
-        key = (m.speed, tuple(m.parameters.items()))
+        key = m.proof_key()
         if key in seen:
             continue
         seen.add(key)
-        label = (f"speed x{m.speed:g}" if plan.moving_leaders else "fixed leaders") + "".join(
-            f", {k} = {v:.4g}" for k, v in m.parameters.items())
+        label = ", ".join(q for axis in MODEL_AXES for q in axis.proof_parts(plan, m))
         proofs.append((label, p.reason))
     return {
         "name": plan.name, "source": plan.source, "sha256": plan.sha256, "law": plan.law,
