@@ -21,8 +21,20 @@ With ``--impl KEY=V1,V2`` (as ``bearingcert campaign --impl``) the campaign has 
 sampled-data axis, and the bare runs are ``SampledSimulator.run`` with each
 level's controller and each sample's noise seed.
 
+With ``--gain-grid KA,KB`` the campaign sweeps a ``KA x KB`` grid of gains (``a`` over
+``[a/2, 2a]``, ``b`` over ``[b/2, 2b]`` around the spec's), ``--samples`` starts per
+gain point; the bare runs are then ``Simulator.run(x0, gains=...)`` of one simulator
+(the gains are runtime parameters of the closed loop: issue 21's goal is one build per
+formation and worker, building under 10 % of the campaign's time, e.g. ``--gain-grid
+5,5 --samples 40``).
+
+Printed for each execution: the share of the time spent building (the workers' own
+account, :func:`~bearingcert.campaigns.worker.runtime_cache_info` ``build_s``: model
+runtimes, regularisation floors, closed loops, integrators, compiled code) and the
+CPU time per sample against the bare run's (issue 21: within 10 %).
+
 Usage: python benchmarks/campaign.py [--samples 1000] [--horizon 10] [--spec paper-case1]
-    [--impl period=0.01 --impl noise=0,0.0175 ...]
+    [--impl period=0.01 --impl noise=0,0.0175 ...] [--gain-grid 5,5]
 """
 
 from __future__ import annotations
@@ -37,6 +49,7 @@ from bearingcert.campaigns.execution import _warm, execute, local_cluster
 from bearingcert.campaigns.plan import plan_campaign
 from bearingcert.campaigns.sampling import sample_start
 from bearingcert.campaigns.spec import parse_implementation_axis, resolve_campaign
+from bearingcert.campaigns.worker import runtime_cache_info
 from bearingcert.errors import IntegrationError
 from bearingcert.simulation import Simulator
 from bearingcert.spec import load_formation
@@ -69,7 +82,8 @@ def bare(plan, formation) -> tuple[float, float, int]:
     def run(lv, j: int, x0) -> None:
         k = lv.implementation
         if k is None:
-            sims[k].run(x0)
+            m = plan.models[lv.model]
+            sims[k].run(x0, gains=(m.a, m.b))
         else:
             impl = plan.implementations[k]
             sims[k].run(x0, implementation=impl.implementation(
@@ -97,7 +111,8 @@ def bare(plan, formation) -> tuple[float, float, int]:
 
 def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float, float, float, float]:
     """(start-up, execution, sum of in-worker sample times, CPU seconds of the workers and of
-    this process (client, scheduler, file writes)) on a fresh LocalCluster."""
+    this process (client, scheduler, file writes), the workers' build seconds) on a fresh
+    LocalCluster."""
     from distributed import Client
 
     start = time.perf_counter()
@@ -105,14 +120,17 @@ def on_cluster(plan, n_workers: int, out: Path) -> tuple[float, float, float, fl
         client.run(_warm)
         startup = time.perf_counter() - start
         before, here = client.run(_cpu), _cpu()
+        built = client.run(runtime_cache_info)
         start = time.perf_counter()
         ex = execute(plan, campaign_dir=out, scheduler=cluster.scheduler_address, fresh=True)
         run = time.perf_counter() - start
         here = _cpu() - here
         after = client.run(_cpu)
         workers = sum(after[w] - before[w] for w in after)
+        build = sum(v["build_s"] - built[w]["build_s"]
+                    for w, v in client.run(runtime_cache_info).items())
     assert ex.computed == len(plan.batches)
-    return startup, run, sum(ex.sample_times.values()), workers, here
+    return startup, run, sum(ex.sample_times.values()), workers, here, build
 
 
 def main() -> None:
@@ -123,10 +141,19 @@ def main() -> None:
     ap.add_argument("--impl", action="append", default=None, metavar="KEY=V1,V2",
                     help="a sampled-data axis, as bearingcert campaign --impl (repeatable); "
                     "e.g. --impl period=0.01 --impl noise=0.0175")
+    ap.add_argument("--gain-grid", default=None, metavar="KA,KB",
+                    help="sweep a KA x KB grid of gains around the spec's (a in [a/2, 2a], "
+                    "b in [b/2, 2b])")
     args = ap.parse_args()
     f = load_formation(args.spec)
     axis = parse_implementation_axis(args.impl) if args.impl else None
-    opts = resolve_campaign(f, samples=args.samples, horizon=args.horizon, implementation=axis)
+    gains = None
+    if args.gain_grid:
+        ka, kb = (int(v) for v in args.gain_grid.split(","))
+        a, b = f.gains
+        gains = {"a": [a / 2, 2 * a, ka], "b": [b / 2, 2 * b, kb]}
+    opts = resolve_campaign(f, samples=args.samples, horizon=args.horizon, implementation=axis,
+                            gains=gains)
     t0 = time.perf_counter()
     plan = plan_campaign(f, opts)
     t_plan = time.perf_counter() - t0
@@ -140,16 +167,22 @@ def main() -> None:
           f"CPU {1e3 * cpu_bare / n:.2f} ms per run; {fails} integration failures)")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        built = runtime_cache_info()
         t0, c0 = time.perf_counter(), time.process_time()
         execute(plan, campaign_dir=tmp / "none", scheduler="none")
         t_none, c_none = time.perf_counter() - t0, time.process_time() - c0
+        after = runtime_cache_info()
+        build = after["build_s"] - built["build_s"]
         over = (t_none - t_bare) / n
         print(f"  campaign in-process:         {t_none:8.2f} s  overhead {1e3 * over:+.3f} ms per "
               f"sample = {100 * over / (t_bare / n):+.1f} % of a bare run; CPU "
               f"{1e3 * c_none / n:.2f} ms per sample = {100 * (c_none / cpu_bare - 1):+.1f} %")
+        print(f"      building: {build:.2f} s = {100 * build / t_none:.1f} % of the time "
+              f"({after['builds'] - built['builds']} model runtimes, "
+              f"{after['simulators'] - built['simulators']} simulators built here)")
         times = {}
         for k in (1, 2):
-            startup, run, inside, cpu_w, cpu_here = on_cluster(plan, k, tmp / f"w{k}")
+            startup, run, inside, cpu_w, cpu_here, build = on_cluster(plan, k, tmp / f"w{k}")
             times[k] = run
             over = (run * k - t_bare) / n if k == 1 else None
             extra = (f"  overhead {1e3 * over:+.3f} ms per sample = "
@@ -159,6 +192,8 @@ def main() -> None:
             print(f"      in the workers: {1e3 * inside / n:.2f} ms per sample (bare "
                   f"{1e3 * t_bare / n:.2f}), workers busy {100 * inside / (k * run):.0f} % of the "
                   "wall time (a per-sample time above the bare one means the CPUs were shared)")
+            print(f"      building in the workers: {build:.2f} s = "
+                  f"{100 * build / (k * run):.1f} % of the workers' time")
             print(f"      CPU: workers {1e3 * cpu_w / n:.2f} ms per sample "
                   f"({100 * (cpu_w / cpu_bare - 1):+.1f} % over bare), client + scheduler + "
                   f"files {1e3 * cpu_here / n:.2f} ms per sample; total "
@@ -166,7 +201,7 @@ def main() -> None:
         print(f"  throughput 2 workers / 1 worker: {times[1] / times[2]:.2f}x")
         t0 = time.perf_counter()
         r = campaign(f, out=tmp / "full", scheduler="local", workers=2, samples=args.samples,
-                     horizon=args.horizon, implementation=axis)
+                     horizon=args.horizon, implementation=axis, gains=gains)
         t_full = time.perf_counter() - t0
         print(f"  whole bearingcert.campaign (plan + 2-worker cluster + run + report): "
               f"{t_full:.2f} s; {r.headline}")

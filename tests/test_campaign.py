@@ -198,6 +198,30 @@ def test_one_build_per_model_and_process():
     assert runtime_cache_info()["builds"] - before == 2
 
 
+def test_gain_points_share_one_simulator_and_keep_their_numbers():
+    """The gains are runtime parameters: two gain points, one simulator built, and each
+    record is the run of a simulator built on that gain point's own formation."""
+    from bearingcert.campaigns.plan import level_formation
+    from bearingcert.simulation import Simulator
+
+    f = load_formation("square")
+    before = runtime_cache_info()
+    r = campaign(f, scheduler="none", samples=4, radii=[0.3], horizon=1.0, batch_size=2,
+                 gains={"a": [10, 20, 2], "b": [2.0], "random": None})
+    after = runtime_cache_info()
+    assert after["builds"] - before["builds"] == 2
+    assert after["simulators"] - before["simulators"] == 1
+    assert after["build_s"] >= before["build_s"]
+    plan = r.plan
+    for model in plan.models:
+        own = Simulator(level_formation(plan.spec, model.to_dict(), plan.settings.model_dump(),
+                                        plan.source))
+        for rec in (x for x in r.records if x["model"] == model.index):
+            traj = own.run(np.asarray(rec["x0"]).reshape(-1, 2))
+            assert rec["final_error"] == float(traj.error_norm[-1])
+            assert rec["peak_control"] == float(traj.control[:, f.n_leaders:].max())
+
+
 # --------------------------------------------------------------------------- resumption
 
 

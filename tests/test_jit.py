@@ -150,12 +150,16 @@ def test_key_follows_the_closed_loop(cache):
     simulate(f1, horizon=2, law="plain", jit="always")  # another law
     f2 = formation_from_dict(make_spec(gains={"a": 12, "b": 1}))
     simulate(f2, horizon=2, jit="always")
+    assert len(_libraries(cache)) == 4
+    # the gains are inputs of the compiled function (runtime parameters), not in the key
     simulate(formation_from_dict(make_spec()), horizon=2, jit="always")  # a = 10
-    assert len(_libraries(cache)) == 5
+    other = formation_from_dict({**f1.spec.model_dump(), "gains": {"a": 3.0, "b": 0.5}})
+    simulate(other, horizon=2, jit="always")  # paper-case1's b is in its ode: an input too
+    assert len(_libraries(cache)) == 4
     # no psi in the square: b and eps drop out of its ode, so they share one library
     simulate(formation_from_dict(make_spec(gains={"a": 10, "b": 3})), horizon=2,
              regularization=1e-3, jit="always")
-    assert len(_libraries(cache)) == 5
+    assert len(_libraries(cache)) == 4
 
 
 def test_corrupt_library_is_rebuilt(cache, compiles):

@@ -392,3 +392,63 @@ def test_simulators_share_a_closed_loop():
     s1 = Simulator(big, horizon=0.01, points=2, integrator="casadi-cvodes")
     s2 = Simulator(big, horizon=0.01, points=2, integrator="casadi-cvodes")
     assert s1.loop is not s2.loop
+
+
+def _constant_gain_run(f, x0, **settings):
+    """The pre-runtime-gains integration: CVODES on the closed loop with its gains folded in
+    as constants (``loop.ode``), the start time the only parameter, one call over the run."""
+    import casadi as ca
+
+    from bearingcert.simulation.casadi_backend import _plugin_options
+    from bearingcert.simulation.integrate import Simulator as Sim
+
+    sim = Sim(f, jit="never", **settings)
+    loop, s = sim.loop, sim.settings
+    tau, t0 = ca.SX.sym("tau"), ca.SX.sym("t0")
+    dae = {"t": tau, "x": loop.x, "p": t0, "ode": ca.substitute(loop.ode, loop.t, t0 + tau)}
+    k = sim._n_int * sim._per
+    F = ca.integrator("F", "cvodes", dae, 0.0, (sim._dt * np.arange(1, k + 1)).tolist(),
+                      _plugin_options(s))
+    xf = np.asarray(F(x0=x0.ravel(), p=0.0)["xf"])
+    return xf.T.reshape(k, f.n, f.dimension)[sim._per - 1:: sim._per]
+
+
+@pytest.mark.parametrize("name,law", [("paper-case1", "compensated"), ("square", "compensated"),
+                                      ("paper-case1", "plain")])
+def test_runtime_gains_give_the_constant_gain_trajectory_bit_for_bit(name, law):
+    """One simulator, the gains set per run: the same bits as CVODES on the expressions with
+    each gain point's gains folded in as constants (the closed loop of that point)."""
+    from bearingcert.campaigns.plan import level_formation
+    from bearingcert.simulation import Simulator
+
+    f = load_formation(name)
+    sim = Simulator(f, law=law, jit="never", horizon=3.0)
+    assert sim.loop.gains.numel() == 2
+    x0 = f.targets.copy()
+    x0[f.n_leaders:] += 0.15
+    for a, b in ((3.7, 0.9), (f.gains[0], f.gains[1]), (25.0, 3.3)):
+        point = level_formation(f.spec.model_dump(), {"a": a, "b": b, "speed": 1.0,
+                                                      "parameters": {}},
+                                f.simulation.model_dump() | {"law": law})
+        ref = _constant_gain_run(point, x0, horizon=3.0)
+        traj = sim.run(x0[f.n_leaders:], gains=(a, b))
+        assert np.array_equal(traj.x[1:], ref)
+        # the control series from the parametric function equals the constant loop's
+        const = build_closed_loop(point, law=law)
+        u = np.asarray(const.control.map(traj.t.size)(traj.t[None, :],
+                                                      traj.x.reshape(traj.t.size, -1).T))
+        u = u.reshape(f.dimension, traj.t.size, f.n).transpose(1, 2, 0)
+        assert np.array_equal(traj.control, np.linalg.norm(u, axis=-1))
+    assert sim.loop_build_time_s >= 0 and sim.runs == 3
+
+
+def test_runtime_gains_refuse_what_changes_the_expressions():
+    from bearingcert.simulation import Simulator
+
+    f = load_formation("square")
+    sim = Simulator(f, horizon=1.0)
+    with pytest.raises(ArgumentError, match="b = 0 drops the compensation term"):
+        sim.run(gains=(2.0, 0.0))
+    plain = Simulator(f, law="plain", horizon=1.0)  # b is ignored by the plain law
+    assert np.array_equal(plain.run(gains=(2.0, 0.0)).x, plain.run(gains=(2.0, 5.0)).x)
+    assert build_closed_loop(f).gain_values((3.0, 0.5)).tolist() == [3.0, 0.5]

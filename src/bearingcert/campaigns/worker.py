@@ -3,9 +3,13 @@
 A batch is shipped as plain data — the spec as a dict, the
 model, the settings, the level's certificate, the seed and the sample
 indices — to :func:`run_batch`. A worker process builds the model's
-formation and its :class:`~bearingcert.simulation.Simulator` (the CasADi
-closed loop) once and keeps it for every later batch of that model
-(:func:`runtime_cache_info`); each sample is one ``Simulator.run(x0)``. At
+formation once and keeps it for every later batch of that model
+(:func:`runtime_cache_info`). The gains are runtime parameters of the closed loop
+(:attr:`~bearingcert.dynamics.laws.ControlLaw.runtime_gains`): the models that differ
+only in their gains share one :class:`~bearingcert.simulation.Simulator` (the CasADi
+closed loop, its integrators and its compiled right-hand side) per process, and
+each sample is one ``Simulator.run(x0, gains=(a, b))``, bit for bit the run of a
+simulator built on the model's own formation. At
 an implementation level the worker builds a
 :class:`~bearingcert.implementation.SampledSimulator` instead, once per
 model and level, and each sample is one ``SampledSimulator.run(x0,
@@ -56,16 +60,17 @@ continuous law's samples.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
 from bearingcert.campaigns.plan import level_formation
-from bearingcert.dynamics.laws import ensure_laws
+from bearingcert.dynamics.laws import ensure_laws, get_law
 from bearingcert.campaigns.certified import (
     LevelCertificate,
     proven_envelope,
@@ -117,8 +122,10 @@ class _Runtime:
         self.formation = level_formation(spec, job["model"], job["settings"], job["source"])
         impl = job.get("implementation")
         self.level = None if impl is None else ImplementationLevel(**impl)
+        #: The spec gains of this model's runs (runtime parameters of a shared simulator).
+        self.gains = self.formation.gains
         if self.level is None:
-            self.sim: Any = Simulator(self.formation)
+            self.sim: Any = _simulator(job, self.formation)
             self.sampled: Any = None
         else:
             from bearingcert.implementation.sampled import SampledSimulator
@@ -143,8 +150,10 @@ class _Runtime:
         """The regularisation floor at the end of a run (one Newton solve per model, kept)."""
         if horizon not in self._floors:
             s = self.settings
+            start = time.perf_counter()
             self._floors[horizon] = regularisation_floor(self.formation, horizon, law=s.law,
                                                          eps=float(s.regularization))
+            _BUILDS["seconds"] += time.perf_counter() - start
         return self._floors[horizon]
 
     def bound(self, t: np.ndarray) -> np.ndarray:
@@ -164,37 +173,74 @@ class _Runtime:
 
 
 _RUNTIMES: OrderedDict[str, _Runtime] = OrderedDict()
-_BUILDS = {"count": 0}
+_BUILDS: dict[str, float] = {"count": 0, "simulators": 0, "seconds": 0.0}
+#: Continuous-law simulators of this process, by :func:`_simulator_key` (shared by the
+#: models that differ only in their gains).
+_SIMULATORS: OrderedDict[str, Simulator] = OrderedDict()
+
+
+def _simulator_key(job: dict[str, Any]) -> str:
+    """What a continuous-law simulator depends on: the campaign's configuration, the
+    model's leader speed and parameters, and of its gains only whether ``b = 0`` (or
+    both gains, for a law without runtime gains)."""
+    model = job["model"]
+    law = get_law(job["settings"]["law"])
+    a, b = law.effective_gains(float(model["a"]), float(model["b"]))
+    gains = ("b=0" if b == 0.0 else "b!=0") if law.runtime_gains else f"a={a!r},b={b!r}"
+    return "|".join((job["runtime_key"].split(":")[0], repr(float(model.get("speed", 1.0))),
+                     json.dumps(model.get("parameters") or {}, sort_keys=True), gains))
+
+
+def _simulator(job: dict[str, Any], formation: Any) -> Simulator:
+    """The process's simulator for the job's model (built on ``formation`` on a miss)."""
+    return _kept(_SIMULATORS, _simulator_key(job), lambda: Simulator(formation), "simulators")
+
+
+def _kept(cache: OrderedDict[str, Any], key: str, build: Callable[[], Any], counter: str) -> Any:
+    """``cache[key]``, made by ``build()`` on a miss (counted in ``_BUILDS[counter]``; the
+    least recently used entry is dropped beyond :data:`_RUNTIME_CACHE_SIZE`)."""
+    value = cache.get(key)
+    if value is None:
+        value = build()
+        _BUILDS[counter] += 1
+        cache[key] = value
+        while len(cache) > _RUNTIME_CACHE_SIZE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+    return value
 
 
 def runtime_cache_info() -> dict[str, int]:
-    """How many models this process has built simulators for, and keeps.
+    """How many model runtimes and simulators this process has built, and keeps.
 
     Returns
     -------
     dict
-        ``builds`` (simulators built so far in this process) and ``cached``.
+        ``builds`` (model runtimes built so far in this process: formation, checks,
+        simulator or shared simulator), ``cached`` (runtimes kept), ``simulators``
+        (continuous-law simulators built: one per formation up to the gains) and
+        ``build_s``: the wall seconds spent building (the runtimes, their regularisation
+        floors, and the simulators' closed loops, integrators and compiled code; the
+        rest of a campaign's time is the runs and their records).
 
     Examples
     --------
     >>> sorted(runtime_cache_info())
-    ['builds', 'cached']
+    ['build_s', 'builds', 'cached', 'simulators']
     """
-    return {"builds": _BUILDS["count"], "cached": len(_RUNTIMES)}
+    return {"builds": int(_BUILDS["count"]), "cached": len(_RUNTIMES),
+            "simulators": int(_BUILDS["simulators"]), "build_s": float(_BUILDS["seconds"])}
 
 
 def _runtime(spec: dict[str, Any], job: dict[str, Any]) -> _Runtime:
-    key = job["runtime_key"]
-    rt = _RUNTIMES.get(key)
-    if rt is None:
+    def build() -> _Runtime:
+        start = time.perf_counter()
         rt = _Runtime(spec, job)
-        _BUILDS["count"] += 1
-        _RUNTIMES[key] = rt
-        while len(_RUNTIMES) > _RUNTIME_CACHE_SIZE:
-            _RUNTIMES.popitem(last=False)
-    else:
-        _RUNTIMES.move_to_end(key)
-    return rt
+        _BUILDS["seconds"] += time.perf_counter() - start
+        return rt
+
+    return _kept(_RUNTIMES, job["runtime_key"], build, "count")
 
 
 def run_batch(job: dict[str, Any], spec: dict[str, Any],
@@ -424,7 +470,11 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
     seed_n = None if lvl is None else noise_seed(job["seed"], level["radius_index"], index)
     try:
         if lvl is None:
-            traj = rt.sim.run(x0f)
+            built = rt.sim.build_time_s
+            try:
+                traj = rt.sim.run(x0f, gains=rt.gains)
+            finally:  # integrators built and code compiled during the run
+                _BUILDS["seconds"] += rt.sim.build_time_s - built
         else:
             run = rt.sampled.run(x0f, implementation=lvl.implementation(seed_n))
             traj = run.trajectory

@@ -98,6 +98,12 @@ class ControlLaw(abc.ABC):
     pattern_certifiable : bool
         True when the sliding-pattern certificate (:mod:`bearingcert.proofs.pattern`)
         covers the law: its term is exactly ``a xi + b psitilde^2 xi / (||xi||^2 + eps)``.
+    runtime_gains : bool
+        True when ``_casadi_term`` accepts ``a`` (and, when it is not 0, ``b``) as CasADi
+        symbols: the simulated closed loop then takes the gains as runtime parameters
+        (one build per formation for any number of gain points,
+        :class:`~bearingcert.simulation.Simulator`). False (the default for a
+        registered law) builds the closed loop with the gains as constants.
     """
 
     name: ClassVar[str] = ""
@@ -109,6 +115,7 @@ class ControlLaw(abc.ABC):
     pattern_certifiable: ClassVar[bool] = False
     paper_conditions: ClassVar[bool] = False
     uses_b: ClassVar[bool] = True
+    runtime_gains: ClassVar[bool] = False
 
     def effective_gains(self, a: float, b: float) -> tuple[float, float]:
         """The gains the law actually uses.
@@ -206,10 +213,11 @@ class CompensatedLaw(ControlLaw):
     certifiable = True
     pattern_certifiable = True
     paper_conditions = True
+    runtime_gains = True
 
-    def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
+    def _casadi_term(self, xi: Any, a: Any, b: Any, psitilde: Any, eps: float) -> Any:
         term = a * xi
-        if b == 0.0:
+        if isinstance(b, float) and b == 0.0:  # b may be a symbol (runtime gains)
             return term
         p = xi.shape[0]
         n2 = ca.repmat(ca.sum1(xi * xi), p, 1)
@@ -248,6 +256,7 @@ class PlainLaw(ControlLaw):
     certifiable = True
     uses_b = False
     uses_eps = False
+    runtime_gains = True
 
     def _casadi_term(self, xi: Any, a: float, b: float, psitilde: Any, eps: float) -> Any:
         return a * xi

@@ -116,6 +116,7 @@ def assemble_trajectory(
     step_min_edge_length: FloatArray,
     step_source: str,
     stats: SolverStats,
+    gains: FloatArray | None = None,
 ) -> Trajectory:
     """Compute the derived series and build a :class:`Trajectory`.
 
@@ -138,6 +139,9 @@ def assemble_trajectory(
         What ``step_times`` are.
     stats : SolverStats
         Solver statistics.
+    gains : ndarray, optional
+        The values of the loop's runtime gains the run used
+        (:meth:`ClosedLoop.gain_values`); default the formation's.
 
     Returns
     -------
@@ -156,7 +160,9 @@ def assemble_trajectory(
     if hasattr(loop, "control_series"):  # the cvode back end's compiled loop
         u = loop.control_series(t, x)
     else:
-        u = np.asarray(loop.control.map(t.size)(t[None, :], x.reshape(t.size, -1).T))
+        g = loop.gain_values() if gains is None else gains
+        u = np.asarray(loop.parametric_control.map(t.size)(t[None, :], x.reshape(t.size, -1).T,
+                                                            g))
         u = u.reshape(f.dimension, t.size, f.n).transpose(1, 2, 0)
     return Trajectory(
         t=t,
@@ -185,7 +191,8 @@ def assemble_trajectory(
 
 
 def finish_trajectory(loop: Any, ts: list, xs: list, ft: list, fs: list, fe: list,
-                      stats: SolverStats, step_source: str) -> Trajectory:
+                      stats: SolverStats, step_source: str,
+                      gains: FloatArray | None = None) -> Trajectory:
     """Stack a back end's collected output and fine-grid blocks into a :class:`Trajectory`.
 
     Parameters
@@ -198,6 +205,8 @@ def finish_trajectory(loop: Any, ts: list, xs: list, ft: list, fs: list, fe: lis
     stats : SolverStats
     step_source : str
         What the fine grid is.
+    gains : ndarray, optional
+        The values of the loop's runtime gains (default the formation's).
 
     Returns
     -------
@@ -205,7 +214,7 @@ def finish_trajectory(loop: Any, ts: list, xs: list, ft: list, fs: list, fe: lis
     """
     return assemble_trajectory(
         loop, np.asarray(ts), np.stack(xs), np.concatenate(ft), np.concatenate(fs),
-        np.concatenate(fe), step_source, stats)
+        np.concatenate(fe), step_source, stats, gains)
 
 
 def collision_message(formation: Formation, positions: FloatArray, length: float) -> str:

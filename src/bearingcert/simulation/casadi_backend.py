@@ -121,13 +121,24 @@ def _plugin_options(s: SimulationSettings) -> dict[str, Any]:
 
 
 class _Runner:
-    """Builds and caches one integrator per chunk length (start time as a parameter)."""
+    """Builds and caches one integrator per chunk length.
+
+    The integrator's parameter vector is the chunk's start time and the loop's runtime
+    gains (:attr:`ClosedLoop.gains`): :attr:`gains` holds their values for the next runs.
+    """
 
     def __init__(self, loop: ClosedLoop, s: SimulationSettings, dt: float) -> None:
         self.loop, self.s, self.dt = loop, s, dt
         self.plugin = casadi_plugin(s.integrator)
-        tau, t0 = ca.SX.sym("tau"), ca.SX.sym("t0")
-        ode = ca.substitute(loop.ode, loop.t, t0 + tau)
+        #: Values of the loop's runtime gains for the next runs (the formation's).
+        self.gains = loop.gain_values()
+        n_gains = loop.gains.numel()
+        tau, t0 = ca.SX.sym("tau"), ca.SX.sym("p", 1 + n_gains)
+        if n_gains:
+            ode = ca.substitute(loop.parametric_ode, ca.vertcat(loop.t, loop.gains),
+                                ca.vertcat(t0[0] + tau, t0[1:]))
+        else:  # a law without runtime gains: the start time is the only parameter
+            ode = ca.substitute(loop.parametric_ode, loop.t, t0[0] + tau)
         self.perm = _state_ordering(loop, s)
         if self.perm is None:
             x = loop.x
@@ -207,7 +218,7 @@ class _Runner:
         # no DM in between (converting a DM of 3000 x 16 costs 2 ms)
         start_x = np.ascontiguousarray(x0 if self.perm is None else np.asarray(x0)[self.perm],
                                        dtype=float)
-        start_t = np.array([t0], dtype=float)
+        start_t = np.concatenate([[float(t0)], self.gains]).astype(float)
         res = np.empty((k, self.loop.n_states))
         buf, trigger = F.buffer()
         buf.set_arg(F.index_in("x0"), memoryview(start_x))
@@ -356,7 +367,7 @@ def integrate_casadi(sim: Simulator, x_init: FloatArray, chunks: int,
             ft.append(eft)
             fs.append(efs)
             fe.append(efe)
-        return _finish(loop, ts, xs, ft, fs, fe, fixed, s, stats(status))
+        return _finish(loop, ts, xs, ft, fs, fe, fixed, s, stats(status), runner.gains)
 
     def fine_block(xf: FloatArray, start: int, k: int):
         pos = xf.T.reshape(k, n, p)
@@ -415,7 +426,8 @@ def integrate_casadi(sim: Simulator, x_init: FloatArray, chunks: int,
             raise fail(f"too much work: {tot['steps']} steps exceed the step limit "
                        f"max_steps = {s.max_steps}", float(t_out[c0 + nq]))
     runner.spent(tot["wall"])
-    return _finish(loop, out_t, out_x, fine_t, fine_s, fine_e, fixed, s, stats("success"))
+    return _finish(loop, out_t, out_x, fine_t, fine_s, fine_e, fixed, s, stats("success"),
+                   runner.gains)
 
 
 
@@ -459,6 +471,8 @@ def with_error_estimate(sim: Simulator, x_init: FloatArray, traj: Trajectory) ->
     dt2 = s.horizon / (sim._n_int * r2)
     if sim._check_runner is None:
         sim._check_runner = _Runner(sim.loop, s, dt2)
+    assert sim._runner is not None
+    sim._check_runner.gains = sim._runner.gains  # the run's gains
     k = sim._n_int * r2
     q = FIXED_STEP_ORDER[s.integrator]
     factor = 1.0 / (2**q - 1) if r2 < r else 2**q / (2**q - 1)
@@ -506,10 +520,10 @@ def _recover(runner: _Runner, x0: FloatArray, c0: int, t_fail: float | None,
 
 
 def _finish(loop: Any, ts: list, xs: list, ft: list, fs: list, fe: list, fixed: bool,
-            s: SimulationSettings, stats: SolverStats) -> Trajectory:
+            s: SimulationSettings, stats: SolverStats, gains: FloatArray) -> Trajectory:
     source = (
         "integrator steps (fixed step)" if fixed else
         f"dense output of {casadi_plugin(s.integrator).upper()} on a grid "
         f"{s.steps_per_interval}x finer than the output grid (internal step times are not "
         "exposed by CasADi)")
-    return finish_trajectory(loop, ts, xs, ft, fs, fe, stats, source)
+    return finish_trajectory(loop, ts, xs, ft, fs, fe, stats, source, gains)

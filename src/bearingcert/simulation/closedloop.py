@@ -15,6 +15,15 @@ an explicit walk of sympy's expression tree (:func:`sympy_to_backend`); the
 followers that share the spec's ``dynamics.default`` are converted in one
 walk with the robot id ``i`` as a row vector, so the paper's
 ``0.5*sin(i*x1)/(t+1)`` costs one conversion for any number of robots.
+
+The gains ``a`` and ``b`` of a law with
+:attr:`~bearingcert.dynamics.laws.ControlLaw.runtime_gains` (the built-in ones) are
+CasADi symbols, :attr:`ClosedLoop.gains`, that the integrator takes as parameters: one
+build, one integrator and one compiled right-hand side serve every gain point of a
+formation (:meth:`Simulator.run(x0, gains=...) <bearingcert.simulation.Simulator.run>`).
+Only whether ``b`` is 0 shapes the expressions (``b = 0`` drops the compensation
+term). A symbol evaluates the same IEEE-754 operations as the constant it replaces,
+so the trajectories are the same bits (``tests/test_simulation.py`` compares them).
 """
 
 from __future__ import annotations
@@ -158,11 +167,20 @@ class ClosedLoop:
     t, x : casadi.SX
         The time and state symbols.
     ode : casadi.SX
-        The right-hand side in ``t`` and ``x``.
+        The right-hand side in ``t`` and ``x`` (the formation's gains).
     rhs : casadi.Function
-        ``(t, x) -> dx/dt``.
+        ``(t, x) -> dx/dt`` (the formation's gains).
     control : casadi.Function
-        ``(t, x) -> U`` (p x n): the control ``u_i`` of every robot (zero for leaders).
+        ``(t, x) -> U`` (p x n): the control ``u_i`` of every robot (zero for leaders),
+        with the formation's gains.
+    gains : casadi.SX
+        The runtime parameters ``(a, b)`` (2 x 1) when the law takes its gains at run
+        time (:attr:`~bearingcert.dynamics.laws.ControlLaw.runtime_gains`), else 0 x 1
+        (the gains are constants of the expressions).
+    parametric_ode : casadi.SX
+        The right-hand side in ``t``, ``x`` and :attr:`gains` (what is integrated).
+    parametric_control : casadi.Function
+        ``(t, x, gains) -> U``.
     psi : casadi.Function
         ``(t, x) -> Psi`` (p x n_f): the followers' ``psi_i(x_i, t)``.
     bound : casadi.Function
@@ -184,11 +202,55 @@ class ClosedLoop:
     psi: Any
     bound: Any
     build_time_s: float
+    gains: Any = None
+    parametric_ode: Any = None
+    parametric_control: Any = None
 
     @property
     def n_states(self) -> int:
         """Number of states ``n p``."""
         return self.formation.n * self.formation.dimension
+
+    def gain_values(self, gains: tuple[float, float] | None = None) -> FloatArray:
+        """The values of :attr:`gains` for the spec's gains ``(a, b)``.
+
+        Parameters
+        ----------
+        gains : tuple of float, optional
+            The spec's ``(a, b)``; default the formation's. The law's effective gains
+            are used (``b = 0`` for a law that ignores it).
+
+        Returns
+        -------
+        ndarray, shape (2,) or (0,)
+
+        Raises
+        ------
+        ArgumentError
+            For gains this closed loop cannot take at run time: another ``(a, b)`` when
+            the law has no runtime gains, or ``b = 0`` against a loop built with
+            ``b != 0`` (or the reverse: ``b = 0`` drops the compensation term from
+            the expressions).
+
+        Examples
+        --------
+        >>> from bearingcert.spec import load_formation
+        >>> loop = build_closed_loop(load_formation("paper-case1"))
+        >>> loop.gain_values().tolist(), loop.gain_values((3.0, 0.5)).tolist()
+        ([10.0, 2.0], [3.0, 0.5])
+        """
+        spec = self.formation.gains if gains is None else gains
+        a, b = get_law(self.law).effective_gains(*spec)
+        if self.gains.numel() == 0:
+            if (a, b) != (self.a, self.b):
+                raise ArgumentError(f"gains: law {self.law!r} takes no runtime gains; this "
+                                    f"closed loop was built for a = {self.a:g}, b = {self.b:g}")
+            return np.zeros(0)
+        if (b == 0.0) != (self.b == 0.0):
+            raise ArgumentError(f"gains: b = {b:g} against a closed loop built with "
+                                f"b = {self.b:g} (b = 0 drops the compensation term: "
+                                "build one for each)")
+        return np.array([a, b], dtype=float)
 
 
 def _psi_matrix(formation: Formation, t: Any, X: Any) -> Any:
@@ -272,6 +334,11 @@ def build_closed_loop(
         raise ArgumentError(f"regularization must be a finite number >= 0, got {eps}")
     n, p, nl = formation.n, formation.dimension, formation.n_leaders
     a, b = control_law.effective_gains(*formation.gains)
+    if control_law.runtime_gains:
+        gains = ca.SX.sym("gains", 2)
+        ga, gb = gains[0], (gains[1] if b != 0.0 else 0.0)
+    else:
+        gains, ga, gb = ca.SX(0, 1), a, b
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", n * p)
     X = ca.reshape(x, p, n)  # column i is robot i
@@ -282,7 +349,7 @@ def build_closed_loop(
         Y = X[:, edges[:, 1].tolist()] - X[:, edges[:, 0].tolist()]
         length = ca.sqrt(ca.sum1(Y * Y))
         xi = Y / ca.repmat(length, p, 1) - ca.DM(target_bearings(formation).T)
-        term = control_law.casadi_term(xi, a=a, b=b, psitilde=bound_sx, eps=eps)
+        term = control_law.casadi_term(xi, a=ga, b=gb, psitilde=bound_sx, eps=eps)
         minus_h = ca.DM(sps.csc_matrix(-incidence_matrix(edges, n)))
         U = ca.mtimes(term, minus_h)
     else:
@@ -297,8 +364,13 @@ def build_closed_loop(
     else:
         lead = ca.SX.zeros(p, nl)
     dX = ca.horzcat(lead, Uf + psi)
-    ode = ca.reshape(dX, n * p, 1)
-    control = ca.horzcat(ca.SX.zeros(p, nl), Uf)
+    parametric_ode = ca.reshape(dX, n * p, 1)
+    parametric_control = ca.horzcat(ca.SX.zeros(p, nl), Uf)
+    if gains.numel():  # the formation's gains, for the (t, x) functions
+        values = ca.DM([a, b])
+        ode, control = ca.substitute([parametric_ode, parametric_control], [gains], [values])
+    else:
+        ode, control = parametric_ode, parametric_control
     return ClosedLoop(
         formation=formation,
         law=control_law.name,
@@ -313,4 +385,8 @@ def build_closed_loop(
         psi=ca.Function("psi", [t, x], [psi], ["t", "x"], ["psi"]),
         bound=ca.Function("bound", [t], [bound_sx], ["t"], ["psitilde"]),
         build_time_s=time.perf_counter() - start,
+        gains=gains,
+        parametric_ode=parametric_ode,
+        parametric_control=ca.Function("control", [t, x, gains], [parametric_control],
+                                       ["t", "x", "gains"], ["u"]),
     )

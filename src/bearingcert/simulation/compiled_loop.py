@@ -166,6 +166,27 @@ class CompiledClosedLoop:
         self._build_psi()
         self.jdata = np.zeros(self.indices.size)
 
+    def set_gains(self, gains: tuple[float, float]) -> None:
+        """Integrate the next runs with the spec gains ``(a, b)`` (runtime parameters).
+
+        Parameters
+        ----------
+        gains : tuple of float
+            The spec's ``(a, b)``; the law's effective gains are used.
+
+        Raises
+        ------
+        ArgumentError
+            For other gains than the built ones under a law whose Jacobian is built
+            with its gains (a registered law without
+            :attr:`~bearingcert.dynamics.laws.ControlLaw.runtime_gains`).
+        """
+        a, b = self.law.effective_gains(*gains)
+        if (a, b) != (self.a, self.b) and self.kind == _k.LAW_GENERIC:
+            raise ArgumentError(f"gains: law {self.law.name!r} takes no runtime gains; this "
+                                f"closed loop was built for a = {self.a:g}, b = {self.b:g}")
+        self.a, self.b = a, b
+
     # -- structure -------------------------------------------------------------------
     def _build_pattern(self) -> None:
         n, p, nl, N = self.n, self.p, self.nl, self.n_states

@@ -229,6 +229,14 @@ class Simulator:
         self.runs = 0
 
     @property
+    def build_time_s(self) -> float:
+        """Seconds this simulator spent building so far: its closed loop (0 when reused),
+        its integrators, the compiled kernels or the compiled right-hand side (compiling it
+        on a cache miss; loading it is counted as well)."""
+        runners = [r for r in (self._runner, self._check_runner) if r is not None]
+        return self.loop_build_time_s + self.compile_time_s + sum(r.build_time for r in runners)
+
+    @property
     def loop(self) -> ClosedLoop:
         """The CasADi closed loop (built on first use by the ``cvode`` route)."""
         if self._loop is None:
@@ -239,7 +247,8 @@ class Simulator:
         return self._loop
 
     def run(self, x0: FloatArray | None = None, *, chunks: int = 1,
-            progress: Callable[[float, float], None] | None = None) -> Trajectory:
+            progress: Callable[[float, float], None] | None = None,
+            gains: tuple[float, float] | None = None) -> Trajectory:
         """Integrate from ``x0`` (default: the spec's initial positions).
 
         Parameters
@@ -250,6 +259,12 @@ class Simulator:
             Number of pieces the run is split into (progress reporting).
         progress : callable, optional
             Called as ``progress(t_reached, horizon)`` after every chunk.
+        gains : tuple of float, optional
+            The spec gains ``(a, b)`` of this run; default the formation's. They are
+            runtime parameters of the built closed loop (nothing is rebuilt) for the
+            built-in laws (:attr:`~bearingcert.dynamics.laws.ControlLaw.runtime_gains`);
+            the trajectory is the same, bit for bit, as a simulator built on the
+            formation with these gains.
 
         Returns
         -------
@@ -262,9 +277,16 @@ class Simulator:
             neighbours collide; ``err.partial`` holds the trajectory up to the
             failure (or None).
         ArgumentError
-            For a bad ``x0``.
+            For a bad ``x0``, or ``gains`` the closed loop cannot take at run time
+            (:meth:`~bearingcert.simulation.closedloop.ClosedLoop.gain_values`).
         """
         x_init = initial_state(self.formation, x0)
+        spec_gains = self.formation.gains if gains is None else gains
+        if self.route == "cvode":
+            self.compiled.set_gains(spec_gains)
+        else:
+            assert self._runner is not None
+            self._runner.gains = self.loop.gain_values(spec_gains)
         self.runs += 1
         self.live.update(t=0.0, steps=0, wall=0.0)
         if self.route == "cvode":

@@ -16,7 +16,9 @@ order as the virtual machine: it is compiled with ``-O2 -ffp-contract=off``
 are the same C library's. The trajectories are bit-for-bit those of the
 virtual machine: ``tests/test_jit.py`` compares every shipped formation
 small enough for this route, for both laws, with ``==``. The evaluation engine
-is recorded in :attr:`SolverStats.evaluation`.
+is recorded in :attr:`SolverStats.evaluation`. The gains are inputs of the
+compiled function (:attr:`ClosedLoop.gains`, after the start time in ``p``), so one
+library serves every gain point of a formation and a gain is not part of the key.
 
 **When.** ``simulation.jit`` (:data:`~bearingcert.types.JitPolicy`):
 
