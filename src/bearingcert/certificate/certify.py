@@ -69,7 +69,6 @@ from bearingcert.simulation.settings import (
     resolve_settings,
     split_overrides,
 )
-from bearingcert.spec.formation import Formation
 from bearingcert.spec.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.types import FloatArray, Objective
