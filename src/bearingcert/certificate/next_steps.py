@@ -267,7 +267,7 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
             "validated integration (research, issue 20)",
             # the persisted figures (4 digits): the float centre's last digits are not
             # reproducible across processes
-            {"T": q.to_dict()["T"], "stopped_at": q.to_dict()["stopped_at"]}))
+            {k: v for k, v in q.to_dict().items() if k in ("T", "stopped_at")}))
     steps += _better_leaders(formation, getattr(rigidity, "lambda_min", None))
     pairs = formation.n * (formation.n - 1) / 2
     if (not steps or (lam and not moving)) \

@@ -41,6 +41,9 @@ from bearingcert.tolerances import (
 )
 from bearingcert.types import FloatArray
 
+#: ``motion_check``'s default: the floor is computed there (None means "not known").
+_COMPUTE = object()
+
 __all__ = ["Corroboration", "psitilde_on", "corroborate", "motion_check", "ball_entry_time",
            "law3_ball_entry_time"]
 
@@ -219,7 +222,7 @@ def corroborate(formation: Formation, proof: ProofReport, traj: Any,
 
 
 def motion_check(formation: Formation, traj: Any, proof_holds: bool,
-                 floor: Floor | None = None) -> Check:
+                 floor: Floor | None | object = _COMPUTE) -> Check:
     """Convergence (fixed leaders) or boundedness (moving leaders) of the simulated run.
 
     Parameters
@@ -233,8 +236,9 @@ def motion_check(formation: Formation, traj: Any, proof_holds: bool,
         horizon is not a failure (the proof says where it goes); the check
         is then evidence.
     floor : Floor, optional
-        The run's regularisation floor (:func:`bearingcert.checks.trajectory_floor`; computed
-        here when not given). Convergence is :func:`bearingcert.checks.convergence.convergence`.
+        The run's regularisation floor, None when it is not known
+        (:func:`bearingcert.checks.trajectory_floor`; computed here when not given).
+        Convergence is :func:`bearingcert.checks.convergence.convergence`.
 
     Returns
     -------
@@ -261,7 +265,7 @@ def motion_check(formation: Formation, traj: Any, proof_holds: bool,
         tol_text = "max over t >= T/2 of ||e|| <= max(||e(0)||, max over t <= T/2 of ||e||)"
     else:
         key, title = "convergence", "Convergence in simulation (fixed leaders)"
-        test = convergence(t, enorm, trajectory_floor(traj, formation) if floor is None
+        test = convergence(t, enorm, trajectory_floor(traj, formation) if floor is _COMPUTE
                            else floor)
         method = test.method
         values.update({"threshold": test.threshold, "relative_threshold": test.relative_threshold,

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bearingcert.formatting import number
 from bearingcert.spec.formation import Formation
 from bearingcert.tolerances import (
     CONVERGENCE_RTOL,
@@ -153,10 +154,6 @@ class Convergence:
         return self.floor_at_end is not None and self.threshold > self.relative_threshold
 
 
-def _fmt(v: float) -> str:
-    return f"{v:.4g}"
-
-
 def convergence(t: FloatArray, error_norm: FloatArray, floor: Floor | None = None) -> Convergence:
     """The convergence test (definition in the module docstring).
 
@@ -190,16 +187,16 @@ def convergence(t: FloatArray, error_norm: FloatArray, floor: Floor | None = Non
         above = np.flatnonzero(~(e <= thr_t))
         ctime = float(t[0]) if not above.size else float(t[above[-1] + 1])
     what = (f"max({CONVERGENCE_RTOL:g} ||e(0)||, {FLOOR_FACTOR:g} x the regularisation floor "
-            f"{_fmt(f_end)})" if f_end is not None and FLOOR_FACTOR * f_end > rel
+            f"{number(f_end)})" if f_end is not None and FLOOR_FACTOR * f_end > rel
             else f"{CONVERGENCE_RTOL:g} ||e(0)||")
     if not finite:
         msg = "||e|| is not finite along the run."
     elif ok:
-        msg = (f"||e|| fell from {_fmt(e0)} to {_fmt(final)} at t = {_fmt(t[-1])} "
-               f"(threshold {what} = {_fmt(threshold)}).")
+        msg = (f"||e|| fell from {number(e0)} to {number(final)} at t = {number(t[-1])} "
+               f"(threshold {what} = {number(threshold)}).")
     else:
-        msg = (f"Not converged within the horizon: ||e(T)|| = {_fmt(final)} at t = {_fmt(t[-1])} "
-               f"exceeds {what} = {_fmt(threshold)} (||e(0)|| = {_fmt(e0)}).")
+        msg = (f"Not converged within the horizon: ||e(T)|| = {number(final)} at t = {number(t[-1])} "
+               f"exceeds {what} = {number(threshold)} (||e(0)|| = {number(e0)}).")
     method = ("simulated: ||e(T)|| against max(CONVERGENCE_RTOL ||e(0)||, FLOOR_FACTOR floor(T)), "
               f"CONVERGENCE_RTOL = {CONVERGENCE_RTOL:g}, FLOOR_FACTOR = {FLOOR_FACTOR:g}; floor: "
               + (floor.method if floor is not None else "not known (relative test alone)"))
