@@ -52,7 +52,7 @@ from bearingcert.campaigns.spec import parse_implementation_axis, resolve_campai
 from bearingcert.campaigns.worker import runtime_cache_info
 from bearingcert.errors import IntegrationError
 from bearingcert.simulation import Simulator
-from bearingcert.spec import load_formation
+from bearingcert.model import load_formation
 
 
 def _cpu() -> float:

@@ -81,7 +81,7 @@ def steps(spec: str) -> dict[str, float]:
     from bearingcert.reports import writer
     from bearingcert.reports.figures import report_figures
     from bearingcert.reports.plots import report_style
-    from bearingcert.spec import load_formation
+    from bearingcert.model import load_formation
     out["imports (after a cold run)"] = clock() - t
     t = clock()
     cert = certify(load_formation(spec))

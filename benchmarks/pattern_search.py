@@ -20,7 +20,7 @@ import numpy as np
 from bearingcert.proofs.ball import follower_edges
 from bearingcert.proofs.pattern import pattern_data
 from bearingcert.rigidity import analyze_rigidity
-from bearingcert.spec import load_formation
+from bearingcert.model import load_formation
 
 
 def brute_force(f, r: float) -> float:

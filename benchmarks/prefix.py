@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 from bearingcert.proofs.pattern.certificate import pattern_certificate
 from bearingcert.proofs.prefix import closed_loop_field, enclose_transient
 from bearingcert.proofs.prefix.certificate import prefix_certificate
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 
 
 def _case(name: str, start=None):

@@ -90,7 +90,7 @@ def end_to_end(n: int, seed: int = 0) -> dict[str, float]:
 
     from bearingcert.design.generators import generate_spec, spec_to_yaml
     from bearingcert.rigidity import analyze_rigidity
-    from bearingcert.spec import load_formation
+    from bearingcert.model import load_formation
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"delaunay-{n}.yaml"

@@ -38,15 +38,15 @@ import numpy as np
 from bearingcert.design.generators import generate_spec
 from bearingcert.implementation import simulate_sampled
 from bearingcert.implementation.kernels import get_kernels
-from bearingcert.spec import formation_from_dict
-from bearingcert.spec.expressions import (
+from bearingcert.model import formation_from_dict
+from bearingcert.model.expressions import (
     ROBOT_ID,
     TIME,
     parse_expression,
     position_symbols,
 )
-from bearingcert.spec.formation import DynamicsGroups, Formation
-from bearingcert.spec.model import FormationSpec
+from bearingcert.model.formation import DynamicsGroups, Formation
+from bearingcert.model.spec import FormationSpec
 
 GOAL_S = 10.0
 GOAL_N = 10_000

@@ -42,7 +42,7 @@ import numpy as np
 from bearingcert.design.generators import generate_spec
 from bearingcert.simulation import simulate
 from bearingcert.simulation.scipy_backend import simulate_scipy
-from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
+from bearingcert.model import formation_from_dict, load_formation, shipped_formations
 
 __all__ = ["grid", "time_route", "main"]
 

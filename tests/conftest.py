@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from bearingcert.spec import Formation, formation_from_dict
+from bearingcert.model import Formation, formation_from_dict
 
 @pytest.fixture(autouse=True)
 def _close_figures():
@@ -71,6 +71,6 @@ def plot_square():
 def plot_unproven():
     """paper-case1 over a short horizon: no invariant ball covers its start, the region is empty."""
     from bearingcert.certificate import certify
-    from bearingcert.spec import load_formation
+    from bearingcert.model import load_formation
 
     return certify(load_formation("paper-case1"), horizon=4)

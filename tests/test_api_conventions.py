@@ -116,7 +116,7 @@ _KWARGS_CALLS = {
 
 
 def _square():
-    from bearingcert.spec import load_formation
+    from bearingcert.model import load_formation
 
     return load_formation("square")
 

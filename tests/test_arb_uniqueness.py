@@ -27,8 +27,8 @@ from bearingcert.rigidity.multiprecision import (
     target_balls,
 )
 from bearingcert.rigidity.verified import EXACT_MAX, lower_bound_lambda_min
-from bearingcert.spec import load_formation
-from bearingcert.spec.loader import loads_formation
+from bearingcert.model import load_formation
+from bearingcert.model.loader import loads_formation
 
 DATA = Path(__file__).parent / "data" / "tiny-lambda-37.yaml"
 PENDANT = '"cos(pi/7)/1420000"]'  # the y target of follower 37 in the fixture

@@ -24,8 +24,8 @@ from bearingcert.errors import ArgumentError, IntegrationError, NumericalApproxi
 from bearingcert.simulation import Simulator, build_closed_loop, simulate
 from bearingcert.simulation.cvode_backend import CompiledClosedLoop
 from bearingcert.simulation.scipy_backend import simulate_scipy
-from bearingcert.spec import formation_from_dict, load_formation, loads_formation
-from bearingcert.spec.expressions import ROBOT_ID, parse_number, position_symbols
+from bearingcert.model import formation_from_dict, load_formation, loads_formation
+from bearingcert.model.expressions import ROBOT_ID, parse_number, position_symbols
 
 pytest.importorskip("sksundae")
 pytest.importorskip("numba")
@@ -242,7 +242,7 @@ def test_large_generated_specs_load_by_the_one_yaml_path(kind, n, p):
 
 
 def test_no_second_yaml_parser():
-    import bearingcert.spec.loader as loader
+    import bearingcert.model.loader as loader
 
     assert not hasattr(loader, "_fast_yaml") and not hasattr(loader, "FAST_YAML_MIN_CHARS")
 

@@ -15,7 +15,7 @@ from bearingcert.proofs.ball import (
 )
 from bearingcert.rigidity import analyze_rigidity
 from bearingcert.simulation import Simulator
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 from conftest import make_spec
 
 LAM_SQUARE = 1 - math.sqrt(2) / 2

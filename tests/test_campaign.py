@@ -32,7 +32,7 @@ from bearingcert.errors import ArgumentError, NumericalApproximationWarning
 from bearingcert.fileio import read_positions
 from bearingcert.proofs.ball import compensation_free_certificate
 from bearingcert.simulation import Simulator
-from bearingcert.spec import formation_from_dict, load_formation, loads_formation
+from bearingcert.model import formation_from_dict, load_formation, loads_formation
 from bearingcert.dynamics.laws import LAWS, ControlLaw, register_law, user_laws
 
 #: A small, fast campaign on the shipped square (certified ball: ||e(0)|| < 0.7071).

@@ -14,8 +14,8 @@ from bearingcert.campaigns.plan import ModelPoint, level_formation, plan_campaig
 from bearingcert.campaigns.sampling import gain_points, parameter_points
 from bearingcert.campaigns.spec import resolve_campaign
 from bearingcert.errors import ArgumentError
-from bearingcert.spec import load_formation
-from bearingcert.spec.model import CampaignSpec
+from bearingcert.model import load_formation
+from bearingcert.model.spec import CampaignSpec
 
 #: The record's columns as they were written out by hand before the axes (the Parquet schema
 #: of every stored campaign: it must not change).

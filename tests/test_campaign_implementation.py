@@ -20,7 +20,7 @@ from bearingcert.campaigns.spec import parse_implementation_axis, resolve_campai
 from bearingcert.cli.app import app
 from bearingcert.errors import ArgumentError
 from bearingcert.implementation import simulate_sampled
-from bearingcert.spec import load_formation
+from bearingcert.model import load_formation
 
 #: 2 x 2 levels (h x noise), one saturation value for all of them, on the shipped square.
 AXIS = {"period": [0.01, 0.02], "noise": [0.0, 0.0175], "saturation": [0.3]}
@@ -91,7 +91,7 @@ def test_sampled_levels_match_simulate_sampled_directly():
 
 def test_without_the_axis_nothing_changes():
     """A spec with an implementation: section but no campaign axis runs the continuous law."""
-    from bearingcert.spec import loads_formation
+    from bearingcert.model import loads_formation
 
     f = loads_formation(_square_text(implementation={"period": 0.02, "noise": 0.01}), "yaml",
                         "square-impl.yaml")

@@ -165,8 +165,8 @@ from pathlib import Path  # noqa: E402
 import mpmath  # noqa: E402
 import numpy as np  # noqa: E402
 
-from bearingcert.spec import load_formation  # noqa: E402
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols  # noqa: E402
+from bearingcert.model import load_formation  # noqa: E402
+from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SQUARE_YAML = (REPO / "formations" / "square.yaml").read_text()
@@ -243,8 +243,8 @@ def test_no_closed_form_displacement_is_enclosed_by_quadrature():
     proves it when psi is bounded by psitilde whatever the position (sin)."""
     from bearingcert.dynamics.laws import get_law
     from bearingcert.proofs.start import prove_start
-    from bearingcert.spec import formation_from_dict
-    from bearingcert.spec.formation import leader_displacement
+    from bearingcert.model import formation_from_dict
+    from bearingcert.model.formation import leader_displacement
 
     f = formation_from_dict(_case2_with("0.01*atan(tan(t))"))
     assert leader_displacement(f) is None
@@ -260,7 +260,7 @@ def test_quadrature_tail_cannot_prove_what_depends_on_an_unbounded_position():
     unbounded and the claim stays "not proven" (never True)."""
     from bearingcert.dynamics.laws import get_law
     from bearingcert.proofs.start import prove_start
-    from bearingcert.spec import formation_from_dict
+    from bearingcert.model import formation_from_dict
 
     from bearingcert.symbolic.cas import search_time_budget
 

@@ -12,7 +12,7 @@ from conftest import make_spec
 
 from bearingcert.certificate import Certificate, Check, certify, decide_verdict, strip_timings
 from bearingcert.errors import ArgumentError, NumericalApproximationWarning, SpecError
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)  # lambda_min(B_ff) of the square with both diagonals
 

@@ -125,7 +125,7 @@ def test_every_formation_taking_function_is_covered():
     found = set(_formation_takers())
     assert {"bearingcert.certify", "bearingcert.simulate", "bearingcert.plot.topology"} <= found
     assert found == set(_BY_NAME), ("add these to _BY_NAME (and resolve their formation with "
-                                    f"bearingcert.spec.as_formation): {found ^ set(_BY_NAME)}")
+                                    f"bearingcert.model.as_formation): {found ^ set(_BY_NAME)}")
 
 
 def test_every_formation_taking_function_says_so_in_its_annotation():
@@ -165,7 +165,7 @@ def test_a_bad_name_is_the_package_error_everywhere():
 
 
 def test_a_spec_path_is_accepted():
-    from bearingcert.spec import shipped_formations
+    from bearingcert.model import shipped_formations
 
     path = shipped_formations()["cycle"]
     assert bearingcert.analyze_rigidity(path).unique is False

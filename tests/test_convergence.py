@@ -10,7 +10,7 @@ import pytest
 
 import bearingcert as bc
 from bearingcert.checks.convergence import Floor, convergence, regularisation_floor
-from bearingcert.spec.loader import formation_from_dict
+from bearingcert.model.loader import formation_from_dict
 from bearingcert.tolerances import CONVERGENCE_RTOL, FLOOR_FACTOR
 
 

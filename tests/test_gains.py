@@ -24,7 +24,7 @@ from bearingcert.gains import (
 )
 from bearingcert.gains import design as gains_mod
 from bearingcert.gains import analyze as analyze_mod
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)
 

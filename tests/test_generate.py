@@ -18,7 +18,7 @@ from bearingcert.design.generators import (
     make_layout,
 )
 from bearingcert.rigidity import analyze_rigidity, rigidity_from_graph
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 
 runner = CliRunner()
 REPO = Path(__file__).resolve().parents[1]

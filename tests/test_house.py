@@ -121,7 +121,7 @@ def _architecture():
 
 def test_imports_follow_the_documented_layers():
     order, allowed = _architecture()
-    assert order[:6] == ["spec", "symbolic", "rigidity", "dynamics", "proofs", "gains"], order
+    assert order[:6] == ["model", "symbolic", "rigidity", "dynamics", "proofs", "gains"], order
     rank = {p: k for k, p in enumerate(order)}
     found = set()
     for path in SRC.rglob("*.py"):

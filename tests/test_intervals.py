@@ -9,9 +9,9 @@ import pytest
 import sympy as sp
 
 from bearingcert.errors import ExpressionError
-from bearingcert.spec import load_formation
-from bearingcert.spec.expressions import TIME as t
-from bearingcert.spec.expressions import parse_expression, position_symbols
+from bearingcert.model import load_formation
+from bearingcert.model.expressions import TIME as t
+from bearingcert.model.expressions import parse_expression, position_symbols
 from bearingcert.symbolic.intervals import (
     INTERVAL_METHOD,
     SAMPLING_METHOD,

@@ -16,7 +16,7 @@ from bearingcert.errors import ArgumentError, NumericalApproximationWarning
 from bearingcert.simulation import Simulator, simulate
 from bearingcert.simulation import jit
 from bearingcert.simulation.integrate import VM_EVALUATION
-from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
+from bearingcert.model import formation_from_dict, load_formation, shipped_formations
 from conftest import make_spec
 
 pytestmark = pytest.mark.skipif(jit.c_compiler() is None, reason="no C compiler")

@@ -15,7 +15,7 @@ from bearingcert.dynamics import LAWS, ControlLaw, get_law, register_law
 from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.simulation import Simulator, simulate
 from bearingcert.simulation.scipy_backend import numpy_rhs, simulate_scipy
-from bearingcert.spec import formation_from_dict
+from bearingcert.model import formation_from_dict
 from conftest import make_spec
 
 

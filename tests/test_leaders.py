@@ -17,7 +17,7 @@ from bearingcert.design.leaders import leader_upper_bounds, select_leaders
 from bearingcert.errors import ArgumentError
 from bearingcert.rigidity import analyze_rigidity, analyze_targets
 from bearingcert.rigidity.laplacian import bearing_laplacian
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 from bearingcert.tolerances import LEADER_ENUMERATION_MAX
 
 from conftest import make_spec

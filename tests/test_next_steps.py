@@ -12,7 +12,7 @@ import bearingcert as bc
 from bearingcert.cli.app import app
 from bearingcert.proofs.ball import compensation_free_certificate
 from bearingcert.proofs.pattern import pattern_certificate
-from bearingcert.spec.loader import formation_from_dict
+from bearingcert.model.loader import formation_from_dict
 
 
 @pytest.fixture(scope="module")

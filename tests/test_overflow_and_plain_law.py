@@ -26,7 +26,7 @@ from bearingcert.gains.apriori import B_ZERO_REASON
 from bearingcert.rounding import float_down as _down
 from bearingcert.rounding import float_up as _up
 from bearingcert.proofs.start import input_bound
-from bearingcert.spec import formation_from_dict
+from bearingcert.model import formation_from_dict
 
 runner = CliRunner()
 

@@ -20,7 +20,7 @@ from bearingcert.proofs.ball import follower_edges
 from bearingcert.proofs.pattern import pattern_certificate, pattern_data
 from bearingcert.proofs.pattern.search import _verified_shifts
 from bearingcert.rigidity import analyze_rigidity
-from bearingcert.spec import load_formation
+from bearingcert.model import load_formation
 
 
 def _data(name):
@@ -260,7 +260,7 @@ def test_campaign_uses_the_pattern_radius_and_its_envelope(tmp_path):
 def _moving_triangle(speed):
     import yaml
 
-    from bearingcert.spec import loads_formation
+    from bearingcert.model import loads_formation
 
     from pathlib import Path
     d = yaml.safe_load((Path(__file__).resolve().parents[1] / "formations"

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 import bearingcert as bc
 from bearingcert.certificate import certify
 from bearingcert.errors import ArgumentError
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 
 #: Largest length of a one-line ``__repr__``.
 MAX_REPR = 500
@@ -271,7 +271,7 @@ def test_animate_frame_times_are_the_frames_written(cert, tmp_path):
     (anim.frame_times), and that is what the file holds (the CLI reports the same count)."""
     from PIL import Image
 
-    from bearingcert.spec import load_formation
+    from bearingcert.model import load_formation
 
     traj = bc.simulate(load_formation("square"), horizon=1.0, points=9)
     anim = bc.animate(traj, frames=50)

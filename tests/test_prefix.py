@@ -20,8 +20,8 @@ from bearingcert.proofs.pattern.certificate import pattern_certificate
 from bearingcert.proofs.prefix import closed_loop_field, enclose_transient
 from bearingcert.proofs.prefix.certificate import error_upper, prefix_certificate
 from bearingcert.proofs.prefix.jets import Jet, NotEnclosable, compile_jet
-from bearingcert.spec import load_formation
-from bearingcert.spec import formation_from_dict
+from bearingcert.model import load_formation
+from bearingcert.model import formation_from_dict
 
 LAMBDA = 8 / 13 - 1e-9  # a proven lower bound: lambda_min(B_ff) = 8/13 (closed form)
 

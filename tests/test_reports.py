@@ -22,7 +22,7 @@ from bearingcert.certificate import certify
 from bearingcert.fileio import atomic_write
 from bearingcert.reports import read_manifest, render_html, render_pdf, write_report
 from bearingcert.reports import writer as reports_mod
-from bearingcert.spec import formation_from_dict, load_formation, shipped_formations
+from bearingcert.model import formation_from_dict, load_formation, shipped_formations
 
 REPO = Path(__file__).resolve().parents[1]
 SECTIONS = ["verdict", "spec", "rigidity", "proof", "gains", "trajectories", "errors",
@@ -487,7 +487,7 @@ import bearingcert.reports
 after_import = dict(matplotlib.rcParams)
 from bearingcert.certificate import certify
 from bearingcert.reports import write_report
-from bearingcert.spec import load_formation
+from bearingcert.model import load_formation
 write_report(certify(load_formation(sys.argv[1])), sys.argv[2])
 after = dict(matplotlib.rcParams)
 print(json.dumps({

@@ -26,7 +26,7 @@ from bearingcert.rigidity import (
 from bearingcert.rigidity.eigen import ShiftInvertFactor
 from bearingcert.rigidity.graph import bearings
 from bearingcert.rigidity.laplacian import bearing_laplacian, follower_block
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 
 REQUIRED_KEYS = {"name", "n", "m", "dimension", "leaders", "followers", "lambda_min",
                  "lambda_min_lower_bound", "method", "unique", "infinitesimally_bearing_rigid",

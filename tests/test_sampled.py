@@ -30,8 +30,8 @@ from bearingcert.implementation.model import (
     signed_angles,
 )
 from bearingcert.simulation import simulate
-from bearingcert.spec import formation_from_dict, load_formation
-from bearingcert.spec.model import ImplementationSpec
+from bearingcert.model import formation_from_dict, load_formation
+from bearingcert.model.spec import ImplementationSpec
 from bearingcert.tolerances import RK4_STABILITY_LIMIT
 
 ROOT = Path(__file__).resolve().parents[1]

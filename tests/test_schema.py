@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from bearingcert.cli.app import app
-from bearingcert.spec import spec_json_schema
+from bearingcert.model import spec_json_schema
 
 SCHEMA_FILE = Path(__file__).resolve().parents[1] / "schema" / "formation-spec.schema.json"
 

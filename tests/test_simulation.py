@@ -20,8 +20,8 @@ from bearingcert.simulation.scipy_backend import (
     numpy_rhs,
     simulate_scipy,
 )
-from bearingcert.spec import formation_from_dict, load_formation
-from bearingcert.spec.expressions import TIME, parse_expression, position_symbols
+from bearingcert.model import formation_from_dict, load_formation
+from bearingcert.model.expressions import TIME, parse_expression, position_symbols
 from bearingcert.symbolic.backends import (
     CASADI_OPS,
     NUMPY_OPS,
@@ -355,7 +355,7 @@ def test_large_formation_state_ordering_matches_natural_order(monkeypatch):
     """Nested-dissection state order + csparse gives the same trajectory as CasADi's default."""
     import bearingcert.simulation.casadi_backend as casadi_backend
     from bearingcert.design.generators import generate_spec
-    from bearingcert.spec import formation_from_dict
+    from bearingcert.model import formation_from_dict
 
     f = formation_from_dict(generate_spec("grid", 225, seed=3))
     assert 2 * f.n >= casadi_backend.ORDERING_MIN_STATES

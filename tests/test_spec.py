@@ -16,14 +16,14 @@ from typer.testing import CliRunner
 
 from bearingcert.cli.app import app
 from bearingcert.errors import ExpressionError, SpecError, SpecFileError
-from bearingcert.spec import (
+from bearingcert.model import (
     formation_from_dict,
     load_formation,
     loads_formation,
     parse_expression,
     shipped_formations,
 )
-from bearingcert.spec.expressions import TIME, position_symbols
+from bearingcert.model.expressions import TIME, position_symbols
 
 ISSUE_EXAMPLE = """\
 name: paper-case1

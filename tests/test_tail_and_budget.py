@@ -30,9 +30,9 @@ from bearingcert.cli.app import app
 from bearingcert.errors import CasFailure
 from bearingcert.gains import analyze_gains
 from bearingcert.proofs.start import LimitCheck, proof_budget_of, vanishes_at_infinity
-from bearingcert.spec import formation_from_dict
-from bearingcert.spec.expressions import TIME as t
-from bearingcert.spec.expressions import position_symbols
+from bearingcert.model import formation_from_dict
+from bearingcert.model.expressions import TIME as t
+from bearingcert.model.expressions import position_symbols
 from bearingcert.proofs.alltime import verify_psi_bound_all_time
 from bearingcert.proofs.forms import (
     SimplificationDisagrees,

@@ -18,7 +18,7 @@ from bearingcert.design.topology import (
 )
 from bearingcert.errors import SpecError
 from bearingcert.rigidity.laplacian import formation_follower_block
-from bearingcert.spec import load_formation
+from bearingcert.model import load_formation
 
 
 def test_edge_contributions_sum_to_follower_block():
@@ -103,7 +103,7 @@ def test_rounding_repairs_a_singular_choice():
     """A 20-robot ring with 40 edges within range 3: largest-weight rounding alone leaves B_ff
     singular (lambda_min ~ 1e-15, the relaxation bound 0.00099); the swaps repair it."""
     from bearingcert.design.topology import _relaxation
-    from bearingcert.spec import formation_from_dict
+    from bearingcert.model import formation_from_dict
 
     f = formation_from_dict(_ring())
     pairs = candidate_pairs(f.targets, f.n_leaders, 3.0)
@@ -118,7 +118,7 @@ def test_rounding_repairs_a_singular_choice():
 
 
 def test_design_cli_says_not_unique_loudly(tmp_path):
-    from bearingcert.spec import load_formation as load
+    from bearingcert.model import load_formation as load
 
     spec = tmp_path / "ring.yaml"
     spec.write_text(yaml.safe_dump(_ring(radius=5.0)))

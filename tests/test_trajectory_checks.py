@@ -14,7 +14,7 @@ from bearingcert.checks.trajectory import (
     psi_along_trajectory,
 )
 from bearingcert.simulation import simulate
-from bearingcert.spec import formation_from_dict, load_formation
+from bearingcert.model import formation_from_dict, load_formation
 
 
 def test_convergence_metrics_closed_form():

@@ -25,12 +25,12 @@ THEORY = REPO / "docs" / "theory.md"
 #: The modules a certified verdict's proof runs through (the spec's exact
 #: values, the rigidity proof, the all-time bounds, the ball, the proof report).
 PROOF_MODULES = (
-    "spec/expressions.py",
-    "spec/formation/values.py",
-    "spec/formation/resolved.py",
-    "spec/formation/claims.py",
-    "spec/formation/build.py",
-    "spec/formation/displacement.py",
+    "model/expressions.py",
+    "model/formation/values.py",
+    "model/formation/resolved.py",
+    "model/formation/claims.py",
+    "model/formation/build.py",
+    "model/formation/displacement.py",
     "proofs/alltime.py",
     "proofs/forms.py",
     "proofs/sups.py",

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from bearingcert.cli.app import app
 from bearingcert.errors import SpecError
-from bearingcert.spec import formation_from_dict, shipped_formations
+from bearingcert.model import formation_from_dict, shipped_formations
 
 REPO = Path(__file__).resolve().parents[1]
 

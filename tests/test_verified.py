@@ -23,7 +23,7 @@ from bearingcert.rigidity.verified import (
     lower_bound_lambda_min,
     target_enclosure,
 )
-from bearingcert.spec import load_formation
+from bearingcert.model import load_formation
 
 LAM_SQUARE = 1 - 1 / np.sqrt(2)
 
@@ -292,7 +292,7 @@ def test_analyze_uses_the_sparse_bound_beyond_the_dense_limit():
 
 
 def test_float_target_error():
-    from bearingcert.spec import formation_from_dict
+    from bearingcert.model import formation_from_dict
     spec = load_formation("square").spec.model_dump(exclude_none=True)
     for robot, xy in zip(spec["robots"], ([0.1, 0.0], [1.3, 0.2], [0.9, 1.1],
                                           [0.3333333333333333, 0.7])):

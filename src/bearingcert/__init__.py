@@ -1,6 +1,6 @@
 """bearingcert: design and certify bearing-only formation controllers.
 
-The data flow: a spec (:mod:`bearingcert.spec`) is analysed for rigidity
+The data flow: a spec (:mod:`bearingcert.model`) is analysed for rigidity
 (:mod:`bearingcert.rigidity`) and gains (:mod:`bearingcert.gains`), simulated
 under a control law (:mod:`bearingcert.dynamics`, :mod:`bearingcert.simulation`),
 checked along the trajectory (:mod:`bearingcert.checks`), certified
@@ -25,14 +25,14 @@ from bearingcert.errors import (
 #: and design layers (importing them pulls in sympy, SciPy, pydantic, cvxpy, CasADi
 #: or matplotlib, so the command line and ``import bearingcert`` stay fast).
 _LAZY = {
-    "Formation": "bearingcert.spec",
-    "FormationSpec": "bearingcert.spec",
-    "load_formation": "bearingcert.spec",
-    "as_formation": "bearingcert.spec",
-    "loads_formation": "bearingcert.spec",
-    "parse_expression": "bearingcert.spec",
-    "shipped_formations": "bearingcert.spec",
-    "spec_json_schema": "bearingcert.spec",
+    "Formation": "bearingcert.model",
+    "FormationSpec": "bearingcert.model",
+    "load_formation": "bearingcert.model",
+    "as_formation": "bearingcert.model",
+    "loads_formation": "bearingcert.model",
+    "parse_expression": "bearingcert.model",
+    "shipped_formations": "bearingcert.model",
+    "spec_json_schema": "bearingcert.model",
     "analyze_rigidity": "bearingcert.rigidity.analyze",
     "RigidityReport": "bearingcert.rigidity.analyze",
     "rigidity_from_graph": "bearingcert.rigidity.analyze",

@@ -44,9 +44,9 @@ from bearingcert.campaigns.stats import select_worst, summarize_implementation, 
 from bearingcert.errors import ArgumentError
 from bearingcert.fileio import atomic_write
 from bearingcert.jsonutil import dumps
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.loader import DEFAULT_FORMATION, FormationLike, as_formation
-from bearingcert.spec.model import CampaignSpec
+from bearingcert.model.formation import Formation
+from bearingcert.model.loader import DEFAULT_FORMATION, FormationLike, as_formation
+from bearingcert.model.spec import CampaignSpec
 
 __all__ = ["campaign", "replay", "campaign_dir", "CAMPAIGN_FILES", "TIMING_FILE",
            "TIMING_FORMAT"]

@@ -29,7 +29,7 @@ labelled *conditional*: they hold only on time intervals without sliding
 
 Examples
 --------
->>> from bearingcert.spec import load_formation
+>>> from bearingcert.model import load_formation
 >>> from bearingcert.dynamics.laws import get_law
 >>> from bearingcert.rigidity import analyze_rigidity
 >>> f = load_formation("square")
@@ -63,7 +63,7 @@ from bearingcert.proofs.ball import (
     start_error_bounds,
 )
 from bearingcert.proofs.pattern import PatternData, pattern_certificate
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.tolerances import CAMPAIGN_CERTIFIED_RTOL
 from bearingcert.types import FloatArray
 

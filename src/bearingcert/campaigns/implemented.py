@@ -1,12 +1,12 @@
 """A campaign's implementation axis: the sampled-data levels, resolved and checked.
 
 The ``campaign:`` section's ``implementation:`` axis
-(:class:`~bearingcert.spec.model.CampaignImplementationSpec`) lists values
+(:class:`~bearingcert.model.spec.CampaignImplementationSpec`) lists values
 of the digital controller's parameters; :func:`implementation_levels` turns
 it into the grid's levels (the cartesian product, ``period`` slowest, then
 ``noise``, ``bias``, ``delay``, ``saturation``), each completed by the
 spec's ``implementation:`` section for the fields the axis does not list,
-and validated as an :class:`~bearingcert.spec.model.ImplementationSpec`.
+and validated as an :class:`~bearingcert.model.spec.ImplementationSpec`.
 
 Every sample of such a level runs the sampled-data loop
 (:class:`~bearingcert.implementation.SampledSimulator`, built once per
@@ -18,8 +18,8 @@ the continuous law (3), so a sampled run never confirms or contradicts it
 
 Examples
 --------
->>> from bearingcert.spec import load_formation
->>> from bearingcert.spec.model import CampaignSpec
+>>> from bearingcert.model import load_formation
+>>> from bearingcert.model.spec import CampaignSpec
 >>> f = load_formation("square")
 >>> opts = CampaignSpec(implementation={"period": [0.01, 0.02], "noise": [0.0, 0.01]})
 >>> [(lv.period, lv.noise) for lv in implementation_levels(f, opts)]
@@ -40,8 +40,8 @@ from typing import Any
 import pydantic
 
 from bearingcert.errors import ArgumentError
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.model import CampaignSpec, ImplementationSpec
+from bearingcert.model.formation import Formation
+from bearingcert.model.spec import CampaignSpec, ImplementationSpec
 
 __all__ = ["AXIS_FIELDS", "NOT_APPLICABLE", "SAMPLED_NOTE", "ImplementationLevel",
            "implementation_levels"]

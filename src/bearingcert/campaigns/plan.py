@@ -46,9 +46,9 @@ from bearingcert.gains.apriori import ball_edge_data
 from bearingcert.proofs.pattern import pattern_data
 from bearingcert.jsonutil import dumps
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.loader import formation_from_dict
-from bearingcert.spec.model import CampaignSpec
+from bearingcert.model.formation import Formation
+from bearingcert.model.loader import formation_from_dict
+from bearingcert.model.spec import CampaignSpec
 
 __all__ = [
     "PLAN_FORMAT",
@@ -366,7 +366,7 @@ def level_formation(spec: dict[str, Any], model: dict[str, Any], settings: dict[
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("paper-case2")
     >>> g = level_formation(f.spec.model_dump(), {"a": 3.0, "b": 0.5, "speed": 2.0,
     ...                     "parameters": {}}, f.simulation.model_dump())
@@ -434,8 +434,8 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
-    >>> from bearingcert.spec.model import CampaignSpec
+    >>> from bearingcert.model import load_formation
+    >>> from bearingcert.model.spec import CampaignSpec
     >>> plan = plan_campaign(load_formation("square"), CampaignSpec(samples=30, levels=3))
     >>> [round(r, 4) for r in plan.radii], plan.n_samples, len(plan.batches)
     ([0.4714, 0.9428, 1.4142], 30, 3)

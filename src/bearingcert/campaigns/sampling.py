@@ -24,7 +24,7 @@ Leaders start at their targets.
 Examples
 --------
 >>> import numpy as np
->>> from bearingcert.spec import load_formation
+>>> from bearingcert.model import load_formation
 >>> f = load_formation("square")
 >>> x0 = sample_start(f.targets, f.n_leaders, 0.3, "sphere", seed=7, radius_index=0, index=5)
 >>> x0.shape, round(float(np.linalg.norm(x0 - f.targets[2:])), 12)
@@ -159,7 +159,7 @@ def noise_seed(seed: int, radius_index: int, index: int) -> int:
     -------
     int
         In ``[0, 2**63)``: the ``seed`` of the sample's
-        :class:`~bearingcert.spec.model.ImplementationSpec`.
+        :class:`~bearingcert.model.spec.ImplementationSpec`.
 
     Examples
     --------

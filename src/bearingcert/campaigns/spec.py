@@ -1,6 +1,6 @@
 """A campaign's options: the spec's ``campaign`` section updated by overrides, validated.
 
-The options are the spec model :class:`bearingcert.spec.model.CampaignSpec`
+The options are the spec model :class:`bearingcert.model.spec.CampaignSpec`
 itself (declared, defaulted and validated once, like the simulation's
 settings). :func:`resolve_campaign` combines a formation's ``campaign``
 section (or the defaults), an optional options object and keyword overrides
@@ -12,7 +12,7 @@ line's strings (``--gains a1:a2:k,b1:b2:k``, ``--radii 0.1,0.2``,
 
 Examples
 --------
->>> from bearingcert.spec import load_formation
+>>> from bearingcert.model import load_formation
 >>> f = load_formation("square")
 >>> opts = resolve_campaign(f, samples=40, radii=[0.2, 0.4])
 >>> opts.samples, opts.radii, opts.sampling, opts.batch_size
@@ -35,8 +35,8 @@ import yaml
 from bearingcert.campaigns.axes import AXES
 from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.simulation.settings import split_overrides
-from bearingcert.spec.formation import Formation, check_campaign
-from bearingcert.spec.model import CampaignSpec
+from bearingcert.model.formation import Formation, check_campaign
+from bearingcert.model.spec import CampaignSpec
 
 __all__ = ["CampaignOptions", "OPTION_NAMES", "resolve_campaign", "parse_gains", "parse_floats",
            "parse_implementation_axis"]
@@ -62,11 +62,11 @@ def resolve_campaign(
     options : CampaignSpec, optional
         Replaces the spec's section as the base.
     **overrides
-        Any field of :class:`~bearingcert.spec.model.CampaignSpec` (``samples``,
+        Any field of :class:`~bearingcert.model.spec.CampaignSpec` (``samples``,
         ``radii``, ``gains``, ``seed`` ...); ``None`` keeps the base value.
-        ``gains`` may be a dict or a :class:`~bearingcert.spec.model.CampaignGainsSpec`,
+        ``gains`` may be a dict or a :class:`~bearingcert.model.spec.CampaignGainsSpec`,
         ``implementation`` a dict or a
-        :class:`~bearingcert.spec.model.CampaignImplementationSpec` (it replaces
+        :class:`~bearingcert.model.spec.CampaignImplementationSpec` (it replaces
         the base's axis as a whole).
 
     Returns

@@ -24,7 +24,7 @@ from bearingcert.proofs.start import ProofReport
 from bearingcert.simulation.settings import (
     SimulationSettings,
 )
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 
 from bearingcert.certificate.model import FIGURE_RUNS_MAX_POINTS, FIGURE_RUNS_REFINE, FigureRuns
 

@@ -69,7 +69,7 @@ from bearingcert.simulation.settings import (
     resolve_settings,
     split_overrides,
 )
-from bearingcert.spec.loader import FormationLike, as_formation
+from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.types import FloatArray, Objective
 from bearingcert.tolerances import CONVERGENCE_RTOL, FLOOR_FACTOR
@@ -130,9 +130,9 @@ def certify(
     Parameters
     ----------
     formation : Formation or str or path-like
-        The formation (see :func:`bearingcert.spec.load_formation`).
+        The formation (see :func:`bearingcert.model.load_formation`).
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     settings : CertifySettings, optional
         The gain-design objective and margin.
     simulation : SimulationSettings, optional
@@ -161,7 +161,7 @@ def certify(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> cert = certify(load_formation("square"))
     >>> cert.verdict, cert.check("ball").status
     ('certified', 'pass')

@@ -27,7 +27,7 @@ from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import (
     SimulationSettings,
 )
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.types import FloatArray, Objective, Verdict
 
 if TYPE_CHECKING:  # annotations only: the certificate's parts, imported where they are made
@@ -394,7 +394,7 @@ class Certificate:
 
         Examples
         --------
-        >>> from bearingcert.spec import load_formation
+        >>> from bearingcert.model import load_formation
         >>> from bearingcert.certificate import certify
         >>> tex = certify(load_formation("square")).to_latex()
         >>> print(tex.splitlines()[0])

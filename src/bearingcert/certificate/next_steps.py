@@ -51,7 +51,7 @@ from bearingcert.rigidity.eigen import leader_set_spectra
 from bearingcert.rigidity.laplacian import bearing_laplacian
 from bearingcert.rigidity.suggestions import TWO_LEADERS_WHY, strengthening_edges
 from bearingcert.tolerances import LEADER_DENSE_MAX, LEADER_ENUMERATION_MAX
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.types import NextStepKind, Verdict
 
 __all__ = ["NextStep", "next_steps", "EPS_STEP", "LEADER_GAIN_RTOL", "NEXT_STEP_FLOPS"]
@@ -102,7 +102,7 @@ class NextStep:
 
 def _with_edge(formation: Formation, edge: tuple[Any, Any]) -> Formation:
     """The formation with one more sensing edge (ids)."""
-    from bearingcert.spec.loader import formation_from_dict
+    from bearingcert.model.loader import formation_from_dict
 
     spec = formation.spec.model_dump(mode="json", exclude_none=True)
     spec["edges"] = [*spec["edges"], list(edge)]

@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bearingcert.formatting import number
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.tolerances import (
     CONVERGENCE_RTOL,
     FLOOR_FACTOR,
@@ -289,7 +289,7 @@ def regularisation_floor(formation: Formation, t: FloatArray | float, *, law="co
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> fl = regularisation_floor(load_formation("paper-case1"), 300.0)
     >>> f"{fl.value[0]:.3g}"
     '0.00202'

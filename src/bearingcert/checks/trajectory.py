@@ -38,9 +38,9 @@ import numpy as np
 
 from bearingcert.checks.convergence import Floor, convergence, regularisation_floor
 from bearingcert.jsonutil import to_jsonable
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.loader import FormationLike, as_formation
+from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.model.formation import Formation
+from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression, sympy_to_backend
 from bearingcert.types import FloatArray
 
@@ -231,7 +231,7 @@ def psi_along_trajectory(formation: Formation, t: FloatArray, x: FloatArray) -> 
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("paper-case1")
     >>> v = psi_along_trajectory(f, np.array([0.0]), f.initial[None])
     >>> bool(np.isclose(v[0, 0], 0.5 * np.hypot(np.sin(3 * 15.9), np.sin(3 * 2.0))))
@@ -477,7 +477,7 @@ def analyze_trajectory(
     formation : Formation or str or path-like
         The formation it was simulated from.
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     scale_rtol : float, optional
         Relative slack of ``S(t) <= S0``; default 0: the comparison is exact on
         the sampled values (a slack scaled by the integrator's ``rtol`` would
@@ -494,7 +494,7 @@ def analyze_trajectory(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> from bearingcert.simulation import simulate
     >>> f = load_formation("paper-case1")
     >>> rep = analyze_trajectory(simulate(f, horizon=10, points=101), f)

@@ -56,7 +56,7 @@ def register(app: typer.Typer) -> None:
         )
         from bearingcert.reports.animation import animate as make
         from bearingcert.simulation import simulate
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
         formation = load_formation(spec)
         target = out if out is not None else Path(f"{formation.name}.gif")

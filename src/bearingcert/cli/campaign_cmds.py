@@ -239,9 +239,9 @@ def register(app: typer.Typer) -> None:
         from bearingcert.campaigns import campaign as run_campaign
         from bearingcert.campaigns import replay as run_replay
         from bearingcert.campaigns.spec import parse_floats, parse_gains
-        from bearingcert.spec.model import CampaignSpec
+        from bearingcert.model.spec import CampaignSpec
         from bearingcert.errors import ArgumentError
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
         f = load_formation(spec)
         if replay is not None:

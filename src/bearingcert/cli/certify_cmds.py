@@ -105,7 +105,7 @@ def run_certify(
         else None
     with collector_paused():  # the imports: long-lived objects, no garbage
         from bearingcert.certificate import certify
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
     label = spec or "paper-case1"
     gc.freeze()  # ... never walked again by a full collection until this spec is done
@@ -172,7 +172,7 @@ def regenerate_shipped_reports(
     from bearingcert import __version__
     from bearingcert.jsonutil import dumps
     from bearingcert.reports.writer import REPORT_FILES, report_dirname, write_manifest
-    from bearingcert.spec import shipped_formations
+    from bearingcert.model import shipped_formations
 
     shipped = specs is None
     specs = shipped_formations() if specs is None else specs

@@ -104,7 +104,7 @@ def register(app: typer.Typer) -> None:
         proven singular (NOT UNIQUE, said loudly; the spec is still written with
         --out, marked so), 3 when neither could be proven; 2 on bad input.
         """
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
         if leaders is None and (method != "auto" or keep is not None):
             fail("design: --method and --keep apply to --leaders", 2)

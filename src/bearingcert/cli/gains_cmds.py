@@ -215,7 +215,7 @@ def register(app: typer.Typer) -> None:
         an optimal status).
         """
         from bearingcert.gains import analyze_gains
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
         if plot is not None and plot.suffix.lower() not in PLOT_FORMATS:
             fail(f"--plot: {plot.name}: unknown file type {plot.suffix or '(none)'}; "

@@ -124,7 +124,7 @@ def register(app: typer.Typer) -> None:
         null vector of B_ff), 2 bad input, 3 inconclusive (neither proven).
         """
         from bearingcert.rigidity import analyze_rigidity
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
         start = time.perf_counter()
         with _status("loading the spec"):

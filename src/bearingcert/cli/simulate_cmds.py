@@ -206,7 +206,7 @@ def register(app: typer.Typer) -> None:
         2 bad input, 3 integration failure or inconclusive check."""
         from bearingcert.checks.trajectory import analyze_trajectory
         from bearingcert.simulation import Simulator
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
         f = load_formation(spec)
         start = None if x0 is None else read_positions(x0)

@@ -27,7 +27,7 @@ def register(app: typer.Typer) -> None:
         json_: Annotated[bool, typer.Option("--json", help="Print a JSON summary.")] = False,
     ) -> None:
         """Check a formation spec; exit 0 when valid, 2 otherwise."""
-        from bearingcert.spec import load_formation
+        from bearingcert.model import load_formation
 
         f = load_formation(spec)
         summary = {
@@ -47,6 +47,6 @@ def register(app: typer.Typer) -> None:
     @handle_errors
     def schema() -> None:
         """Print the JSON Schema of the formation spec."""
-        from bearingcert.spec import spec_json_schema
+        from bearingcert.model import spec_json_schema
 
         emit_json(spec_json_schema())

@@ -285,7 +285,7 @@ def generate_spec(
     name: str | None = None,
     horizon: float = 30.0,
 ) -> dict[str, Any]:
-    """Generate a formation spec dict (loadable by :func:`bearingcert.spec.formation_from_dict`).
+    """Generate a formation spec dict (loadable by :func:`bearingcert.model.formation_from_dict`).
 
     Parameters
     ----------

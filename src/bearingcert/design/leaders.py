@@ -47,7 +47,7 @@ Hence ``K >= 2`` here.
 
 Examples
 --------
->>> from bearingcert.spec import load_formation
+>>> from bearingcert.model import load_formation
 >>> s = select_leaders(load_formation("square"), 2)
 >>> s.leaders, round(s.lambda_min, 6), round(s.baseline_lambda_min, 6), s.optimal, s.status
 ([1, 3], 1.0, 0.292893, True, 'unique')
@@ -68,8 +68,8 @@ from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.rigidity.eigen import leader_set_spectra
 from bearingcert.rigidity.laplacian import formation_laplacian, laplacian_row_bound
 from bearingcert.rigidity.suggestions import TWO_LEADERS_WHY
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.loader import FormationLike, as_formation
+from bearingcert.model.formation import Formation
+from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.tolerances import (
     LEADER_BOUND_RTOL,
     LEADER_DENSE_MAX,

@@ -27,8 +27,8 @@ import numpy as np
 
 from bearingcert.errors import SolverError, SpecError
 from bearingcert.rigidity.laplacian import projection_blocks
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.loader import FormationLike, as_formation, formation_from_dict
+from bearingcert.model.formation import Formation
+from bearingcert.model.loader import FormationLike, as_formation, formation_from_dict
 from bearingcert.types import FloatArray, IntArray, RobotId
 
 __all__ = [
@@ -324,7 +324,7 @@ def design_topology(
     formation : Formation or str or path-like
         The formation whose targets are kept (its edges are replaced).
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     budget : int
         Number of edges with at least one follower to choose.
     radius : float, optional

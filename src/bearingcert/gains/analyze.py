@@ -47,7 +47,7 @@ from bearingcert.gains.conditions import kappa_threshold
 from bearingcert.gains.design import OBJECTIVES, GainDesign, design_gains, rate_at
 from bearingcert.gains.report import GainReport, LeaderSpeed, PaperCondition, SpecGains
 from bearingcert.proofs.start import ProofReport, prove_start
-from bearingcert.spec.loader import FormationLike, as_formation
+from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.symbolic.cas import certificate_time_budget, search_time_budget
 from bearingcert.tolerances import DESIGN_B_MAX_SHRINK
 from bearingcert.gains.region import (
@@ -158,7 +158,7 @@ def analyze_gains(
     formation : Formation or str or path-like
         A loaded formation.
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     rigidity : RigidityReport, optional
         A precomputed :func:`bearingcert.rigidity.analyze.analyze_rigidity` report.
     objective : {"max-rate", "min-bound", "min-gain", "pareto"}
@@ -201,7 +201,7 @@ def analyze_gains(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> r = analyze_gains(load_formation("paper-case1"), lambda_min=0.1, sigma=3.0)
     >>> r.satisfied, round(r.kappa1, 1)
     (False, 246.6)

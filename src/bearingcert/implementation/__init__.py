@@ -1,7 +1,7 @@
 """The law as robots run it: sampled-data control with bearing noise, bias, delay, saturation.
 
 The spec's ``implementation:`` section
-(:class:`~bearingcert.spec.model.ImplementationSpec`) describes the digital
+(:class:`~bearingcert.model.spec.ImplementationSpec`) describes the digital
 controller; :mod:`~bearingcert.implementation.model` says what its fields
 mean (the measurement model), :mod:`~bearingcert.implementation.sampled`
 integrates the sampled-data loop (:func:`simulate_sampled`,

@@ -25,7 +25,7 @@ import yaml
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.implementation.model import IMPLEMENTATION_FIELDS
 from bearingcert.implementation.sampled import SampledRun, simulate_sampled
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.tolerances import RK4_STABILITY_LIMIT
 from bearingcert.types import FloatArray, ImplementationMode
 

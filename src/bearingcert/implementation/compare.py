@@ -32,8 +32,8 @@ from bearingcert.errors import IntegrationError
 from bearingcert.implementation.sampled import SampledRun, simulate_sampled
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import SimulationSettings
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.model import ImplementationSpec
+from bearingcert.model.formation import Formation
+from bearingcert.model.spec import ImplementationSpec
 from bearingcert.tolerances import RK4_STABILITY_LIMIT, ULTIMATE_WINDOW
 
 __all__ = ["RunFigures", "ImplementationComparison", "compare_implementation", "run_figures",
@@ -328,7 +328,7 @@ def compare_implementation(formation: Formation, continuous: Any,
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> from bearingcert.simulation import simulate
     >>> from dataclasses import replace
     >>> f = load_formation("square")

@@ -17,8 +17,8 @@ import numpy as np
 from bearingcert.dynamics.laws import ControlLaw, get_law
 from bearingcert.implementation.kernels import Kernels, get_kernels
 from bearingcert.simulation.closedloop import target_bearings
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-from bearingcert.spec.formation import Formation, leader_displacement
+from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.model.formation import Formation, leader_displacement
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.types import FloatArray, KernelBackend
 
@@ -40,7 +40,7 @@ def flow_is_exact(formation: Formation) -> bool:
     """True when the followers' flow between two samples is computed exactly.
 
     That is when every ``psi_i = 0`` and the leaders are fixed or move along a
-    closed-form path (:func:`~bearingcert.spec.formation.leader_displacement`);
+    closed-form path (:func:`~bearingcert.model.formation.leader_displacement`);
     otherwise each sample period is integrated by ``substeps`` RK4 steps.
 
     Parameters
@@ -146,7 +146,7 @@ class SampledController:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("square")
     >>> c = SampledController(f, "compensated", 1e-6, kernels="numpy")
     >>> xi = c.measure(f.initial)

@@ -21,7 +21,7 @@ from bearingcert.implementation.result import SampledRun, SampleRecord
 from bearingcert.rigidity.graph import formation_scale
 from bearingcert.simulation.assemble import derived_series
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
-from bearingcert.spec.model import ImplementationSpec
+from bearingcert.model.spec import ImplementationSpec
 from bearingcert.tolerances import RK4_STABILITY_LIMIT
 from bearingcert.types import FloatArray
 

@@ -1,7 +1,7 @@
 """The digital controller's model: bearing noise and bias, delay, saturation.
 
 This is what the spec's ``implementation:`` section
-(:class:`~bearingcert.spec.model.ImplementationSpec`) means, written once
+(:class:`~bearingcert.model.spec.ImplementationSpec`) means, written once
 in NumPy. The sampled-data loop (:mod:`bearingcert.implementation.sampled`)
 runs the same formulas in its compiled kernels
 (:mod:`bearingcert.implementation.kernels`), and a test holds the two
@@ -71,8 +71,8 @@ import pydantic
 
 from bearingcert.errors import ArgumentError
 from bearingcert.simulation.settings import split_overrides
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.model import ImplementationSpec
+from bearingcert.model.formation import Formation
+from bearingcert.model.spec import ImplementationSpec
 from bearingcert.types import FloatArray
 
 __all__ = [
@@ -105,7 +105,7 @@ def resolve_implementation(formation: Formation, implementation: Any = None,
     implementation : ImplementationSpec or dict, optional
         Replaces the spec's section as the base.
     overrides : dict, optional
-        Fields of :class:`~bearingcert.spec.model.ImplementationSpec`
+        Fields of :class:`~bearingcert.model.spec.ImplementationSpec`
         (``period``, ``noise``, ``bias``, ``delay``, ``saturation``, ``seed``,
         ``substeps``); a None value keeps the base value.
 
@@ -121,7 +121,7 @@ def resolve_implementation(formation: Formation, implementation: Any = None,
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> resolve_implementation(load_formation("square"), None, {"period": 0.02}).delay
     0
     >>> resolve_implementation(load_formation("square"), None, {"period": -1})

@@ -8,7 +8,7 @@ from typing import Any
 from bearingcert.jsonutil import to_jsonable
 from bearingcert.simulation.settings import SimulationSettings
 from bearingcert.simulation.trajectory import Trajectory
-from bearingcert.spec.model import ImplementationSpec
+from bearingcert.model.spec import ImplementationSpec
 from bearingcert.types import FloatArray, KernelBackend, SampledIntegrator
 
 __all__ = [

@@ -72,9 +72,9 @@ from bearingcert.simulation.settings import (
     resolve_settings,
     split_overrides,
 )
-from bearingcert.spec.expressions import TIME
-from bearingcert.spec.formation import leader_displacement
-from bearingcert.spec.loader import FormationLike, as_formation
+from bearingcert.model.expressions import TIME
+from bearingcert.model.formation import leader_displacement
+from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.types import FloatArray, KernelBackend
 
@@ -117,7 +117,7 @@ class SampledSimulator:
     formation : Formation or str or path-like
         The formation.
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     implementation : ImplementationSpec or dict, optional
         Replaces the spec's ``implementation:`` section.
     settings : SimulationSettings, optional
@@ -135,7 +135,7 @@ class SampledSimulator:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> sim = SampledSimulator(load_formation("square"), period=0.05, horizon=2, points=5)
     >>> run = sim.run(implementation={"period": 0.05, "noise": 0.01, "seed": 3})
     >>> run.samples, run.trajectory.stats.integrator, run.trajectory.t.tolist()
@@ -233,7 +233,7 @@ def simulate_sampled(
     formation : Formation or str or path-like
         The formation.
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     x0 : array_like, shape (n, p) or (n_f, p), optional
         Initial positions replacing the spec's.
     implementation : ImplementationSpec or dict, optional
@@ -271,7 +271,7 @@ def simulate_sampled(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> run = simulate_sampled(load_formation("square"), period=0.02, noise=0.0175, seed=1,
     ...                        horizon=10, points=11)
     >>> run.samples, run.trajectory.x.shape, bool(run.trajectory.final_error < 0.05)

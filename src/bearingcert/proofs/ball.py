@@ -34,7 +34,7 @@ proven. See ``docs/theory.md``, section 9 (b).
 
 Examples
 --------
->>> from bearingcert.spec import load_formation
+>>> from bearingcert.model import load_formation
 >>> from bearingcert.rigidity import analyze_rigidity
 >>> f = load_formation("square")
 >>> lam = analyze_rigidity(f).lambda_min_lower_bound
@@ -54,7 +54,7 @@ import numpy as np
 
 from bearingcert.rigidity.verified import target_enclosure
 from bearingcert.rounding import FLOAT_MAX_VALUE, float_down, float_up, sqrt_down, sqrt_up
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.types import FloatArray
 
 __all__ = [
@@ -98,7 +98,7 @@ def follower_edges(formation: Formation) -> tuple[np.ndarray, np.ndarray]:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> k, both = follower_edges(load_formation("square"))
     >>> k.tolist(), both.tolist()
     ([1, 2, 3, 4, 5], [False, True, False, False, False])
@@ -138,7 +138,7 @@ def start_error_bounds(formation: Formation, x0: FloatArray | None = None
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> lo, hi, why = start_error_bounds(load_formation("square"))
     >>> float(lo) <= 0.38 ** 0.5 <= float(hi), why
     (True, None)
@@ -401,7 +401,7 @@ def minimal_gain(formation: Formation, lambda_lower: float | None, *,
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> round(minimal_gain(load_formation("square"), 1 - 2**-0.5, psitilde_sup=0.1), 3)
     2.897
     """

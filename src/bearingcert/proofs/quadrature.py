@@ -1,7 +1,7 @@
 """Validated quadrature: rigorous enclosures of ``d(t) = integral_0^t v`` without a closed form.
 
 When sympy finds no checked closed form of a leader displacement
-(:func:`bearingcert.spec.formation.leader_displacement`), a proof that needs
+(:func:`bearingcert.model.formation.leader_displacement`), a proof that needs
 the moving targets ``x*_i(t) = x*_i(0) + d(t)`` encloses ``d`` instead, in
 interval arithmetic (:mod:`mpmath.iv`, outward rounding), from the interval
 extension of ``v`` (:func:`bearingcert.symbolic.intervals.compile_interval`):
@@ -20,7 +20,7 @@ extension of ``v`` (:func:`bearingcert.symbolic.intervals.compile_interval`):
 Examples
 --------
 >>> import sympy as sp
->>> from bearingcert.spec.expressions import TIME as t
+>>> from bearingcert.model.expressions import TIME as t
 >>> enc = displacement_enclosure([sp.cos(t)])
 >>> (lo, hi), = enc(1.0, 1.0)
 >>> lo <= math.sin(1.0) <= hi and hi - lo < 0.1
@@ -37,8 +37,8 @@ from collections.abc import Callable, Mapping, Sequence
 import sympy as sp
 from mpmath import iv, mp
 
-from bearingcert.spec.expressions import TIME
-from bearingcert.spec.formation import Formation, checked_integrals
+from bearingcert.model.expressions import TIME
+from bearingcert.model.formation import Formation, checked_integrals
 from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,
     _hi,
@@ -209,7 +209,7 @@ def leader_displacement_enclosure(formation: Formation) -> DisplacementEnclosure
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> enc = leader_displacement_enclosure(load_formation("paper-case2"))
     >>> (lo, hi), _ = enc(10.0, 10.0)
     >>> lo <= 1.0 <= hi and hi - lo < 1e-12

@@ -33,7 +33,7 @@ from bearingcert.proofs.ball import BallCertificate, compensation_free_certifica
 from bearingcert.proofs.pattern import PatternCertificate, pattern_certificate
 from bearingcert.rounding import float_down, float_up, sqrt_up_relative
 from bearingcert.proofs.quadrature import leader_displacement_enclosure
-from bearingcert.spec.formation import Formation, leader_displacement
+from bearingcert.model.formation import Formation, leader_displacement
 from bearingcert.proofs.alltime import AllTimeBound, verify_psi_bound_all_time
 from bearingcert.proofs.forms import current_proof_budget
 from bearingcert.proofs.sups import AllTimeSupNorm, sup_norm_all_time, vanishing_majorant
@@ -339,7 +339,7 @@ def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
 
     Examples
     --------
-    >>> from bearingcert.spec.expressions import TIME as t
+    >>> from bearingcert.model.expressions import TIME as t
     >>> vanishes_at_infinity(1 / (t + 1)).vanishes, vanishes_at_infinity(sp.Integer(1)).vanishes
     (True, False)
     >>> vanishes_at_infinity(1 / (1 + t * sp.sin(t) ** 2)).vanishes is None
@@ -370,7 +370,7 @@ def proof_budget_of(formation: Formation) -> int:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
     >>> proof_budget_of(load_formation("square")) == PROOF_MAX_EVALUATIONS
     True
@@ -411,7 +411,7 @@ def input_bound(formation: Formation, a: float, b: float, eps: float,
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> ib = input_bound(load_formation("square"), 20.0, 2.0, 1e-6, 0.1)   # deg 3
     >>> ib.bound, ib.bound >= 150      # the float 0.1 is above 1/10: rounded up
     (150.00000000000003, True)

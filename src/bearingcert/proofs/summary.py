@@ -13,7 +13,7 @@ import numpy as np
 
 from bearingcert.proofs.pattern import PatternCertificate
 from bearingcert.proofs.start import ProofReport
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 
 if TYPE_CHECKING:
     from bearingcert.proofs.prefix.certificate import PrefixCertificate

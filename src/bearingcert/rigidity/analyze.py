@@ -1,7 +1,7 @@
 """Bearing rigidity of a leader-follower formation: uniqueness (Lemma 1) and rank test.
 
 The public entry point is :func:`analyze_rigidity` (a loaded
-:class:`~bearingcert.spec.Formation`); :func:`rigidity_from_graph` does the
+:class:`~bearingcert.model.Formation`); :func:`rigidity_from_graph` does the
 same for a :class:`networkx.Graph` with positions, and
 :func:`analyze_targets` for plain arrays.
 
@@ -53,7 +53,7 @@ from bearingcert.rigidity.verified import LowerBound, exact_bound_search, lower_
 from bearingcert.types import FloatArray, IntArray, RobotId
 
 if TYPE_CHECKING:
-    from bearingcert.spec.loader import FormationLike
+    from bearingcert.model.loader import FormationLike
 
 __all__ = ['RigidityReport', 'analyze_targets', 'analyze_rigidity', 'rigidity_from_graph']
 
@@ -464,7 +464,7 @@ def analyze_rigidity(formation: FormationLike, *, rigorous: bool = True) -> Rigi
     ----------
     formation : Formation or str or path-like
         A loaded formation (:func:`bearingcert.load_formation`), a shipped
-        formation's name or a spec file's path (:func:`bearingcert.spec.as_formation`).
+        formation's name or a spec file's path (:func:`bearingcert.model.as_formation`).
     rigorous : bool
         Prove a lower bound on ``lambda_min(B_ff)`` (exact or verified
         floating point, by size); without it the verdict can only be
@@ -476,12 +476,12 @@ def analyze_rigidity(formation: FormationLike, *, rigorous: bool = True) -> Rigi
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> r = analyze_rigidity(load_formation("paper-case1"))
     >>> r.unique, round(r.lambda_min, 3), r.lambda_min_lower_bound <= r.lambda_min
     (True, 0.102, True)
     """
-    from bearingcert.spec.loader import as_formation  # the spec layer imports rigidity lazily
+    from bearingcert.model.loader import as_formation  # the spec layer imports rigidity lazily
 
     formation = as_formation(formation)
     return analyze_targets(

@@ -4,7 +4,7 @@ Assembly is vectorised over edges: the ``p x p`` projection blocks
 ``P_k = I_p - z_k z_k^T`` of all edges are computed at once, the diagonal
 blocks summed per robot with :func:`numpy.bincount` and the off-diagonal
 blocks scattered as COO triplets (no Python loop over edges). Robots are
-assumed ordered leaders first (as in :class:`~bearingcert.spec.Formation`);
+assumed ordered leaders first (as in :class:`~bearingcert.model.Formation`);
 the follower block is the trailing ``p n_f x p n_f`` submatrix.
 
 Conventions (docs/theory.md): the off-diagonal block ``(i, j)`` for an edge is

@@ -40,12 +40,12 @@ import scipy.sparse as sps
 from bearingcert.dynamics.laws import ControlLaw, get_law
 from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.rigidity.graph import coincident_edges, incidence_matrix
-from bearingcert.spec.expressions import (
+from bearingcert.model.expressions import (
     ROBOT_ID,
     TIME,
     position_symbols,
 )
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import CASADI_OPS, sympy_to_backend
 from bearingcert.types import FloatArray, Law
 
@@ -71,7 +71,7 @@ def target_bearings(formation: Formation) -> FloatArray:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> target_bearings(load_formation("paper-case1"))[0]
     array([1., 0.])
     """
@@ -106,7 +106,7 @@ def initial_state(formation: Formation, x0: FloatArray | None = None) -> FloatAr
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("square")
     >>> initial_state(f, f.targets[f.n_leaders:] + 0.1).shape
     (4, 2)
@@ -234,7 +234,7 @@ class ClosedLoop:
 
         Examples
         --------
-        >>> from bearingcert.spec import load_formation
+        >>> from bearingcert.model import load_formation
         >>> loop = build_closed_loop(load_formation("paper-case1"))
         >>> loop.gain_values().tolist(), loop.gain_values((3.0, 0.5)).tolist()
         ([10.0, 2.0], [3.0, 0.5])
@@ -320,7 +320,7 @@ def build_closed_loop(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> loop = build_closed_loop(load_formation("paper-case1"))
     >>> dx = loop.rhs(0.0, loop.formation.initial.ravel())
     >>> dx.shape, float(dx[0]), float(dx[1])   # the fixed leader does not move

@@ -21,8 +21,8 @@ import sympy as sp
 from bearingcert.dynamics.laws import CompensatedLaw, ControlLaw, PlainLaw
 from bearingcert.errors import ArgumentError
 from bearingcert.simulation.closedloop import target_bearings
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-from bearingcert.spec.formation import Formation
+from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.types import FloatArray, IntArray
 
@@ -127,7 +127,7 @@ class CompiledClosedLoop:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> from bearingcert.dynamics.laws import get_law
     >>> f = load_formation("paper-case1")
     >>> cl = CompiledClosedLoop(f, get_law("compensated"), 1e-6)

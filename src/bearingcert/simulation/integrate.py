@@ -56,8 +56,8 @@ from bearingcert.simulation.casadi_backend import (
 from bearingcert.simulation.closedloop import ClosedLoop, build_closed_loop, initial_state
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import Trajectory
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.loader import FormationLike, as_formation
+from bearingcert.model.formation import Formation
+from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.types import FloatArray
 
 __all__ = [
@@ -101,7 +101,7 @@ def select_route(s: SimulationSettings, n_states: int) -> str:
 
     Examples
     --------
-    >>> from bearingcert.spec.model import SimulationSpec
+    >>> from bearingcert.model.spec import SimulationSpec
     >>> select_route(SimulationSpec(), 16), select_route(SimulationSpec(integrator="cvode"), 16)
     ('casadi', 'cvode')
     """
@@ -160,7 +160,7 @@ class Simulator:
     formation : Formation or str or path-like
         The formation.
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     settings : SimulationSettings, optional
         Replaces the spec's ``simulation`` section.
     law : str or ControlLaw, optional
@@ -182,7 +182,7 @@ class Simulator:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("square")
     >>> sim = Simulator(f, horizon=5, points=51)
     >>> a = sim.run()
@@ -316,7 +316,7 @@ def simulate(
     formation : Formation or str or path-like
         The formation.
         A shipped formation's name or a spec file's path is loaded
-        (:func:`bearingcert.spec.as_formation`).
+        (:func:`bearingcert.model.as_formation`).
     x0 : array_like, shape (n, p) or (n_f, p), optional
         Initial positions replacing the spec's (all robots, or the followers).
     law : str or ControlLaw, optional
@@ -353,7 +353,7 @@ def simulate(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> traj = simulate(load_formation("paper-case1"), horizon=10, points=101)
     >>> traj.x.shape, traj.stats.integrator, traj.stats.status
     ((101, 8, 2), 'cvodes', 'success')

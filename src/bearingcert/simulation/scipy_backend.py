@@ -31,8 +31,8 @@ from bearingcert.simulation.closedloop import (
 from bearingcert.simulation.assemble import assemble_trajectory
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
-from bearingcert.spec.expressions import ROBOT_ID, TIME, position_symbols
-from bearingcert.spec.formation import Formation
+from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.types import FloatArray
 
@@ -63,7 +63,7 @@ def numpy_rhs(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("paper-case1")
     >>> dx = numpy_rhs(f)(0.0, f.initial.ravel())
     >>> dx.shape, dx[:4].tolist()
@@ -134,7 +134,7 @@ def jacobian_sparsity(formation: Formation) -> sps.csr_matrix:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> jacobian_sparsity(load_formation("paper-case1")).nnz  # 6 followers, 18 neighbours
     96
     """
@@ -196,7 +196,7 @@ def simulate_scipy(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> tr = simulate_scipy(load_formation("paper-case1"), "LSODA", horizon=2, points=21)
     >>> tr.stats.integrator, tr.x.shape
     ('scipy-LSODA', (21, 8, 2))

@@ -1,7 +1,7 @@
 """The simulation's settings: the spec's ``simulation`` section updated by overrides.
 
 :class:`SimulationSettings` is the spec model
-:class:`bearingcert.spec.model.SimulationSpec` itself — one object, declared,
+:class:`bearingcert.model.spec.SimulationSpec` itself — one object, declared,
 defaulted and validated in one place. :func:`resolve_settings` combines a
 formation's settings, an optional settings object and keyword overrides
 (keywords win) and validates the result; an unknown keyword is an
@@ -9,7 +9,7 @@ formation's settings, an optional settings object and keyword overrides
 
 Examples
 --------
->>> from bearingcert.spec import load_formation
+>>> from bearingcert.model import load_formation
 >>> f = load_formation("paper-case1")
 >>> s = resolve_settings(f, horizon=10, points=101)
 >>> s.integrator, s.horizon, s.points, s.regularization
@@ -28,8 +28,8 @@ from typing import Any
 import pydantic
 
 from bearingcert.errors import ArgumentError
-from bearingcert.spec.formation import Formation
-from bearingcert.spec.model import SimulationSpec
+from bearingcert.model.formation import Formation
+from bearingcert.model.spec import SimulationSpec
 
 __all__ = ["SimulationSettings", "SETTING_NAMES", "resolve_settings", "split_overrides"]
 

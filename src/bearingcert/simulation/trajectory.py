@@ -384,7 +384,7 @@ class Trajectory:
         Examples
         --------
         >>> import tempfile, os
-        >>> from bearingcert.spec import load_formation
+        >>> from bearingcert.model import load_formation
         >>> from bearingcert.simulation import simulate
         >>> traj = simulate(load_formation("square"), horizon=1, points=11)
         >>> path = traj.to_csv(os.path.join(tempfile.mkdtemp(), "run.csv"))

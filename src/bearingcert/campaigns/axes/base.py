@@ -1,7 +1,7 @@
 """The campaign axis: one object per dimension of a campaign's grid.
 
 An :class:`Axis` carries what a dimension adds to a campaign: the spec field its
-levels come from (:attr:`Axis.spec_field` of :class:`~bearingcert.spec.model.CampaignSpec`),
+levels come from (:attr:`Axis.spec_field` of :class:`~bearingcert.model.spec.CampaignSpec`),
 its record columns (:class:`Column`, placed in one of the record's slots: ``start`` after
 ``seed``, ``point`` after ``sampling``, ``run`` after ``bound_respected``), the values it
 writes into a sample's record, and its parts of a point's or a level's label in the
@@ -78,7 +78,7 @@ class Axis:
     name : str
         The axis's name.
     spec_field : str
-        The :class:`~bearingcert.spec.model.CampaignSpec` field its levels come from.
+        The :class:`~bearingcert.model.spec.CampaignSpec` field its levels come from.
     kind : str
         ``model`` (it sets :class:`~bearingcert.campaigns.plan.ModelPoint` fields) or
         ``level`` (it splits a model's samples into levels).
@@ -114,7 +114,7 @@ class Axis:
 
     def check(self, formation: Any, options: Any) -> None:
         """Check the axis's options against the rest of the spec (beyond the spec model's own
-        checks, :func:`bearingcert.spec.model.check_campaign`).
+        checks, :func:`bearingcert.model.spec.check_campaign`).
 
         Parameters
         ----------

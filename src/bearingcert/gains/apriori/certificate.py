@@ -240,7 +240,7 @@ class AprioriCertificate:
 def _assumption1(formation, radius: float):
     from bearingcert.proofs.start import follower_psi_rows, proof_budget_of, target_boxes
     from bearingcert.proofs.quadrature import leader_displacement_enclosure
-    from bearingcert.spec.formation import leader_displacement
+    from bearingcert.model.formation import leader_displacement
     from bearingcert.proofs.alltime import verify_psi_bound_all_time
 
     cache = _A1_CACHE.setdefault(formation, {})
@@ -332,7 +332,7 @@ def apriori_certificate(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> c = apriori_certificate(load_formation("square"), lambda_min=1 - 2 ** -0.5)
     >>> c.certified_by, round(c.sharpened.radius, 4), round(c.paper.radius, 4)
     ('sharpened', 0.6571, 0.3637)

@@ -39,7 +39,7 @@ for all ``t >= 0``.
 
 Examples
 --------
->>> from bearingcert.spec import load_formation
+>>> from bearingcert.model import load_formation
 >>> from bearingcert.rigidity import analyze_rigidity
 >>> f = load_formation("square")
 >>> data = pattern_data(f, analyze_rigidity(f).lambda_min_lower_bound)

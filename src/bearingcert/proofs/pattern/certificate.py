@@ -16,7 +16,7 @@ import numpy as np
 from bearingcert.proofs.ball import start_error_bounds
 from bearingcert.proofs.pattern.search import _U, PATTERN_METHOD, PatternData, _up, pattern_data
 from bearingcert.rounding import float_up
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.tolerances import PATTERN_PRACTICAL_K
 
 __all__ = ["PatternCertificate", "pattern_certificate"]
@@ -228,7 +228,7 @@ def pattern_certificate(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("square")
     >>> c = pattern_certificate(f, 1 - 2 ** -0.5 - 1e-12)
     >>> c.holds, round(c.kappa0, 3), round(c.radius, 4)

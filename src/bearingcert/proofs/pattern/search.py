@@ -32,7 +32,7 @@ from bearingcert.rigidity.verified import (
     gamma,
 )
 from bearingcert.rounding import float_down, float_up, sqrt_down, sqrt_up
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.tolerances import PATTERN_MAX_EDGES, PATTERN_PENALTIES
 
 __all__ = ["PATTERN_METHOD", "PatternData", "pattern_data"]

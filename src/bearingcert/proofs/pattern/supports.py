@@ -15,7 +15,7 @@ import numpy as np
 
 from bearingcert.errors import CasFailure
 from bearingcert.rigidity.singular import rational_targets
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.symbolic.cas import cas_call
 
 if TYPE_CHECKING:

@@ -24,7 +24,7 @@ from bearingcert.proofs.prefix.enclosure import PREFIX_METHOD, PrefixEnclosure, 
 from bearingcert.proofs.prefix.field import closed_loop_field
 from bearingcert.proofs.start import target_boxes
 from bearingcert.rounding import float_down, float_up
-from bearingcert.spec.formation import Formation
+from bearingcert.model.formation import Formation
 from bearingcert.symbolic.cas import search_time_left
 from bearingcert.tolerances import (PREFIX_BALL_MARGIN, PREFIX_MAX_STEP, PREFIX_MAX_T,
                                     PREFIX_TIME_BUDGET_S)
@@ -175,7 +175,7 @@ def error_upper(formation: Formation, lo: FloatArray, hi: FloatArray) -> float:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("triangle-constant")
     >>> error_upper(f, np.array([1.0, 3.5]), np.array([1.0, 3.5])) >= 2.0
     True
@@ -266,7 +266,7 @@ def prefix_certificate(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> f = load_formation("triangle-far")
     >>> pat = pattern_certificate(f, 8 / 13 - 1e-9)
     >>> c = prefix_certificate(f, pat, a=1.0, b=10.0, eps=1e-6)

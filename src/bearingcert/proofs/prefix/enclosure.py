@@ -272,7 +272,7 @@ def enclose_transient(
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> from bearingcert.proofs.prefix.field import closed_loop_field
     >>> fld = closed_loop_field(load_formation("triangle-far"))
     >>> enc = enclose_transient(fld, np.array([1.0, 4.0]), np.array([1.0, 4.0]), 0.05)

@@ -21,8 +21,8 @@ from flint import arb, fmpq
 
 from bearingcert.proofs.prefix.jets import Jet, NotEnclosable, compile_jet
 from bearingcert.rigidity.verified import target_enclosure
-from bearingcert.spec.expressions import TIME, position_symbols
-from bearingcert.spec.formation import Formation
+from bearingcert.model.expressions import TIME, position_symbols
+from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression
 from bearingcert.types import FloatArray
 
@@ -311,7 +311,7 @@ def closed_loop_field(formation: Formation, *, a: float | None = None, b: float 
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> fld = closed_loop_field(load_formation("triangle-constant"))
     >>> fld.n_f, fld.p, float(np.linalg.norm(fld.f(0.0, [1.0, 1.5])) < 0.5)
     (1, 2, 1.0)

@@ -32,7 +32,7 @@ from bearingcert.reports.plots.style import (
 
 if TYPE_CHECKING:
     from bearingcert.certificate.model import Certificate
-    from bearingcert.spec.loader import FormationLike
+    from bearingcert.model.loader import FormationLike
 
 __all__ = [
     "topology",
@@ -50,7 +50,7 @@ def topology(formation: FormationLike | Certificate, ax: Any = None, *, labels: 
     ----------
     formation : Formation or Certificate or str or path-like
         The formation (a certificate's formation is used; a shipped formation's
-        name or a spec file's path is loaded, :func:`bearingcert.spec.as_formation`).
+        name or a spec file's path is loaded, :func:`bearingcert.model.as_formation`).
     ax : matplotlib Axes, optional
         Where to draw (3-D for a 3-D formation); a new figure when None.
     labels : bool, optional
@@ -64,7 +64,7 @@ def topology(formation: FormationLike | Certificate, ax: Any = None, *, labels: 
     -------
     matplotlib.axes.Axes
     """
-    from bearingcert.spec.loader import as_formation
+    from bearingcert.model.loader import as_formation
 
     f = as_formation(formation.formation if _is_certificate(formation) else formation)
     pos = np.asarray(f.targets, dtype=float)

@@ -14,8 +14,8 @@ import yaml
 from pydantic import ValidationError
 
 from bearingcert.errors import ArgumentError, SpecError, SpecFileError
-from bearingcert.spec.formation import Formation, build_formation
-from bearingcert.spec.model import FormationSpec
+from bearingcert.model.formation import Formation, build_formation
+from bearingcert.model.spec import FormationSpec
 
 __all__ = [
     "DEFAULT_FORMATION",
@@ -380,4 +380,4 @@ def as_formation(formation: FormationLike | None, *, default: str | None = None)
         return load_formation(formation)
     raise ArgumentError(
         f"formation: expected a Formation, a shipped formation's name or a spec file's path, "
-        f"got {type(formation).__name__} (load a dict with bearingcert.spec.formation_from_dict)")
+        f"got {type(formation).__name__} (load a dict with bearingcert.model.formation_from_dict)")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import sympy as sp
 
 from bearingcert.errors import ExpressionError
-from bearingcert.spec.expressions import TIME
-from bearingcert.spec.formation.resolved import Formation
+from bearingcert.model.expressions import TIME
+from bearingcert.model.formation.resolved import Formation
 
 __all__ = ["checked_integrals", "leader_displacement"]
 
@@ -41,7 +41,7 @@ def leader_displacement(formation: Formation) -> tuple[sp.Expr, ...] | None:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> leader_displacement(load_formation("paper-case2"))[0]
     t/10
     """

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from bearingcert.spec.expressions import (
+from bearingcert.model.expressions import (
     parse_expression,
     parse_number,
     position_symbols,
 )
-from bearingcert.spec.formation import Formation, build_formation
-from bearingcert.spec.loader import (
+from bearingcert.model.formation import Formation, build_formation
+from bearingcert.model.loader import (
     DEFAULT_FORMATION,
     FormationLike,
     as_formation,
@@ -19,7 +19,7 @@ from bearingcert.spec.loader import (
     resolve_spec_path,
     shipped_formations,
 )
-from bearingcert.spec.model import FormationSpec, spec_json_schema
+from bearingcert.model.spec import FormationSpec, spec_json_schema
 
 __all__ = [
     "DEFAULT_FORMATION",

@@ -11,8 +11,8 @@ import math
 from fractions import Fraction
 
 from bearingcert.errors import SpecError
-from bearingcert.spec.formation.values import _enclosure, _square
-from bearingcert.spec.model import FormationSpec
+from bearingcert.model.formation.values import _enclosure, _square
+from bearingcert.model.spec import FormationSpec
 
 __all__ = ["check_campaign", "check_initial_claims"]
 
@@ -64,7 +64,7 @@ def check_initial_claims(spec: FormationSpec) -> None:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> spec = load_formation("square").spec
     >>> check_initial_claims(spec)
     >>> check_initial_claims(spec.model_copy(update={"S0": 0.5}))  # doctest: +ELLIPSIS
@@ -166,8 +166,8 @@ def check_campaign(spec: FormationSpec) -> None:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
-    >>> from bearingcert.spec.model import CampaignSpec
+    >>> from bearingcert.model import load_formation
+    >>> from bearingcert.model.spec import CampaignSpec
     >>> spec = load_formation("square").spec
     >>> check_campaign(spec.model_copy(update={"campaign": CampaignSpec(speed_factors=[2.0])}))
     Traceback (most recent call last):

@@ -3,7 +3,7 @@
 Robots are reordered leaders first (as in the paper: ``n_l`` leaders, then
 ``n_f`` followers), keeping the spec's order within each group; ``ids``
 maps internal indices back to the spec's ids. Edges keep the spec's
-orientation ``i -> j``. :func:`bearingcert.spec.formation.build_formation`
+orientation ``i -> j``. :func:`bearingcert.model.formation.build_formation`
 makes one from a validated spec.
 """
 
@@ -19,9 +19,9 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.errors import ArgumentError, ExpressionError, SpecError
-from bearingcert.spec.expressions import ROBOT_ID
-from bearingcert.spec.formation.values import _enclosure, _exact_number
-from bearingcert.spec.model import FormationSpec, SimulationSpec
+from bearingcert.model.expressions import ROBOT_ID
+from bearingcert.model.formation.values import _enclosure, _exact_number
+from bearingcert.model.spec import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId
 
 __all__ = ["DynamicsClass", "DynamicsGroups", "EXACT_ID_LIMIT", "FollowerDynamics", "Formation",
@@ -61,7 +61,7 @@ class DynamicsGroups:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> g = load_formation("paper-case1").dynamics_groups
     >>> g.default[0], g.default_ids.tolist(), g.override_followers.tolist()
     (sin(i*x1)/(2*(t + 1)), [3.0, 4.0, 5.0, 6.0, 7.0, 8.0], [])
@@ -276,7 +276,7 @@ class Formation:
 
         Examples
         --------
-        >>> from bearingcert.spec import load_formation
+        >>> from bearingcert.model import load_formation
         >>> box = load_formation("square").start_enclosure()
         >>> box.exact, box.problem, box.exact_lo[2], box.hi[2][0] - box.lo[2][0] < 2**-50
         (True, None, [Fraction(13, 10), Fraction(7, 5)], True)

@@ -1,4 +1,4 @@
-"""A validated spec resolved into a :class:`~bearingcert.spec.formation.Formation`.
+"""A validated spec resolved into a :class:`~bearingcert.model.formation.Formation`.
 
 The checks that need the spec as a whole (ids, edges, roles, coincident
 targets, the claims at ``t = 0``, the campaign section), the positions in
@@ -13,23 +13,23 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.errors import ExpressionError, SpecError
-from bearingcert.spec.expressions import (
+from bearingcert.model.expressions import (
     ROBOT_ID,
     TIME,
     parameter_symbols,
     parse_expression,
     position_symbols,
 )
-from bearingcert.spec.formation.claims import check_campaign, check_initial_claims
-from bearingcert.spec.formation.resolved import (
+from bearingcert.model.formation.claims import check_campaign, check_initial_claims
+from bearingcert.model.formation.resolved import (
     EXACT_ID_LIMIT,
     DynamicsClass,
     DynamicsGroups,
     FollowerDynamics,
     Formation,
 )
-from bearingcert.spec.formation.values import _numbers, _plain, _vector
-from bearingcert.spec.model import FormationSpec
+from bearingcert.model.formation.values import _numbers, _plain, _vector
+from bearingcert.model.spec import FormationSpec
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = ["build_formation", "parameter_values"]
@@ -54,7 +54,7 @@ def parameter_values(spec: FormationSpec) -> dict[str, sp.Rational]:
 
     Examples
     --------
-    >>> from bearingcert.spec import load_formation
+    >>> from bearingcert.model import load_formation
     >>> spec = load_formation("square").spec.model_copy(update={"parameters": {
     ...     "k": {"range": [0.2, 0.8]}, "c": {"range": [0, 1], "value": 0.25}}})
     >>> parameter_values(FormationSpec.model_validate(spec.model_dump()))

@@ -2,8 +2,8 @@
 
 These models check types and ranges only; the checks that need the whole
 spec (ids, edges, vector lengths, expressions) are in
-:mod:`bearingcert.spec.formation`, which turns a validated spec into a
-:class:`~bearingcert.spec.formation.Formation`.
+:mod:`bearingcert.model.formation`, which turns a validated spec into a
+:class:`~bearingcert.model.formation.Formation`.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from pydantic import (
 )
 
 from bearingcert.errors import ArgumentError
-from bearingcert.spec.expressions import PARAMETER_NAME_PATTERN
+from bearingcert.model.expressions import PARAMETER_NAME_PATTERN
 from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
 from bearingcert.types import Integrator, JitPolicy, Newton, ParameterSampling, StartSampling
 
@@ -196,7 +196,7 @@ class SimulationSpec(_Model):
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 FiniteInterval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
-#: A dynamics parameter's name (see :func:`bearingcert.spec.expressions.check_parameter_name`).
+#: A dynamics parameter's name (see :func:`bearingcert.model.expressions.check_parameter_name`).
 ParameterName = Annotated[str, Field(pattern=PARAMETER_NAME_PATTERN)]
 
 
