@@ -423,7 +423,30 @@ def _trig(fn):
     return g
 
 
-_ORACLE_MODULES = [{"sin": _trig(mpmath.sin), "cos": _trig(mpmath.cos), "tan": _trig(mpmath.tan)},
+#: Largest argument the exponential family is evaluated at: exp(2^64) has a 65-bit exponent
+#: still, but cosh of exp(1e10) (tanh(cosh(exp(t))) at t = 1e10) would not finish.
+_EXP_ARG_MAX = mp.mpf(2) ** 64
+#: Beyond this |x|, tanh(x) = sign(x) (1 - 2/(e^(2|x|) + 1)) is +-1 to far more than 50 digits.
+_TANH_SATURATED = mp.mpf(1000)
+
+
+def _exp_family(fn):
+    def g(x):
+        if abs(x) > _EXP_ARG_MAX:
+            raise _Unsampled("huge exponential argument")
+        return fn(x)
+    return g
+
+
+def _tanh(x):
+    if abs(x) > _TANH_SATURATED:
+        return mp.sign(x) * mp.mpf(1)
+    return mpmath.tanh(x)
+
+
+_ORACLE_MODULES = [{"sin": _trig(mpmath.sin), "cos": _trig(mpmath.cos), "tan": _trig(mpmath.tan),
+                    "exp": _exp_family(mpmath.exp), "cosh": _exp_family(mpmath.cosh),
+                    "sinh": _exp_family(mpmath.sinh), "tanh": _tanh},
                    "mpmath"]
 
 

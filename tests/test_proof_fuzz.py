@@ -132,3 +132,21 @@ def test_oracle_catches_a_false_sup() -> None:
     # the false sup is caught twice (a sample above it, and its own lower end above it)
     assert set(claims) == {"psitilde.sup", "psitilde.lower<=value", "limit.vanishes"}, claims
     assert "pi" in claims["limit.vanishes"]["t"]   # found at t = k pi, exactly
+
+
+def test_oracle_caps_towers_of_exponentials() -> None:
+    """The oracle declines tanh(cosh(exp(t))) at t = 1e10 (it would not finish) and keeps
+    every value it does take exact: the saturated tanh equals mpmath's to 50 digits."""
+    import mpmath
+    import sympy as sp
+
+    t = sp.Symbol("t")
+    tower = F.compile_mp([sp.tanh(sp.cosh(sp.exp(t)))], [t])
+    assert tower(mpmath.mpf(10**10)) == [None]
+    with mpmath.mp.workdps(F.DPS):
+        assert tower(mpmath.mpf(1)) == [mpmath.tanh(mpmath.cosh(mpmath.e))]
+        for x in (1001, -1500):
+            sat = F.compile_mp([sp.tanh(t)], [t])(mpmath.mpf(x))[0]
+            assert abs(sat - mpmath.tanh(mpmath.mpf(x))) < mpmath.mpf(10) ** (-F.DPS)
+    # a decaying exponential far out is still sampled (only growing towers are declined)
+    assert F.compile_mp([sp.exp(-t)], [t])(mpmath.mpf(10**18))[0] > 0
