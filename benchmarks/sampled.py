@@ -39,7 +39,7 @@ from bearingcert.design.generators import generate_spec
 from bearingcert.implementation import simulate_sampled
 from bearingcert.implementation.kernels import get_kernels
 from bearingcert.model import formation_from_dict
-from bearingcert.model.expressions import (
+from bearingcert.symbolic.expressions import (
     ROBOT_ID,
     TIME,
     parse_expression,

@@ -5,7 +5,7 @@ Used by ``tests/test_proof_fuzz.py`` (a fast seeded subset) and
 package: it attacks the proof functions from outside.
 
 What is generated (all from the spec grammar of
-:mod:`bearingcert.model.expressions`: numbers, ``+ - * / **``, the functions
+:mod:`bearingcert.symbolic.expressions`: numbers, ``+ - * / **``, the functions
 of ``FUNCTIONS``, ``t``, ``i``, ``x1..xp``, ``pi``, ``e``):
 
 * bounds ``psitilde(t)``: decaying templates (``c/(1+t)**k``, ``c exp(-a t)``),
@@ -60,7 +60,7 @@ import sympy as sp
 from mpmath import mp
 
 from bearingcert.errors import ArgumentError, BearingCertError, SpecError
-from bearingcert.model.expressions import FUNCTIONS, parse_expression
+from bearingcert.symbolic.expressions import FUNCTIONS, parse_expression
 from bearingcert.symbolic.cas import search_time_budget
 
 DPS = 50
@@ -895,7 +895,7 @@ class _Rejected(Exception):
 
 def _dispatch(case: Case, prof: Profile, rng, res: Result) -> None:
     from bearingcert.proofs.start import vanishes_at_infinity
-    from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+    from bearingcert.symbolic.expressions import ROBOT_ID, TIME, position_symbols
     from bearingcert.proofs.alltime import verify_psi_bound_all_time
     from bearingcert.proofs.sups import sup_norm_all_time
 

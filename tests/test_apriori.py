@@ -29,8 +29,8 @@ from bearingcert.gains import (
 )
 from bearingcert.rigidity import analyze_rigidity
 from bearingcert.model import formation_from_dict, load_formation
-from bearingcert.model.expressions import TIME as t
-from bearingcert.model.expressions import ROBOT_ID, position_symbols
+from bearingcert.symbolic.expressions import TIME as t
+from bearingcert.symbolic.expressions import ROBOT_ID, position_symbols
 from bearingcert.proofs.alltime import verify_psi_bound_all_time
 from bearingcert.proofs.forms import compactify, time_interval
 from bearingcert.proofs.sups import sup_norm_all_time

@@ -25,7 +25,7 @@ from bearingcert.simulation import Simulator, build_closed_loop, simulate
 from bearingcert.simulation.cvode_backend import CompiledClosedLoop
 from bearingcert.simulation.scipy_backend import simulate_scipy
 from bearingcert.model import formation_from_dict, load_formation, loads_formation
-from bearingcert.model.expressions import ROBOT_ID, parse_number, position_symbols
+from bearingcert.symbolic.expressions import ROBOT_ID, parse_number, position_symbols
 
 pytest.importorskip("sksundae")
 pytest.importorskip("numba")

@@ -166,7 +166,7 @@ import mpmath  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bearingcert.model import load_formation  # noqa: E402
-from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols  # noqa: E402
+from bearingcert.symbolic.expressions import ROBOT_ID, TIME, position_symbols  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 SQUARE_YAML = (REPO / "formations" / "square.yaml").read_text()

@@ -10,8 +10,8 @@ import sympy as sp
 
 from bearingcert.errors import ExpressionError
 from bearingcert.model import load_formation
-from bearingcert.model.expressions import TIME as t
-from bearingcert.model.expressions import parse_expression, position_symbols
+from bearingcert.symbolic.expressions import TIME as t
+from bearingcert.symbolic.expressions import parse_expression, position_symbols
 from bearingcert.symbolic.intervals import (
     INTERVAL_METHOD,
     SAMPLING_METHOD,

@@ -21,7 +21,7 @@ from bearingcert.simulation.scipy_backend import (
     simulate_scipy,
 )
 from bearingcert.model import formation_from_dict, load_formation
-from bearingcert.model.expressions import TIME, parse_expression, position_symbols
+from bearingcert.symbolic.expressions import TIME, parse_expression, position_symbols
 from bearingcert.symbolic.backends import (
     CASADI_OPS,
     NUMPY_OPS,

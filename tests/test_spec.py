@@ -23,7 +23,7 @@ from bearingcert.model import (
     parse_expression,
     shipped_formations,
 )
-from bearingcert.model.expressions import TIME, position_symbols
+from bearingcert.symbolic.expressions import TIME, position_symbols
 
 ISSUE_EXAMPLE = """\
 name: paper-case1

@@ -31,8 +31,8 @@ from bearingcert.errors import CasFailure
 from bearingcert.gains import analyze_gains
 from bearingcert.proofs.start import LimitCheck, proof_budget_of, vanishes_at_infinity
 from bearingcert.model import formation_from_dict
-from bearingcert.model.expressions import TIME as t
-from bearingcert.model.expressions import position_symbols
+from bearingcert.symbolic.expressions import TIME as t
+from bearingcert.symbolic.expressions import position_symbols
 from bearingcert.proofs.alltime import verify_psi_bound_all_time
 from bearingcert.proofs.forms import (
     SimplificationDisagrees,

@@ -25,7 +25,7 @@ THEORY = REPO / "docs" / "theory.md"
 #: The modules a certified verdict's proof runs through (the spec's exact
 #: values, the rigidity proof, the all-time bounds, the ball, the proof report).
 PROOF_MODULES = (
-    "model/expressions.py",
+    "symbolic/expressions.py",
     "model/formation/values.py",
     "model/formation/resolved.py",
     "model/formation/claims.py",

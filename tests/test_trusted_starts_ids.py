@@ -28,7 +28,7 @@ from bearingcert.gains.apriori.certificate import _e0_bounds
 from bearingcert.proofs.start import follower_psi_rows
 from bearingcert.proofs.ball import compensation_free_certificate, start_error_bounds
 from bearingcert.model import formation_from_dict, load_formation
-from bearingcert.model.expressions import ROBOT_ID, parse_expression, parse_number
+from bearingcert.symbolic.expressions import ROBOT_ID, parse_expression, parse_number
 from bearingcert.proofs.alltime import _id_value, verify_psi_bound_all_time
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)
@@ -284,7 +284,7 @@ def test_a_refutation_at_a_point_that_is_not_real_is_not_a_refutation():
     (not a real number) moved the targets off the reals; Assumption 1 was 'refuted' at
     x = (nan, 2). A counterexample must be a finite real point, else "not proven"."""
     from bearingcert.proofs.alltime import verify_psi_bound_all_time
-    from bearingcert.model.expressions import TIME, position_symbols
+    from bearingcert.symbolic.expressions import TIME, position_symbols
 
     x1, x2 = position_symbols(2)
     t = TIME
@@ -306,7 +306,7 @@ def test_fuzzer_seed1_cases_3881_and_3940_neither_hang_nor_traceback():
     substitution raised ValueError out of the proof. Now: the power is kept as a power (its
     value enclosed later) and the follower's claim is 'not proven'."""
     from bearingcert.proofs.alltime import verify_psi_bound_all_time
-    from bearingcert.model.expressions import ROBOT_ID, TIME, parse_expression, position_symbols
+    from bearingcert.symbolic.expressions import ROBOT_ID, TIME, parse_expression, position_symbols
 
     e = parse_expression("((1e-3)**1000)**1000")
     # kept as a power of a 10^3000-sized rational, not expanded to 3 million digits
@@ -327,7 +327,7 @@ def test_a_refutation_far_beyond_float_resolution_names_its_offset():
     reported at a float x that is not within r of x*(t). The counterexample now names the
     exact offset from the moving target, within r."""
     from bearingcert.proofs.alltime import verify_psi_bound_all_time
-    from bearingcert.model.expressions import TIME, position_symbols
+    from bearingcert.symbolic.expressions import TIME, position_symbols
 
     x1, x2 = position_symbols(2)
     t = TIME

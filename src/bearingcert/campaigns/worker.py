@@ -94,7 +94,7 @@ from bearingcert.implementation.compare import ultimate_error
 from bearingcert.rigidity.graph import collision_distance
 from bearingcert.simulation.integrate import Simulator
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.tolerances import (
     CONVERGENCE_RTOL,
     CORROBORATION_MAX_RTOL,

@@ -29,7 +29,7 @@ from bearingcert.proofs.ball import ball_envelope
 from bearingcert.proofs.start import ProofReport
 from bearingcert.rigidity.graph import collision_distance
 from bearingcert.simulation.settings import SimulationSettings
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
 from bearingcert.tolerances import (

@@ -38,7 +38,7 @@ import numpy as np
 
 from bearingcert.checks.convergence import Floor, convergence, regularisation_floor
 from bearingcert.jsonutil import to_jsonable
-from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.symbolic.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.model.formation import Formation
 from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression, sympy_to_backend

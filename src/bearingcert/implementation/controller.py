@@ -17,7 +17,7 @@ import numpy as np
 from bearingcert.dynamics.laws import ControlLaw, get_law
 from bearingcert.implementation.kernels import Kernels, get_kernels
 from bearingcert.simulation.closedloop import target_bearings
-from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.symbolic.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.model.formation import Formation, leader_displacement
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.types import FloatArray, KernelBackend

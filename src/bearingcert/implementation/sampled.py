@@ -72,7 +72,7 @@ from bearingcert.simulation.settings import (
     resolve_settings,
     split_overrides,
 )
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.model.formation import leader_displacement
 from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.symbolic.backends import compile_expression

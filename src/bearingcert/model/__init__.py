@@ -1,8 +1,12 @@
-"""The formation spec: the safe expression parser, the pydantic models, loading."""
+"""The formation spec: the pydantic models, the resolved formation, loading.
+
+The safe expression parser lives one layer below (:mod:`bearingcert.symbolic.expressions`);
+its public functions are re-exported here.
+"""
 
 from __future__ import annotations
 
-from bearingcert.model.expressions import (
+from bearingcert.symbolic.expressions import (
     parse_expression,
     parse_number,
     position_symbols,

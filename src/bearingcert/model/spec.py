@@ -25,7 +25,7 @@ from pydantic import (
 )
 
 from bearingcert.errors import ArgumentError
-from bearingcert.model.expressions import PARAMETER_NAME_PATTERN
+from bearingcert.symbolic.expressions import PARAMETER_NAME_PATTERN
 from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
 from bearingcert.types import Integrator, JitPolicy, Newton, ParameterSampling, StartSampling
 
@@ -196,7 +196,7 @@ class SimulationSpec(_Model):
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 FiniteInterval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
-#: A dynamics parameter's name (see :func:`bearingcert.model.expressions.check_parameter_name`).
+#: A dynamics parameter's name (see :func:`bearingcert.symbolic.expressions.check_parameter_name`).
 ParameterName = Annotated[str, Field(pattern=PARAMETER_NAME_PATTERN)]
 
 

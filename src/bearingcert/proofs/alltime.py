@@ -43,7 +43,7 @@ from bearingcert.proofs.forms import (
     current_proof_budget,
 )
 from bearingcert.rounding import float_down, float_up
-from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.symbolic.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.symbolic.cas import (
     out_of_search_time,
 )
@@ -262,7 +262,7 @@ def verify_psi_bound_all_time(
 
     Examples
     --------
-    >>> from bearingcert.model.expressions import TIME as t, ROBOT_ID as i
+    >>> from bearingcert.symbolic.expressions import TIME as t, ROBOT_ID as i
     >>> x1, x2 = position_symbols(2)
     >>> psi = [(sp.sin(i * x1) / (2 * (t + 1)), sp.sin(i * x2) / (2 * (t + 1)))] * 2
     >>> centres = np.array([[1.0, 1.0], [0.0, 1.0]])

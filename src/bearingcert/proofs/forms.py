@@ -33,7 +33,7 @@ from typing import Any
 from mpmath import iv, mp
 import sympy as sp
 
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.symbolic.cas import (
     CasFailure,
     cas_call,
@@ -253,7 +253,7 @@ def compactify(expr: sp.Expr) -> sp.Expr:
 
     Examples
     --------
-    >>> from bearingcert.model.expressions import TIME as t
+    >>> from bearingcert.symbolic.expressions import TIME as t
     >>> compactify((t + 1) / (t + 2))
     -1/(s - 2)
     >>> compactify(1 / (t + 1))

@@ -20,7 +20,7 @@ extension of ``v`` (:func:`bearingcert.symbolic.intervals.compile_interval`):
 Examples
 --------
 >>> import sympy as sp
->>> from bearingcert.model.expressions import TIME as t
+>>> from bearingcert.symbolic.expressions import TIME as t
 >>> enc = displacement_enclosure([sp.cos(t)])
 >>> (lo, hi), = enc(1.0, 1.0)
 >>> lo <= math.sin(1.0) <= hi and hi - lo < 0.1
@@ -37,7 +37,7 @@ from collections.abc import Callable, Mapping, Sequence
 import sympy as sp
 from mpmath import iv, mp
 
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.model.formation import Formation, checked_integrals
 from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,

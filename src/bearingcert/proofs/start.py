@@ -339,7 +339,7 @@ def vanishes_at_infinity(expr: sp.Expr) -> LimitCheck:
 
     Examples
     --------
-    >>> from bearingcert.model.expressions import TIME as t
+    >>> from bearingcert.symbolic.expressions import TIME as t
     >>> vanishes_at_infinity(1 / (t + 1)).vanishes, vanishes_at_infinity(sp.Integer(1)).vanishes
     (True, False)
     >>> vanishes_at_infinity(1 / (1 + t * sp.sin(t) ** 2)).vanishes is None

@@ -28,7 +28,7 @@ from bearingcert.proofs.forms import (
     time_interval,
 )
 from bearingcert.rounding import float_down, float_up
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,
     _hi,
@@ -127,7 +127,7 @@ def sup_norm_all_time(
 
     Examples
     --------
-    >>> from bearingcert.model.expressions import TIME as t
+    >>> from bearingcert.symbolic.expressions import TIME as t
     >>> v = sup_norm_all_time([sp.Rational(1, 10), sp.sin(sp.pi * t / 80) / 10])
     >>> v.proven, 0.1414 < v.value < 0.1416
     (True, True)
@@ -277,7 +277,7 @@ def vanishing_majorant(expr: sp.Expr, *, exponents: Sequence[sp.Expr] = MAJORANT
 
     Examples
     --------
-    >>> from bearingcert.model.expressions import TIME as t
+    >>> from bearingcert.symbolic.expressions import TIME as t
     >>> vanishing_majorant(1 / (t + 1)).vanishes, vanishing_majorant(sp.Integer(1)).vanishes
     (True, False)
     >>> vanishing_majorant(1 / (1 + t * sp.sin(t) ** 2)).vanishes is None

@@ -17,7 +17,7 @@ import numpy as np
 from bearingcert.rigidity.graph import edge_lengths, formation_scale
 from bearingcert.simulation.closedloop import ClosedLoop, target_bearings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.model.formation import Formation, leader_displacement
 from bearingcert.symbolic.backends import NUMPY_OPS, sympy_to_backend
 from bearingcert.types import FloatArray

@@ -21,7 +21,7 @@ import sympy as sp
 from bearingcert.dynamics.laws import CompensatedLaw, ControlLaw, PlainLaw
 from bearingcert.errors import ArgumentError
 from bearingcert.simulation.closedloop import target_bearings
-from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.symbolic.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.types import FloatArray, IntArray

@@ -31,7 +31,7 @@ from bearingcert.simulation.closedloop import (
 from bearingcert.simulation.assemble import assemble_trajectory
 from bearingcert.simulation.settings import SimulationSettings, resolve_settings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
-from bearingcert.model.expressions import ROBOT_ID, TIME, position_symbols
+from bearingcert.symbolic.expressions import ROBOT_ID, TIME, position_symbols
 from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.types import FloatArray

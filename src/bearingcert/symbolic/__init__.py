@@ -1,4 +1,5 @@
-"""Sympy expressions evaluated by one walker each per back end: NumPy, CasADi, intervals."""
+"""Sympy expressions: parsed from a spec's text (:mod:`~bearingcert.symbolic.expressions`),
+evaluated by one walker each per back end: NumPy, CasADi, intervals."""
 
 from __future__ import annotations
 

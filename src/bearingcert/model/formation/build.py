@@ -13,7 +13,7 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.errors import ExpressionError, SpecError
-from bearingcert.model.expressions import (
+from bearingcert.symbolic.expressions import (
     ROBOT_ID,
     TIME,
     parameter_symbols,

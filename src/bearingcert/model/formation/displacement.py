@@ -5,7 +5,7 @@ from __future__ import annotations
 import sympy as sp
 
 from bearingcert.errors import ExpressionError
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.model.formation.resolved import Formation
 
 __all__ = ["checked_integrals", "leader_displacement"]

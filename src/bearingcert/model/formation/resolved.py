@@ -19,7 +19,7 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.errors import ArgumentError, ExpressionError, SpecError
-from bearingcert.model.expressions import ROBOT_ID
+from bearingcert.symbolic.expressions import ROBOT_ID
 from bearingcert.model.formation.values import _enclosure, _exact_number
 from bearingcert.model.spec import FormationSpec, SimulationSpec
 from bearingcert.types import FloatArray, IntArray, RobotId

@@ -2,7 +2,7 @@
 
 A plain number is its own nearest double and, exactly, the decimal it is
 written as; an expression goes through the whitelisting parser
-(:mod:`bearingcert.model.expressions`) and, when irrational, is enclosed by
+(:mod:`bearingcert.symbolic.expressions`) and, when irrational, is enclosed by
 outward-rounded interval arithmetic.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.errors import ExpressionError, SpecError
-from bearingcert.model.expressions import parse_expression, parse_number
+from bearingcert.symbolic.expressions import parse_expression, parse_number
 from bearingcert.types import FloatArray
 
 __all__: list[str] = []

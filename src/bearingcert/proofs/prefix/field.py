@@ -21,7 +21,7 @@ from flint import arb, fmpq
 
 from bearingcert.proofs.prefix.jets import Jet, NotEnclosable, compile_jet
 from bearingcert.rigidity.verified import target_enclosure
-from bearingcert.model.expressions import TIME, position_symbols
+from bearingcert.symbolic.expressions import TIME, position_symbols
 from bearingcert.model.formation import Formation
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression
 from bearingcert.types import FloatArray

@@ -1,6 +1,6 @@
 """Rigorous enclosures of spec expressions over boxes (interval arithmetic).
 
-The parsed sympy expressions of a spec (:mod:`bearingcert.model.expressions`)
+The parsed sympy expressions of a spec (:mod:`bearingcert.symbolic.expressions`)
 are compiled by an explicit tree walker into closures over
 :mod:`mpmath.iv` intervals, whose endpoints are rounded outward, so the
 value of an expression on a box is *contained* in the computed interval.

@@ -1,6 +1,6 @@
 """Interval arithmetic for spec expressions: the interval table of the one walker.
 
-The parsed sympy expressions of a spec (:mod:`bearingcert.model.expressions`)
+The parsed sympy expressions of a spec (:mod:`bearingcert.symbolic.expressions`)
 are compiled by the walker of :mod:`bearingcert.symbolic.backends` into
 closures over :mod:`mpmath.iv` intervals, whose endpoints are rounded
 outward, so the value of an expression on a box is *contained* in the
@@ -10,7 +10,7 @@ Supported nodes: ``Add``, ``Mul``, ``Pow`` (integer, rational and symbolic
 exponents), ``sin``, ``cos``, ``tan``, ``asin``, ``acos``, ``atan``,
 ``atan2``, ``sinh``, ``cosh``, ``tanh``, ``exp``, ``log``, ``Abs``,
 ``sign``, ``Min``, ``Max``, integers, rationals, floats, ``pi``, ``E`` and
-symbols — everything :func:`~bearingcert.model.expressions.parse_expression`
+symbols — everything :func:`~bearingcert.symbolic.expressions.parse_expression`
 can produce. Anything else raises :class:`IntervalUnsupported`.
 """
 

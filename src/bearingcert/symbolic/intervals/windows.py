@@ -22,7 +22,7 @@ import sympy as sp
 from mpmath import iv, mp
 
 from bearingcert.rounding import float_down, float_up
-from bearingcert.model.expressions import TIME, position_symbols
+from bearingcert.symbolic.expressions import TIME, position_symbols
 from bearingcert.symbolic.cas import out_of_search_time
 from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,
@@ -269,7 +269,7 @@ def verify_psi_bound(
 
     Examples
     --------
-    >>> from bearingcert.model.expressions import TIME as t, position_symbols
+    >>> from bearingcert.symbolic.expressions import TIME as t, position_symbols
     >>> x1, x2 = position_symbols(2)
     >>> psi = [(sp.sin(3 * x1) / (2 * (t + 1)), sp.sin(3 * x2) / (2 * (t + 1)))]
     >>> box = np.array([[[-10.0, 10.0], [-10.0, 10.0]]])
@@ -497,7 +497,7 @@ def sup_norm(
 
     Examples
     --------
-    >>> from bearingcert.model.expressions import TIME as t
+    >>> from bearingcert.symbolic.expressions import TIME as t
     >>> value, rec = sup_norm([3 * sp.cos(t), 4 * sp.sin(t)], (0.0, 10.0))
     >>> 4.0 <= value <= 4.0 * (1 + 1e-3), rec.rigorous
     (True, True)

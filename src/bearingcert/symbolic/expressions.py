@@ -180,27 +180,25 @@ _BINOPS = {
 }
 
 
+#: What the parser calls a rejected syntax node, in the order the node types are tried.
+_DESCRIPTIONS: tuple[tuple[type | tuple[type, ...], str], ...] = (
+    (ast.Attribute, "attribute access"),
+    (ast.Lambda, "lambda"),
+    ((ast.Subscript, ast.Slice), "subscript"),
+    ((ast.List, ast.Tuple, ast.Set, ast.Dict), "container literal"),
+    ((ast.Compare, ast.BoolOp), "comparison or boolean operator"),
+    (ast.IfExp, "conditional expression"),
+    ((ast.ListComp, ast.GeneratorExp, ast.SetComp, ast.DictComp), "comprehension"),
+    (ast.NamedExpr, "assignment"),
+    (ast.Starred, "starred argument"),
+    ((ast.JoinedStr, ast.FormattedValue), "string"),
+)
+
+
 def _describe(node: ast.AST) -> str:
-    if isinstance(node, ast.Attribute):
-        return "attribute access"
-    if isinstance(node, ast.Lambda):
-        return "lambda"
-    if isinstance(node, (ast.Subscript, ast.Slice)):
-        return "subscript"
-    if isinstance(node, (ast.List, ast.Tuple, ast.Set, ast.Dict)):
-        return "container literal"
-    if isinstance(node, (ast.Compare, ast.BoolOp)):
-        return "comparison or boolean operator"
-    if isinstance(node, ast.IfExp):
-        return "conditional expression"
-    if isinstance(node, (ast.ListComp, ast.GeneratorExp, ast.SetComp, ast.DictComp)):
-        return "comprehension"
-    if isinstance(node, ast.NamedExpr):
-        return "assignment"
-    if isinstance(node, ast.Starred):
-        return "starred argument"
-    if isinstance(node, (ast.JoinedStr, ast.FormattedValue)):
-        return "string"
+    for types, description in _DESCRIPTIONS:
+        if isinstance(node, types):
+            return description
     return type(node).__name__
 
 
