@@ -17,13 +17,13 @@ from bearingcert.rigidity.verified import (
     exact_follower_block,
     float_follower_block_error,
     gamma,
-    interval_of,
     is_positive_definite_exact,
     is_positive_definite_verified,
     lower_bound_lambda_min,
     target_enclosure,
 )
 from bearingcert.model import load_formation
+from bearingcert.symbolic.intervals import interval_of
 
 LAM_SQUARE = 1 - 1 / np.sqrt(2)
 

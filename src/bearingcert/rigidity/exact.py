@@ -2,7 +2,8 @@
 
 The targets are enclosed in rational intervals (exactly when they are
 rational; otherwise by :mod:`mpmath` interval arithmetic on the exact sympy
-values, 200 bits): :func:`interval_of`, :func:`target_enclosure`. From the
+values, 200 bits: :func:`bearingcert.symbolic.intervals.interval_of`),
+:func:`target_enclosure`. From the
 rational midpoints the follower block ``B^_ff`` is formed exactly
 (:func:`exact_follower_block`; ``z z^T = y y^T / y^T y`` is rational for
 rational ``y``), and its distance to the true ``B_ff`` is bounded rigorously
@@ -22,78 +23,24 @@ import math
 from fractions import Fraction
 from typing import Any
 
-import mpmath
 import numpy as np
 import sympy as sp
 
-from bearingcert.symbolic.intervals import compile_interval
+from bearingcert.symbolic.intervals import interval_of
 from bearingcert.types import IntArray
 
 __all__ = [
-    "interval_of",
     "target_enclosure",
     "exact_follower_block",
     "enclosure_error",
     "is_positive_definite_exact",
 ]
 
-#: Working precision (bits) of the interval enclosure of irrational targets.
-_IV_PREC = 200
 _DYADIC_BITS = 64
 _EXACT_LCM_BITS = 512
 
 
 # --------------------------------------------------------------- enclosures
-
-
-def _raw_to_fraction(raw: tuple) -> Fraction:
-    sign, man, exp, _ = raw
-    value = Fraction(man) * (Fraction(2) ** exp)
-    return -value if sign else value
-
-
-def interval_of(expr: sp.Expr, prec: int = _IV_PREC) -> tuple[Fraction, Fraction]:
-    """Return a rigorous rational enclosure ``[lo, hi]`` of a constant expression.
-
-    Rational numbers are returned exactly (``lo == hi``); anything else is
-    evaluated in :mod:`mpmath` interval arithmetic by the shared walker
-    :func:`bearingcert.symbolic.intervals.compile_interval`.
-
-    Parameters
-    ----------
-    expr : sympy.Expr
-        A real constant (as produced by the spec parser).
-    prec : int
-        Working precision in bits.
-
-    Returns
-    -------
-    tuple of fractions.Fraction
-
-    Examples
-    --------
-    >>> lo, hi = interval_of(sp.sqrt(2))
-    >>> lo <= Fraction(14142135623730951, 10**16) and lo * lo <= 2 <= hi * hi
-    True
-    >>> interval_of(sp.Rational(1, 3))
-    (Fraction(1, 3), Fraction(1, 3))
-    """
-    expr = sp.sympify(expr)
-    if expr.is_Rational:
-        q = Fraction(int(expr.p), int(expr.q))
-        return q, q
-    if expr.is_Float:
-        num, den = sp.Rational(expr).as_numer_denom()
-        q = Fraction(int(num), int(den))
-        return q, q
-    old = mpmath.iv.prec
-    mpmath.iv.prec = prec
-    try:
-        x = compile_interval(expr, [])([])
-    finally:
-        mpmath.iv.prec = old
-    lo, hi = (_raw_to_fraction(r) for r in x._mpi_)
-    return lo, hi
 
 
 def target_enclosure(

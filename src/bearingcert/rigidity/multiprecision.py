@@ -9,7 +9,7 @@ operation returns a ball that contains the exact result for every choice of
 the operands inside their balls.
 
 1. Each exact target coordinate is enclosed at the working precision by the
-   project's interval walker (:func:`bearingcert.rigidity.exact.interval_of`:
+   project's interval walker (:func:`bearingcert.symbolic.intervals.interval_of`:
    :mod:`mpmath` interval arithmetic on the sympy value, a few bits above the
    working precision) and turned into an ``arb`` ball containing that rational
    interval; rational (and float) targets are exact.
@@ -55,8 +55,8 @@ import numpy as np
 import scipy.sparse as sps
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from bearingcert.rigidity.exact import interval_of
 from bearingcert.rigidity.verified import DELTA_FACTORS, MULTIPRECISION_MAX, LowerBound
+from bearingcert.symbolic.intervals import interval_of
 from bearingcert.tolerances import (
     MULTIPRECISION_MAX_PREC,
     MULTIPRECISION_MIN_PREC,
@@ -104,7 +104,7 @@ def target_balls(targets: FloatArray, targets_exact: Any, prec: int) -> list[lis
         Exact targets (sympy numbers or constant expressions).
     prec : int
         Working precision in bits; the enclosures are computed at
-        ``prec + ENCLOSURE_EXTRA_BITS`` by :func:`~bearingcert.rigidity.exact.interval_of`.
+        ``prec + ENCLOSURE_EXTRA_BITS`` by :func:`~bearingcert.symbolic.intervals.interval_of`.
 
     Returns
     -------

@@ -42,10 +42,8 @@ import numpy as np
 import scipy.sparse as sps
 
 from bearingcert.rigidity.exact import (
-    _IV_PREC,
     enclosure_error,
     exact_follower_block,
-    interval_of,
     is_positive_definite_exact,
     target_enclosure,
 )
@@ -59,6 +57,7 @@ from bearingcert.rigidity.rump import (
     is_positive_definite_verified_sparse,
     sparse_structure,
 )
+from bearingcert.symbolic.intervals.arithmetic import _IV_PREC
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = [
@@ -68,7 +67,6 @@ __all__ = [
     "UNIT_ROUNDOFF",
     "LowerBound",
     "gamma",
-    "interval_of",
     "target_enclosure",
     "exact_follower_block",
     "enclosure_error",

@@ -20,6 +20,7 @@ from fractions import Fraction
 import sympy as sp
 
 from bearingcert.errors import ExpressionError
+from bearingcert.symbolic.intervals.arithmetic import interval_of
 
 __all__ = [
     "FUNCTIONS",
@@ -408,15 +409,13 @@ def _enclosed_float(expr: sp.Expr) -> float | None:
     ``sympy.N`` is not a proof: ``N(10**50*log(1 + 1/10**50))`` is 0 although
     the value is ``1 - 5e-51``. The constant is enclosed instead by
     outward-rounded interval arithmetic
-    (:func:`bearingcert.rigidity.verified.interval_of`), the precision raised
+    (:func:`bearingcert.symbolic.intervals.interval_of`), the precision raised
     until both ends round to one double (which is then the correctly rounded
     value); when they never do (a value on a rounding boundary, or one the
     enclosure cannot resolve), the double nearest the midpoint, which lies in
     the enclosure up to one rounding. None when the expression cannot be
     enclosed (the caller's float stands; no proof uses it).
     """
-    from bearingcert.rigidity.verified import interval_of  # the spec layer sits below rigidity
-
     lo = hi = None
     for prec in _FLOAT_PRECISIONS:
         try:

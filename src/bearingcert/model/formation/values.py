@@ -16,6 +16,7 @@ import sympy as sp
 
 from bearingcert.errors import ExpressionError, SpecError
 from bearingcert.symbolic.expressions import parse_expression, parse_number
+from bearingcert.symbolic.intervals import interval_of
 from bearingcert.types import FloatArray
 
 __all__: list[str] = []
@@ -98,8 +99,6 @@ def _enclosure(value: object) -> tuple[Fraction, Fraction]:
     if expr.is_Rational:
         q = Fraction(int(expr.p), int(expr.q))
         return q, q
-    from bearingcert.rigidity.verified import interval_of
-
     lo, hi = interval_of(expr)
     if hi - lo > Fraction(1, 2**100) * max(abs(lo), abs(hi), Fraction(1, 2**900)):
         lo, hi = interval_of(expr, 1200)

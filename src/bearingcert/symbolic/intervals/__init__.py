@@ -10,7 +10,7 @@ evaluator cannot enclose make the checks fall back to dense sampling, which
 is stated in the result's ``method`` (it is *not* rigorous).
 
 * :mod:`~bearingcert.symbolic.intervals.arithmetic` — the interval table
-  (:data:`INTERVAL_OPS`), :func:`compile_interval`, :func:`enclose`;
+  (:data:`INTERVAL_OPS`), :func:`compile_interval`, :func:`enclose`, :func:`interval_of`;
 * :mod:`~bearingcert.symbolic.intervals.search` — the branch and bound every
   interval proof uses (finite windows here, all time in :mod:`bearingcert.proofs`);
 * :mod:`~bearingcert.symbolic.intervals.windows` — on a finite time window:
@@ -24,6 +24,7 @@ from bearingcert.symbolic.intervals.arithmetic import (
     IntervalUnsupported,
     compile_interval,
     enclose,
+    interval_of,
 )
 from bearingcert.symbolic.intervals.windows import (
     INTERVAL_METHOD,
@@ -41,6 +42,7 @@ __all__ = [
     "IntervalUnsupported",
     "compile_interval",
     "enclose",
+    "interval_of",
     "verify_psi_bound",
     "sup_norm",
     "search_time_budget",

@@ -4,7 +4,8 @@ The parsed sympy expressions of a spec (:mod:`bearingcert.symbolic.expressions`)
 are compiled by the walker of :mod:`bearingcert.symbolic.backends` into
 closures over :mod:`mpmath.iv` intervals, whose endpoints are rounded
 outward, so the value of an expression on a box is *contained* in the
-computed interval (:func:`compile_interval`, :func:`enclose`).
+computed interval (:func:`compile_interval`, :func:`enclose`); a constant's
+rigorous rational enclosure (:func:`interval_of`).
 
 Supported nodes: ``Add``, ``Mul``, ``Pow`` (integer, rational and symbolic
 exponents), ``sin``, ``cos``, ``tan``, ``asin``, ``acos``, ``atan``,
@@ -17,6 +18,7 @@ can produce. Anything else raises :class:`IntervalUnsupported`.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from fractions import Fraction
 from typing import Any
 
 import sympy as sp
@@ -31,6 +33,7 @@ __all__ = [
     "IntervalUnsupported",
     "compile_interval",
     "enclose",
+    "interval_of",
 ]
 
 _Interval = Any  # an mpmath.iv.mpf
@@ -365,3 +368,57 @@ def enclose(expr: sp.Expr, box: Mapping[sp.Symbol, tuple[float, float]]) -> tupl
     out = _safe_eval(f, [iv.mpf([float(a), float(b)]) for a, b in box.values()])
     return float_down(_lo(out)), float_up(_hi(out))
 
+
+#: Working precision (bits) of :func:`interval_of`'s enclosure of an irrational constant.
+_IV_PREC = 200
+
+
+def _raw_to_fraction(raw: tuple) -> Fraction:
+    sign, man, exp, _ = raw
+    value = Fraction(man) * (Fraction(2) ** exp)
+    return -value if sign else value
+
+
+def interval_of(expr: sp.Expr, prec: int = _IV_PREC) -> tuple[Fraction, Fraction]:
+    """Return a rigorous rational enclosure ``[lo, hi]`` of a constant expression.
+
+    Rational numbers are returned exactly (``lo == hi``); anything else is
+    evaluated in :mod:`mpmath` interval arithmetic by the shared walker
+    :func:`compile_interval`.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        A real constant (as produced by the spec parser,
+        :func:`bearingcert.symbolic.expressions.parse_expression`).
+    prec : int
+        Working precision in bits.
+
+    Returns
+    -------
+    tuple of fractions.Fraction
+
+    Examples
+    --------
+    >>> lo, hi = interval_of(sp.sqrt(2))
+    >>> lo <= Fraction(14142135623730951, 10**16) and lo * lo <= 2 <= hi * hi
+    True
+    >>> interval_of(sp.Rational(1, 3))
+    (Fraction(1, 3), Fraction(1, 3))
+    """
+    expr = sp.sympify(expr)
+    if expr.is_Rational:
+        q = Fraction(int(expr.p), int(expr.q))
+        return q, q
+    if expr.is_Float:
+        num, den = sp.Rational(expr).as_numer_denom()
+        q = Fraction(int(num), int(den))
+        return q, q
+    old = iv.prec
+    iv.prec = prec
+    try:
+        x = compile_interval(expr, [])([])
+    finally:
+        iv.prec = old
+    lo, hi = (_raw_to_fraction(r) for r in x._mpi_)
+    return lo, hi
