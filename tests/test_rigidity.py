@@ -24,7 +24,7 @@ from bearingcert.rigidity import (
     smallest_eigenpairs,
 )
 from bearingcert.rigidity.eigen import ShiftInvertFactor
-from bearingcert.rigidity.graph import bearings
+from bearingcert.graph import bearings
 from bearingcert.rigidity.laplacian import bearing_laplacian, follower_block
 from bearingcert.model import formation_from_dict, load_formation
 

@@ -23,7 +23,7 @@ Outcomes (``||e||`` the stacked error, ``e0 = ||e(0)||``, on the output grid):
 
 * ``collision``: the integrator stopped at a collision of neighbours, or two
   robots of *any* pair came within the collision distance
-  (:func:`bearingcert.rigidity.graph.collision_distance`);
+  (:func:`bearingcert.graph.collision_distance`);
 * ``diverged``: the state became NaN, or ``max ||e|| > DIVERGENCE_FACTOR max(e0, 1)``;
 * ``inconclusive``: any other integration failure (too much work ...), a
   refused start, or an error that grew over the second half of the run
@@ -91,7 +91,7 @@ from bearingcert.checks.convergence import Convergence, Floor, convergence, regu
 from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.implementation.compare import ultimate_error
-from bearingcert.rigidity.graph import collision_distance
+from bearingcert.graph import collision_distance
 from bearingcert.simulation.integrate import Simulator
 from bearingcert.symbolic.backends import NUMPY_OPS, compile_expression
 from bearingcert.symbolic.expressions import TIME

@@ -27,7 +27,7 @@ from bearingcert.checks.convergence import Floor, convergence
 from bearingcert.checks.trajectory import trajectory_floor
 from bearingcert.proofs.ball import ball_envelope
 from bearingcert.proofs.start import ProofReport
-from bearingcert.rigidity.graph import collision_distance
+from bearingcert.graph import collision_distance
 from bearingcert.simulation.settings import SimulationSettings
 from bearingcert.symbolic.expressions import TIME
 from bearingcert.model.formation import Formation

@@ -54,7 +54,7 @@ from bearingcert.gains.region import (
     DEFAULT_GAIN_LIMITS,
     admissible_region,
 )
-from bearingcert.rigidity.graph import edge_lengths, formation_scale
+from bearingcert.graph import edge_lengths, formation_scale
 from bearingcert.types import Objective
 
 __all__ = ["PaperCondition", "LeaderSpeed", "SpecGains", "GainReport", "analyze_gains"]

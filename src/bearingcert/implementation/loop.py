@@ -18,7 +18,7 @@ from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.implementation.controller import sampled_steps
 from bearingcert.implementation.model import DelayLine, draw_noise, saturate
 from bearingcert.implementation.result import SampledRun, SampleRecord
-from bearingcert.rigidity.graph import formation_scale
+from bearingcert.graph import formation_scale
 from bearingcert.simulation.assemble import derived_series
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.model.spec import ImplementationSpec

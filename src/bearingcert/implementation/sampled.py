@@ -64,7 +64,7 @@ from bearingcert.implementation.controller import (
 from bearingcert.implementation.loop import run_loop
 from bearingcert.implementation.model import IMPLEMENTATION_FIELDS, resolve_implementation
 from bearingcert.implementation.result import SampledRun, SampleRecord
-from bearingcert.rigidity.graph import collision_distance
+from bearingcert.graph import collision_distance
 from bearingcert.simulation.closedloop import initial_state
 from bearingcert.simulation.settings import (
     SETTING_NAMES,

@@ -312,7 +312,7 @@ def report_figures(certificate: Certificate) -> list[ReportFigure]:
     trep = cert.trajectory_report
     sigma = None if trep is None else trep.sigma
     S0 = None if trep is None else trep.S0
-    from bearingcert.rigidity.graph import collision_distance
+    from bearingcert.graph import collision_distance
 
     collide = collision_distance(f.targets, f.edges)
     min_pairs = float(np.nanmin(plots.min_pair_distance(traj)))

@@ -1,7 +1,18 @@
-"""Rigidity: the bearing Laplacian, ``lambda_min(B_ff)`` with proven bounds, uniqueness (Lemma 1) proven either way."""
+"""Rigidity: the bearing Laplacian, ``lambda_min(B_ff)`` with proven bounds, uniqueness (Lemma 1) proven either way.
+
+The graph primitives it builds on (:mod:`bearingcert.graph`: incidence, edge vectors,
+bearings, scale) are re-exported here.
+"""
 
 from __future__ import annotations
 
+from bearingcert.graph import (
+    bearings,
+    edge_lengths,
+    edge_vectors,
+    formation_scale,
+    incidence_matrix,
+)
 from bearingcert.rigidity.analyze import (
     RigidityReport,
     analyze_rigidity,
@@ -19,13 +30,6 @@ from bearingcert.rigidity.eigen import (
     rigidity_rank,
     schur_rank,
     smallest_eigenpairs,
-)
-from bearingcert.rigidity.graph import (
-    bearings,
-    edge_lengths,
-    edge_vectors,
-    formation_scale,
-    incidence_matrix,
 )
 from bearingcert.rigidity.laplacian import (
     DENSE_MAX,

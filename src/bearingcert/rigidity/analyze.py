@@ -39,7 +39,7 @@ from bearingcert.rigidity.eigen import (
     schur_rank,
     smallest_eigenpairs,
 )
-from bearingcert.rigidity.graph import coincident_edges
+from bearingcert.graph import coincident_edges
 from bearingcert.rigidity.laplacian import (
     DENSE_MAX,
     bearing_laplacian,

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sps
 
-from bearingcert.rigidity.graph import edge_vectors
+from bearingcert.graph import edge_vectors
 from bearingcert.types import FloatArray, IntArray
 
 __all__ = [

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.rigidity.graph import edge_lengths, formation_scale
+from bearingcert.graph import edge_lengths, formation_scale
 from bearingcert.simulation.closedloop import ClosedLoop, target_bearings
 from bearingcert.simulation.trajectory import SolverStats, Trajectory
 from bearingcert.symbolic.expressions import TIME

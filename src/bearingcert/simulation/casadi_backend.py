@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from bearingcert.errors import IntegrationError, NumericalApproximationWarning
-from bearingcert.rigidity.graph import collision_distance
+from bearingcert.graph import collision_distance
 from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation import jit
 from bearingcert.simulation.assemble import (

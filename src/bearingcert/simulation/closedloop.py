@@ -39,7 +39,7 @@ import scipy.sparse as sps
 
 from bearingcert.dynamics.laws import ControlLaw, get_law
 from bearingcert.errors import ArgumentError, SpecError
-from bearingcert.rigidity.graph import coincident_edges, incidence_matrix
+from bearingcert.graph import coincident_edges, incidence_matrix
 from bearingcert.symbolic.expressions import (
     ROBOT_ID,
     TIME,

@@ -49,7 +49,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from bearingcert.errors import IntegrationError
-from bearingcert.rigidity.graph import formation_scale
+from bearingcert.graph import formation_scale
 from bearingcert.rigidity.laplacian import nested_dissection_order
 from bearingcert.simulation.assemble import (
     REASONS,
@@ -244,7 +244,7 @@ def integrate_cvode(sim: Any, x_init: FloatArray, chunks: int,
     IntegrationError
         With ``partial`` the trajectory up to the last whole output interval.
     """
-    from bearingcert.rigidity.graph import collision_distance
+    from bearingcert.graph import collision_distance
     from bearingcert.simulation.trajectory import SolverStats
 
     formation, s = sim.formation, sim.settings

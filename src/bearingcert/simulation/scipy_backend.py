@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 
 from bearingcert.dynamics.laws import ControlLaw, get_law
 from bearingcert.errors import ArgumentError, IntegrationError
-from bearingcert.rigidity.graph import edge_lengths, formation_scale
+from bearingcert.graph import edge_lengths, formation_scale
 from bearingcert.simulation.closedloop import (
     build_closed_loop,
     initial_state,

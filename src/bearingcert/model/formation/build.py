@@ -13,6 +13,7 @@ import numpy as np
 import sympy as sp
 
 from bearingcert.errors import ExpressionError, SpecError
+from bearingcert.graph import coincident_edges
 from bearingcert.symbolic.expressions import (
     ROBOT_ID,
     TIME,
@@ -193,10 +194,6 @@ def _build(spec: FormationSpec, source: str, sha256: str) -> Formation:
 
     edges = _edge_indices(spec, seen, position)
     if len(spec.edges):
-        # imported here: the spec layer sits below rigidity (importing the rigidity package
-        # at module level would run its __init__, which reaches back to symbolic and spec)
-        from bearingcert.rigidity.graph import coincident_edges
-
         bad = coincident_edges(targets, edges)
         if bad.size:
             e = int(bad[0])

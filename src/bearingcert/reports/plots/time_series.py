@@ -484,7 +484,7 @@ def distances(trajectory: Any, ax: Any = None, *, sigma: float | None = None,
     """The smallest distance over all pairs of robots and over the sensing edges.
 
     Against Assumption 4's ``sigma`` and the collision distance
-    (:func:`bearingcert.rigidity.graph.collision_distance`); the edge curve
+    (:func:`bearingcert.graph.collision_distance`); the edge curve
     includes the dense check grid the integrator recorded.
 
     Parameters
@@ -511,7 +511,7 @@ def distances(trajectory: Any, ax: Any = None, *, sigma: float | None = None,
         if sigma is None and cert.trajectory_report is not None:
             sigma = cert.trajectory_report.sigma
         if collision is None and cert.formation is not None:
-            from bearingcert.rigidity.graph import collision_distance
+            from bearingcert.graph import collision_distance
 
             collision = collision_distance(cert.formation.targets, cert.formation.edges)
     ax = _new_axes(ax, legend=legend)
