@@ -24,6 +24,7 @@ from pydantic import (
     model_validator,
 )
 
+from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError
 from bearingcert.symbolic.expressions import PARAMETER_NAME_PATTERN
 from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
@@ -128,8 +129,6 @@ class GainLimitsSpec(_Model):
 
 
 def _registered_law(value: Any) -> str:
-    from bearingcert.dynamics.laws import get_law
-
     if not isinstance(value, str):
         raise ValueError(f"must be the name of a control law, not {type(value).__name__}")
     try:
