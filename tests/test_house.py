@@ -98,11 +98,11 @@ def test_no_speed_assertion_in_the_suite():
     assert not hits, hits
 
 
-def _architecture():
+def _architecture(text: str | None = None):
     """The package order and the known exceptions, as docs/architecture.md states them."""
     import re
 
-    text = (REPO / "docs" / "architecture.md").read_text()
+    text = (REPO / "docs" / "architecture.md").read_text() if text is None else text
     flow = text[text.index("## The data flow"):text.index("## One line per module")]
     order = []
     for line in flow.splitlines():
@@ -111,17 +111,21 @@ def _architecture():
         for name in re.findall(r"`([a-z_]+)/", line):
             if (SRC / name).is_dir() and name not in order:
                 order.append(name)
-    block = text[text.index("<!-- import-exceptions -->"):text.index("<!-- /import-exceptions -->")]
+    start = text.index("<!-- import-exceptions -->") + len("<!-- import-exceptions -->")
+    block = text[start:text.index("<!-- /import-exceptions -->")]
     allowed = set()
-    for src_, dst in re.findall(r"^- `([a-z_.]+) -> ([a-z_, ]+)`", block, flags=re.M):
-        for d in dst.split(","):
-            allowed.add((src_.strip(), d.strip()))
+    for line in filter(str.strip, block.splitlines()):
+        # an exception is a line of its own and says why: "- `here -> there, other`: reason"
+        listed = re.fullmatch(r"- `([a-z_.]+) -> ([a-z_, ]+)`: *(\S.*)", line.strip())
+        assert listed, f"docs/architecture.md: an import exception without its reason: {line!r}"
+        for d in listed.group(2).split(","):
+            allowed.add((listed.group(1).strip(), d.strip()))
     return order, allowed
 
 
 def test_imports_follow_the_documented_layers():
     order, allowed = _architecture()
-    assert order[:6] == ["model", "symbolic", "rigidity", "dynamics", "proofs", "gains"], order
+    assert order[:6] == ["symbolic", "dynamics", "model", "rigidity", "proofs", "gains"], order
     rank = {p: k for k, p in enumerate(order)}
     found = set()
     for path in SRC.rglob("*.py"):
@@ -142,3 +146,14 @@ def test_imports_follow_the_documented_layers():
                 elif here in rank and rank[there] > rank[here]:
                     found.add((here, there))
     assert found == allowed, (sorted(found - allowed), sorted(allowed - found))
+
+
+def test_an_import_exception_needs_its_reason():
+    import pytest
+
+    text = (REPO / "docs" / "architecture.md").read_text()
+    marker = "<!-- import-exceptions -->\n"
+    with_reason = text.replace(marker, marker + "- `model -> rigidity, proofs`: a reason\n")
+    assert _architecture(with_reason)[1] == {("model", "rigidity"), ("model", "proofs")}
+    with pytest.raises(AssertionError, match="without its reason"):
+        _architecture(text.replace(marker, marker + "- `model -> rigidity`\n"))

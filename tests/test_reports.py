@@ -214,7 +214,7 @@ def test_early_writer_writes_the_same_files(written, cert, tmp_path):
     """The CLI's early writer (a child that imports the report stack while the parent
     certifies, then writes what it is sent) gives the same files; with nothing sent it
     writes nothing; a file where the reports directory should be is the same OSError."""
-    from bearingcert.processes import EarlyReportWriter as _EarlyWriter
+    from bearingcert.reports.early import EarlyReportWriter as _EarlyWriter
     from bearingcert.reports.writer import FORMATS
 
     early = _EarlyWriter.start(tmp_path / "early", FORMATS)
@@ -234,7 +234,7 @@ def test_early_writer_killed_child_is_redone_by_the_parent(written, cert, tmp_pa
     """A writer child that dies mid-run (here: killed before it writes) yields None, and
     run_certify's parent then writes the same files itself."""
     import bearingcert.reports as reports_pkg
-    from bearingcert.processes import EarlyReportWriter as _EarlyWriter
+    from bearingcert.reports.early import EarlyReportWriter as _EarlyWriter
     from bearingcert.reports.writer import FORMATS
 
     parent = os.getpid()

@@ -1,8 +1,11 @@
 """Forked helper processes (Linux): run work beside the parent, never let it hang the parent.
 
-The command line uses them to overlap work that needs no result from the
-other side: the report writer imports its plotting stack while the parent
-computes the certificate, and the HTML is rendered while the PDF is. A
+They overlap work that needs no result from the other side: the early report
+writer (:class:`bearingcert.reports.early.EarlyReportWriter`) imports the
+plotting stack while the parent computes the certificate, the HTML is rendered
+while the PDF is, and a computer-algebra call runs under its time budget
+(:func:`bearingcert.symbolic.cas.cas_call`). This module imports none of the
+packages: the work a child does is the caller's. A
 child prints nothing; it reports by its exit code (and, where a caller
 needs more, through a pipe the caller owns), and the parent redoes the work
 itself when a child failed, so a failed child changes no output.
@@ -18,11 +21,9 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from pathlib import Path
 from typing import Any
 
-__all__ = ["FORK_WAIT_S", "EarlyReportWriter", "can_fork", "collector_paused", "fork_child",
-           "wait_child"]
+__all__ = ["FORK_WAIT_S", "can_fork", "collector_paused", "fork_child", "wait_child"]
 
 #: Seconds a parent waits for a forked child before it kills it and does the work itself (a
 #: child stuck after fork, e.g. on a lock another thread held, cannot hang the command).
@@ -125,111 +126,3 @@ def collector_paused() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
-
-
-class EarlyReportWriter:
-    """A forked child that imports the report stack at once and writes the reports of the
-    certificate it is later sent (pickled, through a pipe); its result comes back as JSON.
-
-    An ``OSError`` while writing is sent back and raised again in the parent (the same
-    one-line error); any other failure, a child that dies or one that does not finish
-    within :data:`bearingcert.processes.FORK_WAIT_S`, returns None and the parent writes
-    the reports itself (atomic files: a failed child leaves no partial report).
-    """
-
-    def __init__(self, pid: int, send: int, receive: int) -> None:
-        self.pid, self.send, self.receive = pid, send, receive
-
-    @classmethod
-    def start(cls, out: Path, formats: tuple[str, ...]) -> EarlyReportWriter | None:
-        """Fork the writer (None where nothing can be forked).
-
-        Parameters
-        ----------
-        out : Path
-            The reports folder.
-        formats : tuple of str
-            The report formats to write.
-
-        Returns
-        -------
-        EarlyReportWriter or None
-        """
-        import os
-
-        cert_r, cert_w = os.pipe()
-        res_r, res_w = os.pipe()
-
-        def work() -> None:
-            os.close(cert_w)
-            os.close(res_r)
-            result: dict[str, Any] = {}
-            try:
-                import pickle
-
-                with collector_paused():
-                    from bearingcert.reports import write_report
-                    import bearingcert.certificate  # noqa: F401 - what unpickling needs
-                with os.fdopen(cert_r, "rb") as fh:
-                    data = fh.read()
-                if data:
-                    with collector_paused():
-                        written = write_report(pickle.loads(data), out, formats,
-                                               parallel=True)
-                    result = {"written": {k: str(v) for k, v in written.items()}}
-            except OSError as err:
-                result = {"oserror": str(err)}
-            finally:
-                import json
-
-                with os.fdopen(res_w, "w") as fh:
-                    fh.write(json.dumps(result))
-
-        pid = fork_child(work)
-        os.close(cert_r)
-        os.close(res_w)
-        if pid is None:
-            os.close(cert_w)
-            os.close(res_r)
-            return None
-        return cls(pid, cert_w, res_r)
-
-    def finish(self, cert: Any) -> dict[str, Path] | None:
-        """Send ``cert`` (None: nothing to write) and collect the files written, or None.
-
-        Parameters
-        ----------
-        cert : Certificate or None
-            What the child writes.
-
-        Returns
-        -------
-        dict of str to Path, or None
-            The files written, or None when the child wrote nothing (the caller then
-            writes the reports itself).
-        """
-        import json
-        import os
-        import pickle
-
-        try:
-            payload = b"" if cert is None else pickle.dumps(cert, protocol=5)
-        except Exception:  # noqa: BLE001 - an unpicklable certificate: written here instead
-            payload = b""
-        try:
-            with os.fdopen(self.send, "wb") as fh:
-                fh.write(payload)
-        except OSError:  # the child is gone: written here instead
-            pass
-        code = wait_child(self.pid)
-        with os.fdopen(self.receive) as fh:
-            text = fh.read()
-        try:
-            result = json.loads(text) if code == 0 and text else {}
-        except ValueError:
-            result = {}
-        if "oserror" in result:
-            raise OSError(result["oserror"])
-        if cert is None or "written" not in result:
-            return None
-        return {k: Path(v) for k, v in result["written"].items()}

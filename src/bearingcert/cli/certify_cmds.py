@@ -17,7 +17,8 @@ import typer
 
 from bearingcert.cli.common import emit_json, fail
 from bearingcert.errors import BearingCertError, exit_code_for
-from bearingcert.processes import EarlyReportWriter, collector_paused
+from bearingcert.processes import collector_paused
+from bearingcert.reports.early import EarlyReportWriter
 
 __all__ = ["register", "run_certify", "parse_formats", "regenerate_shipped_reports"]
 
@@ -101,8 +102,8 @@ def run_certify(
     """
     # a cold process: a child imports the report stack (matplotlib, fonts, templates) while
     # this one imports the analysis stack and certifies; the child then writes the reports
-    writer = EarlyReportWriter.start(out, formats) if "bearingcert.reports" not in sys.modules \
-        else None
+    writer = EarlyReportWriter.start(out, formats) \
+        if "bearingcert.reports.writer" not in sys.modules else None
     with collector_paused():  # the imports: long-lived objects, no garbage
         from bearingcert.certificate import certify
         from bearingcert.model import load_formation
