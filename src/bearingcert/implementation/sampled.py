@@ -64,7 +64,7 @@ from bearingcert.implementation.controller import (
 from bearingcert.implementation.loop import run_loop
 from bearingcert.implementation.model import IMPLEMENTATION_FIELDS, resolve_implementation
 from bearingcert.implementation.result import SampledRun, SampleRecord
-from bearingcert.rigidity.graph import collision_distance
+from bearingcert.graph import collision_distance
 from bearingcert.simulation.closedloop import initial_state
 from bearingcert.simulation.settings import (
     SETTING_NAMES,
@@ -72,7 +72,7 @@ from bearingcert.simulation.settings import (
     resolve_settings,
     split_overrides,
 )
-from bearingcert.model.expressions import TIME
+from bearingcert.symbolic.expressions import TIME
 from bearingcert.model.formation import leader_displacement
 from bearingcert.model.loader import FormationLike, as_formation
 from bearingcert.symbolic.backends import compile_expression

@@ -24,8 +24,9 @@ from pydantic import (
     model_validator,
 )
 
+from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError
-from bearingcert.model.expressions import PARAMETER_NAME_PATTERN
+from bearingcert.symbolic.expressions import PARAMETER_NAME_PATTERN
 from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
 from bearingcert.types import Integrator, JitPolicy, Newton, ParameterSampling, StartSampling
 
@@ -128,8 +129,6 @@ class GainLimitsSpec(_Model):
 
 
 def _registered_law(value: Any) -> str:
-    from bearingcert.dynamics.laws import get_law
-
     if not isinstance(value, str):
         raise ValueError(f"must be the name of a control law, not {type(value).__name__}")
     try:
@@ -196,7 +195,7 @@ class SimulationSpec(_Model):
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 FiniteInterval = Annotated[list[FiniteFloat], Field(min_length=2, max_length=2)]
-#: A dynamics parameter's name (see :func:`bearingcert.model.expressions.check_parameter_name`).
+#: A dynamics parameter's name (see :func:`bearingcert.symbolic.expressions.check_parameter_name`).
 ParameterName = Annotated[str, Field(pattern=PARAMETER_NAME_PATTERN)]
 
 

@@ -1,7 +1,18 @@
-"""Rigidity: the bearing Laplacian, ``lambda_min(B_ff)`` with proven bounds, uniqueness (Lemma 1) proven either way."""
+"""Rigidity: the bearing Laplacian, ``lambda_min(B_ff)`` with proven bounds, uniqueness (Lemma 1) proven either way.
+
+The graph primitives it builds on (:mod:`bearingcert.graph`: incidence, edge vectors,
+bearings, scale) are re-exported here.
+"""
 
 from __future__ import annotations
 
+from bearingcert.graph import (
+    bearings,
+    edge_lengths,
+    edge_vectors,
+    formation_scale,
+    incidence_matrix,
+)
 from bearingcert.rigidity.analyze import (
     RigidityReport,
     analyze_rigidity,
@@ -19,13 +30,6 @@ from bearingcert.rigidity.eigen import (
     rigidity_rank,
     schur_rank,
     smallest_eigenpairs,
-)
-from bearingcert.rigidity.graph import (
-    bearings,
-    edge_lengths,
-    edge_vectors,
-    formation_scale,
-    incidence_matrix,
 )
 from bearingcert.rigidity.laplacian import (
     DENSE_MAX,
@@ -63,7 +67,6 @@ from bearingcert.rigidity.verified import (
     exact_follower_block,
     float_follower_block_error,
     gamma,
-    interval_of,
     is_positive_definite_exact,
     is_positive_definite_verified,
     lower_bound_lambda_min,
@@ -103,7 +106,6 @@ __all__ = [
     "UNIT_ROUNDOFF",
     "LowerBound",
     "gamma",
-    "interval_of",
     "target_enclosure",
     "exact_follower_block",
     "enclosure_error",

@@ -39,8 +39,8 @@ import scipy.sparse as sps
 
 from bearingcert.dynamics.laws import ControlLaw, get_law
 from bearingcert.errors import ArgumentError, SpecError
-from bearingcert.rigidity.graph import coincident_edges, incidence_matrix
-from bearingcert.model.expressions import (
+from bearingcert.graph import coincident_edges, incidence_matrix
+from bearingcert.symbolic.expressions import (
     ROBOT_ID,
     TIME,
     position_symbols,

@@ -20,6 +20,7 @@ from fractions import Fraction
 import sympy as sp
 
 from bearingcert.errors import ExpressionError
+from bearingcert.symbolic.intervals.arithmetic import interval_of
 
 __all__ = [
     "FUNCTIONS",
@@ -180,27 +181,25 @@ _BINOPS = {
 }
 
 
+#: What the parser calls a rejected syntax node, in the order the node types are tried.
+_DESCRIPTIONS: tuple[tuple[type | tuple[type, ...], str], ...] = (
+    (ast.Attribute, "attribute access"),
+    (ast.Lambda, "lambda"),
+    ((ast.Subscript, ast.Slice), "subscript"),
+    ((ast.List, ast.Tuple, ast.Set, ast.Dict), "container literal"),
+    ((ast.Compare, ast.BoolOp), "comparison or boolean operator"),
+    (ast.IfExp, "conditional expression"),
+    ((ast.ListComp, ast.GeneratorExp, ast.SetComp, ast.DictComp), "comprehension"),
+    (ast.NamedExpr, "assignment"),
+    (ast.Starred, "starred argument"),
+    ((ast.JoinedStr, ast.FormattedValue), "string"),
+)
+
+
 def _describe(node: ast.AST) -> str:
-    if isinstance(node, ast.Attribute):
-        return "attribute access"
-    if isinstance(node, ast.Lambda):
-        return "lambda"
-    if isinstance(node, (ast.Subscript, ast.Slice)):
-        return "subscript"
-    if isinstance(node, (ast.List, ast.Tuple, ast.Set, ast.Dict)):
-        return "container literal"
-    if isinstance(node, (ast.Compare, ast.BoolOp)):
-        return "comparison or boolean operator"
-    if isinstance(node, ast.IfExp):
-        return "conditional expression"
-    if isinstance(node, (ast.ListComp, ast.GeneratorExp, ast.SetComp, ast.DictComp)):
-        return "comprehension"
-    if isinstance(node, ast.NamedExpr):
-        return "assignment"
-    if isinstance(node, ast.Starred):
-        return "starred argument"
-    if isinstance(node, (ast.JoinedStr, ast.FormattedValue)):
-        return "string"
+    for types, description in _DESCRIPTIONS:
+        if isinstance(node, types):
+            return description
     return type(node).__name__
 
 
@@ -410,15 +409,13 @@ def _enclosed_float(expr: sp.Expr) -> float | None:
     ``sympy.N`` is not a proof: ``N(10**50*log(1 + 1/10**50))`` is 0 although
     the value is ``1 - 5e-51``. The constant is enclosed instead by
     outward-rounded interval arithmetic
-    (:func:`bearingcert.rigidity.verified.interval_of`), the precision raised
+    (:func:`bearingcert.symbolic.intervals.interval_of`), the precision raised
     until both ends round to one double (which is then the correctly rounded
     value); when they never do (a value on a rounding boundary, or one the
     enclosure cannot resolve), the double nearest the midpoint, which lies in
     the enclosure up to one rounding. None when the expression cannot be
     enclosed (the caller's float stands; no proof uses it).
     """
-    from bearingcert.rigidity.verified import interval_of  # the spec layer sits below rigidity
-
     lo = hi = None
     for prec in _FLOAT_PRECISIONS:
         try:
