@@ -11,7 +11,7 @@ import math
 from fractions import Fraction
 
 from bearingcert.errors import SpecError
-from bearingcert.model.expressions import parse_number
+from bearingcert.symbolic.expressions import parse_number
 from bearingcert.model.formation.values import _enclosure, _square
 from bearingcert.model.spec import FormationSpec
 
