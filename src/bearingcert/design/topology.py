@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from bearingcert.errors import SolverError, SpecError
-from bearingcert.rigidity.laplacian import projection_blocks
+from bearingcert.rigidity.laplacian import edge_contributions
 from bearingcert.model.formation import Formation
 from bearingcert.model.loader import FormationLike, as_formation, formation_from_dict
 from bearingcert.types import FloatArray, IntArray, RobotId
@@ -77,47 +77,6 @@ def candidate_pairs(positions: FloatArray, n_leaders: int, radius: float | None 
     if radius is not None:
         keep &= np.linalg.norm(x[j] - x[i], axis=1) < radius
     return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)
-
-
-def edge_contributions(positions: FloatArray, pairs: IntArray, n_leaders: int) -> FloatArray:
-    """Return each pair's contribution ``B_ff^(k)`` to the follower block (dense).
-
-    Parameters
-    ----------
-    positions : ndarray, shape (n, p)
-        Target positions, leaders first.
-    pairs : ndarray, shape (N, 2)
-        Candidate edges.
-    n_leaders : int
-        Number of leaders.
-
-    Returns
-    -------
-    ndarray, shape (N, p n_f, p n_f)
-        Summing the contributions of a graph's edges gives its ``B_ff``.
-
-    Examples
-    --------
-    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.]])
-    >>> edge_contributions(x, np.array([[0, 2], [1, 2]]), 2).sum(axis=0)
-    array([[ 1.5, -0.5],
-           [-0.5,  0.5]])
-    """
-    x = np.asarray(positions, dtype=float)
-    n, p = x.shape
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    d = p * (n - n_leaders)
-    P = projection_blocks(x, pairs)
-    out = np.zeros((pairs.shape[0], d, d))
-    k = np.arange(pairs.shape[0])
-    a = np.arange(p)
-    fi, fj = pairs[:, 0] - n_leaders, pairs[:, 1] - n_leaders
-    for fu, fv, sign in ((fi, fi, 1.0), (fj, fj, 1.0), (fi, fj, -1.0), (fj, fi, -1.0)):
-        ok = (fu >= 0) & (fv >= 0)
-        rows = fu[ok, None, None] * p + a[None, :, None]
-        cols = fv[ok, None, None] * p + a[None, None, :]
-        out[k[ok, None, None], rows, cols] += sign * P[ok]
-    return out
 
 
 def _lambda_min(M: FloatArray) -> float:

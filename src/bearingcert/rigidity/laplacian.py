@@ -22,6 +22,7 @@ from bearingcert.types import FloatArray, IntArray
 __all__ = [
     "DENSE_MAX",
     "projection_blocks",
+    "edge_contributions",
     "bearing_laplacian",
     "partition_laplacian",
     "follower_block",
@@ -66,6 +67,47 @@ def projection_blocks(positions: FloatArray, edges: IntArray) -> FloatArray:
     s = (y * y).sum(axis=-1)
     q = y[:, :, None] * y[:, None, :] / s[:, None, None]
     return np.eye(p)[None, :, :] - q
+
+
+def edge_contributions(positions: FloatArray, pairs: IntArray, n_leaders: int) -> FloatArray:
+    """Return each pair's contribution ``B_ff^(k)`` to the follower block (dense).
+
+    Parameters
+    ----------
+    positions : ndarray, shape (n, p)
+        Target positions, leaders first.
+    pairs : ndarray, shape (N, 2)
+        Candidate edges.
+    n_leaders : int
+        Number of leaders.
+
+    Returns
+    -------
+    ndarray, shape (N, p n_f, p n_f)
+        Summing the contributions of a graph's edges gives its ``B_ff``.
+
+    Examples
+    --------
+    >>> x = np.array([[0., 0.], [1., 0.], [1., 1.]])
+    >>> edge_contributions(x, np.array([[0, 2], [1, 2]]), 2).sum(axis=0)
+    array([[ 1.5, -0.5],
+           [-0.5,  0.5]])
+    """
+    x = np.asarray(positions, dtype=float)
+    n, p = x.shape
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    d = p * (n - n_leaders)
+    P = projection_blocks(x, pairs)
+    out = np.zeros((pairs.shape[0], d, d))
+    k = np.arange(pairs.shape[0])
+    a = np.arange(p)
+    fi, fj = pairs[:, 0] - n_leaders, pairs[:, 1] - n_leaders
+    for fu, fv, sign in ((fi, fi, 1.0), (fj, fj, 1.0), (fi, fj, -1.0), (fj, fi, -1.0)):
+        ok = (fu >= 0) & (fv >= 0)
+        rows = fu[ok, None, None] * p + a[None, :, None]
+        cols = fv[ok, None, None] * p + a[None, None, :]
+        out[k[ok, None, None], rows, cols] += sign * P[ok]
+    return out
 
 
 def _triplets(blocks: FloatArray, edges: IntArray, p: int) -> tuple[IntArray, IntArray, FloatArray]:

@@ -19,6 +19,7 @@ from bearingcert.rigidity.eigen import (
 )
 from bearingcert.rigidity.laplacian import (
     bearing_laplacian,
+    edge_contributions,
     follower_block,
     laplacian_row_bound,
 )
@@ -298,8 +299,8 @@ def strengthening_edges(
     """The single added edges that raise ``lambda_min(B_ff)`` most (a unique formation).
 
     Every pair with a follower that is not yet an edge is tried: ``B_ff`` plus the pair's
-    projection ``P_k = I - z_k z_k^T`` on its follower blocks (floats, dense
-    ``eigvalsh``: a ranking, not a proof).
+    contribution (:func:`~bearingcert.rigidity.laplacian.edge_contributions`, the same
+    projection blocks as ``B_ff``; floats, dense ``eigvalsh``: a ranking, not a proof).
 
     Parameters
     ----------
@@ -342,19 +343,9 @@ def strengthening_edges(
         for j in range(max(i + 1, n_leaders), n):
             if (i, j) in have:
                 continue
-            z = x[j] - x[i]
-            r = float(np.linalg.norm(z))
-            if r == 0.0:
+            if not np.linalg.norm(x[j] - x[i]) > 0.0:
                 continue
-            P = np.eye(p) - np.outer(z, z) / r**2
-            M = B.copy()
-            for u, v in ((i, j), (j, i)):
-                if u >= n_leaders:
-                    a = (u - n_leaders) * p
-                    M[a:a + p, a:a + p] += P
-                    if v >= n_leaders:
-                        b = (v - n_leaders) * p
-                        M[a:a + p, b:b + p] -= P
+            M = B + edge_contributions(x, np.array([[i, j]]), n_leaders)[0]
             out.append({"edge": (ids[i], ids[j]), "lambda_min": float(np.linalg.eigvalsh(M)[0])})
     out.sort(key=lambda d: -d["lambda_min"])
     return out[:top]
