@@ -234,23 +234,8 @@ def _hanging(text: str, width: int = 118) -> list[tuple[str, str]]:
             for k, part in enumerate(textwrap.wrap(text, width))]
 
 
-def render_campaign_pdf(result: Any, figures: dict[str, tuple[Figure, str]] | None = None
-                        ) -> bytes:
-    """Render ``campaign.pdf``: text pages (summary, levels, worst cases), then the figures.
-
-    Parameters
-    ----------
-    result : CampaignResult
-        The campaign.
-    figures : dict, optional
-        :func:`campaign_figures`'s output (drawn when omitted).
-
-    Returns
-    -------
-    bytes
-    """
-    figures = campaign_figures(result) if figures is None else figures
-    ctx = _context(result)
+def _pdf_lines(result: Any, ctx: dict[str, Any]) -> list[tuple[str, str]]:
+    """The text pages of ``campaign.pdf`` as ``(text, style)`` lines, already wrapped."""
     lines: list[tuple[str, str]] = [(f"bearingcert campaign: {ctx['name']}", "title"),
                                     ("", "body")]
     for text in textwrap.wrap(ctx["headline"], 95):
@@ -282,6 +267,26 @@ def render_campaign_pdf(result: Any, figures: dict[str, tuple[Figure, str]] | No
         for c in w.commands:
             for k, part in enumerate(textwrap.wrap(c, 116)):
                 lines.append(("    " + part, "mono"))
+    return lines
+
+def render_campaign_pdf(result: Any, figures: dict[str, tuple[Figure, str]] | None = None
+                        ) -> bytes:
+    """Render ``campaign.pdf``: text pages (summary, levels, worst cases), then the figures.
+
+    Parameters
+    ----------
+    result : CampaignResult
+        The campaign.
+    figures : dict, optional
+        :func:`campaign_figures`'s output (drawn when omitted).
+
+    Returns
+    -------
+    bytes
+    """
+    figures = campaign_figures(result) if figures is None else figures
+    ctx = _context(result)
+    lines = _pdf_lines(result, ctx)
     sizes = {"title": (14, 20, "bold", "#1f2328"), "h2": (11, 17, "bold", "#1f2328"),
              "body": (9, 12, "normal", "#1f2328"), "alert": (9, 12, "bold", "#cf222e"),
              "mono": (7, 9.5, "normal", "#1f2328")}
