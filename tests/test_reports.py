@@ -657,3 +657,66 @@ def test_only_a_certified_run_is_labelled_certified(cert, tmp_path):
     html = write_report(empirical, tmp_path / "e", ("html",))["html"].read_text()
     assert "law (3) (certified)" not in html and "certified</text>" not in html
     assert "law (3) (the spec&#39;s law)" in html and "law (3), the spec's law</text>" in html
+
+
+class _Tables(HTMLParser):
+    """The HTML's tables: each a list of rows, each row its cells' text."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tables: list[list[list[str]]] = []
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr" and self.tables:
+            self.tables[-1].append([])
+        elif tag in ("td", "th") and self.tables:
+            self._cell = []
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self._cell is not None:
+            self.tables[-1][-1].append("".join(self._cell))
+            self._cell = None
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+def _in_order(text: str, needles: list[str], start: int = 0) -> int:
+    """Every needle found in ``text`` after the one before it; the position after the last."""
+    for needle in needles:
+        found = text.find(needle, start)
+        assert found >= 0, f"{needle!r} missing (or out of order) after position {start}"
+        start = found + len(needle)
+    return start
+
+
+def test_pdf_text_holds_the_verdict_every_heading_and_every_row(written):
+    """The PDF's text (pymupdf), read against the certificate JSON and the HTML: the verdict
+    on page 1, every section heading in the HTML's order, each check's row (title, role,
+    status) in the JSON's order, and every row of every HTML table, cell by cell."""
+    import html as html_mod
+
+    pymupdf = pytest.importorskip("pymupdf")
+    doc = pymupdf.open(str(written["pdf"]))
+    pages = [_squash(page.get_text()) for page in doc]
+    text = "".join(pages)
+    data = json.loads(written["json"].read_text(encoding="utf-8"))
+    page_html = written["html"].read_text(encoding="utf-8")
+    assert data["verdict"].upper() in pages[0]
+    headings = [html_mod.unescape(h) for h in re.findall(r"<h2>([^<]+)</h2>", page_html)]
+    assert len(headings) == len(SECTIONS)
+    _in_order(text, [_squash(h) for h in headings])
+    start = text.find(_squash("Every check."))
+    assert start >= 0
+    for check in data["checks"]:
+        start = _in_order(text, [_squash(check["title"]), check["role"], check["status"]], start)
+    parser = _Tables()
+    parser.feed(page_html)
+    assert len(parser.tables) > 10
+    for table in parser.tables:
+        for row in table:
+            _in_order(text, [_squash(cell) for cell in row if cell.strip()])
