@@ -1,5 +1,5 @@
 """The PDF report: a page typesetter on matplotlib (core fonts, wrapped text, tables) and the
-figures copied onto its pages."""
+figures copied onto its pages; kept against reportlab (docs/architecture.md, benchmarks/)."""
 
 from __future__ import annotations
 
