@@ -29,6 +29,32 @@ LAMBDA = 8 / 13 - 1e-9  # a proven lower bound: lambda_min(B_ff) = 8/13 (closed 
 _SOLUTIONS: dict = {}
 
 
+def _mp_field():
+    """The triangle's regularised closed loop, written out by hand in mpmath (the working dps)."""
+    a, b, psit, eps = 1, 10, mm.mpf(1) / 2, mm.mpf(10) ** -6
+    leaders = [(mm.mpf(0), mm.mpf(0)), (mm.mpf(2), mm.mpf(0))]
+    tgt = (mm.mpf(1), mm.mpf(3) / 2)
+    zs = []
+    for lx, ly in leaders:  # z*_ij = (x*_j - x*_i)/||.|| for i the follower, j a leader
+        dx, dy = lx - tgt[0], ly - tgt[1]
+        n = mm.sqrt(dx * dx + dy * dy)
+        zs.append((dx / n, dy / n))
+
+    def F(t, X):
+        x, y = X
+        u = [mm.mpf(3) / 10 * mm.sin(x + t), mm.mpf(3) / 10 * mm.cos(y)]
+        for (lx, ly), (zx, zy) in zip(leaders, zs):
+            dx, dy = lx - x, ly - y
+            n = mm.sqrt(dx * dx + dy * dy)
+            xi = (dx / n - zx, dy / n - zy)
+            q = xi[0] ** 2 + xi[1] ** 2
+            for k in range(2):
+                u[k] += a * xi[k] + b * psit**2 * xi[k] / (q + eps)
+        return u
+
+    return F
+
+
 def _reference(x0, times, dps=50):
     """The triangle's regularised closed loop at 50 digits (hand-written, mpmath odefun).
 
@@ -36,32 +62,49 @@ def _reference(x0, times, dps=50):
     """
     key = (tuple(float(v) for v in x0), dps)
     with mm.workdps(dps):
-        if key in _SOLUTIONS:
-            sol = _SOLUTIONS[key]
-            return [[sol(mm.mpf(float(t)))[k] for k in range(2)] for t in times]
-        a, b, psit, eps = 1, 10, mm.mpf(1) / 2, mm.mpf(10) ** -6
-        leaders = [(mm.mpf(0), mm.mpf(0)), (mm.mpf(2), mm.mpf(0))]
-        tgt = (mm.mpf(1), mm.mpf(3) / 2)
-        zs = []
-        for lx, ly in leaders:  # z*_ij = (x*_j - x*_i)/||.|| for i the follower, j a leader
-            dx, dy = lx - tgt[0], ly - tgt[1]
-            n = mm.sqrt(dx * dx + dy * dy)
-            zs.append((dx / n, dy / n))
-
-        def F(t, X):
-            x, y = X
-            u = [mm.mpf(3) / 10 * mm.sin(x + t), mm.mpf(3) / 10 * mm.cos(y)]
-            for (lx, ly), (zx, zy) in zip(leaders, zs):
-                dx, dy = lx - x, ly - y
-                n = mm.sqrt(dx * dx + dy * dy)
-                xi = (dx / n - zx, dy / n - zy)
-                q = xi[0] ** 2 + xi[1] ** 2
-                for k in range(2):
-                    u[k] += a * xi[k] + b * psit**2 * xi[k] / (q + eps)
-            return u
-
-        sol = _SOLUTIONS[key] = mm.odefun(F, 0, [mm.mpf(v) for v in x0])
+        if key not in _SOLUTIONS:
+            _SOLUTIONS[key] = mm.odefun(_mp_field(), 0, [mm.mpf(v) for v in x0])
+        sol = _SOLUTIONS[key]
         return [[sol(mm.mpf(float(t)))[k] for k in range(2)] for t in times]
+
+
+# Dormand-Prince 5(4) (exact rational coefficients): the stiff reference through a sliding onset
+_DP_C = [(0, 1), (1, 5), (3, 10), (4, 5), (8, 9), (1, 1), (1, 1)]
+_DP_A = [[], [(1, 5)], [(3, 40), (9, 40)], [(44, 45), (-56, 15), (32, 9)],
+         [(19372, 6561), (-25360, 2187), (64448, 6561), (-212, 729)],
+         [(9017, 3168), (-355, 33), (46732, 5247), (49, 176), (-5103, 18656)],
+         [(35, 384), (0, 1), (500, 1113), (125, 192), (-2187, 6784), (11, 84)]]
+_DP_E = [(71, 57600), (0, 1), (-71, 16695), (71, 1920), (-17253, 339200), (22, 525), (-1, 40)]
+
+
+def _stiff_reference(x0, times, dps=50, tol=1e-16):
+    """The same closed loop through its boundary layer: adaptive Dormand-Prince 5(4) at ``dps``
+    digits with the local error held below ``tol`` (steps down to the layer's time scale,
+    about 1e-8; tol 1e-14 and 1e-18 agree to 1e-14 at t = 0.1 from (3.5, 2.5))."""
+    with mm.workdps(dps):
+        q = lambda r: mm.mpf(r[0]) / r[1]  # noqa: E731
+        C = [q(c) for c in _DP_C]
+        A = [[q(a) for a in row] for row in _DP_A]
+        Er = [q(e) for e in _DP_E]
+        F, tol_ = _mp_field(), mm.mpf(tol)
+        t, x, h = mm.mpf(0), [mm.mpf(float(v)) for v in x0], mm.mpf(10) ** -6
+        k1, out = F(t, x), []
+        for T in times:
+            T = mm.mpf(float(T))
+            while t < T:
+                hh = min(h, T - t)
+                ks = [k1]
+                for s in range(1, 7):
+                    xs = [x[d] + hh * sum(A[s][j] * ks[j][d] for j in range(s)) for d in range(2)]
+                    ks.append(F(t + C[s] * hh, xs))
+                err = max(abs(hh * sum(Er[j] * ks[j][d] for j in range(7))) for d in range(2))
+                if err <= tol_:
+                    x = [x[d] + hh * sum(A[6][j] * ks[j][d] for j in range(6)) for d in range(2)]
+                    t, k1 = t + hh, ks[6]
+                fac = mm.mpf(9) / 10 * (tol_ / err) ** (mm.mpf(1) / 5) if err > 0 else 5
+                h = hh * min(5, max(mm.mpf(1) / 5, fac))
+            out.append(list(x))
+        return out
 
 
 @pytest.fixture(scope="module")
@@ -132,18 +175,134 @@ def test_enclosure_at_T_bounds_the_reference_error():
     assert exact <= c.e_T_upper < exact + 1e-3
 
 
-def test_a_sliding_onset_stops_the_enclosure_and_nothing_is_certified():
-    """The start (3.5, 2.5) slides on edge 1-3 at t = 0.0899 before it reaches the ball
-    (t = 0.169): the enclosure stops there and says so; the verdict is not certified."""
+def _onset_start():
     f = load_formation("triangle-far")
     spec = f.spec.model_dump(mode="json", exclude_none=True)
     spec["robots"][2]["initial"] = [3.5, 2.5]
-    g = formation_from_dict(spec)
+    return formation_from_dict(spec)
+
+
+def test_without_the_sliding_aware_step_a_sliding_onset_stops_the_enclosure():
+    """The start (3.5, 2.5) slides on edge 1-3 at t = 0.0899 before it reaches the ball
+    (t = 0.2145): the plain step (16.2) alone stops there and says so."""
+    fld = closed_loop_field(_onset_start())
+    x0 = np.array([3.5, 2.5])
+    enc = enclose_transient(fld, x0, x0, 0.2, sliding=0.0)
+    assert not enc.complete and 0.08 < enc.stopped_at < 0.0905
+    assert enc.reached == enc.times[-1] == enc.stopped_at and "could not pass" in enc.reason
+    assert len(enc.tube_lo) == len(enc.times) - 1
+
+
+@pytest.fixture(scope="module")
+def onset():
+    fld = closed_loop_field(_onset_start())
+    x0 = np.array([3.5, 2.5])
+    return enclose_transient(fld, x0, x0, 0.1)
+
+
+def test_the_sliding_aware_step_passes_the_onset_inside_the_50_digit_reference(onset):
+    """Through the onset (0.0899) and 0.01 of sliding: every sampled node box and step tube
+    holds the 50-digit Dormand-Prince solution resolved through the boundary layer."""
+    enc = onset
+    assert enc.complete and "in sliding coordinates" in enc.reason
+    near = np.nonzero((enc.times > 0.0895) & (enc.times < 0.0901))[0]
+    idx = sorted(set(np.linspace(0, len(enc.times) - 1, 10).astype(int)) |
+                 set(near[np.linspace(0, len(near) - 1, 8).astype(int)]))
+    mids = [0.5 * (enc.times[k] + enc.times[k + 1]) for k in idx[:-1]]
+    times = sorted([(float(enc.times[k]), "node", k) for k in idx] +
+                   [(m, "tube", k) for m, k in zip(mids, idx[:-1])])
+    ref = _stiff_reference([3.5, 2.5], [t for t, _, _ in times])
+    for (t, kind, k), r in zip(times, ref):
+        lo, hi = (enc.lo[k], enc.hi[k]) if kind == "node" else (enc.tube_lo[k], enc.tube_hi[k])
+        for d in range(2):
+            assert lo[d] <= r[d] <= hi[d], (t, kind, d)
+    # the layer is passed, not papered over: the width after it is back to that before it
+    k = int(np.searchsorted(enc.times, 0.085))
+    assert np.max(enc.hi[-1] - enc.lo[-1]) < 2 * np.max(enc.hi[k] - enc.lo[k]) < 2e-3
+    # the 50-digit reference agrees with the (independent) Taylor reference before the onset
+    a = _stiff_reference([3.5, 2.5], [0.05])[0]
+    b = _reference([3.5, 2.5], [0.05], dps=20)[0]
+    assert all(abs(float(a[d] - b[d])) < 1e-12 for d in range(2))
+
+
+def test_the_onset_start_is_certified_by_the_hybrid_certificate():
+    g = _onset_start()
     pat = pattern_certificate(g, LAMBDA)
+    assert not pat.holds and pat.e0_upper >= pat.radius  # outside every ball
     c = prefix_certificate(g, pat, a=1.0, b=10.0, eps=1e-6)
-    assert not c.holds and c.attempted
-    assert c.stopped_at is not None and 0.08 < c.stopped_at < 0.0905 < c.T
-    assert "stopped" in c.reason and c.suffix is None
+    assert c.holds, c.reason
+    assert 0.0899 < c.T and c.stopped_at is None and c.e_T_upper < pat.radius
+
+
+# a sliding state of the onset start (t = 0.095): edge length, gain, other forces' normal part
+_U, _C, _A, _EPS, _G = 3.88, 2.5, 1.0, 1e-6, 2.6
+
+
+def _rate(G=_G):
+    from bearingcert.proofs.prefix.comparison import own_rate
+
+    u, c, a, eps = arb(_U), arb(_C), arb(_A), arb(_EPS)
+    return lambda v: own_rate(v, u, c, a, eps, 1) + arb(G)
+
+
+def _barrier_roots():
+    """The ends of the barrier range in closed form at 50 digits: (a + c/(w + eps)) s = G with
+    s = nu/u = sin(theta), w = 2 - 2 cos(theta) (nu' < 0 at nu = u s exactly between them)."""
+    with mm.workdps(50):
+        def g(s):
+            w = 2 - 2 * mm.sqrt(1 - s * s)
+            return (_A + _C / (w + mm.mpf(_EPS))) * s - _G
+        lo = mm.findroot(g, mm.mpf(_G) * _EPS / _C)
+        hi = mm.findroot(g, (mm.mpf("0.5"), mm.mpf("0.99")), solver="bisect")
+        return float(lo) * _U, float(hi) * _U
+
+
+def test_a_constant_barrier_is_proven_exactly_inside_its_valid_range():
+    """The barrier {nu <= eta} (the lead's idea (b), the constant upper function): the check
+    accepts it inside the closed-form range and refuses it outside, and the sketch's sufficient
+    condition c sqrt(w)(1 - w/4) > F (w + eps) (a dropped) lies inside the proven range."""
+    from bearingcert.proofs.prefix.comparison import slope_gap
+
+    lo, hi = _barrier_roots()
+    hs = arb(1e-4)
+    for nu, ok in ((0.9 * lo, False), (1.1 * lo, True), (0.5 * hi, True), (0.9 * hi, True),
+                   (1.02 * hi, False), (-1.1 * lo, False)):
+        assert (slope_gap(nu, nu, hs, _rate()) < 0) is ok, (nu, lo, hi)
+    for eta in (1e-11, 1e-8, 1e-4, 0.1, 0.5):
+        if _C * math.sqrt(eta) * (1 - eta / 4) > _G * (eta + _EPS):
+            s = math.sqrt(eta * (1 - eta / 4))
+            assert slope_gap(_U * s, _U * s, hs, _rate()) < 0, eta
+
+
+def test_an_upper_function_from_an_underestimated_force_is_refused():
+    """A float guess made with the other forces 10 % too small is not an upper function of the
+    true equation: the check refuses it; the step's own answer is what the check proved."""
+    from bearingcert.proofs.prefix import comparison as sliding
+
+    v0, h = 4e-6, 1e-5
+    rate = _rate()
+    phi_true = lambda v: sliding._phi_float(v, _U, _C, _A, _EPS, 1, _G)  # noqa: E731
+    phi_low = lambda v: sliding._phi_float(v, _U, _C, _A, _EPS, 1, 0.9 * _G)  # noqa: E731
+    low = sliding._guess(v0, h, phi_low, _U)
+    true = sliding._guess(v0, h, phi_true, _U)
+    assert low < true
+    assert not slope_gap_ok(low, v0, h, rate)
+    got = sliding.normal_upper(v0, arb(_G), arb(_U), arb(_C), arb(_A), arb(_EPS), 1, arb(h))
+    assert got is not None and got[0] >= true * (1 - 1e-9) > low
+    # and it is above the scalar equation's own solution (50 digits, mpmath odefun), tightly
+    with mm.workdps(50):
+        def rhs(t, v):
+            s_ = v / _U
+            w = 2 - 2 * mm.sqrt(1 - s_ * s_)
+            return -(_A + _C / (w + mm.mpf(_EPS))) * s_ + _G
+        exact = float(mm.odefun(rhs, 0, mm.mpf(v0))(mm.mpf(h)))
+    assert exact <= got[0] < 1.1 * exact
+
+
+def slope_gap_ok(v1, v0, h, rate):
+    from bearingcert.proofs.prefix.comparison import slope_gap
+
+    return slope_gap(v0, v1, arb(h), rate) < 0
 
 
 def test_pattern_certificate_from_a_given_error_bound():
@@ -233,13 +392,13 @@ def test_certify_cli_certifies_the_far_start_and_writes_the_prefix(tmp_path):
 
 
 def test_an_enclosure_is_not_reported_past_what_it_proved():
-    """Asked for T beyond an onset, the enclosure's boxes end where it stopped."""
+    """Asked for T beyond where it can go, the enclosure's boxes end where it stopped."""
     f = load_formation("triangle-far")
     fld = closed_loop_field(f)
     x0 = np.array([3.5, 2.5])
-    enc = enclose_transient(fld, x0, x0, 0.2)
+    enc = enclose_transient(fld, x0, x0, 0.2, max_attempts=300)
     assert not enc.complete and enc.reached == enc.times[-1] == enc.stopped_at < 0.2
-    assert len(enc.tube_lo) == len(enc.times) - 1
+    assert len(enc.tube_lo) == len(enc.times) - 1 == enc.steps and "300 step" in enc.reason
 
 
 def test_replace_keeps_the_dataclass_shape():
@@ -262,7 +421,7 @@ def test_a_result_is_not_reused_for_another_start_or_horizon():
     moved = dataclasses.replace(other, sha256=f.sha256)  # same hash, another start
     again = prefix_certificate(moved, pattern_certificate(moved, LAMBDA), a=1.0, b=10.0,
                                eps=1e-6)
-    assert first.holds and not again.holds and again.stopped_at is not None
+    assert first.holds and again.T != first.T and again.steps != first.steps
     spec["robots"][2]["initial"] = [1, 4]
     spec["simulation"]["horizon"] = 0.05  # too short to reach the ball: T is not found
     short = dataclasses.replace(formation_from_dict(spec), sha256=f.sha256)

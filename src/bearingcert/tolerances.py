@@ -46,6 +46,7 @@ __all__ = [
     "PREFIX_MAX_T",
     "PREFIX_TIME_BUDGET_S",
     "PREFIX_MAX_ATTEMPTS",
+    "PREFIX_SLIDING_XI",
     "LEADER_ENUMERATION_MAX",
     "LEADER_DENSE_MAX",
     "LEADER_BATCH_BYTES",
@@ -179,6 +180,10 @@ PREFIX_MAX_T = 20.0
 #: wall-time budget below on any machine that is not heavily loaded, so where an enclosure stops
 #: is the same on every run (the shipped cases stop far earlier, at their sliding onsets).
 PREFIX_MAX_ATTEMPTS = 3000
+#: An edge whose bearing error along the enclosure's centre is below this norm is carried by its
+#: normal coordinate and a scalar nonlinear comparison (the sliding-aware step, docs/theory.md
+#: section 16.5): a choice of coordinates, never a proof step (every choice is checked).
+PREFIX_SLIDING_XI = 0.05
 #: Wall time (seconds) of one enclosure; when spent it stops and says where ("not proven"): a
 #: safety net (under a load average of 10 on 2 cores bipyramid-3d needed 27 s for 156 steps).
 PREFIX_TIME_BUDGET_S = 90.0

@@ -2,6 +2,9 @@
 
 * :mod:`~bearingcert.proofs.prefix.jets` — ball arithmetic and jets for spec expressions;
 * :mod:`~bearingcert.proofs.prefix.field` — the closed loop in floats and in balls;
+* :mod:`~bearingcert.proofs.prefix.steps` — the pieces every validated step shares;
+* :mod:`~bearingcert.proofs.prefix.comparison` — a sliding edge's scalar nonlinear comparison;
+* :mod:`~bearingcert.proofs.prefix.sliding` — the sliding-aware step (docs/theory.md 16.5);
 * :mod:`~bearingcert.proofs.prefix.enclosure` — the validated integrator.
 """
 

@@ -36,8 +36,11 @@ from scipy.integrate import solve_ivp
 
 from bearingcert.proofs.prefix.field import ClosedLoopField
 from bearingcert.proofs.prefix.jets import NotEnclosable, arb_hull
+from bearingcert.proofs.prefix.sliding import mixed_error, sliding_edges, sliding_try
+from bearingcert.proofs.prefix.steps import (centre_defect, edge_lower, eigenbasis,
+                                             supersolution, upper)
 from bearingcert.types import FloatArray
-from bearingcert.tolerances import PREFIX_MAX_ATTEMPTS
+from bearingcert.tolerances import PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI
 
 __all__ = ["PrefixEnclosure", "enclose_transient", "PREFIX_METHOD"]
 
@@ -104,46 +107,6 @@ class PrefixEnclosure:
         return self.stopped_at is None
 
 
-def _up(x: arb) -> float:
-    return float(x.upper())
-
-
-def _basis(J: FloatArray) -> FloatArray | None:
-    """A real eigenbasis of ``J`` (real and imaginary parts for complex pairs), or None."""
-    if not np.isfinite(J).all():
-        return None
-    try:
-        w, V = np.linalg.eig(J)
-    except (np.linalg.LinAlgError, ValueError):
-        return None
-    N = len(w)
-    out = np.empty((N, N))
-    k = 0
-    done = np.zeros(N, dtype=bool)
-    for i in range(N):
-        if done[i]:
-            continue
-        if abs(w[i].imag) <= 1e-12 * max(1.0, abs(w[i])):
-            out[:, k] = V[:, i].real
-            done[i] = True
-            k += 1
-        else:
-            out[:, k] = V[:, i].real
-            out[:, k + 1] = V[:, i].imag
-            done[i] = True
-            partner = np.argmin(np.abs(w - np.conj(w[i])) + done * 1e300)
-            done[partner] = True
-            k += 2
-        if k >= N:
-            break
-    if k != N:
-        return None
-    out /= np.linalg.norm(out, axis=0)
-    if not np.isfinite(out).all() or np.linalg.cond(out) > 1e8:
-        return None
-    return out
-
-
 class _Frame:
     """Coordinates ``eps = W e`` with ``W`` the exact inverse of a float matrix ``V``."""
 
@@ -163,7 +126,19 @@ class _Frame:
             s = arb(0)
             for j in range(self.N):
                 s += arb(C[i, j].abs_upper()) * arb(float(E[j]))
-            out[i] = _up(s)
+            out[i] = upper(s)
+        return out
+
+    def take(self, B: arb_mat, mags: FloatArray) -> FloatArray:
+        """Upper bound of ``|W B| mags`` (an error ``B [-mags, mags]`` in this frame)."""
+        C = self.W * B
+        out = np.empty(self.N)
+        for i in range(self.N):
+            s = arb(0)
+            for j in range(C.ncols()):
+                if mags[j] > 0:
+                    s += arb(C[i, j].abs_upper()) * arb(float(mags[j]))
+            out[i] = upper(s)
         return out
 
     def box(self, lo_c: FloatArray, hi_c: FloatArray, G: FloatArray) -> list[arb]:
@@ -189,48 +164,8 @@ def _metzler(frame: _Frame, J: list[list[arb]]) -> FloatArray:
     M = np.empty((N, N))
     for i in range(N):
         for j in range(N):
-            M[i, j] = _up(A[i, j]) if i == j else float(A[i, j].abs_upper())
+            M[i, j] = upper(A[i, j]) if i == j else float(A[i, j].abs_upper())
     return M
-
-
-def _supersolution(M: FloatArray, g: FloatArray, E0: FloatArray, h: float, hb: arb
-                   ) -> FloatArray | None:
-    """``E1`` with ``(E1 - E0)/h >= M E0 + g`` and ``>= M E1 + g`` (proven), or None.
-
-    ``h`` is the step in floats (for the guess), ``hb`` a ball around the exact step.
-    """
-    N = len(E0)
-    if not (np.isfinite(M).all() and np.isfinite(g).all()):
-        return None
-    I = np.eye(N)
-    boost = np.zeros(N)
-    Eb, gb = [arb(float(v)) for v in E0], [arb(float(v)) for v in g]
-    for _ in range(6):
-        try:
-            E1 = np.linalg.solve(I - h * M, E0 + h * g + boost)
-        except np.linalg.LinAlgError:
-            return None
-        if not (np.isfinite(E1).all() and (E1 >= 0).all()):
-            return None
-        E1 = E1 * (1 + 1e-9) + 1e-300
-        E1b = [arb(float(v)) for v in E1]
-        ok, deficit = True, np.zeros(N)
-        for i in range(N):
-            slope = (E1b[i] - Eb[i]) / hb
-            for E in (Eb, E1b):
-                rhs = gb[i]
-                for j in range(N):
-                    rhs += arb(float(M[i, j])) * E[j]
-                gap = _up(rhs - slope)
-                if not gap <= 0:
-                    ok = False
-                    deficit[i] = max(deficit[i], h * gap if math.isfinite(gap) else math.inf)
-        if ok:
-            return E1
-        if not np.isfinite(deficit).all():
-            return None
-        boost = boost + 2 * deficit + 1e-300
-    return None
 
 
 def enclose_transient(
@@ -244,6 +179,7 @@ def enclose_transient(
     time_budget: float = 120.0,
     max_attempts: int = PREFIX_MAX_ATTEMPTS,
     refresh: bool = True,
+    sliding: float = PREFIX_SLIDING_XI,
 ) -> PrefixEnclosure:
     """Enclose every trajectory of the closed loop from the box ``[lo0, hi0]`` on ``[0, T]``.
 
@@ -265,6 +201,10 @@ def enclose_transient(
         practice, so that where an enclosure stops does not depend on the machine's load.
     refresh : bool
         Take a fresh eigenbasis at every step (else only when a step fails).
+    sliding : float
+        Edges whose bearing error along the centre is below this norm are carried by their
+        normal coordinates (the sliding-aware step, docs/theory.md section 16.5); 0 turns the
+        sliding-aware step off.
 
     Returns
     -------
@@ -286,12 +226,13 @@ def enclose_transient(
     c0 = 0.5 * (lo0 + hi0)
     centre = _Centre(fld, c0, T, max_step, started + time_budget)
     times, los, his, tlo, thi, centres = [0.0], [lo0.copy()], [hi0.copy()], [], [], [c0]
-    V0 = _basis(fld.jacobian(0.0, c0)) if N > 1 else np.eye(N)
+    V0 = eigenbasis(fld.jacobian(0.0, c0)) if N > 1 else np.eye(N)
     frame = _Frame(V0 if V0 is not None else np.eye(N))
     e_box = [arb_hull(float(l), float(h)) - arb(float(c)) for l, h, c in zip(lo0, hi0, c0)]
-    E = np.array([_up(v.abs_upper() + 0) for v in frame.apply(e_box)])
+    E = np.array([upper(v.abs_upper() + 0) for v in frame.apply(e_box)])
     t0, x0 = 0.0, c0
-    steps = rejected = 0
+    mixed = None  # (frame, E, lo, hi) while in sliding coordinates (docs/theory.md 16.5)
+    steps = rejected = slid = 0
     min_edge = math.inf
     h = min(max_step, T) / 8
     reason = ""
@@ -312,16 +253,29 @@ def enclose_transient(
         t1, x1 = got
         hh = t1 - t0
         done = None
-        if N > 1 and refresh:
-            # a fresh eigenbasis at the step's middle: the stiff directions decouple
-            Vn = _basis(fld.jacobian(0.5 * (t0 + t1), 0.5 * (x0 + x1)))
-            if Vn is not None:
-                new = _Frame(Vn)
-                done = _step(fld, new, new.transfer(frame, E), t0, t1, x0, x1)
-                if done is not None:
-                    frame = new
-        if done is None:
-            done = _step(fld, frame, E, t0, t1, x0, x1)
+        edges = sliding_edges(fld, x0, sliding) if sliding > 0 else []
+        if mixed is not None:
+            B, mags = mixed_error(*mixed, x0)
+        if edges:
+            # near a sliding onset: the sliding edges by their normal coordinates (16.5)
+            got_m = sliding_try(fld, edges, mixed, B if mixed is not None else frame.Vb,
+                                mags if mixed is not None else E, t0, t1, x0, x1)
+            if got_m is not None:
+                mf, (Em, nlo, nhi, X, edge, box) = got_m
+                done = True
+        else:
+            start = frame.take(B, mags) if mixed is not None else E
+            if N > 1 and refresh:
+                # a fresh eigenbasis at the step's middle: the stiff directions decouple
+                Vn = eigenbasis(fld.jacobian(0.5 * (t0 + t1), 0.5 * (x0 + x1)))
+                if Vn is not None:
+                    new = _Frame(Vn)
+                    done = _step(fld, new, new.take(B, mags) if mixed is not None else
+                                 new.transfer(frame, E), t0, t1, x0, x1)
+                    if done is not None:
+                        frame = new
+            if done is None:
+                done = _step(fld, frame, start, t0, t1, x0, x1)
         if done is None:
             rejected += 1
             h = hh / 2
@@ -331,11 +285,16 @@ def enclose_transient(
                           f"rejected, below the minimum {min_step:.1g})")
                 break
             continue
-        E, X, edge = done
+        if edges:
+            mixed = (mf, Em, nlo, nhi)
+            slid += 1
+        else:
+            E, X, edge = done
+            mixed = None
+            box = frame.box(x1, x1, E)
         steps += 1
         min_edge = min(min_edge, edge)
         t0, x0 = t1, x1
-        box = frame.box(x1, x1, E)
         times.append(t1)
         los.append(np.array([float(b.lower()) for b in box]))
         his.append(np.array([float(b.upper()) for b in box]))
@@ -345,8 +304,9 @@ def enclose_transient(
         h = min(2 * hh if hh >= h * 0.999 else hh * 1.25, max_step)
     reached = times[-1]
     if stopped is None:
-        reason = (f"enclosed on [0, {T:.6g}] in {steps} steps ({rejected} rejected); "
-                  f"follower edges >= {min_edge:.4g}")
+        reason = (f"enclosed on [0, {T:.6g}] in {steps} steps ({rejected} rejected"
+                  + (f", {slid} in sliding coordinates" if slid else "")
+                  + f"); follower edges >= {min_edge:.4g}")
     width = float(np.max(his[-1] - los[-1])) if N else 0.0
     return PrefixEnclosure(
         T=float(T), reached=float(reached), stopped_at=stopped, reason=reason, steps=steps,
@@ -411,101 +371,31 @@ class _Centre:
         return t1, np.asarray(self.sol.sol(t1), dtype=float)
 
 
-def _edge_lower(fld: ClosedLoopField, X: list[arb]) -> float:
-    p, low = fld.p, math.inf
-    for i in range(fld.n_f):
-        for j, _, _ in fld.neighbours[i]:
-            other = [X[j * p + d] for d in range(p)] if j >= 0 else fld.leaders[-1 - j]
-            s = arb(0)
-            for d in range(p):
-                s += (other[d] - X[i * p + d]) ** 2
-            low = min(low, float(s.lower()) ** 0.5 * (1 - 2.0**-50))
-    return low
-
-
 def _step(fld: ClosedLoopField, frame: _Frame, E0: FloatArray, t0: float, t1: float,
           x0: FloatArray, x1: FloatArray):
     """One validated step; ``(E1, tube, min edge)`` or None when it cannot be proven.
 
-    The centre is the cubic Hermite interpolant of ``x0, x1`` with the float slopes
-    ``f(t0, x0), f(t1, x1)``; with ``s = t - t_m`` about the step's middle its defect is
-
-        f(c, t) - c' = [f(c_m, t_m) - c'_m] + P(s) + (J(X, T) - J_m)(c - c_m) + (f_t(X, T) - f_t,m) s,
-
-    ``P(s) = J_m (c - c_m) + f_t,m s - (c' - c'_m)`` a cubic in ``s`` with ball coefficients
-    (the mean value theorem row by row; ``J_m`` the Jacobian at the middle), so the bound is of
-    second order in the step.
+    The centre and its defect: :func:`~bearingcert.proofs.prefix.steps.centre_defect`
+    (docs/theory.md section 16.2).
     """
-    h = t1 - t0
-    if not h > 0:
+    dfc = centre_defect(fld, t0, t1, x0, x1)
+    if dfc is None:
         return None
-    N = len(E0)
-    T = arb_hull(t0, t1)
-    hb = arb(t1) - arb(t0)  # the exact step (t1 - t0 in floats may round)
-    try:
-        f0 = fld.f(t0, x0)
-        f1 = fld.f(t1, x1)
-    except (FloatingPointError, ZeroDivisionError):
-        return None
-    if not (np.isfinite(f0).all() and np.isfinite(f1).all()):
-        return None
-    X0 = [arb(float(v)) for v in x0]
-    X1 = [arb(float(v)) for v in x1]
-    F0 = [arb(float(v)) * hb for v in f0]
-    F1 = [arb(float(v)) * hb for v in f1]
-    A1 = F0
-    A2 = [3 * (X1[i] - X0[i]) - 2 * F0[i] - F1[i] for i in range(N)]
-    A3 = [2 * (X0[i] - X1[i]) + F0[i] + F1[i] for i in range(N)]
-    cm = [X0[i] + A1[i] / 2 + A2[i] / 4 + A3[i] / 8 for i in range(N)]
-    d1 = [(A1[i] + A2[i] + A3[i] * arb(0.75)) / hb for i in range(N)]
-    d2 = [(A2[i] + A3[i] * arb(1.5)) / (hb * hb) for i in range(N)]
-    d3 = [A3[i] / (hb * hb * hb) for i in range(N)]
-    tm = arb(t0) + hb / 2
-    s = arb(0, float((hb / 2).upper()) * (1 + 2.0**-52))  # covers t - t_m on the step
-    dc = [d1[i] * s + d2[i] * s * s + d3[i] * s * s * s for i in range(N)]  # c(t) - c_m
-    try:
-        fm = fld.f_ball(cm, tm)
-        Jm, ftm = fld.jacobian_ball(cm, tm)
-    except (NotEnclosable, ZeroDivisionError):
-        return None
-    # P(s) = (J_m d1 + ft_m - 2 d2) s + (J_m d2 - 3 d3) s^2 + J_m d3 s^3
-    P = []
-    for r in range(N):
-        q1 = ftm[r] - 2 * d2[r]
-        q2 = -3 * d3[r]
-        q3 = arb(0)
-        for c in range(N):
-            q1 += Jm[r][c] * d1[c]
-            q2 += Jm[r][c] * d2[c]
-            q3 += Jm[r][c] * d3[c]
-        P.append(fm[r] - d1[r] + s * (q1 + s * (q2 + s * q3)))
-    rng = [cm[i] + dc[i] for i in range(N)]
-    lo_c = np.array([float(b.lower()) for b in rng])
-    hi_c = np.array([float(b.upper()) for b in rng])
-    try:  # the defect lives on the centre's curve only: its Jacobian there
-        Jc, ftc = fld.jacobian_ball(rng, T)
-    except (NotEnclosable, ZeroDivisionError):
-        return None
-    defect = []
-    for r in range(N):
-        acc = P[r] + (ftc[r] - ftm[r]) * s
-        for c in range(N):
-            acc += (Jc[r][c] - Jm[r][c]) * dc[c]
-        defect.append(acc)
+    defect = dfc.combined()
     G = np.maximum(2.0 * E0, 1e-15) + 1e-12
     for _ in range(4):
-        X = frame.box(lo_c, hi_c, G)
+        X = frame.box(dfc.lo_c, dfc.hi_c, G)
         try:
-            J, _ = fld.jacobian_ball(X, T)
+            J, _ = fld.jacobian_ball(X, dfc.T)
         except (NotEnclosable, ZeroDivisionError):
             return None
         M = _metzler(frame, J)
         g = np.array([float(d.abs_upper()) for d in frame.apply(defect)])
-        E1 = _supersolution(M, g, E0, h, hb)
+        E1 = supersolution(M, g, E0, t1 - t0, dfc.hb)
         if E1 is None:
             return None
         need = np.maximum(E0, E1)
         if (need < G).all():
-            return E1, X, _edge_lower(fld, X)
+            return E1, X, edge_lower(fld, X)
         G = 2.0 * need + 1e-15
     return None

@@ -181,7 +181,22 @@ class ClosedLoopField:
             return jet.value, jet.grad[0]
         return jet, arb(0)
 
-    def f_ball(self, X: Sequence[arb], T: arb) -> list[arb]:
+    def gain_ball(self, T: arb) -> arb:
+        """A ball containing ``c(t) = b psitilde(t)^2`` for every ``t`` in ``T``.
+
+        Parameters
+        ----------
+        T : flint.arb
+            The time interval.
+
+        Returns
+        -------
+        flint.arb
+        """
+        psit, _ = self._bound_ball(T)
+        return self.b * psit * psit
+
+    def f_ball(self, X: Sequence[arb], T: arb, skip: frozenset = frozenset()) -> list[arb]:
         """A rigorous enclosure of the field over a box.
 
         Parameters
@@ -190,6 +205,9 @@ class ClosedLoopField:
             The box (``n_f p`` balls).
         T : flint.arb
             The time interval.
+        skip : frozenset of tuple, optional
+            Directed edge terms ``(i, j)`` (follower ``i``, neighbour reference ``j`` as in
+            :attr:`neighbours`) left out: the sliding-aware step bounds them itself.
 
         Returns
         -------
@@ -200,9 +218,10 @@ class ClosedLoopField:
         NotEnclosable
             Where the box may contain a collision or ``psi`` cannot be enclosed.
         """
-        return self._balls(X, T, jac=False)[0]
+        return self._balls(X, T, jac=False, skip=skip)[0]
 
-    def jacobian_ball(self, X: Sequence[arb], T: arb) -> tuple[list[list[arb]], list[arb]]:
+    def jacobian_ball(self, X: Sequence[arb], T: arb, skip: frozenset = frozenset()
+                      ) -> tuple[list[list[arb]], list[arb]]:
         """Rigorous enclosures of the Jacobian in ``x`` and the partial derivative in ``t``.
 
         Parameters
@@ -211,6 +230,8 @@ class ClosedLoopField:
             The box.
         T : flint.arb
             The time interval.
+        skip : frozenset of tuple, optional
+            Directed edge terms left out (as in :meth:`f_ball`).
 
         Returns
         -------
@@ -224,10 +245,10 @@ class ClosedLoopField:
         NotEnclosable
             Where the box may contain a collision or ``psi`` cannot be enclosed.
         """
-        _, J, ft = self._balls(X, T, jac=True)
+        _, J, ft = self._balls(X, T, jac=True, skip=skip)
         return J, ft
 
-    def _balls(self, X: Sequence[arb], T: arb, jac: bool):
+    def _balls(self, X: Sequence[arb], T: arb, jac: bool, skip: frozenset = frozenset()):
         p, N = self.p, self.n_f * self.p
         psit, dpsit = self._bound_ball(T)
         c = self.b * psit * psit
@@ -255,6 +276,8 @@ class ClosedLoopField:
                 else:
                     f[i * p + d] += val if isinstance(val, arb) else arb(val)
             for j, zs, _ in self.neighbours[i]:
+                if (i, j) in skip:
+                    continue
                 other = ([X[j * p + d] for d in range(p)] if j >= 0 else self.leaders[-1 - j])
                 y = [other[d] - xi_[d] for d in range(p)]
                 r = _norm(y)
