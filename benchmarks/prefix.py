@@ -5,7 +5,25 @@
 For each case: the switching time T the certificate aims at, whether the enclosure reached it
 (else where it stopped), steps, the box width at the end, the wall time of the enclosure, and
 beside it a plain SciPy Radau solve of the same interval (rtol 1e-11, what a user would run
-for a float answer): the ratio is the price of the proof. Not a test: it prints its figures.
+for a float answer): the ratio is the price of the proof; then the enclosure's own reason.
+Not a test: it prints its figures.
+
+Measured with the sliding-aware step (docs/theory.md 16.5), on the shared 2-core machine
+(wall times vary with its load, by 3x between runs):
+
+    case                         T   reached  steps     width enclose s  verdict
+    triangle-far             0.122     0.122    386  9.43e-05      0.96  CERTIFIED
+    triangle (3.5, 2.5)     0.2145    0.2145   2225  6.32e-04   3 - 11   CERTIFIED
+    paper-case1              1.366    0.2154   2929  1.38e-01     46.7  not certified
+    bipyramid-3d             0.062  0.001564    169  4.77e-03     12.3  not certified
+
+Before it (16.4): the triangle from (3.5, 2.5) stopped at 0.0898 (its onset 0.0899) and
+paper-case1 at 0.02264 (its first onset 0.0244). paper-case1 now passes its first onset and
+slides on (one follower-leader edge) with the width about 7e-3; it stops on the attempt budget
+(PREFIX_MAX_ATTEMPTS, 3000), because the steps follow the Radau centre's nodes (about 5e-5
+while an edge slides). With 12000 attempts it stops at t = 0.2166 (4290 steps, 54 s), its
+second onset (a follower-follower edge entering the layer with width 0.017, 0.12 at the stop
+while the first edge still slides). bipyramid-3d is a space formation: the sliding-aware step is planar only.
 """
 
 from __future__ import annotations
@@ -60,6 +78,8 @@ def main() -> None:
         print(f"{label:22s} {c.T:7.4g} {reached:9.4g} {c.steps:6d} {c.width_at_T:9.2e} "
               f"{c.seconds:9.2f} {radau:8.2f} {c.seconds / max(radau, 1e-9):6.1f}  "
               f"{'CERTIFIED' if c.holds else 'not certified'} (total {wall:.1f} s)")
+        if c.enclosure is not None:
+            print(f"{'':22s} {c.enclosure.reason}")
 
 
 if __name__ == "__main__":
