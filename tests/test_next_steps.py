@@ -15,9 +15,15 @@ from bearingcert.proofs.pattern import pattern_certificate
 from bearingcert.model.loader import formation_from_dict
 
 
+#: A regularisation at which paper-case1's ball has no practical radius (15.5 gives R of
+#: about 14 > r_sigma at eps = 1e-4; at the spec's 1e-6 it proves 1.391, section 15.5), so
+#: the law (3), eps and gain steps are computed.
+_EPS_NONE = 1e-4
+
+
 @pytest.fixture(scope="module")
 def case1_cert():
-    return bc.certify(bc.load_formation("paper-case1"))
+    return bc.certify(bc.load_formation("paper-case1"), regularization=_EPS_NONE)
 
 
 def _step(cert, kind):
@@ -54,12 +60,12 @@ def test_the_gain_step_is_the_invariant_balls_threshold(case1_cert):
 
 def test_the_eps_step_is_the_pattern_certificate_at_that_eps(case1_cert):
     step = _step(case1_cert, "eps")
-    assert step.values["eps"] == pytest.approx(1e-10)
+    assert step.values["eps"] == pytest.approx(_EPS_NONE * 1e-4)
     q = pattern_certificate(bc.load_formation("paper-case1"),
-                            case1_cert.rigidity.lambda_min_lower_bound, a=10, b=2, eps=1e-10,
-                            vtilde=0.0)
+                            case1_cert.rigidity.lambda_min_lower_bound, a=10, b=2,
+                            eps=step.values["eps"], vtilde=0.0)
     assert q.radius_practical == pytest.approx(step.values["practical_radius"])
-    # and the spec's own eps has none (that is why the step exists)
+    # and the run's own eps has none (that is why the step exists)
     assert case1_cert.proof.pattern.radius_practical is None
 
 

@@ -167,15 +167,25 @@ def test_falsification_sliding_and_generic_states(name):
     eps = 1e-6
     got = pattern_certificate_module._practical(d, r, a, b, eps, alpha / 2)
     assert got is not None
-    R, rate_eps, K = got
+    R, rate_eps, K, bound = got
+    assert bound == "linear"        # section 15.5 gives the smaller R on both formations
+    _falsify_practical(f, ref, R, r, rate_eps, eps, rng, 2000)
+
+
+def _falsify_practical(f, ref, R, r, rate_eps, eps, rng, count):
+    """States on the annulus [R, r] close to a pattern's kernel (bearing errors down to the
+    boundary layer ||xi||^2 ~ eps), psitilde on a log grid through the worst value of the
+    15.5 bound (sqrt(n_f) ||e|| / (2 X)): every dV/dt is at most -rate_eps V."""
+    a, b = (float(v) for v in f.gains)
+    N = f.dimension * f.n_followers
     mins = []
-    for _ in range(2000):
+    for _ in range(count):
         _, Z, Q, *_ = ref[rng.integers(len(ref))]
         e = Q @ rng.normal(size=Q.shape[1])
         e /= np.linalg.norm(e)
-        e = e + rng.normal(size=N) * 10 ** rng.uniform(-6, -2)
-        e *= rng.uniform(R, r) / np.linalg.norm(e)
-        for psit in (0.1, 1.0, 10.0):
+        e = e + rng.normal(size=N) * 10 ** rng.uniform(-6, -1)
+        e *= math.exp(rng.uniform(math.log(R), math.log(r))) / np.linalg.norm(e)
+        for psit in np.geomspace(1e-4, 10.0, 11):
             mins.append(-_dV(f, e, a, b, psit, eps) / (rate_eps * (e @ e) / 2))
     assert min(mins) >= 1 - 1e-9, min(mins)
 
@@ -301,14 +311,163 @@ def test_moving_leaders_ultimate_radius_and_corroboration():
     assert not c2.holds and "rho*" in c2.reason
 
 
-def test_paper_case1_report_says_when_it_enters_the_law3_ball():
-    """The issue's wording: certified for every start within 2.1213 (law (3)), the rate, and
-    from which time the (simulated) trajectory lies in that ball (THEORY.md: t = 1.3204)."""
+def test_paper_case1_report_says_when_it_enters_the_certified_ball():
+    """The issue's wording: certified for every start within 2.1213 (law (3), and the
+    regularised law to within its practical radius, section 15.5), the rate, and from which
+    time the (simulated) trajectory lies in that ball (THEORY.md: t = 1.3204)."""
     from bearingcert import certify
 
     c = certify(load_formation("paper-case1"))
     head = c.reasons[0]
     assert c.verdict == "empirical"
     assert "law (3) is certified for every start with ||e(0)|| < 2.12132" in head
-    t_in = float(head.split("from t = ")[1].split(" on it lies in the ball certified for law (3)")[0])
+    assert "the regularised law (eps = 1e-06) too, up to 1.39" in head
+    t_in = float(head.split("from t = ")[1].split(" on it lies in the certified ball")[0])
     assert 1.32 <= t_in <= 1.6
+    start = next(s for s in c.next_steps if s.kind == "start")
+    assert "to within ||e|| <= 1.39" in start.text and start.values["practical_radius"] < 1.4
+    assert not any(s.kind in ("law3", "eps") for s in c.next_steps)
+
+
+def _triangle_linear_rate(r, R, a, b, eps, K, ts, lam):
+    """Section 15.5's rate for triangle-constant in 50-digit arithmetic, from closed forms:
+    both target edges have s = sqrt(13)/2, c_k = 1, unit normals with n1.n2 = 5/13, so
+    lambda = 8/13 (``lam``, the line ``G >= lambda ||e||^2``, is the certificate's proven
+    lower bound of it, 0.1 % below) and
+    m_t = lambda_min((1+t) n1 n1^T + n2 n2^T) = ((2+t) - sqrt((2+t)^2 - 4 (1+t)(1 -
+    (5/13)^2))) / 2; the minimum over h by the envelope's breakpoints."""
+    from mpmath import mp, mpf, sqrt
+
+    with mp.workdps(50):
+        r, R, a, b, eps, K, lam = (mpf(v) for v in (r, R, a, b, eps, K, lam))
+        s, c = sqrt(13) / 2, mpf(5) / 13
+        yhat = (s + r) ** 2 / (2 * s + r)
+
+        def g(env, h, sig):
+            return a / yhat * env - (K + 1) / (b * (K * sig + h * R ** 2 / (eps * yhat)))
+
+        # Z = {}: h = 0, and m_t = lambda_min(B_ff) = 8/13 exactly (B_ff(Z) = 0)
+        rates = [g(mpf(8) / 13, 0, 2 * (2 * s - r))]
+        lines = [(lam, mpf(0)), (mpf(0), mpf(-1))] + [
+            (((2 + t) - sqrt((2 + t) ** 2 - 4 * (1 + t) * (1 - c * c))) / 2, mpf(t)) for t in ts]
+        hmax = K * eps * (s + r) ** 2 / R ** 2                      # one edge near sliding
+        pts = {mpf(0), hmax}
+        for i, (p1, q1) in enumerate(lines):
+            for p2, q2 in lines[i + 1:]:
+                if q1 != q2 and 0 <= (p1 - p2) / (q1 - q2) <= hmax:
+                    pts.add((p1 - p2) / (q1 - q2))
+        env = lambda h: max(p - q * h for p, q in lines)          # noqa: E731
+        rates.append(min(g(env(h), h, 2 * s - r) for h in pts))
+        # the concavity step, checked on a grid: no h in [0, hmax] is below the breakpoints
+        grid = np.concatenate([np.linspace(0, float(hmax), 4001),
+                               np.geomspace(1e-12, float(hmax), 4001)])
+        assert min(g(env(mpf(h)), mpf(h), 2 * s - r) for h in grid[::7]) >= rates[-1] - 1e-30
+        if not K * eps * 2 * (s + r) ** 2 / lam < R ** 2:           # Z = E_f not excluded
+            rates.append(a * lam / yhat - (K + 1) * eps * yhat / (b * lam * R ** 2))
+        return min(rates)
+
+
+def test_linear_bound_against_closed_forms_on_one_follower():
+    """triangle-constant: the proven 15.5 rate is below the 50-digit closed form and within
+    1e-6 of it; the certificate's practical radius is the closed form's smallest R (sound,
+    and within 1e-5), and smaller than 15.3's (0.004303 at eps = 1e-6)."""
+    from mpmath import mpf
+
+    from bearingcert.proofs.pattern import linear_rate_function
+    from bearingcert.tolerances import PATTERN_PENALTIES, PATTERN_PRACTICAL_K
+
+    f, lam, d = _data("triangle-constant")
+    assert 8 / 13 * 0.998 <= lam <= 8 / 13
+    a, b = (float(v) for v in f.gains)
+    eps, r = 1e-6, 0.9 * d.r_sigma
+    for K in PATTERN_PRACTICAL_K:
+        rate = linear_rate_function(d, r, a, b, eps, K)
+        for R in (3e-4, 1e-3, 3e-3, 1e-2, 0.1, 0.5 * r, r):
+            exact = float(_triangle_linear_rate(r, R, a, b, eps, K, PATTERN_PENALTIES, lam))
+            got = rate(R)
+            assert exact - 1e-6 * (1 + abs(exact)) <= got <= exact, (K, R, got, exact)
+    c = pattern_certificate(f, lam, data=d)
+    assert c.holds and c.practical_method == "linear" and c.eps == eps
+    target, K = mpf(c.rate) / 2, c.practical_K
+    lo, hi = 1e-9, c.r
+    for _ in range(80):
+        mid = (lo * hi) ** 0.5
+        if _triangle_linear_rate(c.r, mid, a, b, eps, K, PATTERN_PENALTIES, lam) >= target:
+            hi = mid
+        else:
+            lo = mid
+    assert hi <= c.practical_radius <= hi * (1 + 1e-5), (c.practical_radius, hi)
+    assert c.practical_radius < 0.004303 / 2
+    assert "bound 15.5" in c.reason
+
+
+def test_paper_case1_practical_radius_at_the_spec_eps():
+    """The moonshot's suffix: at eps = 1e-6, where 15.3 proves none, 15.5 proves a practical
+    radius on paper-case1's whole ball, against the float prototype (benchmarks/
+    practical_split.py, float m_t and lambda: R = 1.3898); R scales like sqrt(eps)."""
+    import importlib.util
+    from pathlib import Path
+
+    f, lam, d = _data("paper-case1")
+    c = pattern_certificate(f, lam, data=d)
+    assert c.eps == 1e-6 and not c.holds
+    R = c.radius_practical
+    assert R is not None and 0 < R < c.radius and c.radius_practical_method == "linear"
+    assert "too, up to" in c.reason and "bound 15.5" in c.reason
+    spec = importlib.util.spec_from_file_location(
+        "practical_split", Path(__file__).resolve().parents[1] / "benchmarks" / "practical_split.py")
+    proto = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(proto)
+    fd = proto.float_patterns("paper-case1")
+    r_in = c.radius * (1 - 2.0**-30)
+    target = c.radius_rate / 2
+    # the prototype (true constants) agrees: R proves, a radius 1 % smaller does not
+    assert proto.rate_155(fd, r_in, R, 1e-6, 64.0) >= target
+    assert max(proto.rate_155(fd, r_in, 0.99 * R, 1e-6, K) for K in (1.0, 4.0, 16.0, 64.0)) \
+        < target
+    assert 1.3898 <= R <= 1.3898 * 1.005
+    c8 = pattern_certificate(f, lam, data=d, eps=1e-8)
+    assert c8.radius_practical == pytest.approx(R / 10, rel=1e-3)
+    # the hybrid certificate's suffix from an enclosure that reaches its aim, 0.9 r_sigma
+    # (proofs/prefix): it now holds at the spec's eps
+    from bearingcert.tolerances import PREFIX_BALL_MARGIN
+
+    aim = c.radius * (1 - PREFIX_BALL_MARGIN)
+    suffix = pattern_certificate(f, None, data=d, e0_upper=aim)
+    assert suffix.holds and suffix.practical_method == "linear"
+    assert 0 < suffix.practical_radius < R and suffix.practical_rate > 0
+
+
+def test_simulated_runs_stay_under_the_practical_envelope_and_above_the_floor():
+    """A proven practical radius below the simulated equilibrium distance would be a lie.
+    paper-case1 at its eps = 1e-6 from starts inside its ball: every run stays under
+    max(R, ||e(0)|| exp(-rate t/2)), and the regularisation floor (docs/theory.md section 18,
+    the frozen-time equilibrium's distance) stays below R at every time up to 1e6; the same
+    floor test for every shipped formation with a practical radius."""
+    from bearingcert import simulate
+    from bearingcert.checks.convergence import regularisation_floor
+
+    f, lam, d = _data("paper-case1")
+    rng = np.random.default_rng(11)
+    for radius in (0.5, 1.5, 2.0):
+        e = rng.normal(size=(f.n_followers, f.dimension))
+        e *= radius / np.linalg.norm(e)
+        x0 = f.targets.copy()
+        x0[f.n_leaders:] += e
+        c = pattern_certificate(f, lam, data=d, x0=x0)
+        assert c.holds and c.practical_radius is not None and c.practical_method == "linear"
+        tr = simulate(f, x0=x0)
+        bound = c.envelope(np.asarray(tr.t), radius)
+        assert np.all(np.asarray(tr.error_norm) <= bound * (1 + 1e-6) + 1e-9)
+    for name in ("paper-case1", "square", "triangle-constant", "triangle-far", "bipyramid-3d"):
+        g, lam_g, dg = (f, lam, d) if name == "paper-case1" else _data(name)
+        cg = pattern_certificate(g, lam_g, data=dg)
+        R = cg.practical_radius if cg.practical_radius is not None else cg.radius_practical
+        assert R is not None, name
+        # one time per call (an array is sampled linearly): the peak, where b psitilde^2 ~
+        # a eps, is on the geometric grid (paper-case1: 2.0e-3 near t = 300)
+        floor = max(float(regularisation_floor(g, float(t)).value[0])
+                    for t in np.geomspace(0.1, 1e6, 41))
+        assert floor <= R, (name, floor, R)
+        if name == "paper-case1":
+            assert floor > 1.9e-3     # the grid reaches the peak

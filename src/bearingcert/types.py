@@ -61,6 +61,8 @@ __all__ = [
     "IMPLEMENTATION_MODES",
     "SAMPLED_INTEGRATORS",
     "KERNEL_BACKENDS",
+    "PracticalBound",
+    "PRACTICAL_BOUNDS",
 ]
 
 #: A robot's id in a spec: an integer (as in the paper) or a name.
@@ -137,6 +139,11 @@ KERNEL_BACKENDS: tuple[str, ...] = get_args(KernelBackend)
 #: How :func:`bearingcert.design.leaders.select_leaders` searches: every set, greedy, or by size.
 LeaderMethod: TypeAlias = Literal["auto", "exact", "greedy"]
 LEADER_METHODS: tuple[str, ...] = get_args(LeaderMethod)
+
+#: Which bound of the regularised law gave a practical radius (docs/theory.md): 15.3, the
+#: near-sliding edges' compensation dropped, or 15.5, their linear gain ``b psitilde^2 / eps`` kept.
+PracticalBound: TypeAlias = Literal["dropped", "linear"]
+PRACTICAL_BOUNDS: tuple[str, ...] = get_args(PracticalBound)
 
 #: A report format written by ``certify`` (the keys of ``reports.writer.REPORT_FILES``).
 ReportFormat: TypeAlias = Literal["html", "pdf", "json"]

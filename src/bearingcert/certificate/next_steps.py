@@ -206,7 +206,7 @@ def next_steps(verdict: Verdict, formation: Formation, proof: ProofReport | None
             f"{fmt(e0)}{inside}.",
             "exact (the certificate's radius); the entry time is simulated",
             {"radius": sr.radius, "strict": sr.strict, "by": sr.by, "e0": e0,
-             "entry_time": entry_time}))
+             "entry_time": entry_time, "practical_radius": sr.practical}))
     p = proof.pattern
     if sr is None and p is not None and p.radius_rate is not None and p.radius > 0:
         inside = ("" if law3_entry_time is None else

@@ -66,11 +66,16 @@ class StartRadius:
         ``<=``: Assumption 1's proven ball.
     by : str
         The certificate, in words.
+    practical : float or None
+        The regularised law's practical radius when only the sliding-pattern certificate
+        reaches ``radius`` with ``eps > 0``: every such start is proven to enter and keep
+        ``||e|| <= practical`` (exponentially), not to converge to 0.
     """
 
     radius: float
     strict: bool
     by: str
+    practical: float | None = None
 
     def sentence(self, moving: bool = False) -> str:
         """``every start with ||e(0)|| < R is proven to converge (by ...)``.
@@ -85,6 +90,9 @@ class StartRadius:
         str
         """
         what = "to stay bounded" if moving else "to converge"
+        if self.practical is not None and not moving:
+            what += (f" to within ||e|| <= {self.practical:.4g} (the regularised law's "
+                     "practical radius)")
         return (f"every start with ||e(0)|| {'<' if self.strict else '<='} {self.radius:.6g} "
                 f"is proven {what}, for all t >= 0 ({self.by})")
 
@@ -282,7 +290,9 @@ class ProofReport:
             radius, strict = float(a1.radius), False
         # every certificate that reaches the radius (capped by Assumption 1's ball) is named
         by = " and ".join(name for r, _, name in found if min(r, a1.radius) >= radius)
-        return StartRadius(radius, strict, by)
+        practical = (p.radius_practical if by == "sliding-pattern certificate" and p is not None
+                     and p.eps > 0 else None)
+        return StartRadius(radius, strict, by, practical)
 
     @property
     def holds(self) -> bool:

@@ -35,7 +35,9 @@ The regularised law (what is simulated, ``eps > 0``) gets the practical version 
 then ``e^T B_ff(Z) e < K eps W_Z`` and the same verified penalty gives
 ``e^T B_ff e >= (m_t - t K eps W_Z / R^2) ||e||^2``, the other edges keep the fraction
 ``K / (K + 1)`` of their compensation, and ``||e(t)|| <= max(R, ||e(0)|| exp(-alpha t / 2))``
-for all ``t >= 0``.
+for all ``t >= 0``. Section 15.5 (:mod:`~bearingcert.proofs.pattern.linear`) keeps the
+near-sliding edges' linear gain ``b psitilde^2 / eps`` instead; the smaller ``R`` of the two
+bounds is reported, with the bound that proved it (``practical_method``).
 
 Examples
 --------
@@ -48,6 +50,7 @@ Examples
 """
 
 from bearingcert.proofs.pattern.certificate import PatternCertificate, pattern_certificate
+from bearingcert.proofs.pattern.linear import LinearRate, linear_rate_function
 from bearingcert.proofs.pattern.search import PATTERN_METHOD, PatternData, pattern_data
 
 __all__ = [
@@ -56,4 +59,6 @@ __all__ = [
     "PatternCertificate",
     "pattern_data",
     "pattern_certificate",
+    "LinearRate",
+    "linear_rate_function",
 ]

@@ -14,10 +14,12 @@ from typing import Any
 import numpy as np
 
 from bearingcert.proofs.ball import start_error_bounds
+from bearingcert.proofs.pattern.linear import linear_rate_function
 from bearingcert.proofs.pattern.search import _U, PATTERN_METHOD, PatternData, _up, pattern_data
 from bearingcert.rounding import float_up
 from bearingcert.model.formation import Formation
 from bearingcert.tolerances import PATTERN_PRACTICAL_K
+from bearingcert.types import PracticalBound
 
 __all__ = ["PatternCertificate", "pattern_certificate"]
 
@@ -63,6 +65,9 @@ class PatternCertificate:
         The regularised law's rate on the annulus.
     practical_K : float or None
         The near-sliding threshold ``||xi||^2 < K eps`` used.
+    practical_method : {"dropped", "linear"} or None
+        The bound that proved ``practical_radius``: docs/theory.md 15.3 (the near-sliding
+        edges' compensation dropped) or 15.5 (their linear gain ``b psitilde^2 / eps`` kept).
     eps : float
         The regularisation.
     worst_pattern : list of str
@@ -73,6 +78,8 @@ class PatternCertificate:
         Proven rate on the whole certified ball (every start inside ``radius``).
     radius_practical : float or None
         The regularised law's ``R`` on the whole certified ball (None for ``eps = 0``).
+    radius_practical_method : {"dropped", "linear"} or None
+        The bound that proved ``radius_practical``.
     vtilde : float
         Moving leaders: the proven ``sup ||v||`` used (0 for fixed leaders).
     ultimate_radius : float or None
@@ -107,6 +114,8 @@ class PatternCertificate:
     e0_upper: float
     radius_rate: float | None = None
     radius_practical: float | None = None
+    radius_practical_method: PracticalBound | None = None
+    practical_method: PracticalBound | None = None
     vtilde: float = 0.0
     ultimate_radius: float | None = None
     mu_verified: int = 0
@@ -148,6 +157,10 @@ class PatternCertificate:
         return np.maximum(R, U + max(e0 - U, 0.0) * np.exp(-float(rate) * t / 2))
 
 
+#: How a reason names the bound that proved a practical radius.
+_BOUND_NAMES = {"dropped": "bound 15.3", "linear": "bound 15.5, the linear gain near xi = 0"}
+
+
 def _largest_radius(data: PatternData, ab: float) -> float:
     """Largest ``r <= r_sigma`` with ``kappa_P(r) < a b`` (bisection; kappa grows with r)."""
     if data.kappa(data.r_sigma) < ab:
@@ -165,22 +178,31 @@ def _largest_radius(data: PatternData, ab: float) -> float:
 
 
 def _practical(data: PatternData, r: float, a: float, b: float, eps: float,
-               target: float) -> tuple[float, float, float] | None:
-    """Smallest ``R`` (with its K) whose annulus rate is at least ``target``; None if none."""
+               target: float) -> tuple[float, float, float, PracticalBound] | None:
+    """Smallest ``R`` (with its K and bound) whose annulus rate is at least ``target``.
+
+    Both bounds of the regularised law are tried for every K (docs/theory.md 15.3, the
+    near-sliding compensation dropped, and 15.5, its linear gain kept); each is sound, so the
+    smallest ``R`` either proves wins. None when neither proves one.
+    """
     best = None
     for K in PATTERN_PRACTICAL_K:
-        rate = data.practical_rate_function(r, a, b, eps, K)
-        if not rate(r) >= target:
-            continue
-        lo, hi = 0.0, r
-        for _ in range(48):  # relative width 2^-48 of r
-            mid = 0.5 * (lo + hi)
-            if mid > 0 and rate(mid) >= target:
-                hi = mid
-            else:
-                lo = mid
-        if best is None or hi < best[0]:
-            best = (hi, rate(hi), float(K))
+        for bound, rate in (("dropped", data.practical_rate_function(r, a, b, eps, K)),
+                            ("linear", linear_rate_function(data, r, a, b, eps, K))):
+            if not rate(r) >= target:
+                continue
+            lo, hi = 0.0, r
+            prune = getattr(rate, "prune", None)
+            for _ in range(48):  # relative width 2^-48 of r
+                mid = 0.5 * (lo + hi)
+                if mid > 0 and rate(mid) >= target:
+                    hi = mid
+                else:
+                    lo = mid
+                    if prune is not None and mid > 0:
+                        prune(mid, target)  # every later R is above mid
+            if best is None or hi < best[0]:
+                best = (hi, rate(hi), float(K), bound)
     return best
 
 
@@ -284,7 +306,9 @@ def pattern_certificate(
             common["radius_rate"] = rr
             if eps_v > 0:
                 got_in = _practical(data, r_in, ag, bg, eps_v, rr / 2)
-                common["radius_practical"] = None if got_in is None else got_in[0]
+                if got_in is not None:
+                    common["radius_practical"] = got_in[0]
+                    common["radius_practical_method"] = got_in[3]
     if problem is not None or e0_hi is None:
         return no(f"||e(0)|| is not proven: {problem}", data, **common)
     if not k0 < ab:
@@ -306,7 +330,8 @@ def pattern_certificate(
             return no(f"moving leaders: no pattern-certified ball holds the leaders' ultimate "
                       f"radius (rho* = {U:.4g} at r = {min(r, radius):.4g}, sup ||v|| <= "
                       f"{vt:.4g}; certified radius {radius:.6g})", data,
-                      **{**common, "radius_rate": None, "radius_practical": None})
+                      **{**common, "radius_rate": None, "radius_practical": None,
+                         "radius_practical_method": None})
     if not r < radius:
         whole = ""
         if common.get("radius_rate") is not None:
@@ -314,7 +339,8 @@ def pattern_certificate(
                      f"exponentially at rate >= {common['radius_rate']:.4g}")
             if eps_v > 0:
                 Rin = common.get("radius_practical")
-                whole += (f"; the regularised law (eps = {eps_v:.3g}) too, up to {Rin:.4g}"
+                whole += (f"; the regularised law (eps = {eps_v:.3g}) too, up to {Rin:.4g} "
+                          f"({_BOUND_NAMES[common['radius_practical_method']]})"
                           if Rin is not None else
                           f"; for the regularised law (eps = {eps_v:.3g}) no practical radius "
                           "is proven on that ball")
@@ -326,14 +352,14 @@ def pattern_certificate(
     if not rate > 0:
         return no(f"the rate at r = {r:.6g} is not proven positive ({rate:.4g})", data,
                   **common)
-    R = R_rate = K = None
+    R = R_rate = K = how = None
     if eps_v > 0:
         got = _practical(data, r, ag, bg, eps_v, rate / 2)
         if got is None:
             return no(f"law (3) is certified on the ball r = {r:.6g} (rate {rate:.4g}), but no "
                       f"practical radius is proven for the regularised law at eps = {eps_v:.3g}",
                       data, **common, r=r, rate=rate, worst_pattern=data.worst(r))
-        R, R_rate, K = got
+        R, R_rate, K, how = got
         if moving:
             # the annulus: D+||e|| <= -(alpha_eps / 2) ||e|| + sqrt(n_f) vtilde
             U = float(_up(2 * math.sqrt(data.n_f) * (1 + 2 * _U) * vt / R_rate, 3))
@@ -343,12 +369,13 @@ def pattern_certificate(
                           f"exceeds the ball", data, **common, r=r, rate=rate,
                           worst_pattern=data.worst(r))
     law = (f"law (3) (eps -> 0): ||e(t)|| <= ||e(0)|| exp(-{rate:.4g} t/2)" if R is None else
-           f"regularised law (eps = {eps_v:.3g}): ||e(t)|| <= max({R:.4g}, ||e(0)|| "
-           f"exp(-{R_rate:.4g} t/2)); law (3) as eps -> 0: rate {rate:.4g}")
+           f"regularised law (eps = {eps_v:.3g}, {_BOUND_NAMES[how]}): ||e(t)|| <= max("
+           f"{R:.4g}, ||e(0)|| exp(-{R_rate:.4g} t/2)); law (3) as eps -> 0: rate {rate:.4g}")
     if moving:
         law = (f"moving leaders (sup ||v|| <= {vt:.4g}): ||e(t)|| <= max({R or 0:.4g}, {U:.4g} + "
                f"(||e(0)|| - {U:.4g})_+ exp(-{(R_rate if R is not None else rate):.4g} t/2))")
         common["radius_rate"] = common["radius_practical"] = None
+        common["radius_practical_method"] = None
     return PatternCertificate(
         holds=True,
         reason=(f"||e(0)|| <= {e0_up:.6g} lies in the pattern-certified ball of radius "
@@ -356,6 +383,6 @@ def pattern_certificate(
                 f"= {k0:.4g}, {data.patterns} sliding sets); {law}"),
         attempted=True, patterns=data.patterns, exact_ranks=data.exact_ranks,
         supports_exact=data.supports_exact, r=r, rate=rate, practical_radius=R,
-        practical_rate=R_rate, practical_K=K, worst_pattern=data.worst(r),
+        practical_rate=R_rate, practical_K=K, practical_method=how, worst_pattern=data.worst(r),
         ultimate_radius=U, mu_verified=data.mu_verified, search_seconds=data.search_seconds,
         data=data, **base, **common)
