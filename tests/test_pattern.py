@@ -327,6 +327,7 @@ def test_paper_case1_report_says_when_it_enters_the_certified_ball():
     start = next(s for s in c.next_steps if s.kind == "start")
     assert "to within ||e|| <= 1.39" in start.text and start.values["practical_radius"] < 1.4
     assert not any(s.kind in ("law3", "eps") for s in c.next_steps)
+    assert any("from then on convergence to within ||e|| <= 1.39" in n for n in c.notes)
 
 
 def _triangle_linear_rate(r, R, a, b, eps, K, ts, lam):

@@ -304,8 +304,10 @@ def certify(
                      f"18); the run converged when ||e(T)|| <= max({CONVERGENCE_RTOL:g} ||e(0)||, "
                      f"{FLOOR_FACTOR:g} x the floor).")
     if entry is not None:
+        sr = proof.start_radius
         notes.append(f"From t = {fmt(entry)} s on the simulated state lies in the certified ball: "
-                     "from then on convergence is proven, if the simulation is accurate.")
+                     f"from then on convergence{'' if sr is None else sr.within()} is proven, "
+                     "if the simulation is accurate.")
     # the implemented controller (the spec's implementation: section): evidence, not the verdict
     from bearingcert.implementation.compare import compare_implementation
 

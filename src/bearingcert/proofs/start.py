@@ -77,6 +77,18 @@ class StartRadius:
     by: str
     practical: float | None = None
 
+    def within(self) -> str:
+        """`` to within ||e|| <= R (the regularised law's practical radius)``, or ``""``.
+
+        Returns
+        -------
+        str
+            What "converge" means for this radius (empty when it means ``e -> 0``).
+        """
+        return ("" if self.practical is None else
+                f" to within ||e|| <= {self.practical:.4g} (the regularised law's practical "
+                "radius)")
+
     def sentence(self, moving: bool = False) -> str:
         """``every start with ||e(0)|| < R is proven to converge (by ...)``.
 
@@ -89,10 +101,7 @@ class StartRadius:
         -------
         str
         """
-        what = "to stay bounded" if moving else "to converge"
-        if self.practical is not None and not moving:
-            what += (f" to within ||e|| <= {self.practical:.4g} (the regularised law's "
-                     "practical radius)")
+        what = "to stay bounded" if moving else "to converge" + self.within()
         return (f"every start with ||e(0)|| {'<' if self.strict else '<='} {self.radius:.6g} "
                 f"is proven {what}, for all t >= 0 ({self.by})")
 

@@ -46,8 +46,10 @@ def _proof(c: Certificate, methods: _Methods) -> Section:
         paras.append("No proof covers this start; the parts are listed below with the first one "
                      "that fails.")
     if c.entry_time is not None:
+        sr = proof.start_radius if proof is not None else None
         paras.append(f"The simulated state enters the certified ball at t = {_n(c.entry_time)}: "
-                     "from then on convergence is proven, if the simulation is accurate.")
+                     f"from then on convergence{'' if sr is None else sr.within()} is proven, "
+                     "if the simulation is accurate.")
     tables = [Table(("part of the proof", "status", "finding", "method"), rows,
                     "The a-priori proof, for all t >= 0 (nothing here looks at the simulation).",
                     wrap=(0, 2))]
