@@ -38,6 +38,7 @@ paper-case1       none       1.3898     none (1.317 at 1e-8)
 square            0.008018   0.002003
 triangle-far      0.006500   0.002347
 bipyramid-3d      0.03945    0.007038
+cube-3d           0.02239    0.004348
 ================  =========  =========  ======================
 
 (15.3 on paper-case1: none at 1e-8 either, 0.4162 at 1e-10.) On paper-case1 the worst patterns
