@@ -8,22 +8,23 @@ beside it a plain SciPy Radau solve of the same interval (rtol 1e-11, what a use
 for a float answer): the ratio is the price of the proof; then the enclosure's own reason.
 Not a test: it prints its figures.
 
-Measured with the sliding-aware step (docs/theory.md 16.5), on the shared 2-core machine
-(wall times vary with its load, by 3x between runs):
+Measured with the sliding-aware step (docs/theory.md 16.5) and the longer steps of 16.6
+(third-order defect, inputs at equal times, growth-steered step size), on the shared 2-core
+machine (``PYTHONPATH=src``; wall times vary with its load, by 3x between runs):
 
     case                         T   reached  steps     width enclose s  verdict
-    triangle-far             0.122     0.122    386  9.43e-05      0.96  CERTIFIED
-    triangle (3.5, 2.5)     0.2145    0.2145   2225  6.32e-04   3 - 11   CERTIFIED
-    paper-case1              1.366    0.2154   2929  1.38e-01     46.7  not certified
-    bipyramid-3d             0.062  0.001564    169  4.77e-03     12.3  not certified
+    triangle-far             0.122     0.122    152  1.04e-07      0.37  CERTIFIED
+    triangle (3.5, 2.5)     0.2145    0.2145   1212  9.99e-05      3.05  CERTIFIED
+    paper-case1              1.366    0.2197   1450  1.08e-01     20.0   not certified
+    bipyramid-3d             0.062  0.001648   2998  4.14e-05     34.4   not certified
 
-Before it (16.4): the triangle from (3.5, 2.5) stopped at 0.0898 (its onset 0.0899) and
-paper-case1 at 0.02264 (its first onset 0.0244). paper-case1 now passes its first onset and
-slides on (one follower-leader edge) with the width about 7e-3; it stops on the attempt budget
-(PREFIX_MAX_ATTEMPTS, 3000), because the steps follow the Radau centre's nodes (about 5e-5
-while an edge slides). With 12000 attempts it stops at t = 0.2166 (4290 steps, 54 s), its
-second onset (a follower-follower edge entering the layer with width 0.017, 0.12 at the stop
-while the first edge still slides). bipyramid-3d is a space formation: the sliding-aware step is planar only.
+Before 16.6: triangle-far 386 steps (width 9.4e-5), the triangle from (3.5, 2.5) 2225 steps
+(6.3e-4), paper-case1 stopped on the attempt budget (3000) at 0.2154 (its steps followed the
+Radau centre's nodes). Now paper-case1 reaches its second onset (t = 0.217: a
+follower-follower edge entering its layer while the first edge still slides) well inside the
+budget and stops there on a step it cannot prove (the width grows from 8e-4 at t = 0.15 to
+0.11). bipyramid-3d is a space formation (the sliding-aware step is planar only); it now
+spends the budget at 0.00165 (before: a failed proof at 0.00156).
 """
 
 from __future__ import annotations

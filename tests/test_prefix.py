@@ -119,7 +119,7 @@ def far():
 def test_every_enclosure_contains_the_50_digit_reference(far):
     """Node boxes and step tubes of the far start hold the mpmath solution (the issue's test)."""
     _, _, enc = far
-    assert enc.complete and enc.steps > 100
+    assert enc.complete and enc.steps > 50
     idx = np.linspace(0, len(enc.times) - 1, 12).astype(int)
     ref = _reference([1, 4], enc.times[idx])
     for k, r in zip(idx, ref):
@@ -216,9 +216,11 @@ def test_the_sliding_aware_step_passes_the_onset_inside_the_50_digit_reference(o
         lo, hi = (enc.lo[k], enc.hi[k]) if kind == "node" else (enc.tube_lo[k], enc.tube_hi[k])
         for d in range(2):
             assert lo[d] <= r[d] <= hi[d], (t, kind, d)
-    # the layer is passed, not papered over: the width after it is back to that before it
+    # the layer is passed, not papered over: the width after it (8.7e-5 at t = 0.1; 3e-4
+    # before the third-order defect) is within the approach's inherent factor of about 80
+    # (||xi|| from 0.08 to the layer) of the width before it (1.7e-6 at t = 0.085)
     k = int(np.searchsorted(enc.times, 0.085))
-    assert np.max(enc.hi[-1] - enc.lo[-1]) < 2 * np.max(enc.hi[k] - enc.lo[k]) < 2e-3
+    assert np.max(enc.hi[-1] - enc.lo[-1]) < 80 * np.max(enc.hi[k] - enc.lo[k]) < 2e-4
     # the 50-digit reference agrees with the (independent) Taylor reference before the onset
     a = _stiff_reference([3.5, 2.5], [0.05])[0]
     b = _reference([3.5, 2.5], [0.05], dps=20)[0]
@@ -226,12 +228,24 @@ def test_the_sliding_aware_step_passes_the_onset_inside_the_50_digit_reference(o
 
 
 def test_the_onset_start_is_certified_by_the_hybrid_certificate():
+    """Certified, and the whole enclosure of [0, T] (onset at 0.0899, sliding to T = 0.2145)
+    holds the 50-digit Dormand-Prince solution at sampled nodes and inside sampled steps."""
     g = _onset_start()
     pat = pattern_certificate(g, LAMBDA)
     assert not pat.holds and pat.e0_upper >= pat.radius  # outside every ball
     c = prefix_certificate(g, pat, a=1.0, b=10.0, eps=1e-6)
     assert c.holds, c.reason
     assert 0.0899 < c.T and c.stopped_at is None and c.e_T_upper < pat.radius
+    enc = c.enclosure
+    idx = sorted(set(np.linspace(0, len(enc.times) - 2, 14).astype(int)))
+    times = sorted([(float(enc.times[k]), "node", k) for k in idx] + [(float(enc.times[-1]),
+                   "node", len(enc.times) - 1)] +
+                   [(0.5 * (enc.times[k] + enc.times[k + 1]), "tube", k) for k in idx])
+    ref = _stiff_reference([3.5, 2.5], [t for t, _, _ in times])
+    for (t, kind, k), r in zip(times, ref):
+        lo, hi = (enc.lo[k], enc.hi[k]) if kind == "node" else (enc.tube_lo[k], enc.tube_hi[k])
+        for d in range(2):
+            assert lo[d] <= r[d] <= hi[d], (t, kind, d)
 
 
 # a sliding state of the onset start (t = 0.095): edge length, gain, other forces' normal part
@@ -483,8 +497,8 @@ def test_the_work_budget_not_the_clock_decides_where_an_enclosure_stops():
     f = load_formation("triangle-far")
     fld = closed_loop_field(f)
     x0 = f.initial[f.n_leaders:].ravel()
-    runs = [enclose_transient(fld, x0, x0, 0.122, max_step=1e-3, max_attempts=100)
+    runs = [enclose_transient(fld, x0, x0, 0.122, max_step=1e-3, max_attempts=40)
             for _ in range(2)]
-    assert [r.steps for r in runs] == [100, 100] and not runs[0].complete
-    assert runs[0].stopped_at == runs[1].stopped_at and "100 step attempts" in runs[0].reason
-    assert enclose_transient(fld, x0, x0, 0.122, max_step=1e-3).complete   # 386 steps
+    assert [r.steps for r in runs] == [40, 40] and not runs[0].complete
+    assert runs[0].stopped_at == runs[1].stopped_at and "40 step attempts" in runs[0].reason
+    assert enclose_transient(fld, x0, x0, 0.122, max_step=1e-3).complete   # 99 steps

@@ -46,6 +46,9 @@ __all__ = [
     "PREFIX_MAX_T",
     "PREFIX_TIME_BUDGET_S",
     "PREFIX_MAX_ATTEMPTS",
+    "PREFIX_INPUT_RATE",
+    "PREFIX_STEP_GROWTH",
+    "PREFIX_CONTROL_STEP",
     "PREFIX_SLIDING_XI",
     "LEADER_ENUMERATION_MAX",
     "LEADER_DENSE_MAX",
@@ -180,6 +183,19 @@ PREFIX_MAX_T = 20.0
 #: wall-time budget below on any machine that is not heavily loaded, so where an enclosure stops
 #: is the same on every run (the shipped cases stop far earlier, at their sliding onsets).
 PREFIX_MAX_ATTEMPTS = 3000
+#: The validation step's size follows the error it lets in: the comparison system's input bound
+#: g (per unit time) is aimed at ``abs + rel * width`` (the width the enclosure carries); a
+#: proven step letting in more than 8 times that is taken again shorter. A choice of the step,
+#: never a proof step (every step is checked); deterministic, so where an enclosure stops on the
+#: attempt budget does not depend on the machine.
+PREFIX_INPUT_RATE = (1e-5, 0.05)
+#: ... and a step should widen the enclosure's box by at most this fraction (more than 8 times
+#: it is taken again shorter): the step follows an inherent growth (a sliding edge's approach)
+#: instead of adding to it. A choice of the step, never a proof step.
+PREFIX_STEP_GROWTH = 0.02
+#: The two rules above shrink no step below this (only a step that cannot be proven is halved
+#: further): a change of coordinates widens the box by an amount no step size removes.
+PREFIX_CONTROL_STEP = 1e-6
 #: An edge whose bearing error along the enclosure's centre is below this norm is carried by its
 #: normal coordinate and a scalar nonlinear comparison (the sliding-aware step, docs/theory.md
 #: section 16.5): a choice of coordinates, never a proof step (every choice is checked).

@@ -152,8 +152,8 @@ def slope_gap(V0: float, V1: float, hs: arb, rate) -> float:
 
 
 def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb: arb
-                 ) -> tuple[float, float, float] | None:
-    """A proven upper function of ``nu`` on one step: ``(end value, max, min)`` or None.
+                 ) -> tuple | None:
+    """A proven upper function of ``nu`` on one step: ``(end value, max, min, nodes)`` or None.
 
     ``V`` is piecewise linear on ``n`` equal substeps with ``V(t0) = v0 >= nu(t0)`` and on
     each a slope strictly above ``sup own_rate(v) + sup G`` over the segment ``V`` covers there
@@ -178,7 +178,9 @@ def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb
 
     Returns
     -------
-    tuple of float or None
+    tuple or None
+        The end value, the largest and least value, and the values at the ``n + 1`` equally
+        spaced substep ends (the function is linear between them).
     """
     Gu = arb(upper(G))
     uf, cf, af, ef = (float(v.mid()) for v in (u, c, a, eps))
@@ -209,13 +211,13 @@ def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb
                 V.append(V1)
         except NotEnclosable:
             continue
-        return V[-1], max(V), min(V)
+        return V[-1], max(V), min(V), V
     return None
 
 
 def normal_lower(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb: arb
-                 ) -> tuple[float, float, float] | None:
-    """A proven lower function: ``(end value, max, min)`` or None.
+                 ) -> tuple | None:
+    """A proven lower function: ``(end value, max, min, nodes)`` or None.
 
     The right side is odd in ``nu`` (``own_rate(-v) = -own_rate(v)``), so ``-nu`` solves the
     same equation with ``-G``: its upper function (:func:`normal_upper`) is minus a lower one.
@@ -237,13 +239,14 @@ def normal_lower(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb
 
     Returns
     -------
-    tuple of float or None
+    tuple or None
+        As :func:`normal_upper`'s (nodes of the lower function).
     """
     got = normal_upper(-v0, -G, u, c, a, eps, m, hb)
     if got is None:
         return None
-    end, hi, lo = got
-    return -end, -lo, -hi
+    end, hi, lo, nodes = got
+    return -end, -lo, -hi, [-v for v in nodes]
 
 
 def _guess(V0: float, h: float, phi, u: float) -> float | None:

@@ -40,7 +40,8 @@ from bearingcert.proofs.prefix.sliding import mixed_error, sliding_edges, slidin
 from bearingcert.proofs.prefix.steps import (centre_defect, edge_lower, eigenbasis,
                                              supersolution, upper)
 from bearingcert.types import FloatArray
-from bearingcert.tolerances import PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI
+from bearingcert.tolerances import (PREFIX_INPUT_RATE, PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI,
+                                    PREFIX_STEP_GROWTH, PREFIX_CONTROL_STEP)
 
 __all__ = ["PrefixEnclosure", "enclose_transient", "PREFIX_METHOD"]
 
@@ -237,6 +238,7 @@ def enclose_transient(
     h = min(max_step, T) / 8
     reason = ""
     stopped: float | None = None
+    width_now = float(np.max(hi0 - lo0)) if N else 0.0
     while t0 < T:
         if steps + rejected >= max_attempts:
             stopped, reason = t0, f"budget spent ({max_attempts} step attempts) at t = {t0:.4g}"
@@ -261,10 +263,11 @@ def enclose_transient(
             got_m = sliding_try(fld, edges, mixed, B if mixed is not None else frame.Vb,
                                 mags if mixed is not None else E, t0, t1, x0, x1)
             if got_m is not None:
-                mf, (Em, nlo, nhi, X, edge, box) = got_m
+                mf, (Em, nlo, nhi, X, edge, box, control) = got_m
                 done = True
         else:
             start = frame.take(B, mags) if mixed is not None else E
+            step_frame = frame  # the frame E1 is in (taken over only when the step is)
             if N > 1 and refresh:
                 # a fresh eigenbasis at the step's middle: the stiff directions decouple
                 Vn = eigenbasis(fld.jacobian(0.5 * (t0 + t1), 0.5 * (x0 + x1)))
@@ -273,9 +276,24 @@ def enclose_transient(
                     done = _step(fld, new, new.take(B, mags) if mixed is not None else
                                  new.transfer(frame, E), t0, t1, x0, x1)
                     if done is not None:
-                        frame = new
+                        step_frame = new
             if done is None:
                 done = _step(fld, frame, start, t0, t1, x0, x1)
+        if done is not None and done is not True:
+            control = done[3]
+        # the step size follows the error it lets in (a choice, never a proof step): the
+        # centre's defect per unit time against the width carried, and in sliding
+        # coordinates the normal coordinates' motion against their spread
+        over = 0.0
+        if done is not None:
+            rate = PREFIX_INPUT_RATE[0] + PREFIX_INPUT_RATE[1] * width_now
+            new_box = box if edges else frame.box(x1, x1, done[0])
+            width_new = max(float(b.upper() - b.lower()) for b in new_box) if N else 0.0
+            growth = max(width_new - width_now, 0.0) / (PREFIX_STEP_GROWTH * width_now
+                                                        + PREFIX_INPUT_RATE[0] * hh)
+            over = max(control[0] / rate, growth)
+            if over > 8 and hh > 2 * PREFIX_CONTROL_STEP:
+                done = None  # proven, but it would let in too much: taken again shorter
         if done is None:
             rejected += 1
             h = hh / 2
@@ -289,8 +307,8 @@ def enclose_transient(
             mixed = (mf, Em, nlo, nhi)
             slid += 1
         else:
-            E, X, edge = done
-            mixed = None
+            E, X, edge, _ = done
+            frame, mixed = step_frame, None
             box = frame.box(x1, x1, E)
         steps += 1
         min_edge = min(min_edge, edge)
@@ -301,7 +319,12 @@ def enclose_transient(
         tlo.append(np.array([float(b.lower()) for b in X]))
         thi.append(np.array([float(b.upper()) for b in X]))
         centres.append(np.asarray(x1, dtype=float))
-        h = min(2 * hh if hh >= h * 0.999 else hh * 1.25, max_step)
+        width_now = float(np.max(his[-1] - los[-1]))
+        grow = min(2.0, max(0.5, 0.9 / math.sqrt(over))) if over > 0 else 2.0
+        if hh >= 0.499 * h or grow < 1:  # (else a chunk's end cut the step short)
+            # the growth control shrinks no step below PREFIX_CONTROL_STEP (a basis change
+            # widens the box by an amount no step size removes); failed proofs still halve it
+            h = min(max(hh * grow, min(hh, PREFIX_CONTROL_STEP)), max_step)
     reached = times[-1]
     if stopped is None:
         reason = (f"enclosed on [0, {T:.6g}] in {steps} steps ({rejected} rejected"
@@ -357,23 +380,30 @@ class _Centre:
         return True
 
     def after(self, t0: float, h: float) -> tuple[float, FloatArray] | None:
-        """The next node ``t1 <= t0 + h`` (a solver node when one comes first) and ``x(t1)``."""
+        """The next validation node ``t1 <= t0 + h`` and the centre there.
+
+        A step may span several solver steps (docs/theory.md 16.2: any centre is sound, the
+        cubic Hermite one of the two nodes is what the step validates): ``t1`` is the last
+        solver node in ``[t0 + h/2, t0 + h]`` when there is one (the solver's own point),
+        else ``t0 + h`` on its dense output; never beyond the current chunk.
+        """
         if self.sol is None or t0 >= self.nodes[-1]:
             if t0 >= self.T or not self._extend():
                 return None
-        k = int(np.searchsorted(self.nodes, t0, side="right"))
-        t_next = self.nodes[k] if k < len(self.nodes) else self.nodes[-1]
-        t1 = min(t0 + h, t_next, self.T)
-        if not t1 > t0:
+        end = min(t0 + h, self.nodes[-1], self.T)
+        if not end > t0:
             return None
-        if t1 == t_next:
-            return t1, np.asarray(self.sol.y[:, k], dtype=float)
-        return t1, np.asarray(self.sol.sol(t1), dtype=float)
+        k = int(np.searchsorted(self.nodes, end, side="right")) - 1
+        if k >= 0 and self.nodes[k] > t0 and self.nodes[k] >= t0 + 0.5 * (end - t0):
+            return self.nodes[k], np.asarray(self.sol.y[:, k], dtype=float)
+        return end, np.asarray(self.sol.sol(end), dtype=float)
 
 
 def _step(fld: ClosedLoopField, frame: _Frame, E0: FloatArray, t0: float, t1: float,
           x0: FloatArray, x1: FloatArray):
-    """One validated step; ``(E1, tube, min edge)`` or None when it cannot be proven.
+    """One validated step; ``(E1, tube, min edge, input)`` or None when it cannot be proven.
+
+    ``input`` is ``(largest component of the defect's bound g, 0)``: what steers the step size.
 
     The centre and its defect: :func:`~bearingcert.proofs.prefix.steps.centre_defect`
     (docs/theory.md section 16.2).
@@ -396,6 +426,6 @@ def _step(fld: ClosedLoopField, frame: _Frame, E0: FloatArray, t0: float, t1: fl
             return None
         need = np.maximum(E0, E1)
         if (need < G).all():
-            return E1, X, edge_lower(fld, X)
+            return E1, X, edge_lower(fld, X), (float(np.max(g, initial=0.0)), 0.0)
         G = 2.0 * need + 1e-15
     return None

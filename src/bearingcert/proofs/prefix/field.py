@@ -17,9 +17,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from flint import arb, fmpq
+from flint import arb, arb_series, fmpq
 
-from bearingcert.proofs.prefix.jets import Jet, NotEnclosable, compile_jet
+from bearingcert.proofs.prefix.jets import Jet, NotEnclosable, compile_jet, compile_series
 from bearingcert.rigidity.verified import target_enclosure
 from bearingcert.symbolic.expressions import TIME, position_symbols
 from bearingcert.model.formation import Formation
@@ -82,6 +82,8 @@ class ClosedLoopField:
     _bound_np: object
     n_leaders: int
     _pair_cache: tuple | None = None
+    _psi_series: list | None = None
+    _bound_series: object = None
 
     # ------------------------------------------------------------------ floats
     def _positions(self, x: FloatArray) -> FloatArray:
@@ -248,6 +250,63 @@ class ClosedLoopField:
         _, J, ft = self._balls(X, T, jac=True, skip=skip)
         return J, ft
 
+    def f_series(self, X: Sequence[arb_series], T: arb_series, skip: frozenset = frozenset()
+                 ) -> list:
+        """The field along a curve as truncated Taylor series in one variable.
+
+        With ``X`` the Taylor series of a curve ``x(sigma)`` and ``T`` that of ``t(sigma)`` at a
+        ball of expansion points, the coefficients returned enclose the Taylor coefficients of
+        ``f(x(sigma), t(sigma))`` at every point of that ball (docs/theory.md 16.6).
+
+        Parameters
+        ----------
+        X : sequence of flint.arb_series
+            The followers' positions along the curve (``n_f p`` series, one length).
+        T : flint.arb_series
+            The time along the curve.
+        skip : frozenset of tuple, optional
+            Directed edge terms left out (as in :meth:`f_ball`).
+
+        Returns
+        -------
+        list of flint.arb_series or flint.arb
+            One per component (a constant component may come back as a ball).
+
+        Raises
+        ------
+        NotEnclosable
+            Where the curve's ball may hold a collision or ``psi`` is not smooth.
+        """
+        p = self.p
+        psit = self._bound_series(T)
+        c = self.b * psit * psit
+        a, eps = arb(self.a), arb(self.eps)
+        out = []
+        for i in range(self.n_f):
+            xi_ = [X[i * p + d] for d in range(p)]
+            f = [g(*xi_, T) for g in self._psi_series[i]]
+            for j, zs, _ in self.neighbours[i]:
+                if (i, j) in skip:
+                    continue
+                other = ([X[j * p + d] for d in range(p)] if j >= 0 else self.leaders[-1 - j])
+                y = [other[d] - xi_[d] for d in range(p)]
+                r2 = y[0] * y[0]
+                for d in range(1, p):
+                    r2 = r2 + y[d] * y[d]
+                head = r2.coeffs()[0] if isinstance(r2, arb_series) else r2
+                if not head > 0:
+                    raise NotEnclosable("an edge along the curve may have length 0")
+                r = r2.sqrt()
+                xi = [y[d] / r - zs[d] for d in range(p)]
+                q = xi[0] * xi[0]
+                for d in range(1, p):
+                    q = q + xi[d] * xi[d]
+                k = a + c / (q + eps)
+                for d in range(p):
+                    f[d] = f[d] + k * xi[d]
+            out.extend(f)
+        return out
+
     def _balls(self, X: Sequence[arb], T: arb, jac: bool, skip: frozenset = frozenset()):
         p, N = self.p, self.n_f * self.p
         psit, dpsit = self._bound_ball(T)
@@ -375,4 +434,6 @@ def closed_loop_field(formation: Formation, *, a: float | None = None, b: float 
         _psi_jet=psi_jet, _psi_np=psi_np,
         _bound_jet=compile_jet(formation.bound, (TIME,)),
         _bound_np=compile_expression(formation.bound, (TIME,), NUMPY_OPS),
-        n_leaders=nl)
+        n_leaders=nl,
+        _psi_series=[[compile_series(expr, syms) for expr in row] for row in formation.dynamics],
+        _bound_series=compile_series(formation.bound, (TIME,)))

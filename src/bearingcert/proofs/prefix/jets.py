@@ -1,4 +1,4 @@
-"""Ball arithmetic (python-flint ``arb``) for spec expressions, with first derivatives.
+"""Ball arithmetic (python-flint ``arb``) for spec expressions: first derivatives, Taylor series.
 
 The validated transient (:mod:`bearingcert.proofs.prefix`) needs rigorous enclosures of
 ``psi_i(x_i, t)``, ``psitilde(t)`` and their first partial derivatives over boxes. Both come
@@ -9,6 +9,11 @@ differentiation, so no derivative is taken by computer algebra). A node the tabl
 raises :class:`~bearingcert.symbolic.intervals.IntervalUnsupported` ("not enclosable"), and a
 ball on which a function is not real-analytic (``log`` of a ball containing 0, ``Abs`` across 0)
 raises :class:`NotEnclosable`: the proof then stops, it never guesses.
+
+:data:`SERIES_OPS` is the same table for truncated Taylor series in one variable
+(``flint.arb_series``, Taylor-mode differentiation): the series of a function along a
+polynomial curve, whose coefficients at a ball of expansion points enclose the Taylor
+coefficients at every point of the ball (what a Lagrange remainder needs, docs/theory.md 16.6).
 """
 
 from __future__ import annotations
@@ -17,12 +22,13 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import sympy as sp
-from flint import arb, fmpq
+from flint import arb, arb_series, fmpq
 
 from bearingcert.symbolic.backends import compile_expression
 from bearingcert.symbolic.intervals import IntervalUnsupported
 
-__all__ = ["JET_OPS", "Jet", "NotEnclosable", "arb_constant", "compile_jet", "arb_hull"]
+__all__ = ["JET_OPS", "SERIES_OPS", "Jet", "NotEnclosable", "arb_constant", "compile_jet",
+           "compile_series", "arb_hull"]
 
 
 class NotEnclosable(ArithmeticError):
@@ -233,9 +239,11 @@ def _jet_fn(value: Callable[[arb], arb], slope: Callable[[arb, arb], arb]) -> Ca
     return fn
 
 
-def _jet_pick(better: Callable[[arb, arb], bool]) -> Callable[..., Any]:
+def _jet_pick(better: Callable[[arb, arb], bool],
+              value: Callable[[Any], arb] | None = None) -> Callable[..., Any]:
     def pick(*xs: Any) -> Any:
-        vals = [x.value if isinstance(x, Jet) else x for x in xs]
+        vals = [value(x) if value is not None else x.value if isinstance(x, Jet) else x
+                for x in xs]
         chosen = 0
         for k in range(1, len(xs)):
             if better(vals[k], vals[chosen]):
@@ -276,7 +284,8 @@ JET_OPS: Mapping[Any, Callable[..., Any]] = {
 }
 
 
-def compile_jet(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
+def compile_jet(expr: sp.Expr, symbols: Sequence[sp.Symbol],
+                ops: Mapping[Any, Callable[..., Any]] | None = None) -> Callable[..., Any]:
     """Compile an expression into a function of :class:`Jet` (value and gradient).
 
     Parameters
@@ -285,6 +294,9 @@ def compile_jet(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., An
         The expression.
     symbols : sequence of sympy.Symbol
         Its arguments, in order.
+    ops : mapping, optional
+        The walker's table; default :data:`JET_OPS` (:func:`compile_series` passes
+        :data:`SERIES_OPS`).
 
     Returns
     -------
@@ -299,5 +311,125 @@ def compile_jet(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., An
     >>> out.grad[0].contains(0), out.grad[1].contains(2)
     (True, True)
     """
-    return compile_expression(sp.sympify(expr), tuple(symbols), JET_OPS,
-                              unsupported=IntervalUnsupported)
+    return compile_expression(sp.sympify(expr), tuple(symbols),
+                              JET_OPS if ops is None else ops, unsupported=IntervalUnsupported)
+
+
+def _head(x: Any) -> arb:
+    """The constant term of a series (the values over the ball of expansion points)."""
+    return x.coeffs()[0] if isinstance(x, arb_series) and len(x) else (
+        x if isinstance(x, arb) else arb(0) if isinstance(x, arb_series) else arb(x))
+
+
+def _series_fn(value: Callable[[arb], arb], on_series: Callable[[arb_series], arb_series],
+               check: Callable[[arb], None] | None = None) -> Callable:
+    def fn(x: Any) -> Any:
+        if check is not None:
+            check(_head(x))
+        if not isinstance(x, arb_series):
+            return value(x if isinstance(x, arb) else arb(x))
+        return on_series(x)
+    return fn
+
+
+def _positive(x: arb) -> None:
+    if not x > 0:
+        raise NotEnclosable("log or sqrt of a ball that is not positive")
+
+
+def _nonzero(x: arb) -> None:
+    if not _excludes_zero(x):
+        raise NotEnclosable("division, Abs or sign of a ball containing 0")
+
+
+def _open_unit(x: arb) -> None:
+    _unit(x)
+
+
+def _series_pow(b: Any, k: int) -> Any:
+    if k < 0:
+        _nonzero(_head(b))
+    if not isinstance(b, arb_series):
+        return _arb_pow(b if isinstance(b, arb) else arb(b), k)
+    return b**k
+
+
+def _series_exp(x: Any) -> Any:
+    return x.exp() if isinstance(x, arb_series) else (x if isinstance(x, arb) else arb(x)).exp()
+
+
+def _series_rpow(base: Any, expo: Any) -> Any:
+    return _series_exp(SERIES_OPS[sp.log](base) * expo)
+
+
+def _sinh(x: arb_series) -> arb_series:
+    e = x.exp()
+    return (e - 1 / e) / 2
+
+
+def _cosh(x: arb_series) -> arb_series:
+    e = x.exp()
+    return (e + 1 / e) / 2
+
+
+def _tanh(x: arb_series) -> arb_series:
+    e = (-2 * x).exp()  # bounded for x >= 0; the sign flip keeps it bounded for x < 0
+    if _head(x) < 0:
+        e = (2 * x).exp()
+        return (e - 1) / (e + 1)
+    return (1 - e) / (1 + e)
+
+
+def _sign_series(x: arb_series) -> arb_series:
+    return x * 0 + (1 if _head(x) > 0 else -1)
+
+
+#: The walker's table for truncated Taylor series (``flint.arb_series``) in one variable.
+SERIES_OPS: Mapping[Any, Callable[..., Any]] = {
+    sp.sin: _series_fn(arb.sin, arb_series.sin),
+    sp.cos: _series_fn(arb.cos, arb_series.cos),
+    sp.tan: _series_fn(arb.tan, arb_series.tan, lambda x: _nonzero(x.cos())),
+    sp.atan: _series_fn(arb.atan, arb_series.atan),
+    sp.asin: _series_fn(lambda x: _unit(x).asin(), arb_series.asin, _open_unit),
+    sp.acos: _series_fn(lambda x: _unit(x).acos(), arb_series.acos, _open_unit),
+    sp.sinh: _series_fn(arb.sinh, _sinh),
+    sp.cosh: _series_fn(arb.cosh, _cosh),
+    sp.tanh: _series_fn(arb.tanh, _tanh),
+    sp.exp: _series_fn(arb.exp, arb_series.exp),
+    sp.log: _series_fn(arb.log, arb_series.log, _positive),
+    sp.Abs: _series_fn(_abs, lambda x: x if _head(x) > 0 else -x, _nonzero),
+    sp.sign: _series_fn(_sign, _sign_series, _nonzero),
+    sp.Min: _jet_pick(lambda x, y: x < y, _head),
+    sp.Max: _jet_pick(lambda x, y: x > y, _head),
+    "const": arb_constant,
+    "pow": _series_pow,
+    "inv": lambda b: _series_pow(b, -1),
+    "sqrt": _series_fn(arb.sqrt, arb_series.sqrt, _positive),
+    "pow_rational": lambda b, p, q: _series_rpow(b, arb(fmpq(p, q))),
+    "pow_real": _series_rpow,
+}
+
+
+def compile_series(expr: sp.Expr, symbols: Sequence[sp.Symbol]) -> Callable[..., Any]:
+    """:func:`compile_jet` with the :data:`SERIES_OPS` table: a function of ``arb_series``.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    symbols : sequence of sympy.Symbol
+        Its arguments, in order (their values: series of one length, or balls).
+
+    Returns
+    -------
+    callable
+        ``fn(*series) -> arb_series or arb`` (a constant expression gives a ball).
+
+    Examples
+    --------
+    >>> t = sp.Symbol("t")
+    >>> out = compile_series(sp.sin(t) * t, [t])(arb_series([arb(0), arb(1)], prec=4))
+    >>> [c.contains(v) for c, v in zip(out.coeffs(), (0, 0, 1))]
+    [True, True, True]
+    """
+    return compile_jet(expr, symbols, SERIES_OPS)

@@ -26,6 +26,7 @@ comparison's end values) whose consequences are checked.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -215,6 +216,28 @@ class MixedFrame:
         return [sum((e.n[d] * v for d, v in enumerate(self._y(e, X))), arb(0))
                 for e in self.edges]
 
+    def nu_rate(self, V: list[arb]) -> list[arb]:
+        """``n*_k . (v_j - v_i)`` for a velocity-like vector ``V`` (leaders contribute 0).
+
+        Parameters
+        ----------
+        V : list of flint.arb
+            A vector in the followers' coordinates (a derivative of the state).
+
+        Returns
+        -------
+        list of flint.arb
+        """
+        out = []
+        for e in self.edges:
+            acc = arb(0)
+            for d in range(self.p):
+                if e.j >= 0:
+                    acc += e.n[d] * V[e.j * self.p + d]
+                acc -= e.n[d] * V[e.i * self.p + d]
+            out.append(acc)
+        return out
+
     def lengths(self, X: list[arb]) -> list[arb]:
         """``u_k = ||y_k||`` over a box, with ``z*_k . y_k > 0`` proven (else NotEnclosable).
 
@@ -318,7 +341,8 @@ def mixed_step(fld: ClosedLoopField, mf: MixedFrame, E0: FloatArray, lo0: FloatA
     Returns
     -------
     tuple or None
-        ``(E1, lo1, hi1, tube, min edge, node box)``.
+        ``(E1, lo1, hi1, tube, min edge, node box, control)``; ``control`` is ``(0, 0)``
+        (the step size follows the enclosure's growth, not a defect here).
     """
     dfc = centre_defect(fld, t0, t1, x0, x1, mf.skip)
     if dfc is None:
@@ -346,6 +370,7 @@ def mixed_step(fld: ClosedLoopField, mf: MixedFrame, E0: FloatArray, lo0: FloatA
         except (NotEnclosable, ZeroDivisionError):
             return None
         lo1, hi1, vmin, vmax = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+        nodes_lo, nodes_hi = [None] * K, [None] * K
         ok = True
         for k, e in enumerate(mf.edges):
             acc = [-fr[e.i * p + d] + (fr[e.j * p + d] if e.j >= 0 else 0) for d in range(p)]
@@ -367,8 +392,8 @@ def mixed_step(fld: ClosedLoopField, mf: MixedFrame, E0: FloatArray, lo0: FloatA
                 return None
             if up is None or dn is None:
                 return None
-            hi1[k], vmax[k], _ = up
-            lo1[k], _, vmin[k] = dn
+            hi1[k], vmax[k], _, nodes_hi[k] = up
+            lo1[k], _, vmin[k], nodes_lo[k] = dn
             if not (alo[k] < vmin[k] and vmax[k] < ahi[k]):
                 ok = False
         if not ok:
@@ -380,21 +405,30 @@ def mixed_step(fld: ClosedLoopField, mf: MixedFrame, E0: FloatArray, lo0: FloatA
         B = mf.Rb * arb_mat(Jr)
         A_ = B * mf.Ainv
         M = _metzler(arb_mat([[A_[i, j] for j in range(r)] for i in range(r)]))
-        inp = dfc.projected(mf.Rb)
-        dnu = []
-        for k in range(K):
-            v = arb_hull(float(vmin[k]), float(vmax[k]))
-            s = v / u[k]
-            try:
-                w = w_of_sine(s)
-            except NotEnclosable:
-                return None
-            kk = a + c / (w + eps)
-            hw = tangential_gain(w, c, a, eps)
-            for i in range(r):
-                inp[i] += kk * s * mf.tiny[k][i] - hw * mf.tang[k][i]
-            dnu.append(max(upper(v - nu_c[k]), -float((v - nu_c[k]).lower())))
-        g = np.array([float(v.abs_upper()) for v in inp])
+        # the inputs piece by piece: the projected defect and the sliding edges' own forces
+        # at the normal coordinates' range on the same piece of the step (docs/theory.md 16.6)
+        coeffs = dfc.projected_coeffs(mf.Rb)
+        g = np.zeros(r)
+        try:
+            for q in range(_PIECES):
+                sq = -hb / 2 + hb * (q + _UNIT) / _PIECES
+                inp = [k_[0] + sq * (k_[1] + sq * (k_[2] + sq * k_[3])) for k_ in coeffs]
+                for k in range(K):
+                    v = _pl_range(nodes_lo[k], q).union(_pl_range(nodes_hi[k], q))
+                    s = v / u[k]
+                    w = w_of_sine(s)
+                    kk = a + c / (w + eps)
+                    hw = tangential_gain(w, c, a, eps)
+                    for i in range(r):
+                        inp[i] += kk * s * mf.tiny[k][i] - hw * mf.tang[k][i]
+                g = np.maximum(g, [float(v.abs_upper()) for v in inp])
+        except (NotEnclosable, ZeroDivisionError):
+            return None
+        # |nu - nu_c| at equal times: the bounds against the centre's own normal coordinate
+        e_c = [mf.nu(dfc.curve[0])] + [mf.nu_rate(d) for d in dfc.curve[1:]]
+        dnu = [max(_tracking(nodes_hi[k], [e_[k] for e_ in e_c], hb, 1),
+                   _tracking(nodes_lo[k], [e_[k] for e_ in e_c], hb, -1), 0.0)
+               for k in range(K)]
         for i in range(r):
             acc = arb(g[i])
             for k in range(K):
@@ -408,8 +442,56 @@ def mixed_step(fld: ClosedLoopField, mf: MixedFrame, E0: FloatArray, lo0: FloatA
             Gr = 2.0 * need + 1e-15
             continue
         node = mf.tube([arb(float(v)) for v in x1], E1, lo1, hi1, nu_c1)
-        return E1, lo1, hi1, X, edge_lower(fld, X), node
+        # the projected defect holds the centre's own tangential force (O(1)): it cannot steer
+        # the step size; the enclosure's growth does (enclosure.py)
+        return E1, lo1, hi1, X, edge_lower(fld, X), node, (0.0, 0.0)
     return None
+
+
+#: Pieces a sliding-aware step is cut into for its inputs' ranges (a choice of tightness).
+_PIECES = 8
+#: The ball [0, 1].
+_UNIT = arb(0.5, 0.5)
+
+
+def _pl_value(V: list, frac: tuple[int, int]) -> arb:
+    """The piecewise linear function with values ``V`` at ``j/n`` (``n = len(V) - 1``) at the
+    exact fraction ``frac = (num, den)`` of the step."""
+    n = len(V) - 1
+    num, den = frac[0] * n, frac[1]
+    j = min(num // den, n - 1)
+    return arb(V[j]) + (arb(V[j + 1]) - arb(V[j])) * (arb(num - j * den) / den)
+
+
+def _pl_range(V: list, q: int) -> arb:
+    """A ball containing the piecewise linear ``V`` on piece ``q`` of :data:`_PIECES`."""
+    n = len(V) - 1
+    out = _pl_value(V, (q, _PIECES)).union(_pl_value(V, (q + 1, _PIECES)))
+    for j in range(n + 1):
+        if q * n < j * _PIECES < (q + 1) * n:
+            out = out.union(arb(V[j]))
+    return out
+
+
+def _tracking(V: list, e: list, hb: arb, sign: int) -> float:
+    """An upper bound of ``sign (V(t) - nu_c(t))`` over the step.
+
+    ``V`` piecewise linear on ``n`` equal substeps, ``nu_c(t_m + s) = e0 + e1 s + e2 s^2 +
+    e3 s^3``. On a substep starting at ``s_a`` of length ``D``: ``V - nu_c = (V_a - nu_c(s_a))
+    + theta (Delta V - D nu_c'(xi))`` with ``theta`` in ``[0, 1]`` and ``xi`` on the substep
+    (the mean value theorem), so the bound follows the centre instead of spanning its motion.
+    """
+    n = len(V) - 1
+    D = hb / n
+    best = -math.inf
+    for j in range(n):
+        sa = -hb / 2 + D * j
+        S = sa + D * _UNIT
+        nuc = e[0] + sa * (e[1] + sa * (e[2] + sa * e[3]))
+        slope = e[1] + S * (2 * e[2] + 3 * e[3] * S)
+        diff = (arb(V[j]) - nuc) + _UNIT * ((arb(V[j + 1]) - arb(V[j])) - D * slope)
+        best = max(best, upper(sign * diff))
+    return best if math.isfinite(best) else math.inf
 
 
 def _abs_apply(C: arb_mat, mags: FloatArray, rows: range) -> FloatArray:
@@ -500,7 +582,7 @@ def sliding_try(fld: ClosedLoopField, edges: list[SlidingEdge], state: tuple | N
     Returns
     -------
     tuple or None
-        ``(mf, (E1, lo1, hi1, tube, min edge, node box))``.
+        ``(mf, (E1, lo1, hi1, tube, min edge, node box, control))``.
     """
     key = [(e.i, e.j) for e in edges]
     tried = []

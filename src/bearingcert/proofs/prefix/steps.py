@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from flint import arb, arb_mat
+from flint import arb, arb_mat, arb_series
 
 from bearingcert.proofs.prefix.field import ClosedLoopField
 from bearingcert.proofs.prefix.jets import NotEnclosable, arb_hull
@@ -48,8 +48,10 @@ def upper(x: arb) -> float:
 class Defect:
     """The centre of one step and its defect, as coefficients in ``s = t - t_m``.
 
-    ``f(c(t), t) - c'(t) = const + s (q1 + s (q2 + s q3)) + (ftc - ftm) s + (Jc - Jm) dc``
-    row by row, with ``s`` the ball ``[-h/2, h/2]`` and ``dc = c(t) - c(t_m)`` over the step.
+    ``f(c(t), t) - c'(t) = const + s (q1 + s (q2 + s q3))`` row by row, with ``s`` the ball
+    ``[-h/2, h/2]``: ``const, q1, q2`` the Taylor coefficients of the defect at the step's
+    middle and ``q3`` the third Taylor coefficient of ``f(c(t), t)`` over the whole step (the
+    Lagrange remainder; docs/theory.md 16.6).
 
     Attributes
     ----------
@@ -60,13 +62,13 @@ class Defect:
     s : flint.arb
         A ball containing ``t - t_m`` on the step.
     rng : list of flint.arb
-        The centre's curve over the step (``c_m + dc``).
+        The centre's curve over the step.
     lo_c, hi_c : ndarray
         The same as floats.
-    const, q1, q2, q3, ftc, ftm, dc : list of flint.arb
+    const, q1, q2, q3 : list of flint.arb
         The coefficients above.
-    Jc, Jm : list of list of flint.arb
-        The Jacobian over the curve and at the middle.
+    curve : tuple of list of flint.arb
+        The centre itself: ``c(t_m + s) = c0 + c1 s + c2 s^2 + c3 s^3`` (exact balls).
     """
 
     T: arb
@@ -79,11 +81,7 @@ class Defect:
     q1: list
     q2: list
     q3: list
-    ftc: list
-    ftm: list
-    Jc: list
-    Jm: list
-    dc: list
+    curve: tuple = ()
 
     def combined(self) -> list[arb]:
         """The defect's rows as balls.
@@ -92,15 +90,9 @@ class Defect:
         -------
         list of flint.arb
         """
-        N, s = len(self.const), self.s
-        out = []
-        for r in range(N):
-            acc = self.const[r] + s * (self.q1[r] + s * (self.q2[r] + s * self.q3[r]))
-            acc = acc + (self.ftc[r] - self.ftm[r]) * s
-            for c in range(N):
-                acc += (self.Jc[r][c] - self.Jm[r][c]) * self.dc[c]
-            out.append(acc)
-        return out
+        s = self.s
+        return [k0 + s * (k1 + s * (k2 + s * k3))
+                for k0, k1, k2, k3 in zip(self.const, self.q1, self.q2, self.q3)]
 
     def projected(self, R: arb_mat) -> list[arb]:
         """``R (f(c, t) - c')`` with ``R`` applied to each coefficient before the powers of ``s``.
@@ -114,31 +106,49 @@ class Defect:
         -------
         list of flint.arb
         """
-        N, s = len(self.const), self.s
-        rest = []
-        for r in range(N):
-            acc = (self.ftc[r] - self.ftm[r]) * s
-            for c in range(N):
-                acc += (self.Jc[r][c] - self.Jm[r][c]) * self.dc[c]
-            rest.append(acc)
+        s = self.s
+        return [k[0] + s * (k[1] + s * (k[2] + s * k[3])) for k in self.projected_coeffs(R)]
+
+    def projected_coeffs(self, R: arb_mat) -> list[list[arb]]:
+        """The coefficients of ``R (f(c, t) - c')`` in powers of ``s``, one list per row of ``R``.
+
+        Parameters
+        ----------
+        R : flint.arb_mat
+            The projection.
+
+        Returns
+        -------
+        list of list of flint.arb
+            ``[k0, k1, k2, k3]`` per row (``k3`` the remainder's coefficient over the step).
+        """
+        N = len(self.const)
         out = []
         for a in range(R.nrows()):
             row = [R[a, r] for r in range(N)]
-            k0 = sum((row[r] * self.const[r] for r in range(N)), arb(0))
-            k1 = sum((row[r] * self.q1[r] for r in range(N)), arb(0))
-            k2 = sum((row[r] * self.q2[r] for r in range(N)), arb(0))
-            k3 = sum((row[r] * self.q3[r] for r in range(N)), arb(0))
-            k4 = sum((row[r] * rest[r] for r in range(N)), arb(0))
-            out.append(k0 + s * (k1 + s * (k2 + s * k3)) + k4)
+            out.append([sum((row[r] * part[r] for r in range(N)), arb(0))
+                        for part in (self.const, self.q1, self.q2, self.q3)])
         return out
+
+
+def _coeff(x, k: int) -> arb:
+    """The ``k``-th coefficient of a series (0 beyond its stored length; a ball is order 0)."""
+    if isinstance(x, arb_series):
+        cs = x.coeffs()
+        return cs[k] if k < len(cs) else arb(0)
+    return (x if isinstance(x, arb) else arb(x)) if k == 0 else arb(0)
 
 
 def centre_defect(fld: ClosedLoopField, t0: float, t1: float, x0: FloatArray, x1: FloatArray,
                   skip: frozenset = frozenset()) -> Defect | None:
-    """The cubic Hermite centre of ``[t0, t1]`` and its defect (docs/theory.md section 16.2).
+    """The cubic Hermite centre of ``[t0, t1]`` and its defect (docs/theory.md 16.2, 16.6).
 
     The centre interpolates ``x0, x1`` with the float slopes ``f(t0, x0), f(t1, x1)`` (of the
-    whole field); the defect is of the field without the ``skip`` terms.
+    whole field); the defect is of the field without the ``skip`` terms. With ``s = t - t_m``
+    the defect ``D(s) = f(c(t), t) - c'(t)`` is Taylor's formula of third order: its
+    coefficients of order 0, 1, 2 at ``s = 0`` (Taylor series of the field along the centre's
+    cubic), and the Lagrange remainder ``F_3(xi) s^3`` with ``F_3`` the third coefficient of
+    the field's series over the whole step (``c'`` is a quadratic: it has none).
 
     Parameters
     ----------
@@ -176,41 +186,33 @@ def centre_defect(fld: ClosedLoopField, t0: float, t1: float, x0: FloatArray, x1
     A1 = F0
     A2 = [3 * (X1[i] - X0[i]) - 2 * F0[i] - F1[i] for i in range(N)]
     A3 = [2 * (X0[i] - X1[i]) + F0[i] + F1[i] for i in range(N)]
+    # c(t_m + s) = cm + d1 s + d2 s^2 + d3 s^3 exactly
     cm = [X0[i] + A1[i] / 2 + A2[i] / 4 + A3[i] / 8 for i in range(N)]
     d1 = [(A1[i] + A2[i] + A3[i] * arb(0.75)) / hb for i in range(N)]
     d2 = [(A2[i] + A3[i] * arb(1.5)) / (hb * hb) for i in range(N)]
     d3 = [A3[i] / (hb * hb * hb) for i in range(N)]
     tm = arb(t0) + hb / 2
     s = arb(0, float((hb / 2).upper()) * (1 + 2.0**-52))  # covers t - t_m on the step
-    dc = [d1[i] * s + d2[i] * s * s + d3[i] * s * s * s for i in range(N)]  # c(t) - c_m
+    rng = [cm[i] + s * (d1[i] + s * (d2[i] + s * d3[i])) for i in range(N)]
     try:
-        fm = fld.f_ball(cm, tm, skip)
-        Jm, ftm = fld.jacobian_ball(cm, tm, skip)
-    except (NotEnclosable, ZeroDivisionError):
+        # the series at the middle (orders 0..2) and over the step (order 3)
+        mid = fld.f_series([arb_series([cm[i], d1[i], d2[i], d3[i]], prec=3) for i in range(N)],
+                           arb_series([tm, arb(1)], prec=3), skip)
+        over = fld.f_series([arb_series([rng[i], d1[i] + s * (2 * d2[i] + 3 * d3[i] * s),
+                                         d2[i] + 3 * d3[i] * s, d3[i]], prec=4)
+                             for i in range(N)], arb_series([tm + s, arb(1)], prec=4), skip)
+    except (NotEnclosable, ZeroDivisionError, ValueError):  # (a series divided by ~0)
         return None
-    # P(s) = (J_m d1 + ft_m - 2 d2) s + (J_m d2 - 3 d3) s^2 + J_m d3 s^3
-    const, Q1, Q2, Q3 = [], [], [], []
-    for r in range(N):
-        q1 = ftm[r] - 2 * d2[r]
-        q2 = -3 * d3[r]
-        q3 = arb(0)
-        for c in range(N):
-            q1 += Jm[r][c] * d1[c]
-            q2 += Jm[r][c] * d2[c]
-            q3 += Jm[r][c] * d3[c]
-        const.append(fm[r] - d1[r])
-        Q1.append(q1)
-        Q2.append(q2)
-        Q3.append(q3)
-    rng = [cm[i] + dc[i] for i in range(N)]
+    const = [_coeff(mid[r], 0) - d1[r] for r in range(N)]
+    Q1 = [_coeff(mid[r], 1) - 2 * d2[r] for r in range(N)]
+    Q2 = [_coeff(mid[r], 2) - 3 * d3[r] for r in range(N)]
+    Q3 = [_coeff(over[r], 3) for r in range(N)]
+    if not all(v.is_finite() for v in const + Q1 + Q2 + Q3):
+        return None
     lo_c = np.array([float(b.lower()) for b in rng])
     hi_c = np.array([float(b.upper()) for b in rng])
-    try:  # the defect lives on the centre's curve only: its Jacobian there
-        Jc, ftc = fld.jacobian_ball(rng, T, skip)
-    except (NotEnclosable, ZeroDivisionError):
-        return None
     return Defect(T=T, hb=hb, s=s, rng=rng, lo_c=lo_c, hi_c=hi_c, const=const, q1=Q1, q2=Q2,
-                  q3=Q3, ftc=ftc, ftm=ftm, Jc=Jc, Jm=Jm, dc=dc)
+                  q3=Q3, curve=(cm, d1, d2, d3))
 
 
 def eigenbasis(J: FloatArray) -> FloatArray | None:
