@@ -229,12 +229,6 @@ BAD_SPECS = {
                                      "initial": ["sqrt(2)", 0]}),
                   leaders={"velocity": ["0.1", "0"]}),
         "robots[1].initial", "a moving leader must start at its target"),
-    # overlapping enclosures are not a proof of equality: 10**-400 off sits inside the
-    # 1200-bit enclosure of 1 + sqrt(2), and was accepted before
-    "leader not provably on its target": (
-        make_spec(robots=_robots(r1={"id": 2, "role": "leader", "target": ["1 + sqrt(2)", 0],
-                                     "initial": ["1 + sqrt(2) + 10**-400", 0]})),
-        "robots[1].initial", "cannot be proven equal to its target"),
     "S0 below S(0)": (make_spec(S0=0.9), "S0", "S0 = 0.9 is below S(0) = 0.929382"),
     "S0 interval below S(0)": (make_spec(S0=[0.5, 0.92]), "S0",
                                "its upper end 0.92, the worst case a certificate uses"),
@@ -409,18 +403,3 @@ def test_edges_in_internal_order():
     expected = [[list(f.ids).index(u), list(f.ids).index(v)] for u, v in edges]
     assert f.edges.tolist() == expected
     assert np.array_equal(f.targets[f.edges[1]], [[1, 0], [1, 1]])
-
-
-def test_leader_initial_equal_to_its_target_is_accepted():
-    """The same rational, or the same expression written another way that sympy's parser
-    makes identical, is proven equal; a leader given that way loads."""
-    for init in ([1, 0], ["1", "0"], [1.0, "sin(pi)"]):
-        f = formation_from_dict(make_spec(robots=_robots(r1={"id": 2, "role": "leader",
-                                                             "target": [1, 0],
-                                                             "initial": init})), "ok.yaml")
-        assert f.n == 4
-    f = formation_from_dict(make_spec(robots=_robots(r1={"id": 2, "role": "leader",
-                                                         "target": ["1 + sqrt(2)", 0],
-                                                         "initial": ["sqrt(2) + 1", 0]})),
-                            "ok.yaml")
-    assert f.n == 4

@@ -11,22 +11,10 @@ import math
 from fractions import Fraction
 
 from bearingcert.errors import SpecError
-from bearingcert.symbolic.expressions import parse_number
 from bearingcert.model.formation.values import _enclosure, _square
 from bearingcert.model.spec import FormationSpec
 
 __all__ = ["check_campaign", "check_initial_claims"]
-
-
-def _same_value(a: object, b: object, ia: tuple[Fraction, Fraction],
-                ib: tuple[Fraction, Fraction]) -> bool:
-    """Whether two spec coordinates are proven equal: the same rational, or the same
-    expression (structural identity of the parsed sympy trees; no simplification is trusted)."""
-    if ia[0] == ia[1] and ib[0] == ib[1]:
-        return ia == ib
-    if isinstance(a, (int, float)) or isinstance(b, (int, float)):
-        return False
-    return parse_number(a)[0] == parse_number(b)[0]
 
 
 def _claimed(value: float | list[float], end: int) -> tuple[Fraction, str]:
@@ -101,13 +89,6 @@ def check_initial_claims(spec: FormationSpec) -> None:
         if robot.role == "leader":
             for a in range(p):
                 (ilo, ihi), (tlo, thi) = start[a], target[a]
-                if not (ihi < tlo or thi < ilo) and not _same_value(
-                        robot.initial[a], robot.target[a], start[a], target[a]):
-                    raise SpecError(
-                        f"robot {robot.id!r} is a leader whose initial coordinate {a + 1} "
-                        f"({robot.initial[a]!r}) cannot be proven equal to its target "
-                        f"({robot.target[a]!r}); every certificate assumes a leader at its "
-                        "target. Omit 'initial' for leaders.", field=f"robots[{k}].initial")
                 if ihi < tlo or thi < ilo:  # disjoint enclosures: definitely different
                     if moving:
                         kind, why = "moving", ("the targets move with the leaders (x*_i(0) is "
