@@ -16,7 +16,7 @@ machine (``PYTHONPATH=src``; wall times vary with its load, by 3x between runs):
     triangle-far             0.122     0.122    152  1.04e-07      0.37  CERTIFIED
     triangle (3.5, 2.5)     0.2145    0.2145   1212  9.99e-05      3.05  CERTIFIED
     paper-case1              1.366    0.2197   1450  1.08e-01     20.0   not certified
-    bipyramid-3d             0.062  0.001648   2998  4.14e-05     34.4   not certified
+    bipyramid-3d             0.062  0.001619    889  1.17e-07     16.0   not certified
 
 Before 16.6: triangle-far 386 steps (width 9.4e-5), the triangle from (3.5, 2.5) 2225 steps
 (6.3e-4), paper-case1 stopped on the attempt budget (3000) at 0.2154 (its steps followed the
@@ -24,7 +24,8 @@ Radau centre's nodes). Now paper-case1 reaches its second onset (t = 0.217: a
 follower-follower edge entering its layer while the first edge still slides) well inside the
 budget and stops there on a step it cannot prove (the width grows from 8e-4 at t = 0.15 to
 0.11). bipyramid-3d is a space formation (the sliding-aware step is planar only); it now
-spends the budget at 0.00165 (before: a failed proof at 0.00156).
+crawled to the budget at 0.00165 (2998 steps, 34 s); the crawl rule (tolerances.PREFIX_CRAWL,
+a function of the attempts' times only) now stops it at 0.00162 after 891 attempts.
 """
 
 from __future__ import annotations

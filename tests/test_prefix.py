@@ -189,7 +189,9 @@ def test_without_the_sliding_aware_step_a_sliding_onset_stops_the_enclosure():
     x0 = np.array([3.5, 2.5])
     enc = enclose_transient(fld, x0, x0, 0.2, sliding=0.0)
     assert not enc.complete and 0.08 < enc.stopped_at < 0.0905
-    assert enc.reached == enc.times[-1] == enc.stopped_at and "could not pass" in enc.reason
+    # it stops there on a step it cannot prove, or earlier on the crawl rule (PREFIX_CRAWL)
+    assert enc.reached == enc.times[-1] == enc.stopped_at
+    assert "could not pass" in enc.reason or "would need about" in enc.reason
     assert len(enc.tube_lo) == len(enc.times) - 1
 
 
@@ -502,3 +504,28 @@ def test_the_work_budget_not_the_clock_decides_where_an_enclosure_stops():
     assert [r.steps for r in runs] == [40, 40] and not runs[0].complete
     assert runs[0].stopped_at == runs[1].stopped_at and "40 step attempts" in runs[0].reason
     assert enclose_transient(fld, x0, x0, 0.122, max_step=1e-3).complete   # 99 steps
+
+
+def test_a_crawling_enclosure_stops_on_its_attempts_not_the_clock(monkeypatch):
+    """The crawl rule (tolerances.PREFIX_CRAWL) reads only the attempts' times: a steady 1e-6
+    per attempt stops (with the projected count), a crawl that speeds up again does not, and
+    an enclosure stopped by it stops at the same attempt on every run."""
+    import bearingcert.proofs.prefix.enclosure as pe
+
+    window, factor = pe.PREFIX_CRAWL
+    slow = [1e-6 * k for k in range(window + 1)]
+    why = pe._crawling(slow, 1.0, 3000)
+    assert why is not None and "1e+06" in why and f"{factor:g} times" in why
+    # need = (1 - 3e-4) / 1e-6 ~ 1e6 steps: not stopped when the budget times factor exceeds it
+    assert pe._crawling(slow, 1.0, int(1.1e6 / factor)) is None
+    assert pe._crawling(slow[:-1], 1.0, 3000) is None          # fewer attempts than the window
+    fast = slow + [slow[-1] + 1e-3 * k for k in range(1, window // 2)]
+    assert pe._crawling(fast, 1.0, 3000) is None
+    monkeypatch.setattr(pe, "PREFIX_CRAWL", (20, 1.0))
+    fld = closed_loop_field(load_formation("triangle-far"))
+    x0 = np.array([1.0, 4.0])
+    runs = [enclose_transient(fld, x0, x0, 0.122, max_step=1e-3, max_attempts=40)
+            for _ in range(2)]
+    assert not runs[0].complete and runs[0].steps == runs[1].steps == 20
+    assert runs[0].stopped_at == runs[1].stopped_at == runs[0].reached
+    assert "more than 1 times its whole budget of 40 attempts" in runs[0].reason

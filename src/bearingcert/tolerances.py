@@ -49,6 +49,7 @@ __all__ = [
     "PREFIX_INPUT_RATE",
     "PREFIX_STEP_GROWTH",
     "PREFIX_CONTROL_STEP",
+    "PREFIX_CRAWL",
     "PREFIX_SLIDING_XI",
     "LEADER_ENUMERATION_MAX",
     "LEADER_DENSE_MAX",
@@ -196,6 +197,13 @@ PREFIX_STEP_GROWTH = 0.02
 #: The two rules above shrink no step below this (only a step that cannot be proven is halved
 #: further): a change of coordinates widens the box by an amount no step size removes.
 PREFIX_CONTROL_STEP = 1e-6
+#: The enclosure stops early (and says why) when it crawls: once the mean progress per attempt
+#: over the last ``window`` attempts would need more than ``factor`` times the whole attempt
+#: budget to reach T. Reads only the attempts' times, never wall time, so where it stops is the
+#: same on every machine. Measured (window 300): bipyramid-3d (steps down to 1e-8) crosses 100 at
+#: attempt 856, t = 0.00162 (it spent all 3000, 34 s, to reach 0.00165); passed onsets peak at
+#: 39 (paper-case1's first) and 16 (the triangle from (3.5, 2.5)).
+PREFIX_CRAWL = (300, 100.0)
 #: An edge whose bearing error along the enclosure's centre is below this norm is carried by its
 #: normal coordinate and a scalar nonlinear comparison (the sliding-aware step, docs/theory.md
 #: section 16.5): a choice of coordinates, never a proof step (every choice is checked).

@@ -40,8 +40,8 @@ from bearingcert.proofs.prefix.sliding import mixed_error, sliding_edges, slidin
 from bearingcert.proofs.prefix.steps import (centre_defect, edge_lower, eigenbasis,
                                              supersolution, upper)
 from bearingcert.types import FloatArray
-from bearingcert.tolerances import (PREFIX_INPUT_RATE, PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI,
-                                    PREFIX_STEP_GROWTH, PREFIX_CONTROL_STEP)
+from bearingcert.tolerances import (PREFIX_CONTROL_STEP, PREFIX_CRAWL, PREFIX_INPUT_RATE,
+                                    PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI, PREFIX_STEP_GROWTH)
 
 __all__ = ["PrefixEnclosure", "enclose_transient", "PREFIX_METHOD"]
 
@@ -239,9 +239,14 @@ def enclose_transient(
     reason = ""
     stopped: float | None = None
     width_now = float(np.max(hi0 - lo0)) if N else 0.0
+    history = [0.0]  # t0 at every attempt: the crawl rule below reads only these
     while t0 < T:
         if steps + rejected >= max_attempts:
             stopped, reason = t0, f"budget spent ({max_attempts} step attempts) at t = {t0:.4g}"
+            break
+        crawl = _crawling(history, T, max_attempts)
+        if crawl is not None:
+            stopped, reason = t0, crawl
             break
         if time.perf_counter() - started > time_budget:
             stopped, reason = t0, f"budget spent ({time_budget:.0f} s) at t = {t0:.4g}"
@@ -294,6 +299,7 @@ def enclose_transient(
             over = max(control[0] / rate, growth)
             if over > 8 and hh > 2 * PREFIX_CONTROL_STEP:
                 done = None  # proven, but it would let in too much: taken again shorter
+        history.append(t1 if done is not None else t0)
         if done is None:
             rejected += 1
             h = hh / 2
@@ -337,6 +343,32 @@ def enclose_transient(
         tube_lo=np.array(tlo).reshape(-1, N), tube_hi=np.array(thi).reshape(-1, N),
         min_edge=float(min_edge), width_at_end=width,
         seconds=time.perf_counter() - started, centres=np.array(centres))
+
+
+def _crawling(history: list[float], T: float, max_attempts: int) -> str | None:
+    """Why the enclosure cannot reach ``T`` on its attempt budget, or None.
+
+    A function of the attempts' times only (never of wall time), so where it stops is the same
+    on every machine: with ``window, factor =`` :data:`PREFIX_CRAWL`, once the mean progress per
+    attempt over the last ``window`` attempts would need more than ``factor`` times the whole
+    budget to reach ``T``. A sliding onset that is passed crawls for a while and then speeds
+    up (measured: at most 39 times the budget on paper-case1, 16 on the triangle from
+    (3.5, 2.5)); a space formation without the sliding-aware step only slows down.
+    """
+    window, factor = PREFIX_CRAWL
+    done = len(history) - 1
+    if done < window:
+        return None
+    t0 = history[-1]
+    mean = (t0 - history[-1 - window]) / window
+    need = (T - t0) / mean if mean > 0 else math.inf
+    if need <= factor * max_attempts:
+        return None
+    about = f"about {need:.2g} more" if math.isfinite(need) else "unboundedly many"
+    return (f"at the current step size (~{mean:.1g} per attempt over the last {window} attempts) "
+            f"the enclosure would need {about} steps to reach T = {T:.4g}, more than {factor:g} "
+            f"times its whole budget of {max_attempts} attempts: stopped at t = {t0:.4g} after "
+            f"{done} attempts")
 
 
 class _Spent(Exception):
