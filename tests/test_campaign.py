@@ -593,3 +593,39 @@ def test_a_law_registered_in_a_test_module_runs_on_dask_workers():
         assert _strip(there.records) == _strip(here.records)
     finally:
         LAWS.pop(law.name, None)
+
+
+def _closest_by_hand(x, I, J):
+    """Every (time, pair) in time order, then pair order; the first strictly smaller wins."""
+    best, at = math.inf, (0, 0)
+    for k in range(x.shape[0]):
+        for q in range(I.size):
+            d = math.sqrt(sum((float(x[k, I[q], c]) - float(x[k, J[q], c])) ** 2
+                              for c in range(x.shape[2])))
+            if d < best:
+                best, at = d, (k, q)
+    return best, at
+
+
+@pytest.mark.parametrize("block", [None, 7])
+def test_closest_pair_against_every_pair_by_hand(monkeypatch, block):
+    from bearingcert.campaigns import worker
+
+    if block is not None:   # the large-formation path: blocks of times, the norm per time
+        monkeypatch.setattr(worker, "PAIR_BLOCK", block)
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        n, p, T = int(rng.integers(2, 9)), int(rng.integers(1, 4)), int(rng.integers(1, 12))
+        I, J = np.triu_indices(n, 1)
+        # integer coordinates: exact squares and sums (ties, decided by time, then pair order)
+        x = rng.integers(-3, 4, size=(T, n, p)).astype(float) if trial % 2 else \
+            rng.normal(size=(T, n, p)) * 10.0 ** rng.uniform(-3, 3)
+        if trial % 5 == 0:
+            x[rng.random(x.shape) < 0.3] = np.nan      # a NaN distance is never the smallest
+        d, k, q = worker.closest_pair(x, I, J)
+        want, (wk, wq) = _closest_by_hand(x, I, J)
+        assert (k, q) == (wk, wq)
+        if math.isfinite(want):
+            assert d == pytest.approx(want, rel=1e-15, abs=0.0)
+        else:
+            assert d == math.inf

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import bearingcert as bc
-from bearingcert.checks.convergence import Floor, convergence, regularisation_floor
+from bearingcert.checks.convergence import Floor, convergence, end_test, regularisation_floor
 from bearingcert.model.loader import formation_from_dict
 from bearingcert.tolerances import CONVERGENCE_RTOL, FLOOR_FACTOR
 
@@ -122,3 +122,18 @@ def test_floor_interpolation_is_nan_outside_its_samples():
     c = convergence(t, np.array([1.0, 1.5e-3, 1.5e-3]), one)
     assert c.converged and c.convergence_time == 5.0 and c.floor_limited
     assert not convergence(t, np.array([1.0, 1e-4, np.nan]), one).converged
+
+
+def test_end_test_is_convergence_s_verdict():
+    # the campaign's per-sample verdict against the full test, on runs with and without a floor
+    # (one sample at the end, or interpolated), NaN in the error or the floor
+    rng = np.random.default_rng(3)
+    for k in range(300):
+        t = np.sort(rng.uniform(0.0, 10.0, int(rng.integers(1, 20))))
+        e = np.abs(rng.normal(size=t.size)) * 10.0 ** rng.uniform(-4, 0, t.size)
+        if k % 7 == 0 and t.size > 1:   # not at t[0]: a NaN threshold is never equal to itself
+            e[rng.integers(1, t.size)] = np.nan
+        floor = [None, Floor(t[-1:].copy(), np.array([[np.nan, 1e-3, 1e-5][k % 3]]), "given"),
+                 Floor(np.array([0.0, 5.0, 11.0]), np.array([1e-4, np.nan, 2e-3]), "given")][k % 3]
+        c = convergence(t, e, floor)
+        assert end_test(t, e, floor) == (c.converged, c.threshold, c.floor_at_end)

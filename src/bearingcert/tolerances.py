@@ -29,6 +29,7 @@ __all__ = [
     "CORROBORATION_MAX_RTOL",
     "CAMPAIGN_CERTIFIED_RTOL",
     "PSI_BOUND_RTOL",
+    "PAIR_SCREEN_RTOL",
     "RK4_STABILITY_LIMIT",
     "ULTIMATE_WINDOW",
     "CAS_BUDGET_S",
@@ -108,6 +109,13 @@ CAMPAIGN_CERTIFIED_RTOL = 1e-9
 #: is at most ``1 + PSI_BOUND_RTOL`` (the float evaluation's rounding; evidence only: the
 #: proof of Assumption 1 is the interval-arithmetic one).
 PSI_BOUND_RTOL = 1e-9
+
+#: A campaign record's closest pair of robots is searched on squared distances summed in
+#: one fixed order, then decided on the record's own formula among the (time, pair) entries
+#: within this relative margin of the smallest: two sums of the same ``p`` squares in another
+#: order differ by a few ulps (1e-15), far inside it, so no entry that can be the smallest
+#: is left out (speed only: the recorded value is the record's formula's).
+PAIR_SCREEN_RTOL = 1e-9
 
 #: Classical RK4 is stable for ``h lambda`` on the negative real axis down to about -2.785
 #: (``|R(z)| <= 1``); the sampled-data loop estimates ``h_sub * rho`` between samples (rho a

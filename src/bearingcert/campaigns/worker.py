@@ -87,7 +87,7 @@ from bearingcert.campaigns.sampling import (
     sample_start,
 )
 from bearingcert.campaigns.store import RECORD_FIELDS, TIMING_FIELD
-from bearingcert.checks.convergence import Convergence, Floor, convergence, regularisation_floor
+from bearingcert.checks.convergence import Floor, end_test, regularisation_floor
 from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.errors import ArgumentError, IntegrationError
 from bearingcert.implementation.compare import ultimate_error
@@ -101,6 +101,7 @@ from bearingcert.tolerances import (
     FLOOR_FACTOR,
     DIVERGENCE_FACTOR,
     ENVELOPE_SAFETY,
+    PAIR_SCREEN_RTOL,
     PSI_BOUND_RTOL,
 )
 
@@ -109,6 +110,7 @@ __all__ = [
     "simulate_sample",
     "model_runtime",
     "runtime_cache_info",
+    "closest_pair",
 ]
 
 #: Models whose simulator a worker keeps (least recently used dropped first).
@@ -146,6 +148,7 @@ class _Runtime:
         once per model, not per sample."""
         self.psi = PsiEvaluator(self.formation)
         self._bound = compile_expression(self.formation.bound, (TIME,), NUMPY_OPS)
+        self._last_bound: tuple[np.ndarray, np.ndarray] | None = None
 
     def floor(self, horizon: float) -> Floor | None:
         """The regularisation floor at the end of a run (one Newton solve per model, kept)."""
@@ -158,10 +161,17 @@ class _Runtime:
         return self._floors[horizon]
 
     def bound(self, t: np.ndarray) -> np.ndarray:
-        """``|psitilde(t)|`` on the output grid, shape (T,)."""
+        """``|psitilde(t)|`` on the output grid, shape (T,) (kept for the last grid: the runs
+        that reach the horizon share theirs; read only)."""
+        last = self._last_bound
+        if last is not None and last[0].shape == t.shape and np.array_equal(last[0], t):
+            return last[1]
         with np.errstate(all="ignore"):
             values = self._bound(t)
-        return np.abs(np.broadcast_to(np.asarray(values, dtype=float), t.shape)).copy()
+        out = np.abs(np.broadcast_to(np.asarray(values, dtype=float), t.shape)).copy()
+        out.flags.writeable = False
+        self._last_bound = (t.copy(), out)
+        return out
 
     def psi_ratio(self, t: np.ndarray, x: np.ndarray) -> tuple[float, np.ndarray]:
         """``max ||psi_i(x_i(t), t)|| / psitilde(t)`` over the grid and the followers, and
@@ -275,6 +285,88 @@ def run_batch(job: dict[str, Any], spec: dict[str, Any],
     return out
 
 
+#: The (time, pair) entries of squared distances one block of :func:`closest_pair` holds; up
+#: to it the distance is ``sqrt`` of ``einsum`` over the coordinates, beyond it (large
+#: formations) ``numpy.linalg.norm`` per time.
+PAIR_BLOCK = 2_000_000
+
+
+def _pair_squares(x: np.ndarray, I: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """Squared distances of the pairs ``(I, J)`` at every time of ``x`` (T, n, p), summed
+    coordinate after coordinate: shape (T, len(I)), a few ulps from any other order."""
+    d2 = None
+    for c in range(x.shape[2]):
+        xc = x[:, :, c]
+        dc = xc[:, I] - xc[:, J]
+        if d2 is None:
+            d2 = dc * dc
+        else:
+            d2 += dc * dc
+    return d2
+
+
+def closest_pair(x: np.ndarray, I: np.ndarray, J: np.ndarray) -> tuple[float, int, int]:
+    """The smallest distance between the robots of the pairs ``(I[q], J[q])`` over a run.
+
+    The recorded distance is ``sqrt`` of ``einsum("tkp,tkp->tk")`` of the pair
+    differences when ``T len(I) <= PAIR_BLOCK``, else ``numpy.linalg.norm`` over the
+    coordinates (the formulas the records have always used); the first smallest in time
+    order, then pair order, wins. The search runs on coordinate-by-coordinate sums
+    (:func:`_pair_squares`, blocks of :data:`PAIR_BLOCK` entries) and evaluates the
+    record's formula only on the entries within :data:`~bearingcert.tolerances.PAIR_SCREEN_RTOL`
+    of their minimum, which hold every entry that can be the smallest.
+
+    Parameters
+    ----------
+    x : ndarray, shape (T, n, p)
+        Positions on the output grid.
+    I, J : ndarray of int, shape (P,)
+        The pairs (``P >= 1``).
+
+    Returns
+    -------
+    distance : float
+        The smallest distance (``inf`` when none is finite).
+    k : int
+        Its time index (0 when none is finite).
+    q : int
+        Its pair index (0 when none is finite).
+    """
+    T, P = x.shape[0], I.size
+    one = T * P <= PAIR_BLOCK
+    rows = max(1, PAIR_BLOCK // P)
+    blocks = [(s, min(T, s + rows)) for s in range(0, T, rows)]
+    kept: list[np.ndarray | None] = []
+    lows = []
+    for s, e in blocks:
+        d2 = _pair_squares(x[s:e], I, J)
+        finite = np.isfinite(d2)
+        lows.append(float(d2[finite].min()) if finite.any() else math.inf)
+        kept.append(d2 if len(blocks) == 1 else None)
+    low = min(lows)
+    if not math.isfinite(low):
+        return math.inf, 0, 0
+    limit = low * (1.0 + PAIR_SCREEN_RTOL) + np.finfo(float).tiny
+    tk, qk = [], []
+    for (s, e), d2, b_low in zip(blocks, kept, lows):
+        if b_low > limit:
+            continue
+        if d2 is None:
+            d2 = _pair_squares(x[s:e], I, J)
+        kk, qq = np.nonzero(d2 <= limit)
+        tk.append(kk + s)
+        qk.append(qq)
+    ks, qs = np.concatenate(tk), np.concatenate(qk)
+    diff = x[ks, I[qs], :] - x[ks, J[qs], :]
+    if one:
+        keys = np.einsum("kp,kp->k", diff, diff)
+        best = int(np.argmin(keys))
+        return math.sqrt(float(keys[best])), int(ks[best]), int(qs[best])
+    keys = np.linalg.norm(diff, axis=-1)
+    best = int(np.argmin(keys))
+    return float(keys[best]), int(ks[best]), int(qs[best])
+
+
 def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
     f = rt.formation
     empty = {"final_error": None, "peak_error": None, "settling_time": None,
@@ -292,7 +384,10 @@ def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
     out.update(t=t, e=e, finite=finite, steps=int(traj.stats.steps), t_end=float(t[-1]))
     with np.errstate(invalid="ignore"):
         out["final_error"] = finite_or_none(e[-1])
-        out["peak_error"] = finite_or_none(np.nanmax(e)) if np.isfinite(e).any() else None
+        if finite:
+            out["peak_error"] = finite_or_none(e.max())
+        else:
+            out["peak_error"] = finite_or_none(np.nanmax(e)) if np.isfinite(e).any() else None
         e0 = float(e[0])
         outside = np.flatnonzero(~(e <= SETTLING_FRACTION * e0))
         if e0 == 0.0 or not outside.size:
@@ -307,19 +402,7 @@ def _metrics(rt: _Runtime, traj: Any) -> dict[str, Any]:
             out["bounded"] = bool(late <= max(e0, early))
         I, J = rt.pairs
         if I.size:
-            if I.size * t.size <= 2_000_000:
-                diff = x[:, I, :] - x[:, J, :]
-                d2 = np.einsum("tkp,tkp->tk", diff, diff)
-                flat = int(np.nanargmin(d2)) if np.isfinite(d2).any() else 0
-                k, q = divmod(flat, I.size)
-                dmin = math.sqrt(float(d2[k, q]))
-            else:
-                dmin, k, q = math.inf, 0, 0
-                for kk in range(t.size):
-                    dk = np.linalg.norm(x[kk, I, :] - x[kk, J, :], axis=-1)
-                    qq = int(np.nanargmin(dk)) if np.isfinite(dk).any() else 0
-                    if dk[qq] < dmin:
-                        dmin, k, q = float(dk[qq]), kk, qq
+            dmin, k, q = closest_pair(x, I, J)
             out["min_pair_distance"] = finite_or_none(dmin)
             out["closest_pair"] = f"{f.ids[int(I[q])]}-{f.ids[int(J[q])]}"
             out["closest_time"] = float(t[k])
@@ -361,21 +444,30 @@ def _classify(rt: _Runtime, e0: float, m: dict[str, Any], failure: str | None
     if failure is not None:
         return "inconclusive", failure
     final = m["final_error"]
-    test = convergence(m["t"], m["e"], rt.floor(float(m["t"][-1]))) if m["e"] is not None \
-        else None
-    if test is not None and test.converged:
-        return "converged", _threshold_text(final, test, "<=")
+    test = _end_test(rt, m) if m["e"] is not None else None
+    if test is not None and test[0]:
+        return "converged", _threshold_text(final, m["e"], test, "<=")
     if m["bounded"]:
-        return "bounded", (_threshold_text(final, test, ">") if test is not None else
+        return "bounded", (_threshold_text(final, m["e"], test, ">") if test is not None else
                            f"||e(T)|| = {final:.3g}") + ", not growing over the second half"
     return "inconclusive", ("||e|| grew over the second half of the run without diverging: "
                             "the horizon is too short to tell")
 
 
-def _threshold_text(final: float, test: Convergence, op: str) -> str:
-    floor = (f", {FLOOR_FACTOR:g} x floor {test.floor_at_end:.3g})" if test.floor_limited
-             else ")")
-    return (f"||e(T)|| = {final:.3g} {op} {test.threshold:.3g} = max({CONVERGENCE_RTOL:g} "
+def _end_test(rt: _Runtime, m: dict[str, Any]) -> tuple[bool, float, float | None]:
+    """The convergence verdict of the run (:func:`~bearingcert.checks.convergence.end_test`),
+    once per sample: the classification and the proof check share it."""
+    if "end_test" not in m:
+        m["end_test"] = end_test(m["t"], m["e"], rt.floor(float(m["t"][-1])))
+    return m["end_test"]
+
+
+def _threshold_text(final: float, e: np.ndarray, test: tuple[bool, float, float | None],
+                    op: str) -> str:
+    _, threshold, f_end = test
+    limited = f_end is not None and threshold > CONVERGENCE_RTOL * float(e[0])
+    floor = f", {FLOOR_FACTOR:g} x floor {f_end:.3g})" if limited else ")"
+    return (f"||e(T)|| = {final:.3g} {op} {threshold:.3g} = max({CONVERGENCE_RTOL:g} "
             f"||e(0)||{floor}")
 
 
@@ -403,7 +495,7 @@ def _proof_check(rt: _Runtime, e0: float, outcome: str, reason: str, m: dict[str
                              f"{e[k]:.4g} at t = {t[k]:.4g} exceeds the proven bound "
                              f"{bound[k]:.4g} beyond the integrator's tolerance {tol[k]:.2g}")
     if cert.converges and outcome != "converged":
-        threshold = convergence(t, e, rt.floor(float(t[-1]))).threshold
+        threshold = _end_test(rt, m)[1]
         if bound[-1] + tol[-1] <= threshold:
             return "violation", (f"started inside the certified ball ({where}) and did not "
                                  f"converge ({reason}) although the proven bound at T = "

@@ -61,7 +61,8 @@ from bearingcert.tolerances import (
 )
 from bearingcert.types import FloatArray
 
-__all__ = ["Floor", "Convergence", "convergence", "regularisation_floor", "equilibrium_error"]
+__all__ = ["Floor", "Convergence", "convergence", "end_test", "regularisation_floor",
+           "equilibrium_error"]
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,55 @@ class Convergence:
         return self.floor_at_end is not None and self.threshold > self.relative_threshold
 
 
+def _thresholds(t: FloatArray, rel: float, floor: Floor | None) -> FloatArray:
+    """``max(rel, FLOOR_FACTOR floor(t))`` at the times ``t`` (``rel`` where the floor is
+    unknown)."""
+    thr = np.full(t.shape, rel)
+    if floor is not None:
+        thr = np.fmax(thr, FLOOR_FACTOR * np.nan_to_num(floor.at(t), nan=0.0))
+    return thr
+
+
+def end_test(t: FloatArray, error_norm: FloatArray, floor: Floor | None = None
+             ) -> tuple[bool, float, float | None]:
+    """The verdict of :func:`convergence` alone (no convergence time, no sentences): what a
+    campaign sample records.
+
+    Parameters
+    ----------
+    t, error_norm : ndarray, shape (T,)
+        The output times and ``||e(t)||`` there, as for :func:`convergence`.
+    floor : Floor, optional
+        The regularisation floor (None: the relative test decides alone).
+
+    Returns
+    -------
+    converged : bool
+        As :attr:`Convergence.converged`.
+    threshold : float
+        As :attr:`Convergence.threshold`.
+    floor_at_end : float or None
+        As :attr:`Convergence.floor_at_end`.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 10.0, 11)
+    >>> end_test(t, np.r_[1.0, 0.1, 0.01, np.full(8, 2e-3)], Floor(t, np.full(11, 1.5e-3), "given"))
+    (True, 0.003, 0.0015)
+    """
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(error_norm, dtype=float)
+    rel = CONVERGENCE_RTOL * float(e[0])
+    end = t[-1:]
+    threshold = float(_thresholds(end, rel, floor)[-1])
+    f_end = None
+    if floor is not None:
+        last = floor.at(end)[-1]
+        f_end = float(last) if math.isfinite(last) else None
+    ok = bool(np.all(np.isfinite(e))) and float(e[-1]) <= threshold
+    return ok, threshold, f_end
+
+
 def convergence(t: FloatArray, error_norm: FloatArray, floor: Floor | None = None) -> Convergence:
     """The convergence test (definition in the module docstring).
 
@@ -172,18 +222,13 @@ def convergence(t: FloatArray, error_norm: FloatArray, floor: Floor | None = Non
     """
     t = np.asarray(t, dtype=float)
     e = np.asarray(error_norm, dtype=float)
+    ok, threshold, f_end = end_test(t, e, floor)
     e0, final = float(e[0]), float(e[-1])
     rel = CONVERGENCE_RTOL * e0
-    fl = None if floor is None else floor.at(t)
-    f_end = None if fl is None or not math.isfinite(fl[-1]) else float(fl[-1])
-    thr_t = np.full(t.shape, rel)
-    if fl is not None:
-        thr_t = np.fmax(thr_t, FLOOR_FACTOR * np.nan_to_num(fl, nan=0.0))
-    threshold = float(thr_t[-1])
     finite = bool(np.all(np.isfinite(e)))
-    ok = finite and final <= threshold
     ctime = None
     if ok:
+        thr_t = _thresholds(t, rel, floor)
         above = np.flatnonzero(~(e <= thr_t))
         ctime = float(t[0]) if not above.size else float(t[above[-1] + 1])
     what = (f"max({CONVERGENCE_RTOL:g} ||e(0)||, {FLOOR_FACTOR:g} x the regularisation floor "
