@@ -222,6 +222,34 @@ def test_gain_points_share_one_simulator_and_keep_their_numbers():
             assert rec["peak_control"] == float(traj.control[:, f.n_leaders:].max())
 
 
+def test_parameter_points_share_one_simulator_and_keep_their_numbers():
+    """The dynamics parameters are runtime parameters: three parameter points x two gain
+    points, one simulator built, and each record is the run of a simulator built on its
+    model's own formation (built here, independently)."""
+    from bearingcert.simulation import Simulator
+
+    f = load_formation("square-class")
+    before = runtime_cache_info()
+    r = campaign(f, scheduler="none", samples=2, radii=[0.3], horizon=1.0, batch_size=2,
+                 parameter_sampling="grid", parameter_points=3,
+                 gains={"a": [10, 20, 2], "b": [2.0], "random": None})
+    after = runtime_cache_info()
+    plan = r.plan
+    assert len(plan.models) == 6 and len({m.parameters["k"] for m in plan.models}) == 3
+    assert after["builds"] - before["builds"] == 6
+    assert after["simulators"] - before["simulators"] == 1
+    for model in plan.models:
+        own = Simulator(level_formation(plan.spec, model.to_dict(), plan.settings.model_dump(),
+                                        plan.source))
+        for rec in (x for x in r.records if x["model"] == model.index):
+            traj = own.run(np.asarray(rec["x0"]).reshape(-1, 2))
+            assert rec["parameters"] == model.parameters
+            assert rec["final_error"] == float(traj.error_norm[-1])
+            assert rec["peak_error"] == float(traj.error_norm.max())
+            assert rec["peak_control"] == float(traj.control[:, f.n_leaders:].max())
+            assert rec["steps"] == traj.stats.steps
+
+
 # --------------------------------------------------------------------------- resumption
 
 

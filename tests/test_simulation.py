@@ -442,6 +442,78 @@ def test_runtime_gains_give_the_constant_gain_trajectory_bit_for_bit(name, law):
     assert sim.loop_build_time_s >= 0 and sim.runs == 3
 
 
+@pytest.mark.parametrize("jit", ["never", "always"])
+def test_runtime_parameters_give_each_parameter_point_s_own_trajectory_bit_for_bit(jit):
+    """One simulator with the dynamics parameters at run time: each parameter point (and gain
+    point) gives the same bits as CVODES on that point's own closed loop, its parameter
+    folded in by the spec loader (an independent build and integration)."""
+    from bearingcert.campaigns.plan import level_formation
+    from bearingcert.simulation import Simulator, jit as jit_mod
+
+    if jit == "always" and jit_mod.c_compiler() is None:
+        pytest.skip("no C compiler")
+    f = load_formation("square-class")
+    sim = Simulator(f, runtime_parameters=True, jit=jit, horizon=3.0)
+    assert sim.loop.parameter_names == ("k",) and sim.loop.parameters.numel() == 1
+    x0 = f.targets.copy()
+    x0[f.n_leaders:] += np.array([[0.2, -0.15], [0.1, 0.25]])
+    for k, (a, b) in ((0.01, f.gains), (0.037, (12.0, 1.5)), (0.07, f.gains)):
+        point = level_formation(f.spec.model_dump(), {"a": a, "b": b, "speed": 1.0,
+                                                      "parameters": {"k": k}},
+                                f.simulation.model_dump())
+        assert sim.accepts(point)
+        traj = sim.run(x0[f.n_leaders:], gains=(a, b), dynamics_of=point)
+        assert np.array_equal(traj.x[1:], _constant_gain_run(point, x0, horizon=3.0))
+        fresh = Simulator(point, jit=jit, horizon=3.0).run(x0[f.n_leaders:])
+        assert np.array_equal(traj.x, fresh.x) and np.array_equal(traj.control, fresh.control)
+    assert sim.runs == 3
+
+
+def test_runtime_parameters_refuse_what_folds_a_parameter():
+    from bearingcert.campaigns.plan import level_formation
+    from bearingcert.simulation import Simulator
+
+    spec = load_formation("square-class").spec.model_dump()
+    spec["parameters"]["k"]["range"] = [0.0, 0.07]
+    f = formation_from_dict(spec)
+    sim = Simulator(f, runtime_parameters=True, horizon=1.0)
+
+    def point(k, default=None):
+        spec = f.spec.model_dump()
+        if default is not None:
+            spec["dynamics"] = {"default": default}
+        return level_formation(spec, {"a": 20.0, "b": 2.0, "speed": 1.0,
+                                      "parameters": {"k": k}}, f.simulation.model_dump())
+
+    assert not sim.accepts(point(0.0))                  # 0 * x is dropped by CasADi
+    with pytest.raises(ArgumentError, match="parameter value of 0"):
+        sim.run(dynamics_of=point(0.0))
+    # k**2 at k = 0.07: the loader folds 49/10000 (one rounding), the loop would compute
+    # 0.07 * 0.07 (another): refused, checked on the expressions (at k = 0.04 they agree)
+    squared = ["k**2*sin(x1)/(t + 1)", "k*sin(x2)/(t + 1)"]
+    sq = Simulator(point(0.04, squared), runtime_parameters=True, horizon=1.0)
+    assert sq.loop.parameter_names == ("k",) and sq.accepts(point(0.01, squared))
+    assert not sq.accepts(point(0.07, squared))
+    with pytest.raises(ArgumentError, match="not the parametric ones"):
+        sq.loop.parameter_values(point(0.07, squared))
+    assert sq.loop.parameter_values(point(0.01, squared)).tolist() == [0.01]
+    low = point(0.01, squared)
+    assert np.array_equal(sq.run(dynamics_of=low).x, Simulator(low, horizon=1.0).run().x)
+    # at k = 0.05 the spec's own point folds differently: the loop has no runtime parameters
+    assert Simulator(point(0.05, squared), runtime_parameters=True).loop.parameter_names == ()
+    # the gains alone are runtime parameters without the flag; the parameters are not
+    plain = Simulator(f, horizon=1.0)
+    assert not plain.accepts(point(0.03)) and plain.loop.parameters.numel() == 0
+    with pytest.raises(ArgumentError, match="no runtime dynamics parameters"):
+        plain.run(dynamics_of=point(0.03))
+    # a formation that differs beyond its parameters and gains is refused
+    moved = f.spec.model_dump()
+    moved["robots"][2]["target"] = [1.0, 1.5]
+    other = level_formation(moved, {"a": 20.0, "b": 2.0, "speed": 1.0, "parameters": {"k": 0.03}},
+                            f.simulation.model_dump())
+    assert not sim.accepts(other)
+
+
 def test_runtime_gains_refuse_what_changes_the_expressions():
     from bearingcert.simulation import Simulator
 

@@ -9,7 +9,15 @@ formation once and keeps it for every later batch of that model
 only in their gains share one :class:`~bearingcert.simulation.Simulator` (the CasADi
 closed loop, its integrators and its compiled right-hand side) per process, and
 each sample is one ``Simulator.run(x0, gains=(a, b))``, bit for bit the run of a
-simulator built on the model's own formation. At
+simulator built on the model's own formation. The dynamics parameters are runtime
+parameters too (``Simulator(..., runtime_parameters=True)``): the models that differ only
+in their gains and parameters share that simulator, each sample one ``Simulator.run(x0,
+gains=(a, b), dynamics_of=model_formation)``, when the closed loop accepts the model's
+expressions (:meth:`~bearingcert.simulation.Simulator.accepts`; else the model gets a
+simulator of its own). The leaders' speed factor is not: it enters the leaders' velocity
+*and* the targets along the run (their displacement, integrated from it), and sympy folds
+the factor into the velocity's numbers (``(1/10 + t/5)*2.0`` becomes ``0.2 + 0.4 t``), so
+a speed point gets its own simulator. At
 an implementation level the worker builds a
 :class:`~bearingcert.implementation.SampledSimulator` instead, once per
 model and level, and each sample is one ``SampledSimulator.run(x0,
@@ -128,12 +136,12 @@ class _Runtime:
         #: The spec gains of this model's runs (runtime parameters of a shared simulator).
         self.gains = self.formation.gains
         if self.level is None:
-            self.sim: Any = _simulator(job, self.formation)
+            self.sim, self.dynamics_of = _simulator(job, self.formation)
             self.sampled: Any = None
         else:
             from bearingcert.implementation.sampled import SampledSimulator
 
-            self.sim = None
+            self.sim, self.dynamics_of = None, None
             self.sampled = SampledSimulator(self.formation, self.level.implementation(0))
         self.settings = (self.sim or self.sampled).settings
         self.cert = LevelCertificate.from_dict(job["cert"])
@@ -190,21 +198,36 @@ _BUILDS: dict[str, float] = {"count": 0, "simulators": 0, "seconds": 0.0}
 _SIMULATORS: OrderedDict[str, Simulator] = OrderedDict()
 
 
-def _simulator_key(job: dict[str, Any]) -> str:
+def _simulator_key(job: dict[str, Any], parameters: bool) -> str:
     """What a continuous-law simulator depends on: the campaign's configuration, the
-    model's leader speed and parameters, and of its gains only whether ``b = 0`` (or
-    both gains, for a law without runtime gains)."""
+    model's leader speed, its dynamics parameters (``parameters``; else they are runtime
+    parameters of the simulator), and of its gains only whether ``b = 0`` (or both gains,
+    for a law without runtime gains)."""
     model = job["model"]
     law = get_law(job["settings"]["law"])
     a, b = law.effective_gains(float(model["a"]), float(model["b"]))
     gains = ("b=0" if b == 0.0 else "b!=0") if law.runtime_gains else f"a={a!r},b={b!r}"
+    values = (json.dumps(model.get("parameters") or {}, sort_keys=True) if parameters
+              else "runtime")
     return "|".join((job["runtime_key"].split(":")[0], repr(float(model.get("speed", 1.0))),
-                     json.dumps(model.get("parameters") or {}, sort_keys=True), gains))
+                     values, gains))
 
 
-def _simulator(job: dict[str, Any], formation: Any) -> Simulator:
-    """The process's simulator for the job's model (built on ``formation`` on a miss)."""
-    return _kept(_SIMULATORS, _simulator_key(job), lambda: Simulator(formation), "simulators")
+def _simulator(job: dict[str, Any], formation: Any) -> tuple[Simulator, Any]:
+    """The process's simulator for the job's model (built on ``formation`` on a miss), and
+    the formation whose dynamics parameters its runs take (None: the simulator's own).
+
+    The models that differ only in their gains and dynamics parameters share one simulator
+    with the parameters at run time (:meth:`~bearingcert.simulation.Simulator.accepts`);
+    a model it cannot take (its expressions fold a parameter value, or the ``cvode``
+    back end) gets a simulator of its own."""
+    shared = _kept(_SIMULATORS, _simulator_key(job, False),
+                   lambda: Simulator(formation, runtime_parameters=True), "simulators")
+    if shared.accepts(formation):
+        return shared, (None if formation is shared.formation else formation)
+    own = _kept(_SIMULATORS, _simulator_key(job, True), lambda: Simulator(formation),
+                "simulators")
+    return own, None
 
 
 def _kept(cache: OrderedDict[str, Any], key: str, build: Callable[[], Any], counter: str) -> Any:
@@ -558,7 +581,7 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
         if lvl is None:
             built = rt.sim.build_time_s
             try:
-                traj = rt.sim.run(x0f, gains=rt.gains)
+                traj = rt.sim.run(x0f, gains=rt.gains, dynamics_of=rt.dynamics_of)
             finally:  # integrators built and code compiled during the run
                 _BUILDS["seconds"] += rt.sim.build_time_s - built
         else:

@@ -123,8 +123,10 @@ def _plugin_options(s: SimulationSettings) -> dict[str, Any]:
 class _Runner:
     """Builds and caches one integrator per chunk length.
 
-    The integrator's parameter vector is the chunk's start time and the loop's runtime
-    gains (:attr:`ClosedLoop.gains`): :attr:`gains` holds their values for the next runs.
+    The integrator's parameter vector is the chunk's start time, the loop's runtime
+    gains (:attr:`ClosedLoop.gains`) and its runtime dynamics parameters
+    (:attr:`ClosedLoop.parameters`): :attr:`gains` and :attr:`parameters` hold their values
+    for the next runs.
     """
 
     def __init__(self, loop: ClosedLoop, s: SimulationSettings, dt: float) -> None:
@@ -132,10 +134,12 @@ class _Runner:
         self.plugin = casadi_plugin(s.integrator)
         #: Values of the loop's runtime gains for the next runs (the formation's).
         self.gains = loop.gain_values()
-        n_gains = loop.gains.numel()
-        tau, t0 = ca.SX.sym("tau"), ca.SX.sym("p", 1 + n_gains)
-        if n_gains:
-            ode = ca.substitute(loop.parametric_ode, ca.vertcat(loop.t, loop.gains),
+        #: Values of the loop's runtime dynamics parameters for the next runs.
+        self.parameters = loop.parameter_values()
+        runtime = ca.vertcat(loop.gains, loop.parameters)
+        tau, t0 = ca.SX.sym("tau"), ca.SX.sym("p", 1 + runtime.numel())
+        if runtime.numel():
+            ode = ca.substitute(loop.parametric_ode, ca.vertcat(loop.t, runtime),
                                 ca.vertcat(t0[0] + tau, t0[1:]))
         else:  # a law without runtime gains: the start time is the only parameter
             ode = ca.substitute(loop.parametric_ode, loop.t, t0[0] + tau)
@@ -218,7 +222,7 @@ class _Runner:
         # no DM in between (converting a DM of 3000 x 16 costs 2 ms)
         start_x = np.ascontiguousarray(x0 if self.perm is None else np.asarray(x0)[self.perm],
                                        dtype=float)
-        start_t = np.concatenate([[float(t0)], self.gains]).astype(float)
+        start_t = np.concatenate([[float(t0)], self.gains, self.parameters]).astype(float)
         res = np.empty((k, self.loop.n_states))
         buf, trigger = F.buffer()
         buf.set_arg(F.index_in("x0"), memoryview(start_x))
@@ -472,7 +476,8 @@ def with_error_estimate(sim: Simulator, x_init: FloatArray, traj: Trajectory) ->
     if sim._check_runner is None:
         sim._check_runner = _Runner(sim.loop, s, dt2)
     assert sim._runner is not None
-    sim._check_runner.gains = sim._runner.gains  # the run's gains
+    sim._check_runner.gains = sim._runner.gains  # the run's gains and parameters
+    sim._check_runner.parameters = sim._runner.parameters
     k = sim._n_int * r2
     q = FIXED_STEP_ORDER[s.integrator]
     factor = 1.0 / (2**q - 1) if r2 < r else 2**q / (2**q - 1)

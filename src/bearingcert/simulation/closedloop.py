@@ -24,13 +24,24 @@ formation (:meth:`Simulator.run(x0, gains=...) <bearingcert.simulation.Simulator
 Only whether ``b`` is 0 shapes the expressions (``b = 0`` drops the compensation
 term). A symbol evaluates the same IEEE-754 operations as the constant it replaces,
 so the trajectories are the same bits (``tests/test_simulation.py`` compares them).
+
+Built with ``runtime_parameters=True``, the declared dynamics parameters (the spec's
+``parameters:``) are CasADi symbols too, :attr:`ClosedLoop.parameters`: the followers'
+``psi`` is converted from the expressions with the parameters kept symbolic
+(:attr:`~bearingcert.model.formation.Formation.dynamics_class`), and a formation that
+differs only in the parameters' values runs on the same loop
+(:meth:`ClosedLoop.parameter_values`) when its own expressions, converted with its values,
+are the parametric ones with the values put in (CasADi's structural equality, checked once
+per formation): then the operations are the same and so are the bits. Where they are not
+(sympy folds a parameter into a sum or into other numbers, e.g. ``2*k*(x1 + 1)`` becomes
+``0.6*x1 + 0.6``), or a value is 0 (CasADi drops ``0*x``), the formation needs its own loop.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import casadi as ca
@@ -43,6 +54,7 @@ from bearingcert.rigidity.graph import coincident_edges, incidence_matrix
 from bearingcert.model.expressions import (
     ROBOT_ID,
     TIME,
+    parameter_symbols,
     position_symbols,
 )
 from bearingcert.model.formation import Formation
@@ -187,6 +199,13 @@ class ClosedLoop:
         ``t -> psitilde(t)``.
     build_time_s : float
         Wall time of the construction.
+    parameters : casadi.SX
+        The runtime dynamics parameters (K x 1, in :attr:`parameter_names`' order), 0 x 1
+        without (module docstring).
+    parameter_names : tuple of str
+        Their names.
+    parametric_psi : casadi.SX
+        ``Psi`` in ``t``, ``x`` and :attr:`parameters` (p x n_f).
     """
 
     formation: Formation
@@ -205,6 +224,11 @@ class ClosedLoop:
     gains: Any = None
     parametric_ode: Any = None
     parametric_control: Any = None
+    parameters: Any = None
+    parameter_names: tuple[str, ...] = ()
+    parametric_psi: Any = None
+    _accepted: dict[int, tuple[Formation, FloatArray]] = field(default_factory=dict,
+                                                               repr=False)
 
     @property
     def n_states(self) -> int:
@@ -252,9 +276,80 @@ class ClosedLoop:
                                 "build one for each)")
         return np.array([a, b], dtype=float)
 
+    def parameter_values(self, formation: Formation | None = None) -> FloatArray:
+        """The values of :attr:`parameters` for a formation's dynamics parameters.
 
-def _psi_matrix(formation: Formation, t: Any, X: Any) -> Any:
-    """The followers' psi as a p x n_f SX matrix (vectorised over the default group)."""
+        Parameters
+        ----------
+        formation : Formation, optional
+            A formation that differs from the loop's only in its parameters' values (a
+            campaign's parameter point); default the loop's own.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+
+        Raises
+        ------
+        ArgumentError
+            When this loop cannot run ``formation``'s dynamics: it has no runtime
+            parameters, declares other ones, a value is 0 or not finite, or its
+            expressions with its values are not the parametric ones with the values put
+            in (module docstring); checked once per formation.
+
+        Examples
+        --------
+        >>> from bearingcert.model import load_formation
+        >>> loop = build_closed_loop(load_formation("square-class"), runtime_parameters=True)
+        >>> loop.parameter_names, loop.parameter_values().tolist()
+        (('k',), [0.05])
+        """
+        f = self.formation if formation is None else formation
+        if f is self.formation and not self.parameter_names:
+            return np.zeros(0)
+        hit = self._accepted.get(id(f))
+        if hit is not None and hit[0] is f:
+            return hit[1]
+        if tuple(f.parameters) != self.parameter_names:
+            raise ArgumentError(f"dynamics: parameters {tuple(f.parameters)} against the "
+                                f"closed loop's runtime parameters {self.parameter_names} "
+                                "(build_closed_loop(..., runtime_parameters=True))")
+        values = np.array([float(f.parameters[k]) for k in self.parameter_names], dtype=float)
+        if not np.all(np.isfinite(values) & (values != 0.0)):
+            raise ArgumentError("dynamics: a parameter value of 0 (or not finite) is folded "
+                                "into the expressions: build a closed loop for it")
+        if f is not self.formation:
+            if _beside_dynamics(f) != _beside_dynamics(self.formation):
+                raise ArgumentError("dynamics: the formation differs from the closed loop's "
+                                    "in more than its parameters' values and gains")
+        if f is not self.formation and self.parameter_names:
+            X = ca.reshape(self.x, f.dimension, f.n)
+            own = _psi_matrix(f, self.t, X)
+            put = ca.substitute(self.parametric_psi, self.parameters, ca.DM(values))
+            if own.shape != put.shape or not all(
+                    ca.is_equal(own[i], put[i], _EQUAL_DEPTH) for i in range(own.numel())):
+                raise ArgumentError("dynamics: the formation's expressions with its parameter "
+                                    "values are not the parametric ones with the values put "
+                                    "in: build a closed loop for it")
+        self._accepted[id(f)] = (f, values)
+        return values
+
+
+def _beside_dynamics(formation: Formation) -> dict[str, Any]:
+    """The formation's spec but its parameters' values and its gains."""
+    data = formation.spec.model_dump()
+    data["gains"] = None
+    data["parameters"] = {k: v.get("range") for k, v in (data.get("parameters") or {}).items()}
+    return data
+
+
+#: How deep :meth:`ClosedLoop.parameter_values` compares two expression graphs.
+_EQUAL_DEPTH = 1_000_000
+
+
+def _psi_matrix(formation: Formation, t: Any, X: Any, parameters: dict | None = None) -> Any:
+    """The followers' psi as a p x n_f SX matrix (vectorised over the default group); with
+    ``parameters`` (sympy symbol -> SX) from the expressions with the parameters symbolic."""
     p, nl, nf = formation.dimension, formation.n_leaders, formation.n_followers
     xs = position_symbols(p)
     if formation.psi_is_zero:
@@ -262,10 +357,13 @@ def _psi_matrix(formation: Formation, t: Any, X: Any) -> Any:
     groups = formation.dynamics_groups
     default, cols, ids, rest = (groups.default, groups.default_followers,
                                  groups.default_ids, groups.override_followers)
+    exprs = formation.dynamics
+    if parameters:
+        default, exprs = formation.dynamics_class.default, formation.dynamics_class.rows
     blocks: list[Any] = []
     if cols.size:
         Xd = X[:, (nl + cols).tolist()]
-        values = {TIME: t, ROBOT_ID: ca.DM(ids).T}
+        values = {TIME: t, ROBOT_ID: ca.DM(ids).T, **(parameters or {})}
         values.update({xs[k]: Xd[k, :] for k in range(p)})
         rows = []
         for k in range(p):
@@ -276,10 +374,10 @@ def _psi_matrix(formation: Formation, t: Any, X: Any) -> Any:
             rows.append(r)
         blocks.append(ca.vertcat(*rows))
     for pos in rest.tolist():  # followers with their own expressions: one walk each
-        values = {TIME: t}
+        values = {TIME: t, **(parameters or {})}
         values.update({xs[k]: X[k, nl + pos] for k in range(p)})
         blocks.append(ca.vertcat(
-            *[ca.SX(sympy_to_backend(e, values, CASADI_OPS)) for e in formation.dynamics[pos]]
+            *[ca.SX(sympy_to_backend(e, values, CASADI_OPS)) for e in exprs[pos]]
         ))
     order = np.concatenate([cols, rest])
     psi = ca.horzcat(*blocks)
@@ -293,6 +391,7 @@ def build_closed_loop(
     *,
     law: str | ControlLaw | None = None,
     regularization: float | None = None,
+    runtime_parameters: bool = False,
 ) -> ClosedLoop:
     """Build the closed loop (11) of a formation as CasADi functions.
 
@@ -306,6 +405,11 @@ def build_closed_loop(
     regularization : float, optional
         ``eps >= 0`` of the compensation term; default
         ``formation.simulation.regularization``.
+    runtime_parameters : bool
+        Take the declared dynamics parameters as runtime parameters
+        (:attr:`ClosedLoop.parameters`; module docstring) when the formation's own
+        expressions are the parametric ones with its values put in; else (or without
+        declared ranges) the loop has none.
 
     Returns
     -------
@@ -356,6 +460,8 @@ def build_closed_loop(
         U = ca.SX.zeros(p, n)
     Uf = U[:, nl:]
     psi = _psi_matrix(formation, t, X)
+    names, P, psi_p = _parametric_psi(formation, t, X, psi) if runtime_parameters else \
+        ((), ca.SX(0, 1), psi)
     if formation.leader_velocity is not None:
         v = ca.vertcat(
             *[ca.SX(sympy_to_backend(e, {TIME: t}, CASADI_OPS)) for e in formation.leader_velocity]
@@ -363,14 +469,15 @@ def build_closed_loop(
         lead = ca.repmat(v, 1, nl)
     else:
         lead = ca.SX.zeros(p, nl)
-    dX = ca.horzcat(lead, Uf + psi)
+    dX = ca.horzcat(lead, Uf + psi_p)
     parametric_ode = ca.reshape(dX, n * p, 1)
     parametric_control = ca.horzcat(ca.SX.zeros(p, nl), Uf)
+    ode, control = parametric_ode, parametric_control
     if gains.numel():  # the formation's gains, for the (t, x) functions
-        values = ca.DM([a, b])
-        ode, control = ca.substitute([parametric_ode, parametric_control], [gains], [values])
-    else:
-        ode, control = parametric_ode, parametric_control
+        ode, control = ca.substitute([ode, control], [gains], [ca.DM([a, b])])
+    if names:  # and its parameters' values
+        nominal = ca.DM([float(formation.parameters[k]) for k in names])
+        ode = ca.substitute([ode], [P], [nominal])[0]
     return ClosedLoop(
         formation=formation,
         law=control_law.name,
@@ -389,4 +496,27 @@ def build_closed_loop(
         parametric_ode=parametric_ode,
         parametric_control=ca.Function("control", [t, x, gains], [parametric_control],
                                        ["t", "x", "gains"], ["u"]),
+        parameters=P,
+        parameter_names=names,
+        parametric_psi=psi_p,
     )
+
+
+def _parametric_psi(formation: Formation, t: Any, X: Any, psi: Any
+                    ) -> tuple[tuple[str, ...], Any, Any]:
+    """The declared parameters' names, their SX symbols and ``Psi`` in them, when the
+    formation's own ``psi`` is the parametric one with its values put in (else none)."""
+    names = tuple(formation.parameters)
+    none = ((), ca.SX(0, 1), psi)
+    if not names or formation.dynamics_class is None or formation.psi_is_zero:
+        return none
+    P = ca.SX.sym("parameters", len(names))
+    symbols = dict(zip(parameter_symbols(names), (P[k] for k in range(len(names)))))
+    psi_p = _psi_matrix(formation, t, X, symbols)
+    values = [float(formation.parameters[k]) for k in names]
+    if not all(math.isfinite(v) and v != 0.0 for v in values):
+        return none
+    put = ca.substitute(psi_p, P, ca.DM(values))
+    if not all(ca.is_equal(psi[i], put[i], _EQUAL_DEPTH) for i in range(psi.numel())):
+        return none
+    return names, P, psi_p

@@ -122,24 +122,27 @@ def select_route(s: SimulationSettings, n_states: int) -> str:
 #: eps): building the SX expressions is a sixth of a paper-case1 ``simulate`` call, and a
 #: script calling ``simulate`` again on the same formation reuses them. Formations of
 #: ``jit.JIT_MAX_STATES`` states or more are not kept (their expressions are large).
-_LOOPS: OrderedDict[tuple[int, int, float], tuple[ClosedLoop, ControlLaw]] = OrderedDict()
+_LOOPS: OrderedDict[tuple[int, int, float, bool], tuple[ClosedLoop, ControlLaw]] = OrderedDict()
 #: How many closed loops :data:`_LOOPS` keeps.
 LOOP_CACHE_SIZE = 4
 
 
-def _closed_loop(formation: Formation, law: ControlLaw, eps: float) -> tuple[ClosedLoop, bool]:
-    """The closed loop of ``formation`` under ``law`` and ``eps``, and whether it was reused.
+def _closed_loop(formation: Formation, law: ControlLaw, eps: float,
+                 runtime_parameters: bool = False) -> tuple[ClosedLoop, bool]:
+    """The closed loop of ``formation`` under ``law`` and ``eps`` (with its dynamics
+    parameters at run time or not), and whether it was reused.
 
     An entry is keyed by the objects' identities and checked against them (the
     cached loop holds its formation, so an identity cannot be reused while the
     entry lives); formations and loops are immutable.
     """
-    key = (id(formation), id(law), float(eps))
+    key = (id(formation), id(law), float(eps), bool(runtime_parameters))
     hit = _LOOPS.get(key)
     if hit is not None and hit[0].formation is formation and hit[1] is law:
         _LOOPS.move_to_end(key)
         return hit[0], True
-    loop = build_closed_loop(formation, law=law, regularization=eps)
+    loop = build_closed_loop(formation, law=law, regularization=eps,
+                             runtime_parameters=runtime_parameters)
     if formation.n * formation.dimension < jit.JIT_MAX_STATES:
         _LOOPS[key] = (loop, law)
         while len(_LOOPS) > LOOP_CACHE_SIZE:
@@ -165,6 +168,11 @@ class Simulator:
         Replaces the spec's ``simulation`` section.
     law : str or ControlLaw, optional
         A registered control law; default ``settings.law``.
+    runtime_parameters : bool
+        Build the closed loop with the declared dynamics parameters as runtime parameters
+        (:func:`~bearingcert.simulation.closedloop.build_closed_loop`), so that
+        :meth:`run` takes ``dynamics_of=`` (CasADi's integrators; the ``cvode`` back end
+        has no runtime parameters).
     **overrides
         Any field of :class:`~bearingcert.simulation.settings.SimulationSettings`
         (``horizon``, ``rtol``, ``regularization`` ...); keywords win over
@@ -192,7 +200,8 @@ class Simulator:
     """
 
     def __init__(self, formation: FormationLike, settings: SimulationSettings | None = None, *,
-                 law: str | ControlLaw | None = None, **overrides: Any) -> None:
+                 law: str | ControlLaw | None = None, runtime_parameters: bool = False,
+                 **overrides: Any) -> None:
         formation = as_formation(formation)
         control_law = None
         if law is not None:
@@ -207,6 +216,7 @@ class Simulator:
         s = self.settings
         self.route = select_route(s, formation.n * formation.dimension)
         self._loop: ClosedLoop | None = None
+        self._runtime_parameters = bool(runtime_parameters) and self.route == "casadi"
         #: Wall time this simulator spent building its closed loop (0 when reused).
         self.loop_build_time_s = 0.0
         self._n_int = s.points - 1
@@ -242,13 +252,39 @@ class Simulator:
         if self._loop is None:
             start = time.perf_counter()
             self._loop, reused = _closed_loop(self.formation, self.law,
-                                              self.settings.regularization)
+                                              self.settings.regularization,
+                                              self._runtime_parameters)
             self.loop_build_time_s = 0.0 if reused else time.perf_counter() - start
         return self._loop
 
+    def accepts(self, formation: Formation) -> bool:
+        """Whether :meth:`run` can take ``formation``'s dynamics parameters
+        (``dynamics_of=formation``) on this simulator's closed loop.
+
+        Parameters
+        ----------
+        formation : Formation
+            A formation that differs from the simulator's only in its dynamics parameters'
+            values (and gains).
+
+        Returns
+        -------
+        bool
+        """
+        if formation is self.formation:
+            return True
+        if not self._runtime_parameters:
+            return False
+        try:
+            self.loop.parameter_values(formation)
+        except ArgumentError:
+            return False
+        return True
+
     def run(self, x0: FloatArray | None = None, *, chunks: int = 1,
             progress: Callable[[float, float], None] | None = None,
-            gains: tuple[float, float] | None = None) -> Trajectory:
+            gains: tuple[float, float] | None = None,
+            dynamics_of: Formation | None = None) -> Trajectory:
         """Integrate from ``x0`` (default: the spec's initial positions).
 
         Parameters
@@ -265,6 +301,11 @@ class Simulator:
             built-in laws (:attr:`~bearingcert.dynamics.laws.ControlLaw.runtime_gains`);
             the trajectory is the same, bit for bit, as a simulator built on the
             formation with these gains.
+        dynamics_of : Formation, optional
+            A formation that differs from the simulator's only in its dynamics parameters'
+            values (a campaign's parameter point; :meth:`accepts`): the run takes them as
+            runtime parameters (``runtime_parameters=True``), bit for bit the run of a
+            simulator built on it with the same gains. Default the simulator's own.
 
         Returns
         -------
@@ -277,16 +318,23 @@ class Simulator:
             neighbours collide; ``err.partial`` holds the trajectory up to the
             failure (or None).
         ArgumentError
-            For a bad ``x0``, or ``gains`` the closed loop cannot take at run time
-            (:meth:`~bearingcert.simulation.closedloop.ClosedLoop.gain_values`).
+            For a bad ``x0``, ``gains`` the closed loop cannot take at run time
+            (:meth:`~bearingcert.simulation.closedloop.ClosedLoop.gain_values`), or
+            ``dynamics_of`` a formation it cannot run (:meth:`accepts`).
         """
         x_init = initial_state(self.formation, x0)
         spec_gains = self.formation.gains if gains is None else gains
+        other = dynamics_of is not None and dynamics_of is not self.formation
+        if other and not self._runtime_parameters:
+            raise ArgumentError("dynamics_of: this simulator takes no runtime dynamics "
+                                "parameters (Simulator(..., runtime_parameters=True), "
+                                "CasADi's integrators)")
         if self.route == "cvode":
             self.compiled.set_gains(spec_gains)
         else:
             assert self._runner is not None
             self._runner.gains = self.loop.gain_values(spec_gains)
+            self._runner.parameters = self.loop.parameter_values(dynamics_of)
         self.runs += 1
         self.live.update(t=0.0, steps=0, wall=0.0)
         if self.route == "cvode":

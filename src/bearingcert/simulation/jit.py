@@ -17,8 +17,11 @@ are the same C library's. The trajectories are bit-for-bit those of the
 virtual machine: ``tests/test_jit.py`` compares every shipped formation
 small enough for this route, for both laws, with ``==``. The evaluation engine
 is recorded in :attr:`SolverStats.evaluation`. The gains are inputs of the
-compiled function (:attr:`ClosedLoop.gains`, after the start time in ``p``), so one
-library serves every gain point of a formation and a gain is not part of the key.
+compiled function (:attr:`ClosedLoop.gains`, after the start time in ``p``), and so are
+the runtime dynamics parameters of a loop built with them (:attr:`ClosedLoop.parameters`,
+after the gains), so one library serves every gain and parameter point of a formation and
+their values are not part of the key; whether the parameters are symbols changes the
+code, and the serialised function in the key with it.
 
 **When.** ``simulation.jit`` (:data:`~bearingcert.types.JitPolicy`):
 
