@@ -514,9 +514,14 @@ def test_default_radii_reach_twice_the_certified_radius():
     assert "proof" in plan.reference_kind
     p1 = plan_campaign(load_formation("paper-case1"),
                        resolve_campaign(load_formation("paper-case1")))
-    assert not p1.nominal.holds                 # no compensation-free ball on paper-case1
-    assert p1.radii[-1] == pytest.approx(2 * p1.nominal.radius_sharpened)
-    assert "conditional" in p1.reference_kind
+    # no compensation-free ball on paper-case1, but the sliding-pattern certificate covers
+    # its whole geometric limit r_sigma = 3/sqrt(2) at the spec's eps = 1e-6 (the practical
+    # radius of docs/theory.md 15.5): the radii reach twice that
+    assert p1.nominal.holds and "sliding-pattern" in p1.nominal.reason
+    assert p1.nominal.limit == pytest.approx(3 / 2**0.5, rel=1e-5)
+    assert p1.nominal.limit <= 3 / 2**0.5
+    assert p1.radii[-1] == pytest.approx(2 * p1.nominal.limit)
+    assert "proof" in p1.reference_kind
 
 
 # --------------------------------------------------------------------------- replay and CLI

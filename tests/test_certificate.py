@@ -13,6 +13,9 @@ from conftest import make_spec
 from bearingcert.certificate import Certificate, Check, certify, decide_verdict, strip_timings
 from bearingcert.errors import ArgumentError, NumericalApproximationWarning, SpecError
 from bearingcert.model import formation_from_dict, load_formation
+from bearingcert.simulation import simulate as bc_simulate
+from bearingcert.simulation.scipy_backend import simulate_scipy
+from bearingcert.simulation.settings import resolve_settings
 
 LAMBDA_SQUARE = 1 - 1 / math.sqrt(2)  # lambda_min(B_ff) of the square with both diagonals
 
@@ -143,13 +146,25 @@ def test_is_not_certified_leader_speed_unbounded_after_horizon():
     assert c.check("leader_speed").status != "pass"
 
 
-def test_is_not_certified_swapped_start_dips_between_samples():
-    """Followers that start swapped pass within 2.7e-4 of each other between samples."""
+def test_swapped_start_is_proven_through_the_dip_between_samples():
+    """Followers that start swapped pass within 0.0078 of each other at t = 0.0204 (a 50-digit
+    reference, tests/mp_reference.py, gives 0.007793 there), between the 11 output samples.
+    No ball reaches the start; the validated transient proves it, and its tube's shortest
+    follower edge lies below that closest approach (a collision would refute it), which a
+    dense independent run (SciPy's Radau) sees while the 11 samples do not."""
     robots = [dict(r) for r in load_formation("square").spec.model_dump()["robots"]]
     robots[2]["initial"], robots[3]["initial"] = [-0.3, 2], [2.3, 2]
-    c = certify(_square(robots=robots, simulation={"horizon": 5, "points": 11}))
-    assert c.verdict != "certified"
+    f = _square(robots=robots, simulation={"horizon": 5, "points": 11})
+    c = certify(f)
     assert c.check("ball").status == "fail" and "too far" in c.check("ball").message
+    pre = c.check("prefix")
+    assert c.verdict == "certified" and pre.status == "pass"
+    dense = simulate_scipy(f, "Radau", settings=resolve_settings(f, horizon=0.2, points=2001,
+                                                                  rtol=1e-10, atol=1e-12))
+    gap = np.linalg.norm(dense.x[:, 2] - dense.x[:, 3], axis=1)
+    assert pre.values["min_edge"] <= gap.min() < 0.0079
+    coarse = bc_simulate(f)
+    assert np.linalg.norm(coarse.x[:, 2] - coarse.x[:, 3], axis=1).min() > 0.5
 
 
 def test_is_not_certified_by_loose_settings():

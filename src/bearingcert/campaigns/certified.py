@@ -167,7 +167,8 @@ def prove_model(formation: Formation, lambda_lower: float | None, law: ControlLa
     -------
     ModelProof
     """
-    proof = prove_start(_far(formation), lambda_lower, law, eps)
+    # the stand-in start is beyond every ball on purpose: no transient of it is wanted
+    proof = prove_start(_far(formation), lambda_lower, law, eps, transient=False)
     psup = proof.psitilde_sup.value if proof.psitilde_sup.proven else None
     if proof.vtilde is None:
         vt: float | None = 0.0

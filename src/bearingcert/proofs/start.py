@@ -530,6 +530,8 @@ def prove_start(
     lambda_lower: float | None,
     law: ControlLaw,
     eps: float,
+    *,
+    transient: bool = True,
 ) -> ProofReport:
     """Assemble the a-priori proof for the spec's start.
 
@@ -543,6 +545,10 @@ def prove_start(
         The law simulated (and to be proven).
     eps : float
         The regularisation of the simulated law.
+    transient : bool
+        Attempt the validated transient (docs/theory.md section 16) when the start lies
+        outside every certified ball. False where only the start-independent parts are
+        wanted (a campaign's model proof on a stand-in start): the prefix is then None.
 
     Returns
     -------
@@ -551,11 +557,11 @@ def prove_start(
     # every rigorous search of this certificate together within PROOF_TIME_BUDGET_S
     # (each also within its own PROOF_SEARCH_TIME_S): a limit of effort, never of rigour
     with search_time_budget(certificate_time_budget()):
-        return _prove_start(formation, lambda_lower, law, eps)
+        return _prove_start(formation, lambda_lower, law, eps, transient)
 
 
 def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlLaw,
-                 eps: float) -> ProofReport:
+                 eps: float, transient: bool = True) -> ProofReport:
     a, b = law.effective_gains(*formation.gains)
     psup = sup_norm_all_time([formation.bound])
     vt = None
@@ -573,7 +579,8 @@ def _prove_start(formation: Formation, lambda_lower: float | None, law: ControlL
                                    vtilde=vtilde_value)
                if law.pattern_certifiable else None)
     prefix = None
-    if (pattern is not None and not pattern.holds and not ball.holds and pattern.radius > 0
+    if (transient and pattern is not None and not pattern.holds and not ball.holds
+            and pattern.radius > 0
             and not formation.moving_leaders and pattern.kappa0 is not None
             and pattern.kappa0 < pattern.ab):
         # a start outside every certified ball: the validated transient, then the pattern ball

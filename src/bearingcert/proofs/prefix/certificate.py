@@ -342,6 +342,15 @@ def _prefix_certificate(formation: Formation, pattern: PatternCertificate,
     T = max(T, 1e-6)
     enc = enclose_transient(fld, lo, hi, T, max_step=max_step,
                             time_budget=max(time_budget - (time.monotonic() - started), 0.0))
+    if not enc.complete:
+        # the sliding-aware step (docs/theory.md 16.5) is a choice of coordinates: where it
+        # stops, the plain step alone may reach further (a square start just beyond r_sigma
+        # does); both are proofs, the enclosure that reaches further is kept
+        plain = enclose_transient(fld, lo, hi, T, max_step=max_step, sliding=0.0,
+                                  time_budget=max(time_budget - (time.monotonic() - started),
+                                                  0.0))
+        if plain.complete or (plain.stopped_at or 0.0) > (enc.stopped_at or 0.0):
+            enc = plain
     common = dict(attempted=True, T=T, steps=enc.steps, width_at_T=enc.width_at_end,
                   stopped_at=enc.stopped_at, aim=aim, seconds=enc.seconds, enclosure=enc,
                   min_edge=enc.min_edge if math.isfinite(enc.min_edge) else None)
