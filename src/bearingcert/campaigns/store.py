@@ -6,6 +6,7 @@ when its file carries the plan's ``config_hash``.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
 from dataclasses import field, fields, make_dataclass
@@ -19,6 +20,8 @@ __all__ = [
     "SAMPLES_DIR",
     "SampleRecord",
     "RECORD_FIELDS",
+    "record_type",
+    "record_fields",
     "IMPLEMENTATION_RECORD_FIELDS",
     "TIMING_FIELD",
     "batch_path",
@@ -61,16 +64,7 @@ def _record_columns() -> list[tuple[str, str]]:
     return cols
 
 
-#: One sample's record: a row of its batch's Parquet file, built from the record's own
-#: columns and every axis's (:data:`bearingcert.campaigns.axes.AXES`), each field's Arrow type
-#: in its metadata (``arrow``).
-SampleRecord = make_dataclass(
-    "SampleRecord",
-    [(name, _PY_TYPES[arrow], field(metadata={"arrow": arrow}))
-     for name, arrow in _record_columns()],
-    frozen=True)
-SampleRecord.__module__ = __name__
-SampleRecord.__doc__ = """One sample's record: a row of its batch's Parquet file (the fields' Arrow types
+_RECORD_DOC = """One sample's record: a row of its batch's Parquet file (the fields' Arrow types
     with them).
 
     The worker (:mod:`bearingcert.campaigns.worker`) produces the records as plain dicts with
@@ -82,16 +76,58 @@ SampleRecord.__doc__ = """One sample's record: a row of its batch's Parquet file
     """
 
 
+@functools.lru_cache(maxsize=8)
+def _record_type(axes: tuple[Any, ...]) -> Any:
+    """The record dataclass of these axes (built once per set of registered axes)."""
+    cls = make_dataclass(
+        "SampleRecord",
+        [(name, _PY_TYPES[arrow], field(metadata={"arrow": arrow}))
+         for name, arrow in _record_columns()],
+        frozen=True)
+    cls.__module__ = __name__
+    cls.__doc__ = _RECORD_DOC
+    return cls
+
+
+def record_type() -> Any:
+    """The record dataclass of the registered axes (:data:`SampleRecord` is the one of
+    the axes registered now).
+
+    Returns
+    -------
+    type
+        A frozen dataclass, each field's Arrow type in its metadata (``arrow``).
+    """
+    return _record_type(tuple(AXES))
+
+
+def record_fields() -> tuple[str, ...]:
+    """Every field of a sample record of the registered axes, in order
+    (:data:`RECORD_FIELDS` is the value for the axes registered now).
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(f.name for f in fields(record_type()))
+
+
+def __getattr__(name: str) -> Any:
+    # ``SampleRecord`` and ``RECORD_FIELDS`` follow the registry (an axis registered later).
+    if name == "SampleRecord":
+        return record_type()
+    if name == "RECORD_FIELDS":
+        return record_fields()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 #: The per-sample wall time that a batch task (``worker.run_batch``) adds to each record: not a
 #: record field (it differs run to run); :func:`bearingcert.campaigns.execution.execute`
 #: splits it off and the campaign keeps it in ``timing.json``, so that the stored records
 #: depend on the plan only.
 TIMING_FIELD = "wall_time_s"
-#: Every field of a sample record, in order (:class:`SampleRecord`).
-RECORD_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(SampleRecord))
 #: The record fields of a sampled-data level (null for the continuous law's samples).
 IMPLEMENTATION_RECORD_FIELDS: tuple[str, ...] = tuple(c.name for c in IMPLEMENTATION.columns)
-_FIELD_SET = frozenset(RECORD_FIELDS)
 
 
 def batch_path(campaign_dir: str | os.PathLike[str], index: int) -> Path:
@@ -123,7 +159,7 @@ def _schema(parameter_names: Sequence[str]) -> Any:
     kinds = {"string": pa.string(), "int32": pa.int32(), "int64": pa.int64(),
              "float64": pa.float64(), "bool": pa.bool_(), "list<float64>": pa.list_(pa.float64())}
     cols = []
-    for f in fields(SampleRecord):
+    for f in fields(record_type()):
         if f.metadata["arrow"] == "parameters":
             cols.extend(pa.field(f"param_{p}", pa.float64()) for p in parameter_names)
         else:
@@ -184,10 +220,11 @@ def records_table(records: Sequence[dict[str, Any]], parameter_names: Sequence[s
     """
     import pyarrow as pa
 
+    names = frozenset(record_fields())
     rows = []
     for rec in records:
-        if rec.keys() != _FIELD_SET:
-            missing, extra = sorted(_FIELD_SET - rec.keys()), sorted(rec.keys() - _FIELD_SET)
+        if rec.keys() != names:
+            missing, extra = sorted(names - rec.keys()), sorted(rec.keys() - names)
             raise ValueError(f"a sample record does not match SampleRecord (missing {missing}, "
                              f"extra {extra})")
         row = {k: v for k, v in rec.items() if k != "parameters"}
@@ -224,10 +261,11 @@ def read_batch(path: str | os.PathLike[str], config_hash: str | None = None,
     meta = table.schema.metadata or {}
     if config_hash is not None and meta.get(b"bearingcert.campaign", b"").decode() != config_hash:
         return None
+    names = record_fields()
     out = []
     for row in table.to_pylist():
         params = {k[len("param_"):]: row.pop(k) for k in list(row) if k.startswith("param_")}
-        rec = {k: row[k] for k in RECORD_FIELDS if k != "parameters" and k in row}
+        rec = {k: row[k] for k in names if k != "parameters" and k in row}
         rec["parameters"] = params
-        out.append({k: rec[k] for k in RECORD_FIELDS})
+        out.append({k: rec[k] for k in names})
     return out

@@ -68,7 +68,6 @@ continuous law's samples.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections import OrderedDict
@@ -77,7 +76,7 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.campaigns.axes import AXES, finite_or_none
+from bearingcert.campaigns.axes import AXES, MODEL_AXES, finite_or_none
 from bearingcert.campaigns.plan import level_formation
 from bearingcert.dynamics.laws import ensure_laws, get_law
 from bearingcert.campaigns.certified import (
@@ -94,7 +93,7 @@ from bearingcert.campaigns.sampling import (
     noise_seed,
     sample_start,
 )
-from bearingcert.campaigns.store import RECORD_FIELDS, TIMING_FIELD
+from bearingcert.campaigns.store import TIMING_FIELD, record_fields
 from bearingcert.checks.convergence import Floor, end_test, regularisation_floor
 from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.errors import ArgumentError, IntegrationError
@@ -199,18 +198,15 @@ _SIMULATORS: OrderedDict[str, Simulator] = OrderedDict()
 
 
 def _simulator_key(job: dict[str, Any], parameters: bool) -> str:
-    """What a continuous-law simulator depends on: the campaign's configuration, the
-    model's leader speed, its dynamics parameters (``parameters``; else they are runtime
-    parameters of the simulator), and of its gains only whether ``b = 0`` (or both gains,
-    for a law without runtime gains)."""
-    model = job["model"]
+    """What a continuous-law simulator depends on: the campaign's configuration and every
+    model axis's part (:meth:`~bearingcert.campaigns.axes.base.Axis.simulator_part`: of the
+    gains only whether ``b = 0`` (or both gains, for a law without runtime gains), the
+    leader speed, the dynamics parameters when ``parameters`` (else they are runtime
+    parameters of the simulator))."""
     law = get_law(job["settings"]["law"])
-    a, b = law.effective_gains(float(model["a"]), float(model["b"]))
-    gains = ("b=0" if b == 0.0 else "b!=0") if law.runtime_gains else f"a={a!r},b={b!r}"
-    values = (json.dumps(model.get("parameters") or {}, sort_keys=True) if parameters
-              else "runtime")
-    return "|".join((job["runtime_key"].split(":")[0], repr(float(model.get("speed", 1.0))),
-                     values, gains))
+    return "|".join((job["runtime_key"].split(":")[0],
+                     *(axis.simulator_part(job["model"], law, not parameters)
+                       for axis in MODEL_AXES)))
 
 
 def _simulator(job: dict[str, Any], formation: Any) -> tuple[Simulator, Any]:
@@ -633,4 +629,4 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
     sample = {"level": lvl, "run": run, "noise_seed": seed_n}
     for axis in AXES:
         record.update(axis.record(job, sample))
-    return {k: record[k] for k in RECORD_FIELDS}, traj
+    return {k: record[k] for k in record_fields()}, traj

@@ -2,11 +2,15 @@
 
 :data:`AXES` lists them in record order; the plan, the worker, the store and the report
 iterate over it. Adding a dimension is a module here with its :class:`Axis` and its entry
-in :data:`AXES` (a model axis also needs its field in
-:class:`~bearingcert.campaigns.plan.ModelPoint`).
+in the registry (:func:`register`; a built-in axis is registered below). :data:`AXES`,
+:data:`MODEL_AXES`, :data:`LEVEL_AXES` and :data:`MODEL_FIELDS` are live views of the
+registry: an axis registered later (a plug-in, a test) is seen wherever they are iterated.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
 
 from bearingcert.campaigns.axes.base import SLOTS, Axis, Column, finite_or_none
 from bearingcert.campaigns.axes.gains import GainsAxis
@@ -14,26 +18,94 @@ from bearingcert.campaigns.axes.implementation import ImplementationAxis
 from bearingcert.campaigns.axes.parameters import ParametersAxis, parameter_ranges
 from bearingcert.campaigns.axes.radii import RadiiAxis
 from bearingcert.campaigns.axes.speeds import SpeedsAxis
+from bearingcert.errors import ArgumentError
 
 __all__ = ["SLOTS", "Axis", "Column", "finite_or_none", "parameter_ranges", "RADII",
            "GAINS", "SPEEDS", "PARAMETERS", "IMPLEMENTATION", "AXES", "MODEL_AXES",
-           "LEVEL_AXES", "MODEL_FIELDS"]
+           "LEVEL_AXES", "MODEL_FIELDS", "register", "unregister"]
+
+#: The registered axes, in record order.
+_REGISTRY: list[Axis] = []
+
+
+class _View(Sequence[Any]):
+    """A live, read-only sequence over the registry (``select`` picks its items)."""
+
+    def __init__(self, select: Callable[[], tuple[Any, ...]]) -> None:
+        self._select = select
+
+    def __getitem__(self, index: Any) -> Any:
+        return self._select()[index]
+
+    def __len__(self) -> int:
+        return len(self._select())
+
+    def __iter__(self) -> Iterator[Any]:
+        return iter(self._select())
+
+    def __add__(self, other: Any) -> tuple[Any, ...]:
+        return self._select() + tuple(other)
+
+    def __eq__(self, other: object) -> bool:
+        return tuple(self) == (tuple(other) if isinstance(other, Sequence) else other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return repr(self._select())
+
+
+def register(axis: Axis) -> Axis:
+    """Register an axis after the registered ones (its columns follow theirs in each slot; a
+    model axis varies slowest of the model axes).
+
+    Parameters
+    ----------
+    axis : Axis
+        The axis (its :attr:`~bearingcert.campaigns.axes.base.Axis.name` not yet registered).
+
+    Returns
+    -------
+    Axis
+        The axis.
+
+    Raises
+    ------
+    ArgumentError
+        When an axis of that name is registered.
+    """
+    if any(a.name == axis.name for a in _REGISTRY):
+        raise ArgumentError(f"a campaign axis named {axis.name!r} is registered already")
+    _REGISTRY.append(axis)
+    return axis
+
+
+def unregister(axis: Axis) -> None:
+    """Remove a registered axis.
+
+    Parameters
+    ----------
+    axis : Axis
+        The axis.
+    """
+    _REGISTRY.remove(axis)
+
 
 #: The radii (the innermost level axis).
-RADII = RadiiAxis()
+RADII = register(RadiiAxis())
 #: The gain points.
-GAINS = GainsAxis()
+GAINS = register(GainsAxis())
 #: The leader-speed factors.
-SPEEDS = SpeedsAxis()
+SPEEDS = register(SpeedsAxis())
 #: The dynamics parameter points.
-PARAMETERS = ParametersAxis()
+PARAMETERS = register(ParametersAxis())
 #: The sampled-data levels.
-IMPLEMENTATION = ImplementationAxis()
+IMPLEMENTATION = register(ImplementationAxis())
 #: Every axis, in record order (the columns of one slot follow this order).
-AXES: tuple[Axis, ...] = (RADII, GAINS, SPEEDS, PARAMETERS, IMPLEMENTATION)
+AXES: Sequence[Axis] = _View(lambda: tuple(_REGISTRY))
 #: The model axes: the models are their product, the first varying fastest.
-MODEL_AXES: tuple[Axis, ...] = tuple(a for a in AXES if a.kind == "model")
+MODEL_AXES: Sequence[Axis] = _View(lambda: tuple(a for a in _REGISTRY if a.kind == "model"))
 #: The :class:`~bearingcert.campaigns.plan.ModelPoint` fields the model axes set, in order.
-MODEL_FIELDS: tuple[str, ...] = tuple(f for a in MODEL_AXES for f in a.fields)
+MODEL_FIELDS: Sequence[str] = _View(lambda: tuple(f for a in MODEL_AXES for f in a.fields))
 #: The level axes (the radii, the implementation levels).
-LEVEL_AXES: tuple[Axis, ...] = tuple(a for a in AXES if a.kind == "level")
+LEVEL_AXES: Sequence[Axis] = _View(lambda: tuple(a for a in _REGISTRY if a.kind == "level"))

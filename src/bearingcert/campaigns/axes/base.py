@@ -18,6 +18,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from bearingcert.jsonutil import dumps
+
 __all__ = ["SLOTS", "Column", "Axis", "finite_or_none"]
 
 #: Where an axis's record columns go: after ``seed``, after ``sampling``, after
@@ -145,6 +147,55 @@ class Axis:
         """
         return [{}]
 
+    def from_data(self, model: dict[str, Any]) -> dict[str, Any]:
+        """A model axis's value (its :attr:`fields`) read from a model's plain data.
+
+        Parameters
+        ----------
+        model : dict
+            :meth:`ModelPoint.to_dict`'s data (``campaign-plan.json``'s ``models``).
+
+        Returns
+        -------
+        dict
+        """
+        return {f: model[f] for f in self.fields}
+
+    def to_data(self, value: dict[str, Any]) -> dict[str, Any]:
+        """A model axis's value as plain data: its part of :meth:`ModelPoint.to_dict` (and so
+        of ``campaign-plan.json``, the plan's ``config_hash`` and every batch's task).
+
+        Parameters
+        ----------
+        value : dict
+            The axis's value (:meth:`from_data`).
+
+        Returns
+        -------
+        dict
+        """
+        return {f: value[f] for f in self.fields}
+
+    def simulator_part(self, model: dict[str, Any], law: Any, runtime_parameters: bool) -> str:
+        """A model axis's part of the key of a worker's continuous-law simulator: the models
+        whose keys agree share one simulator. By default each value gets its own (the safe
+        choice for a value that changes the closed loop).
+
+        Parameters
+        ----------
+        model : dict
+            The model's plain data (:meth:`ModelPoint.to_dict`).
+        law : ControlLaw
+            The campaign's law.
+        runtime_parameters : bool
+            The dynamics parameters are runtime parameters of the simulator.
+
+        Returns
+        -------
+        str
+        """
+        return dumps(self.to_data(self.from_data(model)), indent=None)
+
     def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
         """Set a model axis's value in the spec of one model (in place).
 
@@ -217,7 +268,8 @@ class Axis:
         plan : CampaignPlan
             The plan.
         point : ModelPoint or LevelSummary
-            The point (``a``, ``b``, ``speed``, ``parameters``).
+            The point (its axes' fields as attributes: ``a``, ``b``, ``speed``,
+            ``parameters`` ...).
         verbose : bool
             ``a = 1, b = 2`` (figures) rather than ``a=1 b=2`` (tables).
 

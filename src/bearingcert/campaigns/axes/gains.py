@@ -30,6 +30,11 @@ class GainsAxis(Axis):
                              options.seed, formation.gains)
         return [{"a": float(a), "b": float(b)} for a, b in points]
 
+    def simulator_part(self, model: dict[str, Any], law: Any, runtime_parameters: bool) -> str:
+        # Of the gains only whether ``b = 0`` (both gains for a law without runtime gains).
+        a, b = law.effective_gains(float(model["a"]), float(model["b"]))
+        return ("b=0" if b == 0.0 else "b!=0") if law.runtime_gains else f"a={a!r},b={b!r}"
+
     def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
         spec["gains"] = {"a": float(model["a"]), "b": float(model["b"])}
 

@@ -3,6 +3,7 @@ parameter_sampling:``, ``--parameters``, ``--parameter-points``)."""
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 from bearingcert.campaigns.axes.base import Axis, Column
@@ -46,6 +47,17 @@ class ParametersAxis(Axis):
                                   options.parameter_sampling,
                                   options.parameter_points, options.seed)
         return [{"parameters": dict(p)} for p in points]
+
+    def from_data(self, model: dict[str, Any]) -> dict[str, Any]:
+        return {"parameters": dict(model.get("parameters") or {})}
+
+    def to_data(self, value: dict[str, Any]) -> dict[str, Any]:
+        return {"parameters": dict(value["parameters"])}
+
+    def simulator_part(self, model: dict[str, Any], law: Any, runtime_parameters: bool) -> str:
+        # ``runtime``, or the values for a simulator of the model's own.
+        return ("runtime" if runtime_parameters
+                else json.dumps(model.get("parameters") or {}, sort_keys=True))
 
     def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
         # Set the model's parameter values (their ranges kept).

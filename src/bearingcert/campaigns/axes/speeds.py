@@ -26,6 +26,10 @@ class SpeedsAxis(Axis):
     def model_values(self, formation: Any, options: Any) -> list[dict[str, Any]]:
         return [{"speed": float(s)} for s in options.speed_factors]
 
+    def simulator_part(self, model: dict[str, Any], law: Any, runtime_parameters: bool) -> str:
+        # A speed point gets its own simulator (the factor is folded into the velocity).
+        return repr(float(model.get("speed", 1.0)))
+
     def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
         # Scale the leaders' velocity by the model's factor (moving leaders only).
         speed = float(model.get("speed", 1.0))
