@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import json
 
+import numpy as np
 import pytest
 
 from bearingcert.campaigns import axes as axes_mod
 from bearingcert.campaigns import store as store_mod
 from bearingcert.campaigns.axes import AXES, GAINS, MODEL_AXES, MODEL_FIELDS, PARAMETERS, SPEEDS
 from bearingcert.campaigns.axes.base import Axis, Column
-from bearingcert.campaigns.plan import ModelPoint, level_formation, plan_campaign
+from bearingcert.campaigns.plan import CampaignPlan, ModelPoint, level_formation, plan_campaign
 from bearingcert.campaigns.sampling import gain_points, parameter_points
 from bearingcert.campaigns.spec import resolve_campaign
 from bearingcert.errors import ArgumentError
@@ -55,7 +58,9 @@ def test_a_new_axis_adds_its_columns_in_its_slots(monkeypatch):
 
 
 def test_every_model_field_comes_from_an_axis():
-    point_fields = [f.name for f in dataclasses.fields(ModelPoint) if f.name != "index"]
+    point_fields = [k for k in ModelPoint.from_dict(
+        {"index": 0, "a": 1.0, "b": 2.0, "speed": 1.0, "parameters": {}}).to_dict()
+        if k != "index"]
     assert list(MODEL_FIELDS) == point_fields
     assert [a.name for a in MODEL_AXES] == ["gains", "speeds", "parameters"]
     assert {a.name for a in axes_mod.LEVEL_AXES} == {"radii", "implementation"}
@@ -109,8 +114,10 @@ class _Plan:
 
 @pytest.mark.parametrize("moving", [False, True])
 def test_labels(moving):
-    m = ModelPoint(0, 10.0, 2.5, 0.5, {"k": 0.012345})
-    plan = _Plan([m, ModelPoint(1, 10.0, 2.5, 1.0, {"k": 0.02})], moving)
+    m = ModelPoint.from_dict({"index": 0, "a": 10.0, "b": 2.5, "speed": 0.5,
+                              "parameters": {"k": 0.012345}})
+    plan = _Plan([m, ModelPoint.from_dict({"index": 1, "a": 10.0, "b": 2.5, "speed": 1.0,
+                                           "parameters": {"k": 0.02}})], moving)
     table = " ".join(p for axis in MODEL_AXES for p in axis.point_parts(plan, m, False))
     figure = ", ".join(p for axis in MODEL_AXES for p in axis.point_parts(plan, m, True))
     proof = ", ".join(p for axis in MODEL_AXES for p in axis.proof_parts(plan, m))
@@ -134,3 +141,100 @@ def test_resolve_campaign_runs_every_axis_check(monkeypatch):
     resolve_campaign(f, samples=3)
     assert seen == [("square", 3)]
 
+
+
+class _BoundScale(Axis):
+    """A toy model axis, defined here and nowhere in the package: a factor on the bound
+    ``psitilde(t)``, which the compensated law (3) feeds back (``b psitilde^2 xi / ||xi||^2``)."""
+
+    name = "bound_scale"
+    kind = "model"
+    columns = (Column("bound_scale", "float64"),)
+    fields = ("bound_scale",)
+    affects_proof = True
+
+    def __init__(self, values):
+        self.values = tuple(float(v) for v in values)
+
+    def nominal(self, formation):
+        return {"bound_scale": 1.0}
+
+    def model_values(self, formation, options):
+        return [{"bound_scale": v} for v in self.values]
+
+    def apply(self, spec, model):
+        spec["bound"] = f"({spec['bound']})*({float(model['bound_scale'])!r})"
+
+    def record(self, job, sample):
+        return {"bound_scale": float(job["model"]["bound_scale"])}
+
+    def point_parts(self, plan, point, verbose):
+        return [f"psitilde x{point.bound_scale:g}"]
+
+    def varies(self, plan):
+        return len({m.bound_scale for m in plan.models}) > 1
+
+
+@contextlib.contextmanager
+def axes_mod_without(axis):
+    """The registry without ``axis`` for a while."""
+    axes_mod.unregister(axis)
+    try:
+        yield
+    finally:
+        axes_mod.register(axis)
+
+
+@pytest.fixture
+def bound_scale():
+    axis = axes_mod.register(_BoundScale((1.0, 4.0)))
+    try:
+        yield axis
+    finally:
+        axes_mod.unregister(axis)
+
+
+def test_a_model_axis_defined_outside_the_package_runs_a_campaign(bound_scale, tmp_path):
+    """A new model dimension is its Axis alone: registered from this module, it reaches the
+    models, the plan's file, the worker's formation and simulator, the records, the Parquet
+    schema and the labels; no source file names it."""
+    import pyarrow.parquet as pq
+
+    from bearingcert.campaigns.api import campaign
+    from bearingcert.model.loader import formation_from_dict
+    from bearingcert.simulation.integrate import Simulator
+
+    f = load_formation("square")
+    opts = dict(samples=2, radii=[0.6], horizon=2.0, seed=3)
+    r = campaign(f, scheduler="none", out=tmp_path, **opts)
+    models = r.plan.models
+    assert [m.bound_scale for m in models] == [1.0, 4.0]          # varies slowest
+    assert [m.to_dict() for m in models] == [
+        {"index": k, "a": 20.0, "b": 2.0, "speed": 1.0, "parameters": {}, "bound_scale": s}
+        for k, s in enumerate((1.0, 4.0))]
+    assert models[0].proof_key() != models[1].proof_key()
+    plan_file = json.loads((tmp_path / "square" / "campaign-plan.json").read_text())
+    assert [m["bound_scale"] for m in plan_file["models"]] == [1.0, 4.0]
+    assert [m.bound_scale for m in CampaignPlan.from_dict(plan_file).models] == [1.0, 4.0]
+    assert [lv.bound_scale for lv in r.levels] == [1.0, 4.0]
+    assert r.levels[1].to_dict()["bound_scale"] == 4.0
+    assert [x["bound_scale"] for x in r.records] == [1.0, 1.0, 4.0, 4.0]
+    table = pq.read_table(tmp_path / "square" / "samples.parquet")
+    assert table.column("bound_scale").to_pylist() == [1.0, 1.0, 4.0, 4.0]
+    html = (tmp_path / "square" / "campaign.html").read_text()
+    assert "psitilde x4" in html
+    # the same starts; the factor-1 model is the plain campaign's, the other a different run
+    with axes_mod_without(bound_scale):
+        plain = campaign(f, scheduler="none", **opts)
+    assert [x["final_error"] for x in r.records[:2]] == [x["final_error"] for x in plain.records]
+    assert r.records[2]["x0"] == r.records[0]["x0"]
+    assert r.records[2]["final_error"] != r.records[0]["final_error"]
+    # a second method: the spec's bound scaled by hand, simulated on its own
+    data = f.spec.model_dump()
+    data["bound"] = f"({data['bound']})*4"
+    data["simulation"] = r.plan.settings.model_dump()
+    data["campaign"] = None
+    g = formation_from_dict(data, "<by hand>")
+    x0 = np.asarray(r.records[2]["x0"]).reshape(-1, f.dimension)
+    assert Simulator(g).run(x0).final_error == pytest.approx(r.records[2]["final_error"],
+                                                             rel=1e-9)

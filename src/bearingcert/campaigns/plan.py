@@ -29,7 +29,6 @@ from bearingcert.campaigns.axes import (
     AXES,
     IMPLEMENTATION,
     MODEL_AXES,
-    MODEL_FIELDS,
     RADII,
     parameter_ranges,
 )
@@ -70,35 +69,80 @@ PLAN_FILE = "campaign-plan.json"
 
 @dataclass(frozen=True)
 class ModelPoint:
-    """One point of the non-radius sweep: gains, speed factor, dynamics parameters.
+    """One point of the non-radius sweep: one value of every model axis.
+
+    Each model axis's fields read as attributes (``point.a``, ``point.b`` of the gains,
+    ``point.speed``, ``point.parameters`` ...; :data:`~bearingcert.campaigns.axes.MODEL_AXES`).
 
     Attributes
     ----------
     index : int
         Its index in the plan.
-    a, b : float
-        The gains.
-    speed : float
-        The factor on the leaders' velocity.
-    parameters : dict of str to float
-        The dynamics parameters' values.
+    values : dict of str to dict
+        Per model axis (by name), its value: its
+        :attr:`~bearingcert.campaigns.axes.base.Axis.fields` (``{"a": 20.0, "b": 2.0}``).
     """
 
     index: int
-    a: float
-    b: float
-    speed: float
-    parameters: dict[str, float] = field(default_factory=dict)
+    values: dict[str, dict[str, Any]] = field(default_factory=dict)
 
-    def to_dict(self) -> dict[str, Any]:
-        """Return the point as plain data.
+    def __getattr__(self, name: str) -> Any:
+        # A model axis's field (the point's own attributes are found before this is asked).
+        if not name.startswith("_"):
+            for axis in MODEL_AXES:
+                if name in axis.fields and axis.name in self.values:
+                    return self.values[axis.name][name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def value(self, axis: Any) -> dict[str, Any]:
+        """One model axis's value.
+
+        Parameters
+        ----------
+        axis : Axis
+            The axis.
+
+        Returns
+        -------
+        dict
+            Its fields.
+        """
+        return self.values[axis.name]
+
+    def fields_data(self) -> dict[str, Any]:
+        """Every model axis's fields as plain data, in the axes' order (:meth:`to_dict`
+        without ``index``).
 
         Returns
         -------
         dict
         """
-        return {"index": self.index, "a": self.a, "b": self.b, "speed": self.speed,
-                "parameters": dict(self.parameters)}
+        return {k: v for axis in MODEL_AXES for k, v in axis.to_data(self.value(axis)).items()}
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the point as plain data: ``index``, then each model axis's fields
+        (:meth:`~bearingcert.campaigns.axes.base.Axis.to_data`; ``campaign-plan.json``).
+
+        Returns
+        -------
+        dict
+        """
+        return {"index": self.index, **self.fields_data()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ModelPoint:
+        """Rebuild a point from :meth:`to_dict`'s data.
+
+        Parameters
+        ----------
+        data : dict
+            The plain data.
+
+        Returns
+        -------
+        ModelPoint
+        """
+        return cls(int(data["index"]), {axis.name: axis.from_data(data) for axis in MODEL_AXES})
 
     def proof_key(self) -> str:
         """The values of the axes that change the start-independent proof, as a key: the
@@ -109,8 +153,8 @@ class ModelPoint:
         -------
         str
         """
-        return dumps([getattr(self, f) for axis in MODEL_AXES if axis.affects_proof
-                      for f in axis.fields], indent=None)
+        return dumps([v for axis in MODEL_AXES if axis.affects_proof
+                      for v in axis.to_data(self.value(axis)).values()], indent=None)
 
 
 @dataclass(frozen=True)
@@ -329,7 +373,7 @@ class CampaignPlan:
             lambda_lower=data["lambda_lower"], lambda_method=data["lambda_method"],
             radii=tuple(data["radii"]), reference_radius=data["reference_radius"],
             reference_kind=data["reference_kind"],
-            models=tuple(ModelPoint(**m) for m in data["models"]),
+            models=tuple(ModelPoint.from_dict(m) for m in data["models"]),
             model_proofs=tuple(ModelProof(**p) for p in data["model_proofs"]),
             certificates=tuple(LevelCertificate.from_dict(c) for c in data["certificates"]),
             nominal=LevelCertificate.from_dict(data["nominal"]),
@@ -454,9 +498,10 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
     spec = formation.spec.model_dump()
     sdict = settings.model_dump()
     # the product of the model axes, the first one varying fastest
-    values = [axis.model_values(formation, options) for axis in reversed(MODEL_AXES)]
-    models = [ModelPoint(k, **{f: copy.deepcopy(v) for part in reversed(combo)
-                               for f, v in part.items()})
+    axes = tuple(reversed(MODEL_AXES))
+    values = [axis.model_values(formation, options) for axis in axes]
+    models = [ModelPoint(k, {axis.name: copy.deepcopy(part) for axis, part
+                             in reversed(list(zip(axes, combo)))})
               for k, combo in enumerate(itertools.product(*values))]
     data = ball_edge_data(formation.targets, formation.edges, formation.n_leaders,
                           targets_exact=formation.targets_exact)
@@ -479,10 +524,8 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
         proof, cert = certify_model(m)
         proofs.append(proof)
         certs.append(cert)
-    nominal_point = ModelPoint(-1, **{f: v for axis in MODEL_AXES
-                                      for f, v in axis.nominal(formation).items()})
-    same = [k for k, m in enumerate(models)
-            if all(getattr(m, f) == getattr(nominal_point, f) for f in MODEL_FIELDS)]
+    nominal_point = ModelPoint(-1, {axis.name: axis.nominal(formation) for axis in MODEL_AXES})
+    same = [k for k, m in enumerate(models) if m.values == nominal_point.values]
     nominal = certs[same[0]] if same else certify_model(nominal_point)[1]
 
     if nominal.holds:

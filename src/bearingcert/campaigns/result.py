@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from bearingcert.jsonutil import to_jsonable
+from bearingcert.jsonutil import dumps, to_jsonable
 
 __all__ = ["LevelSummary", "ImplementationSummary", "WorstCase", "CampaignResult",
            "ReplayResult", "CAMPAIGN_FORMAT", "IMPLEMENTATION_EVIDENCE", "REPR_LEVELS"]
@@ -44,10 +45,10 @@ class LevelSummary:
         The level, its model and its radius in the plan.
     radius : float
         ``||e(0)||`` (sphere) or its bound (ball).
-    a, b, speed : float
-        The gains and the leader-speed factor.
-    parameters : dict
-        The dynamics parameters.
+    point : ModelPoint
+        The level's model point (:class:`~bearingcert.campaigns.plan.ModelPoint`): its
+        model axes' fields read as the summary's attributes too (``a``, ``b``, ``speed``,
+        ``parameters`` ...), and are its keys in :meth:`to_dict`.
     n : int
         Samples.
     converged : int
@@ -87,10 +88,7 @@ class LevelSummary:
     model: int
     radius_index: int
     radius: float
-    a: float
-    b: float
-    speed: float
-    parameters: dict[str, float]
+    point: Any
     n: int
     converged: int
     success: int
@@ -114,14 +112,28 @@ class LevelSummary:
     implementation: int | None = None
     ultimate_error: dict[str, Any] = field(default_factory=dict)
 
+    def __getattr__(self, name: str) -> Any:
+        # A model axis's field, from the point (the summary's own fields are found first).
+        if name.startswith("_") or name == "point":
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return getattr(self.point, name)
+
     def to_dict(self) -> dict[str, Any]:
-        """Return the level as JSON-ready data (``ci`` as ``[low, high]``).
+        """Return the level as JSON-ready data (``ci`` as ``[low, high]``; the point's
+        fields in its place, :meth:`~bearingcert.campaigns.plan.ModelPoint.fields_data`).
 
         Returns
         -------
         dict
         """
-        return _with_intervals(self, "ci")
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            if f.name == "point":
+                out.update(self.point.fields_data())
+            else:
+                out[f.name] = copy.deepcopy(getattr(self, f.name))
+        out["ci"] = list(self.ci)
+        return to_jsonable(out)
 
 
 @dataclass(frozen=True)
@@ -285,8 +297,7 @@ class CampaignResult:
             return "none" if v is None else f"{v:.4g}"
 
         cr = self.certified_radius
-        several = len({(m.a, m.b, m.speed, tuple(m.parameters.items()))
-                       for m in self.plan.models}) > 1
+        several = len({dumps(m.fields_data(), indent=None) for m in self.plan.models}) > 1
         parts = []
         for lv in self.levels[:REPR_LEVELS]:
             where = f"r={lv.radius:.4g}" + (f" a={lv.a:.4g} b={lv.b:.4g}" if several else "")

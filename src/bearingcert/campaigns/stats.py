@@ -161,7 +161,7 @@ def summarize_levels(plan: Any, records: Sequence[dict[str, Any]]) -> tuple[Leve
         checks = Counter(r["proof_check"] for r in recs)
         out.append(LevelSummary(
             index=lv.index, model=lv.model, radius_index=lv.radius_index, radius=lv.radius,
-            a=model.a, b=model.b, speed=model.speed, parameters=dict(model.parameters), n=n,
+            point=model, n=n,
             converged=outcomes.get("converged", 0), success=success,
             p=success / n if n else math.nan, ci=clopper_pearson(success, n),
             outcomes={k: outcomes.get(k, 0) for k in CAMPAIGN_OUTCOMES},

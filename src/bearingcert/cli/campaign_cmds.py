@@ -106,6 +106,8 @@ def _radius(r: float | None) -> str:
 
 
 def _print_summary(result: Any) -> None:
+    from bearingcert.campaigns.axes import MODEL_AXES
+
     plan = result.plan
     cr = result.certified_radius
     lines = [f"{plan.name}: {result.n_samples} samples, {len(plan.radii)} radii, "
@@ -119,8 +121,9 @@ def _print_summary(result: Any) -> None:
         lines.append(f"  ({cr['ball']['reason']})")
     lines.append("  level  ||e(0)||   point             n   p      95% CI            certified")
     for lv in result.levels:
-        point = f"a={lv.a:g},b={lv.b:g}" + (f",x{lv.speed:g}" if plan.moving_leaders else "")
-        point += "".join(f",{k}={v:.3g}" for k, v in lv.parameters.items())
+        # the level table's parts of every model axis, comma separated
+        point = ",".join(p.replace(" ", ",") for axis in MODEL_AXES
+                         for p in axis.point_parts(plan, lv, False))
         if lv.implementation is not None:
             point = f"I{lv.implementation}:" + point
         lines.append(f"  L{lv.index:<5d}{lv.radius:<11.4g}{point:<18.18s}{lv.n:<4d}{lv.p:<7.3f}"
