@@ -12,7 +12,7 @@ import pytest
 from bearingcert.campaigns import axes as axes_mod
 from bearingcert.campaigns import store as store_mod
 from bearingcert.campaigns.axes import AXES, GAINS, MODEL_AXES, MODEL_FIELDS, PARAMETERS, SPEEDS
-from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
 from bearingcert.campaigns.plan import CampaignPlan, ModelPoint, level_formation, plan_campaign
 from bearingcert.campaigns.sampling import gain_points, parameter_points
 from bearingcert.campaigns.spec import resolve_campaign
@@ -152,6 +152,7 @@ class _BoundScale(Axis):
     columns = (Column("bound_scale", "float64"),)
     fields = ("bound_scale",)
     affects_proof = True
+    cli_options = (CliOption("bound_scales", str | None, "Factors on psitilde."),)
 
     def __init__(self, values):
         self.values = tuple(float(v) for v in values)
@@ -167,6 +168,12 @@ class _BoundScale(Axis):
 
     def record(self, job, sample):
         return {"bound_scale": float(job["model"]["bound_scale"])}
+
+    def from_cli(self, values, options):
+        # a toy: its values live on the axis (a real one reads a CampaignSpec field)
+        if values["bound_scales"] is not None:
+            self.values = tuple(parse_floats(values["bound_scales"], "bound scale"))
+        return options, {}
 
     def point_parts(self, plan, point, verbose):
         return [f"psitilde x{point.bound_scale:g}"]
@@ -238,3 +245,27 @@ def test_a_model_axis_defined_outside_the_package_runs_a_campaign(bound_scale, t
     x0 = np.asarray(r.records[2]["x0"]).reshape(-1, f.dimension)
     assert Simulator(g).run(x0).final_error == pytest.approx(r.records[2]["final_error"],
                                                              rel=1e-9)
+
+
+def test_a_model_axis_defined_outside_the_package_brings_its_cli_option(bound_scale, tmp_path):
+    """The command line built with the toy axis registered has its option, parsed by it."""
+    import typer
+    from typer.testing import CliRunner
+
+    from bearingcert.cli import campaign_cmds
+
+    app = typer.Typer()
+    app.callback()(lambda: None)
+    campaign_cmds.register(app)
+    assert "--bound-scales" in CliRunner().invoke(app, ["campaign", "--help"]).stdout
+    res = CliRunner().invoke(app, ["campaign", "square", "--samples", "2", "--radius", "0.6",
+                                   "--horizon", "2", "--bound-scales", "2,3", "--scheduler",
+                                   "none", "--out", str(tmp_path), "--no-report", "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert [m["bound_scale"] for m in doc["models"]] == [2.0, 3.0]
+    assert [lv["bound_scale"] for lv in doc["levels"]] == [2.0, 3.0]
+    bad = CliRunner().invoke(app, ["campaign", "square", "--bound-scales", "1,x",
+                                   "--scheduler", "none", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and "bound scale 'x' is not a number" in bad.output
+

@@ -7,8 +7,10 @@ section (or the defaults), an optional options object and keyword overrides
 (keywords win); an unknown keyword or a bad value is an
 :class:`~bearingcert.errors.ArgumentError` naming the option. The command
 line's strings (``--gains a1:a2:k,b1:b2:k``, ``--radii 0.1,0.2``,
-``--impl period=0.01,0.02``) are parsed by :func:`parse_gains`,
-:func:`parse_floats` and :func:`parse_implementation_axis`.
+``--impl period=0.01,0.02``) are parsed by the axes that declare those options
+(:attr:`~bearingcert.campaigns.axes.base.Axis.cli_options`): :func:`parse_gains`,
+:func:`parse_floats` and :func:`parse_implementation_axis` live with them and are
+re-exported here.
 
 Examples
 --------
@@ -25,14 +27,14 @@ bearingcert.errors.ArgumentError: unknown campaign option 'sampels' (did you mea
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
 from typing import Any
 
 import pydantic
-import yaml
 
 from bearingcert.campaigns.axes import AXES
+from bearingcert.campaigns.axes.base import parse_floats
+from bearingcert.campaigns.axes.gains import parse_gains
+from bearingcert.campaigns.axes.implementation import parse_implementation_axis
 from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.simulation.settings import split_overrides
 from bearingcert.model.formation import Formation, check_campaign
@@ -112,148 +114,4 @@ def resolve_campaign(
         raise ArgumentError(f"campaign option {err.field or ''}: {err.message}") from None
     for axis in AXES:
         axis.check(formation, out)
-    return out
-
-
-def parse_floats(text: str, what: str = "value") -> list[float]:
-    """Parse a comma-separated list of finite numbers (``"0.1,0.2,0.5"``).
-
-    Parameters
-    ----------
-    text : str
-        The list.
-    what : str
-        What the numbers are, for the error message.
-
-    Returns
-    -------
-    list of float
-
-    Raises
-    ------
-    ArgumentError
-        For an empty list or an entry that is not a finite number.
-
-    Examples
-    --------
-    >>> parse_floats("0.1, 0.2,1")
-    [0.1, 0.2, 1.0]
-    """
-    out = []
-    for part in str(text).split(","):
-        part = part.strip()
-        try:
-            value = float(part)
-        except ValueError:
-            raise ArgumentError(f"{what} {part!r} is not a number (in {text!r})") from None
-        if not math.isfinite(value):
-            raise ArgumentError(f"{what} {part!r} is not finite (in {text!r})")
-        out.append(value)
-    if not out:
-        raise ArgumentError(f"no {what} given")
-    return out
-
-
-def parse_gains(text: str, random: int | None = None) -> dict[str, Any]:
-    """Parse the command line's gain sweep ``a1:a2:k,b1:b2:k`` (or ``a1:a2,b1:b2`` with ``random``).
-
-    Each of the two comma-separated parts is one gain: ``v`` (held fixed),
-    ``lo:hi:k`` (``k`` equally spaced values, ends included) or, with
-    ``random``, ``lo:hi`` (a side of the box the points are drawn in).
-
-    Parameters
-    ----------
-    text : str
-        The sweep, ``a`` first.
-    random : int, optional
-        Draw this many points in the box instead of a grid.
-
-    Returns
-    -------
-    dict
-        The ``gains`` option (validated later with the rest).
-
-    Raises
-    ------
-    ArgumentError
-        When the text is not of that form.
-
-    Examples
-    --------
-    >>> parse_gains("5:20:4,1:3:3")
-    {'a': [5.0, 20.0, 4.0], 'b': [1.0, 3.0, 3.0], 'random': None}
-    >>> parse_gains("5:20,2", random=10)
-    {'a': [5.0, 20.0], 'b': [2.0], 'random': 10}
-    """
-    parts = [p.strip() for p in str(text).split(",")]
-    if len(parts) != 2:
-        raise ArgumentError(f"--gains {text!r}: give two parts, a then b (a1:a2:k,b1:b2:k)")
-    axes = []
-    for name, part in zip(("a", "b"), parts):
-        fields = part.split(":")
-        if not 1 <= len(fields) <= 3:
-            raise ArgumentError(f"--gains {text!r}: {name} must be v, lo:hi or lo:hi:k")
-        axes.append(parse_floats(",".join(fields), f"gain {name}"))
-    return {"a": axes[0], "b": axes[1], "random": random}
-
-
-def parse_implementation_axis(items: Sequence[str] | None) -> dict[str, Any]:
-    """Parse the command line's implementation axis: ``KEY=V1,V2,...`` items (``--impl``).
-
-    Keys are the axis fields (``period``, ``noise``, ``bias``, ``delay``,
-    ``saturation``), ``substeps`` and ``continuous`` (one value each); each
-    value is read as a YAML scalar (``0.01``, ``2``, ``null``, ``true``). The
-    values are validated later with the rest of the options.
-
-    Parameters
-    ----------
-    items : sequence of str or None
-        The ``--impl`` values.
-
-    Returns
-    -------
-    dict
-        The ``implementation`` option's fields.
-
-    Raises
-    ------
-    ArgumentError
-        For an item without ``=``, an unknown or repeated key, an empty value
-        or one that is not a scalar.
-
-    Examples
-    --------
-    >>> parse_implementation_axis(["period=0.01,0.02", "saturation=null,5", "delay=1"])
-    {'period': [0.01, 0.02], 'saturation': [None, 5], 'delay': [1]}
-    >>> parse_implementation_axis(["substeps=4"])
-    {'substeps': 4}
-    """
-    from bearingcert.campaigns.implemented import AXIS_FIELDS
-    from bearingcert.implementation.command import parse_assignments, split_assignment
-
-    keys = (*AXIS_FIELDS, "substeps", "continuous")
-    out: dict[str, Any] = {}
-    for item in items or ():
-        key, raw = split_assignment(item, "KEY=V1,V2,...", keys)
-        if key in out:
-            raise ArgumentError(f"--impl {item!r}: {key} given twice (list its values once, "
-                                "comma separated)")
-        if key == "seed":
-            raise ArgumentError(f"--impl {item!r}: a campaign seeds each sample's noise from "
-                                "its own seed (--seed)")
-        parts = raw.split(",")
-        if any(not part.strip() for part in parts):
-            raise ArgumentError(f"--impl {item!r}: each value must be a number, null or "
-                                "true/false")
-        if key == "continuous":
-            values = [yaml.safe_load(part) for part in parts]
-        else:  # one value at a time, as simulate's --impl KEY=VALUE reads it
-            values = [parse_assignments([f"{key}={part}"])[key] for part in parts]
-        if key in ("substeps", "continuous"):
-            if len(values) != 1:
-                raise ArgumentError(f"--impl {item!r}: {key} takes one value (it is not an "
-                                    "axis)")
-            out[key] = values[0]
-        else:
-            out[key] = values
     return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import sys
 import time
 from typing import Annotated, Any
@@ -151,31 +152,29 @@ def _print_summary(result: Any) -> None:
     sys.stdout.write("\n".join(lines) + "\n")
 
 
-def _implementation_axis(base: Any, mode: str | None, items: list[str] | None,
-                         ) -> tuple[Any, dict[str, Any] | None]:
-    """The options and the ``implementation`` override from ``--implementation`` and ``--impl``.
-
-    ``--impl`` fields update the campaign section's axis field by field;
-    ``--implementation continuous`` drops the axis.
-    """
-    from bearingcert.campaigns.spec import parse_implementation_axis
+def _with_axis_options(command: Any) -> Any:
+    """``command`` with every registered axis's options
+    (:attr:`~bearingcert.campaigns.axes.base.Axis.cli_options`) in its signature, after
+    ``samples`` (typer reads the signature; the command takes them as ``**axis_values``)."""
+    from bearingcert.campaigns.axes import AXES
     from bearingcert.errors import ArgumentError
-    from bearingcert.types import IMPLEMENTATION_MODES
 
-    if mode is not None and mode not in IMPLEMENTATION_MODES:
-        raise ArgumentError(f"--implementation {mode!r}: must be one of "
-                            f"{', '.join(IMPLEMENTATION_MODES)}")
-    axis = parse_implementation_axis(items)
-    if mode == "continuous":
-        if axis:
-            raise ArgumentError("--impl sets an implementation axis: it cannot be combined "
-                                "with --implementation continuous")
-        return base.model_copy(update={"implementation": None}), None
-    if not axis and mode is None:
-        return base, None
-    current = {} if base.implementation is None else base.implementation.model_dump(
-        exclude_defaults=True)
-    return base, {**current, **axis}
+    params = [p for p in inspect.signature(command).parameters.values()
+              if p.kind is not inspect.Parameter.VAR_KEYWORD]
+    taken = {p.name for p in params}
+    added = []
+    for axis in AXES:
+        for opt in axis.cli_options:
+            if opt.name in taken:
+                raise ArgumentError(f"campaign axis {axis.name!r}: its option {opt.name!r} is "
+                                    "taken")
+            taken.add(opt.name)
+            added.append(inspect.Parameter(
+                opt.name, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None,
+                annotation=Annotated[opt.annotation, typer.Option(help=opt.help)]))
+    at = [p.name for p in params].index("samples") + 1
+    command.__signature__ = inspect.Signature(params[:at] + added + params[at:])
+    return command
 
 
 def register(app: typer.Typer) -> None:
@@ -189,38 +188,17 @@ def register(app: typer.Typer) -> None:
 
     @app.command()
     @handle_errors
+    @_with_axis_options
     def campaign(
         spec: Annotated[str, typer.Argument(help=SPEC_HELP)] = "paper-case1",
         samples: Annotated[int | None, typer.Option(
             help="Exactly N starts per gain/speed/parameter point (and implementation level), "
             "spread over the radii as evenly as possible.")] = None,
-        radii: Annotated[str | None, typer.Option(
-            help="Radii ||e(0)||, comma separated (default: 8 up to twice the certified "
-            "radius).")] = None,
-        radius: Annotated[float | None, typer.Option(help="One radius.")] = None,
-        gains: Annotated[str | None, typer.Option(
-            help="Gain grid a1:a2:k,b1:b2:k (or a box a1:a2,b1:b2 with --gain-points).")] = None,
-        gain_points: Annotated[int | None, typer.Option(
-            help="Random gain points in the --gains box.")] = None,
-        speeds: Annotated[str | None, typer.Option(
-            help="Factors on the leaders' velocity, comma separated.")] = None,
         sampling: Annotated[str | None, typer.Option(
             help="sphere (||e(0)|| = r, default) or ball (||e(0)|| <= r).")] = None,
-        parameters: Annotated[str | None, typer.Option(
-            help="Dynamics parameters: nominal (default), grid or random.")] = None,
-        parameter_points: Annotated[int | None, typer.Option(
-            help="Grid values per parameter, or random points.")] = None,
         horizon: Annotated[float | None, typer.Option(help="Simulated time per sample.")] = None,
         seed: Annotated[int | None, typer.Option(help="Seed of every random draw.")] = None,
         batch_size: Annotated[int | None, typer.Option(help="Samples per task and file.")] = None,
-        implementation: Annotated[str | None, typer.Option(
-            help="sampled (sweep the campaign's implementation: axis, or run the spec's "
-            "implementation: section as one level) or continuous (law (3) only, ignoring the "
-            "axis).")] = None,
-        impl: Annotated[list[str] | None, typer.Option(
-            help="An implementation axis, KEY=V1,V2,... (repeatable; period, noise, bias, delay, "
-            "saturation, and substeps=K, continuous=true), e.g. --impl period=0.01,0.02 --impl "
-            "noise=0,0.0175 --impl saturation=null,5: a grid of sampled-data levels.")] = None,
         scheduler: Annotated[str, typer.Option(
             help="local (a LocalCluster sized to the machine), none (in-process), or a Dask "
             "scheduler's address.")] = "local",
@@ -235,15 +213,17 @@ def register(app: typer.Typer) -> None:
             help="Run sample ID of the campaign in OUT again and compare it with its record.")]
         = None,
         json_: Annotated[bool, typer.Option("--json", help="Print the JSON summary.")] = False,
+        **axis_values: Any,
     ) -> None:
         """Run a Monte Carlo campaign: convergence probability per radius (exact 95 % intervals)
         beside the certified radius; exit 0 every certified start behaved as proven, 1 one
-        contradicted the proof, 2 bad input, 3 some certified starts could not be confirmed."""
+        contradicted the proof, 2 bad input, 3 some certified starts could not be confirmed.
+        Every axis's options come from the axis
+        (:attr:`~bearingcert.campaigns.axes.base.Axis.cli_options`, read by its ``from_cli``)."""
         from bearingcert.campaigns import campaign as run_campaign
         from bearingcert.campaigns import replay as run_replay
-        from bearingcert.campaigns.spec import parse_floats, parse_gains
+        from bearingcert.campaigns.axes import AXES
         from bearingcert.model.spec import CampaignSpec
-        from bearingcert.errors import ArgumentError
         from bearingcert.model import load_formation
 
         f = load_formation(spec)
@@ -262,21 +242,14 @@ def register(app: typer.Typer) -> None:
                        "DIFFERS from the stored record in: " + ", ".join(rep.differences))
                     + "".join(f"\n  {k}: {v}" for k, v in rep.files.items()) + "\n")
             raise typer.Exit(0 if rep.reproduced else 1)
-        if radius is not None and radii is not None:
-            raise ArgumentError("give --radii or --radius, not both")
-        if gain_points is not None and gains is None:
-            raise ArgumentError("--gain-points needs --gains a1:a2,b1:b2 (the box)")
         overrides: dict[str, Any] = {
             "samples": samples, "sampling": sampling, "horizon": horizon, "seed": seed,
-            "batch_size": batch_size, "parameter_sampling": parameters,
-            "parameter_points": parameter_points,
-            "radii": ([radius] if radius is not None else
-                      parse_floats(radii, "radius") if radii is not None else None),
-            "gains": None if gains is None else parse_gains(gains, gain_points),
-            "speed_factors": None if speeds is None else parse_floats(speeds, "speed factor"),
-        }
-        options, overrides["implementation"] = _implementation_axis(
-            f.spec.campaign or CampaignSpec(), implementation, impl)
+            "batch_size": batch_size}
+        options = f.spec.campaign or CampaignSpec()
+        for axis in AXES:
+            options, extra = axis.from_cli({o.name: axis_values.get(o.name)
+                                            for o in axis.cli_options}, options)
+            overrides.update(extra)
         progress = CampaignProgress()
         try:
             result = run_campaign(f, options, out=out, scheduler=scheduler, workers=workers,

@@ -18,9 +18,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from bearingcert.errors import ArgumentError
 from bearingcert.jsonutil import dumps
 
-__all__ = ["SLOTS", "Column", "Axis", "finite_or_none"]
+__all__ = ["SLOTS", "Column", "CliOption", "Axis", "finite_or_none", "parse_floats"]
 
 #: Where an axis's record columns go: after ``seed``, after ``sampling``, after
 #: ``bound_respected`` (:data:`bearingcert.campaigns.store.RECORD_FIELDS`).
@@ -48,6 +49,65 @@ def finite_or_none(v: Any) -> float | None:
         return None
     v = float(v)
     return v if math.isfinite(v) else None
+
+
+def parse_floats(text: str, what: str = "value") -> list[float]:
+    """Parse a comma-separated list of finite numbers (``"0.1,0.2,0.5"``).
+
+    Parameters
+    ----------
+    text : str
+        The list.
+    what : str
+        What the numbers are, for the error message.
+
+    Returns
+    -------
+    list of float
+
+    Raises
+    ------
+    ArgumentError
+        For an empty list or an entry that is not a finite number.
+
+    Examples
+    --------
+    >>> parse_floats("0.1, 0.2,1")
+    [0.1, 0.2, 1.0]
+    """
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        try:
+            value = float(part)
+        except ValueError:
+            raise ArgumentError(f"{what} {part!r} is not a number (in {text!r})") from None
+        if not math.isfinite(value):
+            raise ArgumentError(f"{what} {part!r} is not finite (in {text!r})")
+        out.append(value)
+    if not out:
+        raise ArgumentError(f"no {what} given")
+    return out
+
+
+@dataclass(frozen=True)
+class CliOption:
+    """One ``bearingcert campaign`` option an axis declares (the command line builds its
+    options from the registered axes').
+
+    Attributes
+    ----------
+    name : str
+        The parameter's name (``gain_points`` is ``--gain-points``).
+    annotation : object
+        Its type (``str | None``, ``int | None``, ``list[str] | None`` ...; default None).
+    help : str
+        Its help text.
+    """
+
+    name: str
+    annotation: Any
+    help: str
 
 
 @dataclass(frozen=True)
@@ -99,6 +159,32 @@ class Axis:
     columns: tuple[Column, ...] = ()
     fields: tuple[str, ...] = ()
     affects_proof: bool = False
+    cli_options: tuple[CliOption, ...] = ()
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        """The campaign options from this axis's command-line options
+        (:attr:`cli_options`, parsed and checked here).
+
+        Parameters
+        ----------
+        values : dict
+            Every :attr:`cli_options` name's value (None: not given).
+        options : CampaignSpec
+            The options so far (the spec's ``campaign`` section).
+
+        Returns
+        -------
+        options : CampaignSpec
+            The options (replaced when an option drops part of the section).
+        overrides : dict
+            Campaign option overrides (None values keep the base's).
+
+        Raises
+        ------
+        ArgumentError
+            For an option's bad value, or options that do not go together.
+        """
+        return options, {}
 
     def nominal(self, formation: Any) -> dict[str, Any]:
         """The :attr:`fields` of the spec's own model (its gains, speed 1, nominal parameters).

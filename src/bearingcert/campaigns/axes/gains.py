@@ -5,10 +5,54 @@ from __future__ import annotations
 
 from typing import Any
 
-from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
 from bearingcert.campaigns.sampling import gain_points
+from bearingcert.errors import ArgumentError
 
-__all__ = ["GainsAxis"]
+__all__ = ["GainsAxis", "parse_gains"]
+
+
+def parse_gains(text: str, random: int | None = None) -> dict[str, Any]:
+    """Parse the command line's gain sweep ``a1:a2:k,b1:b2:k`` (or ``a1:a2,b1:b2`` with ``random``).
+
+    Each of the two comma-separated parts is one gain: ``v`` (held fixed),
+    ``lo:hi:k`` (``k`` equally spaced values, ends included) or, with
+    ``random``, ``lo:hi`` (a side of the box the points are drawn in).
+
+    Parameters
+    ----------
+    text : str
+        The sweep, ``a`` first.
+    random : int, optional
+        Draw this many points in the box instead of a grid.
+
+    Returns
+    -------
+    dict
+        The ``gains`` option (validated later with the rest).
+
+    Raises
+    ------
+    ArgumentError
+        When the text is not of that form.
+
+    Examples
+    --------
+    >>> parse_gains("5:20:4,1:3:3")
+    {'a': [5.0, 20.0, 4.0], 'b': [1.0, 3.0, 3.0], 'random': None}
+    >>> parse_gains("5:20,2", random=10)
+    {'a': [5.0, 20.0], 'b': [2.0], 'random': 10}
+    """
+    parts = [p.strip() for p in str(text).split(",")]
+    if len(parts) != 2:
+        raise ArgumentError(f"--gains {text!r}: give two parts, a then b (a1:a2:k,b1:b2:k)")
+    axes = []
+    for name, part in zip(("a", "b"), parts):
+        fields = part.split(":")
+        if not 1 <= len(fields) <= 3:
+            raise ArgumentError(f"--gains {text!r}: {name} must be v, lo:hi or lo:hi:k")
+        axes.append(parse_floats(",".join(fields), f"gain {name}"))
+    return {"a": axes[0], "b": axes[1], "random": random}
 
 
 class GainsAxis(Axis):
@@ -20,6 +64,17 @@ class GainsAxis(Axis):
     kind = "model"
     columns = (Column("a", "float64"), Column("b", "float64"))
     fields = ("a", "b")
+    cli_options = (
+        CliOption("gains", str | None, "Gain grid a1:a2:k,b1:b2:k (or a box a1:a2,b1:b2 with "
+                  "--gain-points)."),
+        CliOption("gain_points", int | None, "Random gain points in the --gains box."))
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        # ``gains`` from --gains (and --gain-points).
+        gains, points = values["gains"], values["gain_points"]
+        if points is not None and gains is None:
+            raise ArgumentError("--gain-points needs --gains a1:a2,b1:b2 (the box)")
+        return options, {"gains": None if gains is None else parse_gains(gains, points)}
 
     def nominal(self, formation: Any) -> dict[str, Any]:
         a, b = formation.gains

@@ -4,17 +4,83 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
-from bearingcert.campaigns.axes.base import Axis, Column, finite_or_none
+import yaml
+
+from bearingcert.campaigns.axes.base import Axis, CliOption, Column, finite_or_none
 from bearingcert.campaigns.implemented import implementation_levels
+from bearingcert.errors import ArgumentError
 from bearingcert.formatting import number
 
-__all__ = ["ImplementationAxis"]
+__all__ = ["ImplementationAxis", "parse_implementation_axis"]
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
     return number(v, digits, yes_no=True, floats_only=True, nonfinite="missing")
+
+
+def parse_implementation_axis(items: Sequence[str] | None) -> dict[str, Any]:
+    """Parse the command line's implementation axis: ``KEY=V1,V2,...`` items (``--impl``).
+
+    Keys are the axis fields (``period``, ``noise``, ``bias``, ``delay``,
+    ``saturation``), ``substeps`` and ``continuous`` (one value each); each
+    value is read as a YAML scalar (``0.01``, ``2``, ``null``, ``true``). The
+    values are validated later with the rest of the options.
+
+    Parameters
+    ----------
+    items : sequence of str or None
+        The ``--impl`` values.
+
+    Returns
+    -------
+    dict
+        The ``implementation`` option's fields.
+
+    Raises
+    ------
+    ArgumentError
+        For an item without ``=``, an unknown or repeated key, an empty value
+        or one that is not a scalar.
+
+    Examples
+    --------
+    >>> parse_implementation_axis(["period=0.01,0.02", "saturation=null,5", "delay=1"])
+    {'period': [0.01, 0.02], 'saturation': [None, 5], 'delay': [1]}
+    >>> parse_implementation_axis(["substeps=4"])
+    {'substeps': 4}
+    """
+    from bearingcert.campaigns.implemented import AXIS_FIELDS
+    from bearingcert.implementation.command import parse_assignments, split_assignment
+
+    keys = (*AXIS_FIELDS, "substeps", "continuous")
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, raw = split_assignment(item, "KEY=V1,V2,...", keys)
+        if key in out:
+            raise ArgumentError(f"--impl {item!r}: {key} given twice (list its values once, "
+                                "comma separated)")
+        if key == "seed":
+            raise ArgumentError(f"--impl {item!r}: a campaign seeds each sample's noise from "
+                                "its own seed (--seed)")
+        parts = raw.split(",")
+        if any(not part.strip() for part in parts):
+            raise ArgumentError(f"--impl {item!r}: each value must be a number, null or "
+                                "true/false")
+        if key == "continuous":
+            values = [yaml.safe_load(part) for part in parts]
+        else:  # one value at a time, as simulate's --impl KEY=VALUE reads it
+            values = [parse_assignments([f"{key}={part}"])[key] for part in parts]
+        if key in ("substeps", "continuous"):
+            if len(values) != 1:
+                raise ArgumentError(f"--impl {item!r}: {key} takes one value (it is not an "
+                                    "axis)")
+            out[key] = values[0]
+        else:
+            out[key] = values
+    return out
 
 
 class ImplementationAxis(Axis):
@@ -31,6 +97,37 @@ class ImplementationAxis(Axis):
                Column("saturation_duty_cycle", "float64", "run"),
                Column("rk4_stable", "bool", "run"),
                Column("intersample_excess", "float64", "run"))
+    cli_options = (
+        CliOption("implementation", str | None,
+                  "sampled (sweep the campaign's implementation: axis, or run the spec's "
+                  "implementation: section as one level) or continuous (law (3) only, ignoring "
+                  "the axis)."),
+        CliOption("impl", list[str] | None,
+                  "An implementation axis, KEY=V1,V2,... (repeatable; period, noise, bias, "
+                  "delay, saturation, and substeps=K, continuous=true), e.g. --impl "
+                  "period=0.01,0.02 --impl noise=0,0.0175 --impl saturation=null,5: a grid of "
+                  "sampled-data levels."))
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        # ``--impl`` fields update the campaign section's axis field by field;
+        # ``--implementation continuous`` drops the axis.
+        from bearingcert.types import IMPLEMENTATION_MODES
+
+        mode = values["implementation"]
+        if mode is not None and mode not in IMPLEMENTATION_MODES:
+            raise ArgumentError(f"--implementation {mode!r}: must be one of "
+                                f"{', '.join(IMPLEMENTATION_MODES)}")
+        axis = parse_implementation_axis(values["impl"])
+        if mode == "continuous":
+            if axis:
+                raise ArgumentError("--impl sets an implementation axis: it cannot be "
+                                    "combined with --implementation continuous")
+            return options.model_copy(update={"implementation": None}), {"implementation": None}
+        if not axis and mode is None:
+            return options, {"implementation": None}
+        current = {} if options.implementation is None else options.implementation.model_dump(
+            exclude_defaults=True)
+        return options, {"implementation": {**current, **axis}}
 
     #: The columns of :meth:`summary_rows`.
     summary_header: tuple[str, ...] = (

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.axes.base import Axis, CliOption, Column
 from bearingcert.campaigns.sampling import parameter_points
 
 __all__ = ["ParametersAxis", "parameter_ranges"]
@@ -37,6 +37,16 @@ class ParametersAxis(Axis):
     kind = "model"
     columns = (Column("parameters", "parameters"),)
     fields = ("parameters",)
+    cli_options = (
+        CliOption("parameters", str | None,
+                  "Dynamics parameters: nominal (default), grid or random."),
+        CliOption("parameter_points", int | None,
+                  "Grid values per parameter, or random points."))
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        # ``parameter_sampling`` and ``parameter_points``.
+        return options, {"parameter_sampling": values["parameters"],
+                         "parameter_points": values["parameter_points"]}
     affects_proof = True
 
     def nominal(self, formation: Any) -> dict[str, Any]:

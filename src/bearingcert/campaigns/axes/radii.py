@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
 from bearingcert.campaigns.sampling import default_radii
 from bearingcert.errors import ArgumentError
 
@@ -19,6 +19,19 @@ class RadiiAxis(Axis):
     spec_field = "radii"
     kind = "level"
     columns = (Column("radius_index", "int32", "start"), Column("radius", "float64", "start"))
+    cli_options = (
+        CliOption("radii", str | None, "Radii ||e(0)||, comma separated (default: 8 up to twice "
+                  "the certified radius)."),
+        CliOption("radius", float | None, "One radius."))
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        # ``radii`` from --radii or --radius (not both).
+        radii, radius = values["radii"], values["radius"]
+        if radius is not None and radii is not None:
+            raise ArgumentError("give --radii or --radius, not both")
+        return options, {"radii": ([radius] if radius is not None else
+                                   parse_floats(radii, "radius") if radii is not None
+                                   else None)}
 
     def radii(self, options: Any, reference: float) -> tuple[float, ...]:
         """The radii of every model.

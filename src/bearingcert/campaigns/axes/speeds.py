@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
 
 __all__ = ["SpeedsAxis"]
 
@@ -18,6 +18,14 @@ class SpeedsAxis(Axis):
     kind = "model"
     columns = (Column("speed", "float64"),)
     fields = ("speed",)
+    cli_options = (CliOption("speeds", str | None,
+                             "Factors on the leaders' velocity, comma separated."),)
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        # ``speed_factors`` from --speeds.
+        speeds = values["speeds"]
+        return options, {"speed_factors": None if speeds is None
+                         else parse_floats(speeds, "speed factor")}
     affects_proof = True
 
     def nominal(self, formation: Any) -> dict[str, Any]:
