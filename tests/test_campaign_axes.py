@@ -13,6 +13,7 @@ from bearingcert.campaigns import axes as axes_mod
 from bearingcert.campaigns import store as store_mod
 from bearingcert.campaigns.axes import AXES, GAINS, MODEL_AXES, MODEL_FIELDS, PARAMETERS, SPEEDS
 from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
+from bearingcert.campaigns.api import campaign as campaign_api
 from bearingcert.campaigns.plan import CampaignPlan, ModelPoint, level_formation, plan_campaign
 from bearingcert.campaigns.sampling import gain_points, parameter_points
 from bearingcert.campaigns.spec import resolve_campaign
@@ -269,3 +270,17 @@ def test_a_model_axis_defined_outside_the_package_brings_its_cli_option(bound_sc
                                    "--scheduler", "none", "--out", str(tmp_path / "bad")])
     assert bad.exit_code == 2 and "bound scale 'x' is not a number" in bad.output
 
+
+def test_a_model_axis_defined_outside_the_package_runs_on_dask_workers(bound_scale):
+    """Dask workers are spawned processes that never imported this module: the campaign ships
+    the axes registered beyond the built-in ones with every batch (as it ships the laws), and
+    the records on a LocalCluster are the in-process ones (a worker that missed the axis would
+    simulate the factor-1 model twice and lack its column)."""
+    assert axes_mod.user_axes() == (bound_scale,)
+    small = {"samples": 2, "radii": [0.6], "horizon": 2.0, "batch_size": 1}
+    here = campaign_api("square", scheduler="none", **small)
+    there = campaign_api("square", scheduler="local", workers=1, **small)
+    strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in there.records]
+    assert [r["bound_scale"] for r in strip] == [1.0, 1.0, 4.0, 4.0]
+    assert strip == [dict(r) for r in here.records]
+    assert here.records[2]["final_error"] != here.records[0]["final_error"]

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-
+from bearingcert.campaigns.axes import user_axes
 from bearingcert.campaigns.plan import PLAN_FILE, Batch, CampaignPlan
 from bearingcert.campaigns.store import (
     SAMPLES_DIR,
@@ -297,10 +297,12 @@ def _run_dask(plan: CampaignPlan, pending: Sequence[Batch], scheduler: str,
         n_workers = len(client.scheduler_info().get("workers", {})) or 1
         spec = client.scatter(plan.spec, broadcast=True)
         laws = user_laws()  # a law registered in a script or a test module: ship it
+        axes = user_axes()  # and so an axis
         tag = uuid.uuid4().hex[:8]
         index = {}
         for b in pending:
-            fut = client.submit(run_batch, plan.job(b), spec, laws, pure=False, retries=RETRIES,
+            fut = client.submit(run_batch, plan.job(b), spec, laws, axes, pure=False,
+                                retries=RETRIES,
                                 key=f"bearingcert-campaign-{plan.config_hash[:12]}-{tag}-{b.index}")
             index[fut.key] = b.index
             futures.append(fut)

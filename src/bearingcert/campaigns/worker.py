@@ -76,7 +76,7 @@ from typing import Any
 
 import numpy as np
 
-from bearingcert.campaigns.axes import AXES, MODEL_AXES, finite_or_none
+from bearingcert.campaigns.axes import AXES, MODEL_AXES, ensure_axes, finite_or_none
 from bearingcert.campaigns.plan import level_formation
 from bearingcert.dynamics.laws import ensure_laws, get_law
 from bearingcert.campaigns.certified import (
@@ -274,7 +274,7 @@ def _runtime(spec: dict[str, Any], job: dict[str, Any]) -> _Runtime:
 
 
 def run_batch(job: dict[str, Any], spec: dict[str, Any],
-              laws: Sequence[Any] = ()) -> list[dict[str, Any]]:
+              laws: Sequence[Any] = (), axes: Sequence[Any] = ()) -> list[dict[str, Any]]:
     """Run one batch: every sample ``start .. stop-1`` of its level (the worker's task).
 
     Parameters
@@ -287,6 +287,9 @@ def run_batch(job: dict[str, Any], spec: dict[str, Any],
         Laws the client registered beyond the built-in ones
         (:func:`bearingcert.dynamics.laws.user_laws`), registered here first: a Dask worker is
         a spawned process that never ran the script or module that defined them.
+    axes : sequence of Axis
+        Likewise the campaign axes the client registered beyond the built-in ones
+        (:func:`bearingcert.campaigns.axes.user_axes`).
 
     Returns
     -------
@@ -295,6 +298,7 @@ def run_batch(job: dict[str, Any], spec: dict[str, Any],
         :data:`~bearingcert.campaigns.store.TIMING_FIELD`).
     """
     ensure_laws(laws)
+    ensure_axes(axes)
     rt = _runtime(spec, job)
     out = []
     for j in range(int(job["start"]), int(job["stop"])):

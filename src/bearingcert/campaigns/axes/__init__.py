@@ -4,7 +4,8 @@
 iterate over it. Adding a dimension is a module here with its :class:`Axis` and its entry
 in the registry (:func:`register`; a built-in axis is registered below). :data:`AXES`,
 :data:`MODEL_AXES`, :data:`LEVEL_AXES` and :data:`MODEL_FIELDS` are live views of the
-registry: an axis registered later (a plug-in, a test) is seen wherever they are iterated.
+registry: an axis registered later (a plug-in, a test) is seen wherever they are iterated,
+and a campaign ships it to its Dask workers (:func:`user_axes`, :func:`ensure_axes`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from bearingcert.errors import ArgumentError
 
 __all__ = ["SLOTS", "Axis", "Column", "finite_or_none", "parameter_ranges", "RADII",
            "GAINS", "SPEEDS", "PARAMETERS", "IMPLEMENTATION", "AXES", "MODEL_AXES",
-           "LEVEL_AXES", "MODEL_FIELDS", "register", "unregister"]
+           "LEVEL_AXES", "MODEL_FIELDS", "BUILTIN_AXES", "register", "unregister", "user_axes",
+           "ensure_axes"]
 
 #: The registered axes, in record order.
 _REGISTRY: list[Axis] = []
@@ -109,3 +111,38 @@ MODEL_AXES: Sequence[Axis] = _View(lambda: tuple(a for a in _REGISTRY if a.kind 
 MODEL_FIELDS: Sequence[str] = _View(lambda: tuple(f for a in MODEL_AXES for f in a.fields))
 #: The level axes (the radii, the implementation levels).
 LEVEL_AXES: Sequence[Axis] = _View(lambda: tuple(a for a in _REGISTRY if a.kind == "level"))
+#: The names of the axes bearingcert itself registers.
+BUILTIN_AXES = frozenset(a.name for a in _REGISTRY)
+
+
+def user_axes() -> tuple[Axis, ...]:
+    """The axes registered in this process beyond the built-in ones, in order.
+
+    A campaign ships them with every batch to its Dask workers (spawned processes that never
+    ran the script or test module that registered them).
+
+    Returns
+    -------
+    tuple of Axis
+
+    Examples
+    --------
+    >>> all(a.name not in BUILTIN_AXES for a in user_axes())
+    True
+    """
+    return tuple(a for a in _REGISTRY if a.name not in BUILTIN_AXES)
+
+
+def ensure_axes(axes: Sequence[Axis]) -> None:
+    """Register axes shipped from another process (a campaign's client), in their order,
+    replacing none.
+
+    Parameters
+    ----------
+    axes : sequence of Axis
+        The axes (:func:`user_axes` of the client).
+    """
+    names = {a.name for a in _REGISTRY}
+    for axis in axes:
+        if axis.name not in names:
+            register(axis)
