@@ -18,7 +18,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["SLOTS", "Column", "Axis", "finite_or_none"]
+from bearingcert.errors import ArgumentError
+from bearingcert.jsonutil import dumps
+
+__all__ = ["SLOTS", "Column", "CliOption", "Axis", "finite_or_none", "parse_floats"]
 
 #: Where an axis's record columns go: after ``seed``, after ``sampling``, after
 #: ``bound_respected`` (:data:`bearingcert.campaigns.store.RECORD_FIELDS`).
@@ -46,6 +49,65 @@ def finite_or_none(v: Any) -> float | None:
         return None
     v = float(v)
     return v if math.isfinite(v) else None
+
+
+def parse_floats(text: str, what: str = "value") -> list[float]:
+    """Parse a comma-separated list of finite numbers (``"0.1,0.2,0.5"``).
+
+    Parameters
+    ----------
+    text : str
+        The list.
+    what : str
+        What the numbers are, for the error message.
+
+    Returns
+    -------
+    list of float
+
+    Raises
+    ------
+    ArgumentError
+        For an empty list or an entry that is not a finite number.
+
+    Examples
+    --------
+    >>> parse_floats("0.1, 0.2,1")
+    [0.1, 0.2, 1.0]
+    """
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        try:
+            value = float(part)
+        except ValueError:
+            raise ArgumentError(f"{what} {part!r} is not a number (in {text!r})") from None
+        if not math.isfinite(value):
+            raise ArgumentError(f"{what} {part!r} is not finite (in {text!r})")
+        out.append(value)
+    if not out:
+        raise ArgumentError(f"no {what} given")
+    return out
+
+
+@dataclass(frozen=True)
+class CliOption:
+    """One ``bearingcert campaign`` option an axis declares (the command line builds its
+    options from the registered axes').
+
+    Attributes
+    ----------
+    name : str
+        The parameter's name (``gain_points`` is ``--gain-points``).
+    annotation : object
+        Its type (``str | None``, ``int | None``, ``list[str] | None`` ...; default None).
+    help : str
+        Its help text.
+    """
+
+    name: str
+    annotation: Any
+    help: str
 
 
 @dataclass(frozen=True)
@@ -97,6 +159,32 @@ class Axis:
     columns: tuple[Column, ...] = ()
     fields: tuple[str, ...] = ()
     affects_proof: bool = False
+    cli_options: tuple[CliOption, ...] = ()
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        """The campaign options from this axis's command-line options
+        (:attr:`cli_options`, parsed and checked here).
+
+        Parameters
+        ----------
+        values : dict
+            Every :attr:`cli_options` name's value (None: not given).
+        options : CampaignSpec
+            The options so far (the spec's ``campaign`` section).
+
+        Returns
+        -------
+        options : CampaignSpec
+            The options (replaced when an option drops part of the section).
+        overrides : dict
+            Campaign option overrides (None values keep the base's).
+
+        Raises
+        ------
+        ArgumentError
+            For an option's bad value, or options that do not go together.
+        """
+        return options, {}
 
     def nominal(self, formation: Any) -> dict[str, Any]:
         """The :attr:`fields` of the spec's own model (its gains, speed 1, nominal parameters).
@@ -144,6 +232,55 @@ class Axis:
         list of dict
         """
         return [{}]
+
+    def from_data(self, model: dict[str, Any]) -> dict[str, Any]:
+        """A model axis's value (its :attr:`fields`) read from a model's plain data.
+
+        Parameters
+        ----------
+        model : dict
+            :meth:`ModelPoint.to_dict`'s data (``campaign-plan.json``'s ``models``).
+
+        Returns
+        -------
+        dict
+        """
+        return {f: model[f] for f in self.fields}
+
+    def to_data(self, value: dict[str, Any]) -> dict[str, Any]:
+        """A model axis's value as plain data: its part of :meth:`ModelPoint.to_dict` (and so
+        of ``campaign-plan.json``, the plan's ``config_hash`` and every batch's task).
+
+        Parameters
+        ----------
+        value : dict
+            The axis's value (:meth:`from_data`).
+
+        Returns
+        -------
+        dict
+        """
+        return {f: value[f] for f in self.fields}
+
+    def simulator_part(self, model: dict[str, Any], law: Any, runtime_parameters: bool) -> str:
+        """A model axis's part of the key of a worker's continuous-law simulator: the models
+        whose keys agree share one simulator. By default each value gets its own (the safe
+        choice for a value that changes the closed loop).
+
+        Parameters
+        ----------
+        model : dict
+            The model's plain data (:meth:`ModelPoint.to_dict`).
+        law : ControlLaw
+            The campaign's law.
+        runtime_parameters : bool
+            The dynamics parameters are runtime parameters of the simulator.
+
+        Returns
+        -------
+        str
+        """
+        return dumps(self.to_data(self.from_data(model)), indent=None)
 
     def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
         """Set a model axis's value in the spec of one model (in place).
@@ -217,7 +354,8 @@ class Axis:
         plan : CampaignPlan
             The plan.
         point : ModelPoint or LevelSummary
-            The point (``a``, ``b``, ``speed``, ``parameters``).
+            The point (its axes' fields as attributes: ``a``, ``b``, ``speed``,
+            ``parameters`` ...).
         verbose : bool
             ``a = 1, b = 2`` (figures) rather than ``a=1 b=2`` (tables).
 

@@ -3,9 +3,10 @@ parameter_sampling:``, ``--parameters``, ``--parameter-points``)."""
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
-from bearingcert.campaigns.axes.base import Axis, Column
+from bearingcert.campaigns.axes.base import Axis, CliOption, Column
 from bearingcert.campaigns.sampling import parameter_points
 
 __all__ = ["ParametersAxis", "parameter_ranges"]
@@ -36,6 +37,16 @@ class ParametersAxis(Axis):
     kind = "model"
     columns = (Column("parameters", "parameters"),)
     fields = ("parameters",)
+    cli_options = (
+        CliOption("parameters", str | None,
+                  "Dynamics parameters: nominal (default), grid or random."),
+        CliOption("parameter_points", int | None,
+                  "Grid values per parameter, or random points."))
+
+    def from_cli(self, values: dict[str, Any], options: Any) -> tuple[Any, dict[str, Any]]:
+        # ``parameter_sampling`` and ``parameter_points``.
+        return options, {"parameter_sampling": values["parameters"],
+                         "parameter_points": values["parameter_points"]}
     affects_proof = True
 
     def nominal(self, formation: Any) -> dict[str, Any]:
@@ -46,6 +57,17 @@ class ParametersAxis(Axis):
                                   options.parameter_sampling,
                                   options.parameter_points, options.seed)
         return [{"parameters": dict(p)} for p in points]
+
+    def from_data(self, model: dict[str, Any]) -> dict[str, Any]:
+        return {"parameters": dict(model.get("parameters") or {})}
+
+    def to_data(self, value: dict[str, Any]) -> dict[str, Any]:
+        return {"parameters": dict(value["parameters"])}
+
+    def simulator_part(self, model: dict[str, Any], law: Any, runtime_parameters: bool) -> str:
+        # ``runtime``, or the values for a simulator of the model's own.
+        return ("runtime" if runtime_parameters
+                else json.dumps(model.get("parameters") or {}, sort_keys=True))
 
     def apply(self, spec: dict[str, Any], model: dict[str, Any]) -> None:
         # Set the model's parameter values (their ranges kept).
