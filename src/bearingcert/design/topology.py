@@ -257,7 +257,8 @@ def _kappas(formation: Formation, lam: float) -> tuple[float, float]:
 
     if not lam > 0:
         return math.inf, math.inf
-    report = analyze_gains(formation, lambda_min=lam, objective="min-gain")
+    # the paper's kappas need no transient of the spec's start (docs/theory.md 16)
+    report = analyze_gains(formation, lambda_min=lam, objective="min-gain", transient=False)
     return float(report.kappa1), float(report.kappa2)
 
 

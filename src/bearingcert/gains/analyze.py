@@ -132,6 +132,7 @@ def analyze_gains(
     S0_source: str | None = None,
     solver_options: dict[str, Any] | None = None,
     proof: ProofReport | None = None,
+    transient: bool = True,
     radius: float | None = None,
 ) -> GainReport:
     """Certify a formation's start and gains a priori, quote the paper's conditions, recommend gains.
@@ -183,6 +184,11 @@ def analyze_gains(
         The a-priori proof of this formation's start under its simulated law
         (:func:`bearingcert.proofs.start.prove_start`), when the caller has it
         (``certify`` does): it is not proved a second time.
+    transient : bool
+        Let that proof attempt the validated transient of a start outside every ball
+        (docs/theory.md section 16; seconds on a far start). False where only the paper's
+        conditions and radii are wanted (topology design's kappas): the verdict then does
+        not count a transient the start may have.
 
     radius : float, optional
         Design gains that certify every start within this distance of the target by the
@@ -271,7 +277,7 @@ def analyze_gains(
     with search_time_budget(certificate_time_budget()):
         if proof is None:
             proof = prove_start(formation, lam if lam_rigorous else None, law,
-                                spec.simulation.regularization)
+                                spec.simulation.regularization, transient=transient)
         apriori = apriori_certificate(formation, lambda_min=lam, lambda_rigorous=lam_rigorous,
                                       lambda_method=lam_method)
     limits = spec.gain_limits

@@ -342,10 +342,11 @@ def _prefix_certificate(formation: Formation, pattern: PatternCertificate,
     T = max(T, 1e-6)
     enc = enclose_transient(fld, lo, hi, T, max_step=max_step,
                             time_budget=max(time_budget - (time.monotonic() - started), 0.0))
-    if not enc.complete:
+    if not enc.complete and enc.sliding_tries:
         # the sliding-aware step (docs/theory.md 16.5) is a choice of coordinates: where it
         # stops, the plain step alone may reach further (a square start just beyond r_sigma
-        # does); both are proofs, the enclosure that reaches further is kept
+        # does); both are proofs, the enclosure that reaches further is kept (a run that
+        # never tried sliding coordinates, as in 3-D, was the plain step already)
         plain = enclose_transient(fld, lo, hi, T, max_step=max_step, sliding=0.0,
                                   time_budget=max(time_budget - (time.monotonic() - started),
                                                   0.0))

@@ -83,6 +83,8 @@ class PrefixEnclosure:
         Wall time.
     method : str
         :data:`PREFIX_METHOD`.
+    sliding_tries : int
+        Step attempts made in sliding coordinates (0: the run was the plain step alone).
     """
 
     T: float
@@ -100,6 +102,7 @@ class PrefixEnclosure:
     width_at_end: float
     seconds: float
     method: str = PREFIX_METHOD
+    sliding_tries: int = 0
     centres: FloatArray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
     @property
@@ -233,7 +236,7 @@ def enclose_transient(
     E = np.array([upper(v.abs_upper() + 0) for v in frame.apply(e_box)])
     t0, x0 = 0.0, c0
     mixed = None  # (frame, E, lo, hi) while in sliding coordinates (docs/theory.md 16.5)
-    steps = rejected = slid = 0
+    steps = rejected = slid = tries = 0
     min_edge = math.inf
     h = min(max_step, T) / 8
     reason = ""
@@ -264,6 +267,7 @@ def enclose_transient(
         if mixed is not None:
             B, mags = mixed_error(*mixed, x0)
         if edges:
+            tries += 1
             # near a sliding onset: the sliding edges by their normal coordinates (16.5)
             got_m = sliding_try(fld, edges, mixed, B if mixed is not None else frame.Vb,
                                 mags if mixed is not None else E, t0, t1, x0, x1)
@@ -342,7 +346,7 @@ def enclose_transient(
         rejected=rejected, times=np.array(times), lo=np.array(los), hi=np.array(his),
         tube_lo=np.array(tlo).reshape(-1, N), tube_hi=np.array(thi).reshape(-1, N),
         min_edge=float(min_edge), width_at_end=width,
-        seconds=time.perf_counter() - started, centres=np.array(centres))
+        seconds=time.perf_counter() - started, sliding_tries=tries, centres=np.array(centres))
 
 
 def _crawling(history: list[float], T: float, max_attempts: int) -> str | None:
