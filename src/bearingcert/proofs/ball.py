@@ -288,7 +288,7 @@ def compensation_free_certificate(
     """
     a_gain = float(formation.gains[0] if a is None else a)
     x_init = formation.initial if x0 is None else np.asarray(x0, dtype=float)
-    nl, nf = formation.n_leaders, formation.n_followers
+    nf = formation.n_followers
     e0 = float(np.linalg.norm(x_init - formation.targets))
     index, both = follower_edges(formation)
     mf = int(index.size)
