@@ -506,6 +506,35 @@ def test_the_work_budget_not_the_clock_decides_where_an_enclosure_stops():
     assert enclose_transient(fld, x0, x0, 0.122, max_step=1e-3).complete   # 99 steps
 
 
+
+def test_the_budget_counts_this_threads_effort_not_the_wall_clock():
+    """CI: three certificates side by side on two cores, one fresh bipyramid-3d stopped at
+    t = 0.001598 instead of 0.001619 (its wall-time budget bound). The budget now counts this
+    thread's CPU time: a field whose evaluations wait (as a loaded machine makes them) costs
+    wall time, not effort, and the enclosure is the same as an unhindered one."""
+    import time as _time
+
+    from bearingcert.proofs.prefix.enclosure import effort_seconds
+    from bearingcert.proofs.prefix.field import closed_loop_field as clf
+
+    x0 = np.array([1.0, 4.0])
+    counted = clf(load_formation("triangle-far"))
+    inner, calls = counted.f, []
+    counted.f = lambda t, x: calls.append(t) or inner(t, x)
+    cpu = effort_seconds()
+    free = enclose_transient(counted, x0, x0, 0.05, max_step=1e-3)
+    # waking from a wait costs some CPU itself (measured: about 2.5 x the free run's effort
+    # with 471 waits), hence the margin; the waits alone add up to twice the budget
+    budget = 6 * (effort_seconds() - cpu) + 0.5
+    pause = 2 * budget / len(calls)
+
+    slowed = clf(load_formation("triangle-far"))
+    slowed.f = lambda t, x: _time.sleep(pause) or inner(t, x)
+    held = enclose_transient(slowed, x0, x0, 0.05, max_step=1e-3, time_budget=budget)
+    assert free.complete and held.complete and held.steps == free.steps
+    assert np.array_equal(held.hi, free.hi) and np.array_equal(held.lo, free.lo)
+
+
 def test_a_crawling_enclosure_stops_on_its_attempts_not_the_clock(monkeypatch):
     """The crawl rule (tolerances.PREFIX_CRAWL) reads only the attempts' times: a steady 1e-6
     per attempt stops (with the projected count), a crawl that speeds up again does not, and

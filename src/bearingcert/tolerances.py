@@ -216,8 +216,9 @@ PREFIX_CRAWL = (300, 100.0)
 #: normal coordinate and a scalar nonlinear comparison (the sliding-aware step, docs/theory.md
 #: section 16.5): a choice of coordinates, never a proof step (every choice is checked).
 PREFIX_SLIDING_XI = 0.05
-#: Wall time (seconds) of one enclosure; when spent it stops and says where ("not proven"): a
-#: safety net (under a load average of 10 on 2 cores bipyramid-3d needed 27 s for 156 steps).
+#: Effort (seconds of the thread's CPU time, not wall time: a loaded machine does not move where
+#: it binds) of one validated transient; when spent it stops and says where ("not proven"): a
+#: safety net, the attempt budget and the crawl rule bind first on every shipped formation.
 PREFIX_TIME_BUDGET_S = 90.0
 
 #: Leader selection (:mod:`bearingcert.design.leaders`) is exact — every one of the

@@ -43,7 +43,26 @@ from bearingcert.types import FloatArray
 from bearingcert.tolerances import (PREFIX_CONTROL_STEP, PREFIX_CRAWL, PREFIX_INPUT_RATE,
                                     PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI, PREFIX_STEP_GROWTH)
 
-__all__ = ["PrefixEnclosure", "enclose_transient", "PREFIX_METHOD"]
+__all__ = ["PrefixEnclosure", "enclose_transient", "effort_seconds", "PREFIX_METHOD"]
+
+
+def effort_seconds() -> float:
+    """The clock of the transient's budgets: this thread's CPU time in seconds.
+
+    Not the wall clock: three certificates run side by side on two cores each get the same
+    effort as one alone, so where a budget binds (and so the certificate) does not depend on
+    the machine's load, nor on other threads of the process.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> t = effort_seconds(); _ = sum(range(10**5)); effort_seconds() >= t
+    True
+    """
+    return time.thread_time()
 
 #: Method name of the validated transient.
 PREFIX_METHOD = ("validated enclosure: cubic Hermite centre (SciPy Radau, rtol 1e-11), componentwise "
@@ -198,8 +217,9 @@ def enclose_transient(
     max_step, min_step : float
         Bounds of the validation step.
     time_budget : float
-        Wall-time budget in seconds; the enclosure stops (not proven beyond) when spent (a
-        safety net: where it binds, how far the enclosure got depends on the machine).
+        Budget in seconds of this thread's CPU time (:func:`effort_seconds`); the enclosure
+        stops (not proven beyond) when spent: a safety net, measured in CPU time so that
+        other processes on a loaded machine do not move where it binds.
     max_attempts : int
         Budget of step attempts, validated or rejected: the work limit that binds first in
         practice, so that where an enclosure stops does not depend on the machine's load.
@@ -224,11 +244,12 @@ def enclose_transient(
     (True, True)
     """
     started = time.perf_counter()
+    effort = effort_seconds()
     lo0 = np.asarray(lo0, dtype=float)
     hi0 = np.asarray(hi0, dtype=float)
     N = lo0.size
     c0 = 0.5 * (lo0 + hi0)
-    centre = _Centre(fld, c0, T, max_step, started + time_budget)
+    centre = _Centre(fld, c0, T, max_step, effort + time_budget)
     times, los, his, tlo, thi, centres = [0.0], [lo0.copy()], [hi0.copy()], [], [], [c0]
     V0 = eigenbasis(fld.jacobian(0.0, c0)) if N > 1 else np.eye(N)
     frame = _Frame(V0 if V0 is not None else np.eye(N))
@@ -251,12 +272,12 @@ def enclose_transient(
         if crawl is not None:
             stopped, reason = t0, crawl
             break
-        if time.perf_counter() - started > time_budget:
+        if effort_seconds() - effort > time_budget:
             stopped, reason = t0, f"budget spent ({time_budget:.0f} s) at t = {t0:.4g}"
             break
         got = centre.after(t0, h)
         if got is None:
-            spent = time.perf_counter() - started > time_budget
+            spent = effort_seconds() - effort > time_budget
             stopped, reason = t0, (f"budget spent ({time_budget:.3g} s) at t = {t0:.4g}" if spent
                                    else f"the numerical centre stopped at t = {t0:.4g}")
             break
@@ -376,7 +397,7 @@ def _crawling(history: list[float], T: float, max_attempts: int) -> str | None:
 
 
 class _Spent(Exception):
-    """The enclosure's wall-time budget ran out inside the numerical centre."""
+    """The enclosure's budget ran out inside the numerical centre."""
 
 
 class _Centre:
@@ -396,7 +417,7 @@ class _Centre:
             return False
         end = min(self.start + self.chunk, self.T)
         def f(t: float, x: FloatArray) -> FloatArray:
-            if time.perf_counter() > self.deadline:
+            if effort_seconds() > self.deadline:
                 raise _Spent()
             return self.fld.f(t, x)
 
