@@ -262,3 +262,33 @@ def test_the_certificate_reports_what_its_boxes_say():
     assert cut.stopped_at == cut.reached == cut.times[-1] < c.T
     assert cut.steps == len(cut.times) - 1 == len(cut.tube_lo)
     assert cut.width_at_end == float(np.max(cut.hi[-1] - cut.lo[-1]))
+
+
+def test_keeping_the_frame_where_it_is_cheaper_narrows_the_box_inside_the_reference(pc1):
+    """docs/theory.md 16.8: a fresh eigenbasis at every plain step wraps the error carried into
+    it (about 2 % per step on paper-case1 before its first onset, a factor ~1800 by t = 0.02),
+    while the old frame's coupling over a short step costs far less. ``frames="cheaper"``
+    keeps the old frame where a float estimate says so: on [0, 0.015] the box at the end is
+    more than 10 times narrower (measured 2.4e-7 against 4.2e-6, 93 steps against 307), and
+    every sampled node and tube still holds the 50-digit reference."""
+    from bearingcert.errors import ArgumentError
+
+    f, fld, loop, _, _, _ = pc1
+    x0 = f.initial[f.n_leaders:].ravel()
+    lo, hi = np.nextafter(x0, -np.inf), np.nextafter(x0, np.inf)
+    fresh = enclose_transient(fld, lo, hi, 0.015, max_step=PREFIX_MAX_STEP)
+    cheap = enclose_transient(fld, lo, hi, 0.015, max_step=PREFIX_MAX_STEP, frames="cheaper")
+    assert fresh.complete and cheap.complete
+    assert cheap.width_at_end < fresh.width_at_end / 10
+    K = len(cheap.times) - 1
+    idx = sorted(set(np.linspace(0, K, 12).astype(int)))
+    samples = [(float(cheap.times[k]), cheap.lo[k], cheap.hi[k]) for k in idx]
+    samples += [(0.5 * float(cheap.times[k] + cheap.times[k + 1]), cheap.tube_lo[k],
+                 cheap.tube_hi[k]) for k in idx if k < K]
+    times = sorted({s[0] for s in samples})
+    ref = dict(zip(times, limex(loop, times, tol=1e-14, k=6)))
+    for t, blo, bhi in samples:
+        r = np.array([float(v) for v in ref[t]])
+        assert ((blo <= r) & (r <= bhi)).all(), t
+    with pytest.raises(ArgumentError, match="frames"):
+        enclose_transient(fld, lo, hi, 0.015, frames="stale")

@@ -28,6 +28,7 @@ __all__ = [
     "Role",
     "Integrator",
     "Newton",
+    "FrameChoice",
     "Law",
     "SigmaSetting",
     "Interval",
@@ -78,6 +79,11 @@ Role: TypeAlias = Literal["leader", "follower"]
 Integrator: TypeAlias = Literal["cvodes", "idas", "rk", "collocation", "cvode", "casadi-cvodes"]
 #: Linear algebra of the implicit integrators' Newton iteration.
 Newton: TypeAlias = Literal["direct", "gmres"]
+#: How the validated transient's plain step picks its coordinates
+#: (:func:`bearingcert.proofs.prefix.enclosure.enclose_transient`): a fresh eigenbasis of the
+#: Jacobian at every step (``fresh``), or the previous frame kept where carrying the error
+#: into a fresh one would widen the box more (``cheaper``; docs/theory.md section 16.8).
+FrameChoice: TypeAlias = Literal["fresh", "cheaper"]
 #: When CasADi's right-hand side is compiled to C (see :mod:`bearingcert.simulation.jit`).
 JitPolicy: TypeAlias = Literal["auto", "always", "never"]
 #: A control law's registered name (see :mod:`bearingcert.dynamics.laws`; the

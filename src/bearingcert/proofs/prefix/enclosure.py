@@ -39,7 +39,8 @@ from bearingcert.proofs.prefix.jets import NotEnclosable, arb_hull
 from bearingcert.proofs.prefix.sliding import mixed_error, sliding_edges, sliding_try
 from bearingcert.proofs.prefix.steps import (centre_defect, edge_lower, eigenbasis,
                                              supersolution, upper)
-from bearingcert.types import FloatArray
+from bearingcert.errors import ArgumentError
+from bearingcert.types import FloatArray, FrameChoice
 from bearingcert.tolerances import (PREFIX_CONTROL_STEP, PREFIX_CRAWL, PREFIX_INPUT_RATE,
                                     PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI, PREFIX_STEP_GROWTH)
 
@@ -203,6 +204,7 @@ def enclose_transient(
     max_attempts: int = PREFIX_MAX_ATTEMPTS,
     refresh: bool = True,
     sliding: float = PREFIX_SLIDING_XI,
+    frames: FrameChoice = "fresh",
 ) -> PrefixEnclosure:
     """Enclose every trajectory of the closed loop from the box ``[lo0, hi0]`` on ``[0, T]``.
 
@@ -229,6 +231,12 @@ def enclose_transient(
         Edges whose bearing error along the centre is below this norm are carried by their
         normal coordinates (the sliding-aware step, docs/theory.md section 16.5); 0 turns the
         sliding-aware step off.
+    frames : {"fresh", "cheaper"}
+        The plain step's coordinates: a fresh eigenbasis of the Jacobian at every step, or
+        (``cheaper``) the previous frame kept where a fresh one, aligned to it
+        (:func:`~bearingcert.proofs.prefix.steps.align_basis`), would widen the box more by the
+        wrapping of the error carried into it (docs/theory.md section 16.8). A choice of
+        coordinates: both are proofs.
 
     Returns
     -------
@@ -243,6 +251,8 @@ def enclose_transient(
     >>> enc.complete, enc.width_at_end < 1e-4
     (True, True)
     """
+    if frames not in ("fresh", "cheaper"):
+        raise ArgumentError(f"frames must be 'fresh' or 'cheaper', not {frames!r}")
     started = time.perf_counter()
     effort = effort_seconds()
     lo0 = np.asarray(lo0, dtype=float)
@@ -298,17 +308,27 @@ def enclose_transient(
         else:
             start = frame.take(B, mags) if mixed is not None else E
             step_frame = frame  # the frame E1 is in (taken over only when the step is)
+            order = [(frame, start)]
             if N > 1 and refresh:
-                # a fresh eigenbasis at the step's middle: the stiff directions decouple
-                Vn = eigenbasis(fld.jacobian(0.5 * (t0 + t1), 0.5 * (x0 + x1)))
+                # a fresh eigenbasis at the step's middle: the stiff directions decouple;
+                # carrying the error into it wraps it, so it is taken first only where the
+                # old frame's coupling would cost more (a float estimate: a choice)
+                Jm = fld.jacobian(0.5 * (t0 + t1), 0.5 * (x0 + x1))
+                Vn = eigenbasis(Jm, like=frame.V if frames == "cheaper" else None)
                 if Vn is not None:
                     new = _Frame(Vn)
-                    done = _step(fld, new, new.take(B, mags) if mixed is not None else
-                                 new.transfer(frame, E), t0, t1, x0, x1)
-                    if done is not None:
-                        step_frame = new
-            if done is None:
-                done = _step(fld, frame, start, t0, t1, x0, x1)
+                    moved = new.take(B, mags) if mixed is not None else new.transfer(frame, E)
+                    fresh = (new, moved)
+                    if mixed is not None or frames == "fresh" or not _stale_is_cheaper(frame.V, Vn, Jm, E, moved,
+                                                                  hh):
+                        order.insert(0, fresh)
+                    else:
+                        order.append(fresh)
+            for fr, st in order:
+                done = _step(fld, fr, st, t0, t1, x0, x1)
+                if done is not None:
+                    step_frame = fr
+                    break
         if done is not None and done is not True:
             control = done[3]
         # the step size follows the error it lets in (a choice, never a proof step): the
@@ -368,6 +388,24 @@ def enclose_transient(
         tube_lo=np.array(tlo).reshape(-1, N), tube_hi=np.array(thi).reshape(-1, N),
         min_edge=float(min_edge), width_at_end=width,
         seconds=time.perf_counter() - started, sliding_tries=tries, centres=np.array(centres))
+
+
+def _stale_is_cheaper(V: FloatArray, Vn: FloatArray, J: FloatArray, E: FloatArray,
+                      moved: FloatArray, h: float) -> bool:
+    """Whether a step in the old frame ``V`` would widen the box less than the new ``Vn``.
+
+    The new frame costs the wrapping of the error carried into it (``moved``); the old one
+    the coupling of ``J``'s off-diagonal part in its coordinates over the step. Widths in
+    ``x`` (``|V| E``), floats: a choice of coordinates, never a proof step.
+    """
+    try:
+        M = np.abs(np.linalg.solve(V, J @ V))
+    except np.linalg.LinAlgError:
+        return False
+    np.fill_diagonal(M, 0.0)
+    stale = np.abs(V) @ (E + h * (M @ E))
+    fresh = np.abs(Vn) @ moved
+    return bool(np.max(stale) <= np.max(fresh))
 
 
 def _crawling(history: list[float], T: float, max_attempts: int) -> str | None:
