@@ -22,9 +22,10 @@ import pytest
 
 import fuzzgen as F
 
-#: Seed and size of the suite's subset (the benchmark runs 10,000 and more).
+#: Seed and size of the suite's subset (the benchmark runs 10,000 and more; 160 keeps the
+#: suite under its 10 minutes and still reaches 121 proven claims, every kind checked below).
 SEED = 18
-EXPRESSIONS = 240
+EXPRESSIONS = 160
 WALL_S = 20.0
 
 NEAR_ONE = F.NEAR_ONE
