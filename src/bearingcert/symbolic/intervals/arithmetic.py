@@ -17,6 +17,7 @@ can produce. Anything else raises :class:`IntervalUnsupported`.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from fractions import Fraction
 from typing import Any
@@ -371,6 +372,8 @@ def enclose(expr: sp.Expr, box: Mapping[sp.Symbol, tuple[float, float]]) -> tupl
 
 #: Working precision (bits) of :func:`interval_of`'s enclosure of an irrational constant.
 _IV_PREC = 200
+#: Constant enclosures :func:`interval_of` keeps (least recently used dropped first).
+_ENCLOSURES_KEPT = 4096
 
 
 def _raw_to_fraction(raw: tuple) -> Fraction:
@@ -414,6 +417,14 @@ def interval_of(expr: sp.Expr, prec: int = _IV_PREC) -> tuple[Fraction, Fraction
         num, den = sp.Rational(expr).as_numer_denom()
         q = Fraction(int(num), int(den))
         return q, q
+    return _enclosure(expr, int(prec))
+
+
+@functools.lru_cache(maxsize=_ENCLOSURES_KEPT)
+def _enclosure(expr: sp.Expr, prec: int) -> tuple[Fraction, Fraction]:
+    """:func:`interval_of` of a constant that is not a number: compiled and evaluated once
+    per expression and precision (a campaign asks for the same targets' enclosures at every
+    start near its certified radius; the enclosure depends on nothing else)."""
     old = iv.prec
     iv.prec = prec
     try:
