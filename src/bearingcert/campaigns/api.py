@@ -7,7 +7,8 @@ A campaign's directory ``OUT/<name>/`` holds:
   batch, written as each batch finishes; ``samples.parquet``: all of them;
 * ``campaign.json``, ``campaign.html``, ``campaign.pdf``: the summary and the report;
 * ``timing.json``: how it ran (scheduler, workers, batches computed and reused, the wall
-  times, each sample's wall time): the one file that differs between two runs of the
+  times, each sample's wall time and its worker's CPU time, all of it and in
+  ``Simulator.run``): the one file that differs between two runs of the
   same campaign; every other file depends only on the spec, the options and the seed;
 * ``worst/<id>.x0.json`` and ``worst/<id>.spec.json``: each worst case's
   followers' start (``n_f`` rows) and the spec of its gain / speed /
@@ -35,7 +36,7 @@ import numpy as np
 from bearingcert.campaigns.axes import GAINS
 from bearingcert.campaigns.certified import ball_gain_threshold, paper_kappa
 from bearingcert.campaigns.result import CampaignResult, ReplayResult, WorstCase
-from bearingcert.campaigns.execution import execute
+from bearingcert.campaigns.execution import ExecutionReport, execute
 from bearingcert.campaigns.plan import PLAN_FILE, CampaignPlan, level_formation, plan_campaign
 from bearingcert.campaigns.store import batch_path, read_batch, write_batch
 from bearingcert.campaigns.worker import model_runtime, simulate_sample
@@ -164,36 +165,45 @@ def campaign(
                  "scheduler": ex.scheduler, "workers": ex.workers,
                  "wall_time_s": ex.wall_time_s,
                  "sample_time_s": float(sum(ex.sample_times.values())),
+                 "sample_cpu_s": float(sum(ex.sample_cpu_s.values())),
+                 "simulation_cpu_s": float(sum(ex.simulation_cpu_s.values())),
+                 "write_cpu_s": ex.write_cpu_s,
                  "samples_per_s": (len(ex.sample_times) / ex.wall_time_s
                                    if ex.wall_time_s > 0 and ex.computed else None)}
     result = CampaignResult(plan=plan, levels=levels, worst=tuple(worst), records=records,
                             gain_boundaries=tuple(boundaries), execution=execution,
                             campaign_dir=cdir, implementation=implemented)
     if cdir is not None:
-        files = _write_outputs(result, cdir, report, ex.sample_times)
+        files = _write_outputs(result, cdir, report, ex)
         result = dataclasses.replace(result, files=files)
     return result
 
 
-def _timing(result: CampaignResult, cdir: Path, sample_times: dict[str, float]) -> dict[str, Any]:
-    """``timing.json``: this run's execution, and every sample's wall time (those of the
-    batches an earlier run of the same plan computed kept from its ``timing.json``)."""
-    times: dict[str, float] = {}
+def _timing(result: CampaignResult, cdir: Path, ex: ExecutionReport) -> dict[str, Any]:
+    """``timing.json``: this run's execution, and every sample's wall time and worker CPU
+    time, all of it and in the run (those of the batches an earlier run of the same plan
+    computed kept from its ``timing.json``)."""
+    maps = {"sample_wall_time_s": ex.sample_times, "sample_cpu_s": ex.sample_cpu_s,
+            "sample_simulation_cpu_s": ex.simulation_cpu_s}
+    times: dict[str, dict[str, float]] = {key: {} for key in maps}
     try:
         old = json.loads((cdir / TIMING_FILE).read_text(encoding="utf-8"))
         if old.get("config_hash") == result.plan.config_hash:
-            times.update(old.get("sample_wall_time_s") or {})
+            for key in maps:
+                times[key].update(old.get(key) or {})
     except (OSError, ValueError, AttributeError):
         pass
-    times.update(sample_times)
     ids = [r["id"] for r in result.records]
-    return {"format": TIMING_FORMAT, "config_hash": result.plan.config_hash,
-            "execution": dict(result.execution),
-            "sample_wall_time_s": {i: times[i] for i in ids if i in times}}
+    out = {"format": TIMING_FORMAT, "config_hash": result.plan.config_hash,
+           "execution": dict(result.execution)}
+    for key, now in maps.items():
+        times[key].update(now)
+        out[key] = {i: times[key][i] for i in ids if i in times[key]}
+    return out
 
 
 def _write_outputs(result: CampaignResult, cdir: Path, report: bool,
-                   sample_times: dict[str, float]) -> dict[str, Path]:
+                   ex: ExecutionReport) -> dict[str, Path]:
     plan = result.plan
     files: dict[str, Path] = {}
     files["samples"] = write_batch(cdir / "samples.parquet", result.records,
@@ -202,7 +212,7 @@ def _write_outputs(result: CampaignResult, cdir: Path, report: bool,
     files["json"] = atomic_write(cdir / CAMPAIGN_FILES["json"],
                                  dumps(result.to_dict(timings=False)) + "\n")
     files["timing"] = atomic_write(cdir / TIMING_FILE,
-                                   dumps(_timing(result, cdir, sample_times)) + "\n")
+                                   dumps(_timing(result, cdir, ex)) + "\n")
     if report:
         from bearingcert.campaigns.report import render_campaign_html, render_campaign_pdf
 

@@ -27,7 +27,9 @@ from typing import Any
 from bearingcert.campaigns.axes import user_axes
 from bearingcert.campaigns.plan import PLAN_FILE, Batch, CampaignPlan
 from bearingcert.campaigns.store import (
+    CPU_FIELD,
     SAMPLES_DIR,
+    SIMULATION_CPU_FIELD,
     TIMING_FIELD,
     batch_path,
     read_batch,
@@ -72,6 +74,13 @@ class ExecutionReport:
         Wall time of the execution (cluster start-up included).
     sample_times : dict of str to float
         Wall time of each sample computed by this call, by id (not in the records).
+    sample_cpu_s : dict of str to float
+        CPU time of each sample computed by this call in its worker's thread (the run, its
+        checks and its record), by id.
+    simulation_cpu_s : dict of str to float
+        Of ``sample_cpu_s``, the CPU time in the run itself (``Simulator.run``), by id.
+    write_cpu_s : float
+        CPU time of this process's thread writing the batch files (Arrow and Parquet).
     """
 
     records: tuple[dict[str, Any], ...]
@@ -81,6 +90,9 @@ class ExecutionReport:
     workers: int
     wall_time_s: float
     sample_times: dict[str, float] = field(default_factory=dict)
+    sample_cpu_s: dict[str, float] = field(default_factory=dict)
+    simulation_cpu_s: dict[str, float] = field(default_factory=dict)
+    write_cpu_s: float = 0.0
 
 
 def default_workers() -> int:
@@ -180,13 +192,20 @@ def execute(
         progress(count["samples"], total)
 
     sample_times: dict[str, float] = {}
+    sample_cpu: dict[str, float] = {}
+    simulation_cpu: dict[str, float] = {}
+    writing = {"cpu": 0.0}
 
     def finished(index: int, records: list[dict[str, Any]]) -> None:
         for rec in records:
             sample_times[rec["id"]] = float(rec.pop(TIMING_FIELD))
+            sample_cpu[rec["id"]] = float(rec.pop(CPU_FIELD))
+            simulation_cpu[rec["id"]] = float(rec.pop(SIMULATION_CPU_FIELD))
         if cdir is not None:
+            cpu = time.thread_time()
             write_batch(batch_path(cdir, index), records, plan.parameter_names,
                         plan.config_hash, index)
+            writing["cpu"] += time.thread_time() - cpu
         results[index] = records
         count["samples"] += sizes[index]
         if progress is not None:
@@ -214,7 +233,8 @@ def execute(
     return ExecutionReport(records=tuple(records), computed=len(pending), reused=len(done),
                            scheduler=name if pending else "none (all batches on disk)",
                            workers=n_workers, wall_time_s=time.perf_counter() - clock,
-                           sample_times=sample_times)
+                           sample_times=sample_times, sample_cpu_s=sample_cpu,
+                           simulation_cpu_s=simulation_cpu, write_cpu_s=writing["cpu"])
 
 
 def _warm() -> bool:

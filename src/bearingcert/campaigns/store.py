@@ -24,6 +24,8 @@ __all__ = [
     "record_fields",
     "IMPLEMENTATION_RECORD_FIELDS",
     "TIMING_FIELD",
+    "CPU_FIELD",
+    "SIMULATION_CPU_FIELD",
     "batch_path",
     "records_table",
     "write_batch",
@@ -126,6 +128,13 @@ def __getattr__(name: str) -> Any:
 #: splits it off and the campaign keeps it in ``timing.json``, so that the stored records
 #: depend on the plan only.
 TIMING_FIELD = "wall_time_s"
+#: The sample's CPU seconds in the worker's thread (:func:`time.thread_time`: the simulation,
+#: its checks and its record; not the Dask worker's own threads), added like
+#: :data:`TIMING_FIELD` and kept in ``timing.json``.
+CPU_FIELD = "cpu_s"
+#: Of :data:`CPU_FIELD`, the seconds in the run itself (``Simulator.run`` or
+#: ``SampledSimulator.run``).
+SIMULATION_CPU_FIELD = "simulation_cpu_s"
 #: The record fields of a sampled-data level (null for the continuous law's samples).
 IMPLEMENTATION_RECORD_FIELDS: tuple[str, ...] = tuple(c.name for c in IMPLEMENTATION.columns)
 

@@ -93,7 +93,12 @@ from bearingcert.campaigns.sampling import (
     noise_seed,
     sample_start,
 )
-from bearingcert.campaigns.store import TIMING_FIELD, record_fields
+from bearingcert.campaigns.store import (
+    CPU_FIELD,
+    SIMULATION_CPU_FIELD,
+    TIMING_FIELD,
+    record_fields,
+)
 from bearingcert.checks.convergence import Floor, end_test, regularisation_floor
 from bearingcert.checks.trajectory import SETTLING_FRACTION, PsiEvaluator
 from bearingcert.errors import ArgumentError, IntegrationError
@@ -147,7 +152,13 @@ class _Runtime:
         f = self.formation
         self.collide = collision_distance(f.targets, f.edges)
         self.pairs = np.triu_indices(f.n, 1)
-        self._floors: dict[float, Floor | None] = {}
+        # the floor at the horizon, which every run that reaches it needs: solved here, with
+        # the build, not in the first sample
+        horizon = float(self.settings.horizon)
+        self._floors: dict[float, Floor | None] = {horizon: self._solve_floor(horizon)}
+        #: This thread's CPU seconds in the runs (``Simulator.run`` / ``SampledSimulator.run``)
+        #: of this runtime's samples so far (:func:`run_batch` splits a sample's CPU time).
+        self.run_cpu_s = 0.0
         self._compile()
 
     def _compile(self) -> None:
@@ -157,13 +168,17 @@ class _Runtime:
         self._bound = compile_expression(self.formation.bound, (TIME,), NUMPY_OPS)
         self._last_bound: tuple[np.ndarray, np.ndarray] | None = None
 
+    def _solve_floor(self, horizon: float) -> Floor | None:
+        s = self.settings
+        return regularisation_floor(self.formation, horizon, law=s.law,
+                                    eps=float(s.regularization))
+
     def floor(self, horizon: float) -> Floor | None:
-        """The regularisation floor at the end of a run (one Newton solve per model, kept)."""
+        """The regularisation floor at the end of a run (one Newton solve per model and end
+        time, kept; the horizon's solved with the runtime)."""
         if horizon not in self._floors:
-            s = self.settings
             start = time.perf_counter()
-            self._floors[horizon] = regularisation_floor(self.formation, horizon, law=s.law,
-                                                         eps=float(s.regularization))
+            self._floors[horizon] = self._solve_floor(horizon)
             _BUILDS["seconds"] += time.perf_counter() - start
         return self._floors[horizon]
 
@@ -294,17 +309,22 @@ def run_batch(job: dict[str, Any], spec: dict[str, Any],
     Returns
     -------
     list of dict
-        One record per sample (:data:`RECORD_FIELDS` and the sample's wall time,
-        :data:`~bearingcert.campaigns.store.TIMING_FIELD`).
+        One record per sample (:data:`RECORD_FIELDS` and the sample's wall time and this
+        thread's CPU time, all of it and in the run itself:
+        :data:`~bearingcert.campaigns.store.TIMING_FIELD`,
+        :data:`~bearingcert.campaigns.store.CPU_FIELD`,
+        :data:`~bearingcert.campaigns.store.SIMULATION_CPU_FIELD`).
     """
     ensure_laws(laws)
     ensure_axes(axes)
     rt = _runtime(spec, job)
     out = []
     for j in range(int(job["start"]), int(job["stop"])):
-        clock = time.perf_counter()
+        clock, cpu, in_run = time.perf_counter(), time.thread_time(), rt.run_cpu_s
         record = simulate_sample(rt, job, j)[0]
-        out.append({**record, TIMING_FIELD: time.perf_counter() - clock})
+        out.append({**record, TIMING_FIELD: time.perf_counter() - clock,
+                    CPU_FIELD: time.thread_time() - cpu,
+                    SIMULATION_CPU_FIELD: rt.run_cpu_s - in_run})
     return out
 
 
@@ -577,6 +597,7 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
     traj, failure, run = None, None, None
     lvl = rt.level
     seed_n = None if lvl is None else noise_seed(job["seed"], level["radius_index"], index)
+    cpu = time.thread_time()
     try:
         if lvl is None:
             built = rt.sim.build_time_s
@@ -595,6 +616,7 @@ def simulate_sample(rt: Any, job: dict[str, Any], index: int) -> tuple[dict[str,
         failure = f"the start was refused: {err}"
     except Exception as err:  # noqa: BLE001 - a sample is recorded, never a crash
         failure = f"{type(err).__name__}: {' '.join(str(err).split())[:300]}"
+    rt.run_cpu_s += time.thread_time() - cpu
     inaccurate = getattr(getattr(traj, "stats", None), "accuracy_warning", "")
     if failure is None and inaccurate:
         failure = f"{NOT_ACCURATE}: {inaccurate}"
