@@ -154,6 +154,7 @@ def test_an_import_exception_needs_its_reason():
     text = (REPO / "docs" / "architecture.md").read_text()
     marker = "<!-- import-exceptions -->\n"
     with_reason = text.replace(marker, marker + "- `model -> rigidity, proofs`: a reason\n")
-    assert _architecture(with_reason)[1] == {("model", "rigidity"), ("model", "proofs")}
+    assert _architecture(with_reason)[1] == _architecture(text)[1] | {("model", "rigidity"),
+                                                                    ("model", "proofs")}
     with pytest.raises(AssertionError, match="without its reason"):
         _architecture(text.replace(marker, marker + "- `model -> rigidity`\n"))

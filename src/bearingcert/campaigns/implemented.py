@@ -1,7 +1,7 @@
 """A campaign's implementation axis: the sampled-data levels, resolved and checked.
 
 The ``campaign:`` section's ``implementation:`` axis
-(:class:`~bearingcert.model.spec.CampaignImplementationSpec`) lists values
+(:class:`~bearingcert.campaigns.axes.implementation.CampaignImplementationSpec`) lists values
 of the digital controller's parameters; :func:`implementation_levels` turns
 it into the grid's levels (the cartesian product, ``period`` slowest, then
 ``noise``, ``bias``, ``delay``, ``saturation``), each completed by the

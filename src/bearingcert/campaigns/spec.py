@@ -2,7 +2,10 @@
 
 The options are the spec model :class:`bearingcert.model.spec.CampaignSpec`
 itself (declared, defaulted and validated once, like the simulation's
-settings). :func:`resolve_campaign` combines a formation's ``campaign``
+settings): the keys every campaign has, and those the registered axes declare
+(:attr:`~bearingcert.campaigns.axes.base.Axis.spec_fields`, validated with them
+through :func:`~bearingcert.model.spec.campaign_model`). :func:`resolve_campaign`
+combines a formation's ``campaign``
 section (or the defaults), an optional options object and keyword overrides
 (keywords win); an unknown keyword or a bad value is an
 :class:`~bearingcert.errors.ArgumentError` naming the option. The command
@@ -38,16 +41,29 @@ from bearingcert.campaigns.axes.implementation import parse_implementation_axis
 from bearingcert.errors import ArgumentError, SpecError
 from bearingcert.simulation.settings import split_overrides
 from bearingcert.model.formation import Formation, check_campaign
-from bearingcert.model.spec import CampaignSpec
+from bearingcert.model.spec import CampaignSpec, campaign_model
 
-__all__ = ["CampaignOptions", "OPTION_NAMES", "resolve_campaign", "parse_gains", "parse_floats",
+__all__ = ["CampaignOptions", "option_names", "resolve_campaign", "parse_gains", "parse_floats",
            "parse_implementation_axis"]
 
 #: The one options object of a campaign (the spec's ``campaign`` model).
 CampaignOptions = CampaignSpec
 
-#: Every campaign option's name.
-OPTION_NAMES: tuple[str, ...] = tuple(CampaignSpec.model_fields)
+
+def option_names() -> tuple[str, ...]:
+    """Every campaign option's name: the ``campaign:`` section's keys, the registered axes'
+    included, in the section's order.
+
+    Returns
+    -------
+    tuple of str
+
+    Examples
+    --------
+    >>> option_names()[:5]
+    ('samples', 'radii', 'levels', 'max_radius_factor', 'sampling')
+    """
+    return tuple(campaign_model().model_fields)
 
 
 def resolve_campaign(
@@ -64,19 +80,20 @@ def resolve_campaign(
     options : CampaignSpec, optional
         Replaces the spec's section as the base.
     **overrides
-        Any field of :class:`~bearingcert.model.spec.CampaignSpec` (``samples``,
-        ``radii``, ``gains``, ``seed`` ...); ``None`` keeps the base value.
-        ``gains`` may be a dict or a :class:`~bearingcert.model.spec.CampaignGainsSpec`,
-        ``implementation`` a dict or a
-        :class:`~bearingcert.model.spec.CampaignImplementationSpec` (it replaces
-        the base's axis as a whole).
+        Any key of the ``campaign:`` section (:func:`option_names`: ``samples``,
+        ``radii``, ``gains``, ``seed`` ..., an axis's own); ``None`` keeps the base value.
+        A section of its own (``gains``, ``implementation``) may be a dict or its model
+        (:class:`~bearingcert.campaigns.axes.gains.CampaignGainsSpec`,
+        :class:`~bearingcert.campaigns.axes.implementation.CampaignImplementationSpec`);
+        it replaces the base's as a whole.
 
     Returns
     -------
     CampaignSpec
-        Validated, with the checks that need the rest of the spec (speed
-        factors need moving leaders; parameter sampling needs parameters; then
-        every axis's :meth:`~bearingcert.campaigns.axes.base.Axis.check`: the
+        Validated, with the checks that need the rest of the spec (each key's
+        :attr:`~bearingcert.model.spec.CampaignField.check`: speed factors need moving
+        leaders; parameter sampling needs parameters; then every axis's
+        :meth:`~bearingcert.campaigns.axes.base.Axis.check`: the
         implementation axis needs a sample period and at most ``max_steps``
         steps per run).
 
@@ -90,10 +107,10 @@ def resolve_campaign(
         base = CampaignSpec()
     if not isinstance(base, CampaignSpec):
         raise ArgumentError(f"options must be a CampaignSpec, not {type(base).__name__}")
-    updates = split_overrides(overrides, OPTION_NAMES, "campaign option")
-    for key in ("gains", "implementation"):
-        if key in updates and isinstance(updates[key], pydantic.BaseModel):
-            updates[key] = updates[key].model_dump()
+    updates = split_overrides(overrides, option_names(), "campaign option")
+    for key, value in updates.items():
+        if isinstance(value, pydantic.BaseModel):
+            updates[key] = value.model_dump()
     try:
         out = CampaignSpec.model_validate({**base.model_dump(), **updates})
     except pydantic.ValidationError as err:

@@ -15,7 +15,7 @@ from pydantic import ValidationError
 
 from bearingcert.errors import ArgumentError, SpecError, SpecFileError
 from bearingcert.model.formation import Formation, build_formation
-from bearingcert.model.spec import FormationSpec
+from bearingcert.model.spec import CampaignSpec, FormationSpec, campaign_model
 
 __all__ = [
     "DEFAULT_FORMATION",
@@ -148,13 +148,17 @@ def _valid_names(loc: tuple[Any, ...]) -> list[str]:
 
     from pydantic import BaseModel
 
+    def fields(tp: type[BaseModel]) -> dict[str, Any]:
+        # the campaign section's keys are its own and the registered axes'
+        return (campaign_model() if tp is CampaignSpec else tp).model_fields
+
     current = [FormationSpec]
     for part in loc[:-1]:
         following: list[Any] = []
         for tp in current:
             origin = typing.get_origin(tp)
             if isinstance(tp, type) and issubclass(tp, BaseModel):
-                info = tp.model_fields.get(str(part))
+                info = fields(tp).get(str(part))
                 if info is not None:
                     following.extend(_unwrap(info.annotation))
             elif origin in (list, tuple) and isinstance(part, int):
@@ -166,7 +170,7 @@ def _valid_names(loc: tuple[Any, ...]) -> list[str]:
     names: list[str] = []
     for tp in current:
         if isinstance(tp, type) and issubclass(tp, BaseModel):
-            for name, info in tp.model_fields.items():
+            for name, info in fields(tp).items():
                 names.extend(n for n in (name, info.alias) if n and n not in names)
     return names
 

@@ -1,5 +1,10 @@
 """The formation spec as pydantic v2 models (``extra="forbid"`` throughout).
 
+The ``campaign:`` section's keys beyond those of every campaign (:class:`CampaignSpec`) are
+the campaign axes' own: each axis declares its :class:`CampaignField` (type, default,
+check), registered here (:func:`register_campaign_field`), and the section is validated as
+one ``extra="forbid"`` model of them all (:func:`campaign_model`).
+
 These models check types and ranges only; the checks that need the whole
 spec (ids, edges, vector lengths, expressions) are in
 :mod:`bearingcert.model.formation`, which turns a validated spec into a
@@ -9,6 +14,9 @@ spec (ids, edges, vector lengths, expressions) are in
 from __future__ import annotations
 
 import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (
@@ -20,7 +28,9 @@ from pydantic import (
     StrictStr,
     ValidationError,
     WithJsonSchema,
+    create_model,
     field_validator,
+    model_serializer,
     model_validator,
 )
 
@@ -28,7 +38,7 @@ from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError
 from bearingcert.symbolic.expressions import PARAMETER_NAME_PATTERN
 from bearingcert.tolerances import PROOF_MAX_EVALUATIONS
-from bearingcert.types import Integrator, JitPolicy, Newton, ParameterSampling, StartSampling
+from bearingcert.types import Integrator, JitPolicy, Newton, StartSampling
 
 __all__ = [
     "RobotSpec",
@@ -37,8 +47,12 @@ __all__ = [
     "GainLimitsSpec",
     "SimulationSpec",
     "ParameterSpec",
-    "CampaignGainsSpec",
-    "CampaignImplementationSpec",
+    "MAX_ANGLE",
+    "CampaignField",
+    "register_campaign_field",
+    "unregister_campaign_field",
+    "campaign_fields",
+    "campaign_model",
     "CampaignSpec",
     "ImplementationSpec",
     "ProofSpec",
@@ -247,123 +261,155 @@ ParameterField = Annotated[Any, PlainValidator(_parameter), WithJsonSchema({"any
      "required": ["range"], "additionalProperties": False}]})]
 
 
-def _gain_axis(value: Any) -> Any:
-    if isinstance(value, bool):
-        raise ValueError("must be a number, [lo, hi] or [lo, hi, k], not a boolean")
-    if isinstance(value, (int, float)):
-        if not (math.isfinite(value) and value >= 0):
-            raise ValueError("must be a finite number >= 0")
-        return [float(value)]
-    if not isinstance(value, list) or not 1 <= len(value) <= 3:
-        raise ValueError("must be a number, [lo, hi] or [lo, hi, k]")
-    out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ValueError("entries must be finite numbers >= 0")
-        out.append(float(v))
-    if len(out) >= 2 and out[0] > out[1]:
-        raise ValueError(f"interval [{out[0]:g}, {out[1]:g}]: lower end exceeds upper end")
-    if len(out) == 3 and not (out[2] == int(out[2]) and 1 <= out[2] <= 1000):
-        raise ValueError(f"the number of grid points k = {out[2]:g} must be an integer in 1..1000")
-    return out
-
-
-#: One gain's sweep: a value, a box side ``[lo, hi]`` (random points) or a grid ``[lo, hi, k]``.
-GainAxis = Annotated[list[float], PlainValidator(_gain_axis), WithJsonSchema({"anyOf": [
-    {"type": "number", "minimum": 0},
-    {"type": "array", "items": {"type": "number", "minimum": 0}, "minItems": 1,
-     "maxItems": 3}]})]
-
-
-class CampaignGainsSpec(_Model):
-    """The gains a campaign sweeps: a grid, or random points in a box.
-
-    Each axis is a value ``v`` (held fixed), a grid ``[lo, hi, k]`` (``k``
-    equally spaced values, ends included) or, with ``random``, a box side
-    ``[lo, hi]``.
-    """
-
-    a: GainAxis = Field(description="Gain a: v, [lo, hi, k] (grid) or [lo, hi] (with random).")
-    b: GainAxis = Field(description="Gain b: v, [lo, hi, k] (grid) or [lo, hi] (with random).")
-    random: Annotated[int, Field(ge=1, le=100_000)] | None = Field(
-        default=None, description="Draw this many (a, b) points uniformly in the box instead of "
-        "a grid.")
-
-    @model_validator(mode="after")
-    def _consistent(self) -> CampaignGainsSpec:
-        for name in ("a", "b"):
-            axis = getattr(self, name)
-            if self.random is None and len(axis) == 2:
-                raise ValueError(f"{name} = [{axis[0]:g}, {axis[1]:g}]: give [lo, hi, k] for a "
-                                 "grid, or set 'random' to draw points in the box")
-            if self.random is not None and len(axis) == 3:
-                raise ValueError(f"{name}: a grid [lo, hi, k] cannot be combined with 'random' "
-                                 "(give [lo, hi])")
-        if self.a[0] <= 0:
-            raise ValueError("a must be positive (the lower end of its range is 0)")
-        return self
-
-
 #: The largest accepted angular noise and bias (radians): a quarter turn.
-_MAX_ANGLE = math.pi / 2
-#: The most values of one implementation axis, and the most levels of their grid.
-_MAX_AXIS_VALUES, _MAX_IMPLEMENTATION_LEVELS = 100, 1000
+MAX_ANGLE = math.pi / 2
 
 
-class CampaignImplementationSpec(_Model):
-    """The implementation parameters a campaign sweeps (``campaign: implementation:``).
+@dataclass(frozen=True)
+class CampaignField:
+    """A key of the spec's ``campaign:`` section that a campaign axis declares (its levels).
 
-    Each listed field is an axis; the levels are the cartesian product of the
-    axes (``period`` slowest, then ``noise``, ``bias``, ``delay``,
-    ``saturation``), and each level is combined with every radius, gain
-    point, speed factor and parameter point. A field that is not listed takes
-    its value from the spec's ``implementation:`` section (or that section's
-    default). Every sample of a level runs the sampled-data loop
-    (:mod:`bearingcert.implementation`) instead of the continuous law; its
-    noise is seeded by the campaign's seed and the sample (the section's
-    ``seed`` is not used). With ``continuous``, the continuous law runs from
-    the same starts as well, as its own levels.
+    :class:`CampaignSpec` declares the keys every campaign has; the others are the axes' own
+    (:attr:`bearingcert.campaigns.axes.base.Axis.spec_fields`), registered here when the axis
+    is (:func:`bearingcert.campaigns.axes.register`), so that ``model/`` validates, defaults
+    and documents them while the axes stay above it.
+
+    Attributes
+    ----------
+    name : str
+        The key (``speed_factors``): ``campaign.<name>`` in a spec file, an attribute of the
+        options and a keyword of :func:`bearingcert.campaigns.spec.resolve_campaign`.
+    annotation : object
+        Its pydantic type (constraints in ``Annotated``).
+    info : pydantic.fields.FieldInfo
+        ``Field(default=..., description=...)``: its default (or ``default_factory``) and
+        its description (the JSON schema's).
+    after : str or None
+        The key it follows in the section (None: the end). The section's order is its
+        ``model_dump()``'s, which reaches a campaign's ``config_hash`` unsorted: the built-in
+        keys keep the places they had before the axes declared them, so earlier campaigns
+        resume.
+    check : callable or None
+        ``check(spec, value)``: what is wrong with the value given the rest of the spec (a
+        :class:`FormationSpec`), as a sentence, or None; run when a spec is loaded
+        (:func:`bearingcert.model.formation.check_campaign`, the error names
+        ``campaign.<name>``).
     """
 
-    period: Annotated[list[PositiveFloat], Field(min_length=1, max_length=_MAX_AXIS_VALUES)] \
-        | None = Field(default=None, description="Sample periods h (seconds).")
-    noise: Annotated[list[Annotated[float, Field(ge=0, le=_MAX_ANGLE, allow_inf_nan=False)]],
-                     Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
-        default=None, description="Standard deviations of the bearings' angular error (radians).")
-    bias: Annotated[list[Annotated[float, Field(ge=-_MAX_ANGLE, le=_MAX_ANGLE,
-                                                allow_inf_nan=False)]],
-                    Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
-        default=None, description="Constant angular biases (radians).")
-    delay: Annotated[list[Annotated[StrictInt, Field(ge=0, le=100_000)]],
-                     Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
-        default=None, description="Measurement delays (whole samples).")
-    saturation: Annotated[list[PositiveFloat | None],
-                          Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
-        default=None, description="Input bounds ||u_i|| <= saturation (null: none).")
-    substeps: Annotated[StrictInt, Field(ge=1, le=10_000)] | None = Field(
-        default=None, description="RK4 steps per period at every level (one value, not an "
-        "axis); default the implementation: section's.")
-    continuous: bool = Field(
-        default=False, description="Also run the continuous law from the same starts (the "
-        "reference the implementation levels are compared with).")
-
-    @model_validator(mode="after")
-    def _grid(self) -> CampaignImplementationSpec:
-        count = 1
-        for name in ("period", "noise", "bias", "delay", "saturation"):
-            values = getattr(self, name)
-            if values is None:
-                continue
-            if len(set(values)) != len(values):
-                raise ValueError(f"{name}: the values must be distinct, got {values}")
-            count *= len(values)
-        if count > _MAX_IMPLEMENTATION_LEVELS:
-            raise ValueError(f"the grid has {count} levels, more than "
-                             f"{_MAX_IMPLEMENTATION_LEVELS}")
-        return self
+    name: str
+    annotation: Any
+    info: Any
+    after: str | None = None
+    check: Callable[[Any, Any], str | None] | None = None
 
 
-class CampaignSpec(_Model):
+#: The campaign section's keys declared by the registered axes, in registration order.
+_CAMPAIGN_FIELDS: dict[str, CampaignField] = {}
+#: The complete section's model and the fields it was built from (:func:`campaign_model`).
+_CAMPAIGN_MODEL: list[Any] = [(), None]
+
+
+def register_campaign_field(field: CampaignField) -> CampaignField:
+    """Declare a key of the ``campaign:`` section (a campaign axis's; the axes' registry calls
+    this for each of :attr:`~bearingcert.campaigns.axes.base.Axis.spec_fields`).
+
+    Parameters
+    ----------
+    field : CampaignField
+        The key, its type, default and check.
+
+    Returns
+    -------
+    CampaignField
+        The field.
+
+    Raises
+    ------
+    ArgumentError
+        When the key is declared already, or ``after`` names no declared key.
+    """
+    declared = (*CampaignSpec.model_fields, *_CAMPAIGN_FIELDS)
+    if field.name in declared:
+        raise ArgumentError(f"campaign.{field.name} is declared already")
+    if field.after is not None and field.after not in declared:
+        raise ArgumentError(f"campaign.{field.name}: after={field.after!r} is not a key of "
+                            "the campaign section")
+    _CAMPAIGN_FIELDS[field.name] = field
+    return field
+
+
+def unregister_campaign_field(name: str) -> None:
+    """Remove a key :func:`register_campaign_field` declared.
+
+    Parameters
+    ----------
+    name : str
+        The key.
+
+    Raises
+    ------
+    ArgumentError
+        When no axis declared it.
+    """
+    if _CAMPAIGN_FIELDS.pop(name, None) is None:
+        raise ArgumentError(f"campaign.{name} is not an axis's key")
+
+
+def campaign_fields() -> tuple[CampaignField, ...]:
+    """The keys of the ``campaign:`` section the registered axes declare, in order.
+
+    The built-in axes register theirs when :mod:`bearingcert.campaigns.axes` is imported,
+    which this does on first use (the one import of ``model/`` up to ``campaigns/``,
+    docs/architecture.md): a spec's bad campaign key is refused when the spec is loaded.
+
+    Returns
+    -------
+    tuple of CampaignField
+
+    Examples
+    --------
+    >>> [f.name for f in campaign_fields()][:3]
+    ['radii', 'levels', 'max_radius_factor']
+    """
+    if "bearingcert.campaigns.axes" not in sys.modules:
+        import bearingcert.campaigns.axes  # noqa: F401  (the built-in axes register their keys)
+    return tuple(_CAMPAIGN_FIELDS.values())
+
+
+def campaign_model() -> type[BaseModel]:
+    """The complete ``campaign:`` section as one pydantic model (``extra="forbid"``):
+    :class:`CampaignSpec`'s keys and the registered axes', in the section's order.
+
+    :class:`CampaignSpec` validates through it, and the JSON schema documents it; it is built
+    again when an axis is registered or removed.
+
+    Returns
+    -------
+    type
+        A pydantic model named ``CampaignSpec``.
+
+    Examples
+    --------
+    >>> list(campaign_model().model_fields)[:6]
+    ['samples', 'radii', 'levels', 'max_radius_factor', 'sampling', 'gains']
+    """
+    fields = campaign_fields()
+    built, model = _CAMPAIGN_MODEL
+    if model is None or len(built) != len(fields) or any(a is not b for a, b in
+                                                         zip(built, fields)):
+        order = list(CampaignSpec.model_fields)
+        for f in fields:
+            order.insert(len(order) if f.after is None else order.index(f.after) + 1, f.name)
+        own = {f.name: (f.annotation, f.info) for f in fields}
+        common = {n: (i.annotation, i) for n, i in CampaignSpec.model_fields.items()}
+        model = create_model("CampaignSpec", __config__=ConfigDict(extra="forbid", frozen=True),
+                             __doc__=CampaignSpec.__doc__, __module__=__name__,
+                             **{n: own.get(n) or common[n] for n in order})
+        _CAMPAIGN_MODEL[:] = [fields, model]
+    return model
+
+
+class CampaignSpec(BaseModel):
     """A Monte Carlo campaign's options (``bearingcert campaign``; the flags override them).
 
     The campaign draws initial errors ``||e(0)|| = r`` around ``x*`` for every
@@ -371,40 +417,44 @@ class CampaignSpec(_Model):
     parameter point: a *level* is one radius at one such point.
     """
 
+    # the keys every campaign has; the others are the registered axes' (campaign_fields),
+    # validated with these through campaign_model() and kept as attributes (pydantic's extras)
+    model_config = ConfigDict(extra="allow", frozen=True)
+
     samples: Annotated[int, Field(ge=1, le=10_000_000)] = Field(
         default=200, description="Starts per gain point, speed factor and parameter point, "
         "exactly: spread over the radii as evenly as possible (at most one automatic radius "
         "per start).")
-    radii: Annotated[list[PositiveFloat], Field(min_length=1, max_length=1000)] | None = Field(
-        default=None, description="Radii ||e(0)||; default: 'levels' radii evenly spaced up to "
-        "max_radius_factor times the certified radius.")
-    levels: Annotated[int, Field(ge=1, le=1000)] = Field(
-        default=8, description="Number of automatic radii.")
-    max_radius_factor: PositiveFloat = Field(
-        default=2.0, description="The automatic radii reach this multiple of the certified "
-        "radius (the geometric limit when nothing is certified).")
     sampling: StartSampling = Field(
         default="sphere", description="Initial errors uniform on the sphere ||e(0)|| = r, or in "
         "the ball ||e(0)|| <= r.")
-    gains: CampaignGainsSpec | None = Field(
-        default=None, description="Gain sweep; default the spec's gains only.")
-    speed_factors: Annotated[list[NonNegativeFloat], Field(min_length=1, max_length=1000)] = Field(
-        default_factory=lambda: [1.0], description="Factors on the leaders' velocity v(t) "
-        "(moving leaders only).")
-    parameter_sampling: ParameterSampling = Field(
-        default="nominal", description="The dynamics parameters: the nominal values, a grid "
-        "over their ranges, or random points in them.")
-    parameter_points: Annotated[int, Field(ge=1, le=10_000)] = Field(
-        default=3, description="Grid: values per parameter (ends included); random: points.")
     seed: Annotated[int, Field(ge=0, le=2**63 - 1)] = Field(
         default=0, description="Seed of every random draw.")
     batch_size: Annotated[int, Field(ge=1, le=100_000)] = Field(
         default=50, description="Samples per task (and per file of raw samples).")
     horizon: PositiveFloat | None = Field(
         default=None, description="Simulated time of every sample; default simulation.horizon.")
-    implementation: CampaignImplementationSpec | None = Field(
-        default=None, description="Sweep the implemented controller (sampled-data, noisy, "
-        "delayed, saturated): every level runs the sampled-data loop; null: the continuous law.")
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _with_the_axes_keys(cls, data: Any, handler: Any) -> Any:
+        # the whole section through the complete model: its errors name the key (an unknown
+        # one is extra_forbidden), its defaults fill the axes' keys
+        if isinstance(data, CampaignSpec):
+            return handler(data)
+        return handler(dict(campaign_model().model_validate(data)))
+
+    @model_serializer(mode="wrap")
+    def _in_section_order(self, handler: Any) -> dict[str, Any]:
+        # the declared keys first would reorder model_dump() (and so the config_hash)
+        data = handler(self)
+        order = {n: data[n] for n in campaign_model().model_fields if n in data}
+        return {**order, **data}
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: Any, handler: Any) -> Any:
+        """The JSON schema of the complete section (:func:`campaign_model`)."""
+        return handler(campaign_model().__pydantic_core_schema__)
 
 
 class ImplementationSpec(_Model):
@@ -421,11 +471,11 @@ class ImplementationSpec(_Model):
     """
 
     period: PositiveFloat = Field(description="Sample period h in seconds (zero-order hold).")
-    noise: Annotated[float, Field(ge=0, le=_MAX_ANGLE, allow_inf_nan=False)] = Field(
+    noise: Annotated[float, Field(ge=0, le=MAX_ANGLE, allow_inf_nan=False)] = Field(
         default=0.0, description="Standard deviation (radians) of the angular error of each "
         "measured unit vector: 2-D a rotation by a normal angle, 3-D a rotation by a normal angle "
         "about a uniformly random axis orthogonal to the bearing.")
-    bias: Annotated[float, Field(ge=-_MAX_ANGLE, le=_MAX_ANGLE, allow_inf_nan=False)] = Field(
+    bias: Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE, allow_inf_nan=False)] = Field(
         default=0.0, description="Constant angular bias (radians): 2-D a counter-clockwise "
         "rotation; 3-D a rotation toward +e3 (toward +e1 for bearings within 25.8 degrees of "
         "the e3 axis).")

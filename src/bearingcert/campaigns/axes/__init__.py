@@ -2,10 +2,12 @@
 
 :data:`AXES` lists them in record order; the plan, the worker, the store and the report
 iterate over it. Adding a dimension is a module here with its :class:`Axis` and its entry
-in the registry (:func:`register`; a built-in axis is registered below). :data:`AXES`,
-:data:`MODEL_AXES`, :data:`LEVEL_AXES` and :data:`MODEL_FIELDS` are live views of the
-registry: an axis registered later (a plug-in, a test) is seen wherever they are iterated,
-and a campaign ships it to its Dask workers (:func:`user_axes`, :func:`ensure_axes`).
+in the registry (:func:`register`, which also declares the axis's keys of the spec's
+``campaign:`` section to :mod:`bearingcert.model.spec`; a built-in axis is registered
+below). :data:`AXES`, :data:`MODEL_AXES`, :data:`LEVEL_AXES` and :data:`MODEL_FIELDS` are
+live views of the registry: an axis registered later (a plug-in, a test) is seen wherever
+they are iterated, and a campaign ships it to its Dask workers (:func:`user_axes`,
+:func:`ensure_axes`).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from bearingcert.campaigns.axes.parameters import ParametersAxis, parameter_rang
 from bearingcert.campaigns.axes.radii import RadiiAxis
 from bearingcert.campaigns.axes.speeds import SpeedsAxis
 from bearingcert.errors import ArgumentError
+from bearingcert.model.spec import register_campaign_field, unregister_campaign_field
 
 __all__ = ["SLOTS", "Axis", "Column", "finite_or_none", "parameter_ranges", "RADII",
            "GAINS", "SPEEDS", "PARAMETERS", "IMPLEMENTATION", "AXES", "MODEL_AXES",
@@ -59,7 +62,8 @@ class _View(Sequence[Any]):
 
 def register(axis: Axis) -> Axis:
     """Register an axis after the registered ones (its columns follow theirs in each slot; a
-    model axis varies slowest of the model axes).
+    model axis varies slowest of the model axes) and declare its keys of the ``campaign:``
+    section (:attr:`~bearingcert.campaigns.axes.base.Axis.spec_fields`).
 
     Parameters
     ----------
@@ -74,16 +78,24 @@ def register(axis: Axis) -> Axis:
     Raises
     ------
     ArgumentError
-        When an axis of that name is registered.
+        When an axis of that name is registered, or one of its keys is declared already.
     """
     if any(a.name == axis.name for a in _REGISTRY):
         raise ArgumentError(f"a campaign axis named {axis.name!r} is registered already")
+    declared: list[str] = []
+    try:
+        for field in axis.spec_fields:
+            declared.append(register_campaign_field(field).name)
+    except ArgumentError:
+        for name in declared:
+            unregister_campaign_field(name)
+        raise
     _REGISTRY.append(axis)
     return axis
 
 
 def unregister(axis: Axis) -> None:
-    """Remove a registered axis.
+    """Remove a registered axis and its keys of the ``campaign:`` section.
 
     Parameters
     ----------
@@ -91,6 +103,8 @@ def unregister(axis: Axis) -> None:
         The axis.
     """
     _REGISTRY.remove(axis)
+    for field in axis.spec_fields:
+        unregister_campaign_field(field.name)
 
 
 #: The radii (the innermost level axis).

@@ -1,15 +1,21 @@
 """The campaign axis: one object per dimension of a campaign's grid.
 
-An :class:`Axis` carries what a dimension adds to a campaign: the spec field its
-levels come from (:attr:`Axis.spec_field` of :class:`~bearingcert.model.spec.CampaignSpec`),
-its record columns (:class:`Column`, placed in one of the record's slots: ``start`` after
-``seed``, ``point`` after ``sampling``, ``run`` after ``bound_respected``), the values it
-writes into a sample's record, and its parts of a point's or a level's label in the
-summary, the report and the figures. A *model axis* (``kind = "model"``: gains, speeds,
-parameters) sets fields of a :class:`~bearingcert.campaigns.plan.ModelPoint`; the models
-are the product of the model axes, the first registered varying fastest. A *level axis*
-(``kind = "level"``: the radii, the implementation levels) splits a model's samples into
-levels. An override inherits its base method's docstring (its parameters documented once).
+An :class:`Axis` carries all a dimension adds to a campaign, so that adding one is its module
+(and its test): the keys of the spec's ``campaign:`` section its levels come from
+(:attr:`Axis.spec_fields`: each a :class:`~bearingcert.model.spec.CampaignField` with its
+pydantic type, default, description and check against the rest of the spec; registering the
+axis declares them to :mod:`bearingcert.model.spec`, which validates a spec file's section,
+its options' attributes and the JSON schema with them), its command-line options
+(:attr:`Axis.cli_options`, parsed by :meth:`Axis.from_cli`), its levels, its part of a
+model's plain data and of the worker's simulator key, its record columns (:class:`Column`,
+placed in one of the record's slots: ``start`` after ``seed``, ``point`` after ``sampling``,
+``run`` after ``bound_respected``), the values it writes into a sample's record, and its
+parts of a point's or a level's label in the summary, the report and the figures. A *model
+axis* (``kind = "model"``: gains, speeds, parameters) sets fields of a
+:class:`~bearingcert.campaigns.plan.ModelPoint`; the models are the product of the model
+axes, the first registered varying fastest. A *level axis* (``kind = "level"``: the radii,
+the implementation levels) splits a model's samples into levels. An override inherits its
+base method's docstring (its parameters documented once).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from typing import Any
 
 from bearingcert.errors import ArgumentError
 from bearingcert.jsonutil import dumps
+from bearingcert.model.spec import CampaignField
 
 __all__ = ["SLOTS", "Column", "CliOption", "Axis", "finite_or_none", "parse_floats"]
 
@@ -139,8 +146,10 @@ class Axis:
     ----------
     name : str
         The axis's name.
-    spec_field : str
-        The :class:`~bearingcert.model.spec.CampaignSpec` field its levels come from.
+    spec_fields : tuple of CampaignField
+        The keys of the spec's ``campaign:`` section its levels come from (attributes of the
+        options, keywords of :func:`~bearingcert.campaigns.spec.resolve_campaign`), declared
+        when the axis is registered.
     kind : str
         ``model`` (it sets :class:`~bearingcert.campaigns.plan.ModelPoint` fields) or
         ``level`` (it splits a model's samples into levels).
@@ -154,7 +163,7 @@ class Axis:
     """
 
     name: str = ""
-    spec_field: str = ""
+    spec_fields: tuple[CampaignField, ...] = ()
     kind: str = "model"
     columns: tuple[Column, ...] = ()
     fields: tuple[str, ...] = ()
@@ -201,8 +210,8 @@ class Axis:
         return {}
 
     def check(self, formation: Any, options: Any) -> None:
-        """Check the axis's options against the rest of the spec (beyond the spec model's own
-        checks, :func:`bearingcert.model.spec.check_campaign`).
+        """Check the resolved options against the formation (beyond the checks of its
+        :attr:`spec_fields`, :func:`bearingcert.model.formation.check_campaign`).
 
         Parameters
         ----------

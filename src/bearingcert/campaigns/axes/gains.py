@@ -3,13 +3,76 @@
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, PlainValidator, WithJsonSchema, model_validator
 
 from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
 from bearingcert.campaigns.sampling import gain_points
 from bearingcert.errors import ArgumentError
+from bearingcert.model.spec import CampaignField
 
-__all__ = ["GainsAxis", "parse_gains"]
+__all__ = ["GainAxis", "CampaignGainsSpec", "GainsAxis", "parse_gains"]
+
+
+def _gain_axis(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("must be a number, [lo, hi] or [lo, hi, k], not a boolean")
+    if isinstance(value, (int, float)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ValueError("must be a finite number >= 0")
+        return [float(value)]
+    if not isinstance(value, list) or not 1 <= len(value) <= 3:
+        raise ValueError("must be a number, [lo, hi] or [lo, hi, k]")
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ValueError("entries must be finite numbers >= 0")
+        out.append(float(v))
+    if len(out) >= 2 and out[0] > out[1]:
+        raise ValueError(f"interval [{out[0]:g}, {out[1]:g}]: lower end exceeds upper end")
+    if len(out) == 3 and not (out[2] == int(out[2]) and 1 <= out[2] <= 1000):
+        raise ValueError(f"the number of grid points k = {out[2]:g} must be an integer in 1..1000")
+    return out
+
+
+#: One gain's sweep: a value, a box side ``[lo, hi]`` (random points) or a grid ``[lo, hi, k]``.
+GainAxis = Annotated[list[float], PlainValidator(_gain_axis), WithJsonSchema({"anyOf": [
+    {"type": "number", "minimum": 0},
+    {"type": "array", "items": {"type": "number", "minimum": 0}, "minItems": 1,
+     "maxItems": 3}]})]
+
+
+class CampaignGainsSpec(BaseModel):
+    """The gains a campaign sweeps: a grid, or random points in a box.
+
+    Each axis is a value ``v`` (held fixed), a grid ``[lo, hi, k]`` (``k``
+    equally spaced values, ends included) or, with ``random``, a box side
+    ``[lo, hi]``.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    a: GainAxis = Field(description="Gain a: v, [lo, hi, k] (grid) or [lo, hi] (with random).")
+    b: GainAxis = Field(description="Gain b: v, [lo, hi, k] (grid) or [lo, hi] (with random).")
+    random: Annotated[int, Field(ge=1, le=100_000)] | None = Field(
+        default=None, description="Draw this many (a, b) points uniformly in the box instead of "
+        "a grid.")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CampaignGainsSpec:
+        for name in ("a", "b"):
+            axis = getattr(self, name)
+            if self.random is None and len(axis) == 2:
+                raise ValueError(f"{name} = [{axis[0]:g}, {axis[1]:g}]: give [lo, hi, k] for a "
+                                 "grid, or set 'random' to draw points in the box")
+            if self.random is not None and len(axis) == 3:
+                raise ValueError(f"{name}: a grid [lo, hi, k] cannot be combined with 'random' "
+                                 "(give [lo, hi])")
+        if self.a[0] <= 0:
+            raise ValueError("a must be positive (the lower end of its range is 0)")
+        return self
 
 
 def parse_gains(text: str, random: int | None = None) -> dict[str, Any]:
@@ -60,7 +123,9 @@ class GainsAxis(Axis):
     without a sweep."""
 
     name = "gains"
-    spec_field = "gains"
+    spec_fields = (CampaignField("gains", CampaignGainsSpec | None, Field(
+        default=None, description="Gain sweep; default the spec's gains only."),
+        after="sampling"),)
     kind = "model"
     columns = (Column("a", "float64"), Column("b", "float64"))
     fields = ("a", "b")

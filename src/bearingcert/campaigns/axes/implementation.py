@@ -5,16 +5,76 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
+from pydantic import BaseModel, ConfigDict, Field, StrictInt, model_validator
 
 from bearingcert.campaigns.axes.base import Axis, CliOption, Column, finite_or_none
 from bearingcert.campaigns.implemented import implementation_levels
 from bearingcert.errors import ArgumentError
 from bearingcert.formatting import number
+from bearingcert.model.spec import MAX_ANGLE, CampaignField, PositiveFloat
 
-__all__ = ["ImplementationAxis", "parse_implementation_axis"]
+__all__ = ["CampaignImplementationSpec", "ImplementationAxis", "parse_implementation_axis"]
+
+#: The most values of one implementation axis, and the most levels of their grid.
+_MAX_AXIS_VALUES, _MAX_IMPLEMENTATION_LEVELS = 100, 1000
+
+
+class CampaignImplementationSpec(BaseModel):
+    """The implementation parameters a campaign sweeps (``campaign: implementation:``).
+
+    Each listed field is an axis; the levels are the cartesian product of the
+    axes (``period`` slowest, then ``noise``, ``bias``, ``delay``,
+    ``saturation``), and each level is combined with every radius, gain
+    point, speed factor and parameter point. A field that is not listed takes
+    its value from the spec's ``implementation:`` section (or that section's
+    default). Every sample of a level runs the sampled-data loop
+    (:mod:`bearingcert.implementation`) instead of the continuous law; its
+    noise is seeded by the campaign's seed and the sample (the section's
+    ``seed`` is not used). With ``continuous``, the continuous law runs from
+    the same starts as well, as its own levels.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    period: Annotated[list[PositiveFloat], Field(min_length=1, max_length=_MAX_AXIS_VALUES)] \
+        | None = Field(default=None, description="Sample periods h (seconds).")
+    noise: Annotated[list[Annotated[float, Field(ge=0, le=MAX_ANGLE, allow_inf_nan=False)]],
+                     Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
+        default=None, description="Standard deviations of the bearings' angular error (radians).")
+    bias: Annotated[list[Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE,
+                                                allow_inf_nan=False)]],
+                    Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
+        default=None, description="Constant angular biases (radians).")
+    delay: Annotated[list[Annotated[StrictInt, Field(ge=0, le=100_000)]],
+                     Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
+        default=None, description="Measurement delays (whole samples).")
+    saturation: Annotated[list[PositiveFloat | None],
+                          Field(min_length=1, max_length=_MAX_AXIS_VALUES)] | None = Field(
+        default=None, description="Input bounds ||u_i|| <= saturation (null: none).")
+    substeps: Annotated[StrictInt, Field(ge=1, le=10_000)] | None = Field(
+        default=None, description="RK4 steps per period at every level (one value, not an "
+        "axis); default the implementation: section's.")
+    continuous: bool = Field(
+        default=False, description="Also run the continuous law from the same starts (the "
+        "reference the implementation levels are compared with).")
+
+    @model_validator(mode="after")
+    def _grid(self) -> CampaignImplementationSpec:
+        count = 1
+        for name in ("period", "noise", "bias", "delay", "saturation"):
+            values = getattr(self, name)
+            if values is None:
+                continue
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name}: the values must be distinct, got {values}")
+            count *= len(values)
+        if count > _MAX_IMPLEMENTATION_LEVELS:
+            raise ValueError(f"the grid has {count} levels, more than "
+                             f"{_MAX_IMPLEMENTATION_LEVELS}")
+        return self
 
 
 def _fmt(v: Any, digits: int = 4) -> str:
@@ -88,7 +148,10 @@ class ImplementationAxis(Axis):
     law's samples."""
 
     name = "implementation"
-    spec_field = "implementation"
+    spec_fields = (CampaignField("implementation", CampaignImplementationSpec | None, Field(
+        default=None, description="Sweep the implemented controller (sampled-data, noisy, "
+        "delayed, saturated): every level runs the sampled-data loop; null: the continuous "
+        "law.")),)
     kind = "level"
     columns = (Column("implementation", "int32"), Column("period", "float64"),
                Column("noise", "float64"), Column("bias", "float64"),

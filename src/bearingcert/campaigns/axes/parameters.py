@@ -4,12 +4,24 @@ parameter_sampling:``, ``--parameters``, ``--parameter-points``)."""
 from __future__ import annotations
 
 import json
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import Field
 
 from bearingcert.campaigns.axes.base import Axis, CliOption, Column
 from bearingcert.campaigns.sampling import parameter_points
+from bearingcert.model.spec import CampaignField
+from bearingcert.types import ParameterSampling
 
 __all__ = ["ParametersAxis", "parameter_ranges"]
+
+
+def _check_sampling(spec: Any, sampling: str) -> str | None:
+    """Sampling the parameters needs declared ``parameters``."""
+    if sampling != "nominal" and not spec.parameters:
+        return (f"parameter_sampling = '{sampling}' needs declared parameters (the spec has no "
+                "'parameters' section)")
+    return None
 
 
 def parameter_ranges(formation: Any) -> dict[str, tuple[float, float]]:
@@ -33,7 +45,14 @@ class ParametersAxis(Axis):
     stored as one ``param_<name>`` column per parameter."""
 
     name = "parameters"
-    spec_field = "parameter_sampling"
+    spec_fields = (
+        CampaignField("parameter_sampling", ParameterSampling, Field(
+            default="nominal", description="The dynamics parameters: the nominal values, a grid "
+            "over their ranges, or random points in them."), after="speed_factors",
+            check=_check_sampling),
+        CampaignField("parameter_points", Annotated[int, Field(ge=1, le=10_000)], Field(
+            default=3, description="Grid: values per parameter (ends included); random: "
+            "points."), after="parameter_sampling"))
     kind = "model"
     columns = (Column("parameters", "parameters"),)
     fields = ("parameters",)

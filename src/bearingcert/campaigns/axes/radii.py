@@ -3,11 +3,14 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import Field
 
 from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
 from bearingcert.campaigns.sampling import default_radii
 from bearingcert.errors import ArgumentError
+from bearingcert.model.spec import CampaignField, PositiveFloat
 
 __all__ = ["RadiiAxis"]
 
@@ -16,7 +19,17 @@ class RadiiAxis(Axis):
     """The radii: given, or spread up to ``max_radius_factor`` times the reference radius."""
 
     name = "radii"
-    spec_field = "radii"
+    spec_fields = (
+        CampaignField("radii", Annotated[list[PositiveFloat], Field(min_length=1,
+                                                                    max_length=1000)] | None,
+                      Field(default=None, description="Radii ||e(0)||; default: 'levels' radii "
+                            "evenly spaced up to max_radius_factor times the certified "
+                            "radius."), after="samples"),
+        CampaignField("levels", Annotated[int, Field(ge=1, le=1000)], Field(
+            default=8, description="Number of automatic radii."), after="radii"),
+        CampaignField("max_radius_factor", PositiveFloat, Field(
+            default=2.0, description="The automatic radii reach this multiple of the certified "
+            "radius (the geometric limit when nothing is certified)."), after="levels"))
     kind = "level"
     columns = (Column("radius_index", "int32", "start"), Column("radius", "float64", "start"))
     cli_options = (

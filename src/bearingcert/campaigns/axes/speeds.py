@@ -3,18 +3,32 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import Field
 
 from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
+from bearingcert.model.spec import CampaignField, NonNegativeFloat
 
 __all__ = ["SpeedsAxis"]
+
+
+def _check_speeds(spec: Any, factors: list[float]) -> str | None:
+    """Factors other than 1 need moving leaders (they scale ``v(t)``)."""
+    if spec.leaders.velocity is None and list(factors) != [1.0]:
+        return ("speed factors scale the leaders' velocity: this spec's leaders are fixed "
+                "(leaders.velocity is null), so the only factor is 1")
+    return None
 
 
 class SpeedsAxis(Axis):
     """The leader-speed factors (1 alone without a sweep)."""
 
     name = "speeds"
-    spec_field = "speed_factors"
+    spec_fields = (CampaignField(
+        "speed_factors", Annotated[list[NonNegativeFloat], Field(min_length=1, max_length=1000)],
+        Field(default_factory=lambda: [1.0], description="Factors on the leaders' velocity "
+              "v(t) (moving leaders only)."), after="gains", check=_check_speeds),)
     kind = "model"
     columns = (Column("speed", "float64"),)
     fields = ("speed",)

@@ -12,7 +12,7 @@ from fractions import Fraction
 
 from bearingcert.errors import SpecError
 from bearingcert.model.formation.values import _enclosure, _square
-from bearingcert.model.spec import FormationSpec
+from bearingcert.model.spec import FormationSpec, campaign_fields
 
 __all__ = ["check_campaign", "check_initial_claims"]
 
@@ -151,8 +151,10 @@ def check_initial_claims(spec: FormationSpec) -> None:
 def check_campaign(spec: FormationSpec) -> None:
     """Refuse a ``campaign`` section that contradicts the rest of the spec.
 
-    Speed factors other than 1 need moving leaders (they scale ``v(t)``), and
-    sampling the dynamics parameters needs declared ``parameters``.
+    Each key an axis declares may carry its check against the rest of the spec
+    (:attr:`~bearingcert.model.spec.CampaignField.check`): speed factors other than 1 need
+    moving leaders (they scale ``v(t)``), and sampling the dynamics parameters needs
+    declared ``parameters``.
 
     Parameters
     ----------
@@ -162,7 +164,7 @@ def check_campaign(spec: FormationSpec) -> None:
     Raises
     ------
     SpecError
-        Naming ``campaign.speed_factors`` or ``campaign.parameter_sampling``.
+        Naming the key (``campaign.speed_factors``, ``campaign.parameter_sampling`` ...).
 
     Examples
     --------
@@ -177,11 +179,9 @@ def check_campaign(spec: FormationSpec) -> None:
     camp = spec.campaign
     if camp is None:
         return
-    if spec.leaders.velocity is None and list(camp.speed_factors) != [1.0]:
-        raise SpecError("speed factors scale the leaders' velocity: this spec's leaders are "
-                        "fixed (leaders.velocity is null), so the only factor is 1",
-                        field="campaign.speed_factors")
-    if camp.parameter_sampling != "nominal" and not spec.parameters:
-        raise SpecError(f"parameter_sampling = '{camp.parameter_sampling}' needs declared "
-                        "parameters (the spec has no 'parameters' section)",
-                        field="campaign.parameter_sampling")
+    for field in campaign_fields():
+        if field.check is None or not hasattr(camp, field.name):  # options built before it
+            continue
+        problem = field.check(spec, getattr(camp, field.name))
+        if problem is not None:
+            raise SpecError(problem, field=f"campaign.{field.name}")
