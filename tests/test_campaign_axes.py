@@ -5,9 +5,13 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import re
+from typing import Annotated
 
 import numpy as np
 import pytest
+import yaml
+from pydantic import Field
 
 from bearingcert.campaigns import axes as axes_mod
 from bearingcert.campaigns import store as store_mod
@@ -19,7 +23,7 @@ from bearingcert.campaigns.sampling import gain_points, parameter_points
 from bearingcert.campaigns.spec import resolve_campaign
 from bearingcert.errors import ArgumentError
 from bearingcert.model import load_formation
-from bearingcert.model.spec import CampaignSpec
+from bearingcert.model.spec import CampaignField, CampaignSpec, PositiveFloat
 
 #: The record's columns as they were written out by hand before the axes (the Parquet schema
 #: of every stored campaign: it must not change).
@@ -144,25 +148,34 @@ def test_resolve_campaign_runs_every_axis_check(monkeypatch):
 
 
 
+def _check_bound_scales(spec, factors):
+    # a toy's check against the rest of the spec: a factor other than 1 needs a bound to scale
+    if spec.bound is None and list(factors) != [1.0]:
+        return "bound scales scale psitilde: this spec has no bound"
+    return None
+
+
 class _BoundScale(Axis):
     """A toy model axis, defined here and nowhere in the package: a factor on the bound
-    ``psitilde(t)``, which the compensated law (3) feeds back (``b psitilde^2 xi / ||xi||^2``)."""
+    ``psitilde(t)``, which the compensated law (3) feeds back (``b psitilde^2 xi / ||xi||^2``).
+    Its levels are its own key of the ``campaign:`` section, ``bound_scales``."""
 
     name = "bound_scale"
     kind = "model"
+    spec_fields = (CampaignField(
+        "bound_scales", Annotated[list[PositiveFloat], Field(min_length=1, max_length=10)],
+        Field(default_factory=lambda: [1.0], description="Factors on psitilde."),
+        check=_check_bound_scales),)
     columns = (Column("bound_scale", "float64"),)
     fields = ("bound_scale",)
     affects_proof = True
     cli_options = (CliOption("bound_scales", str | None, "Factors on psitilde."),)
 
-    def __init__(self, values):
-        self.values = tuple(float(v) for v in values)
-
     def nominal(self, formation):
         return {"bound_scale": 1.0}
 
     def model_values(self, formation, options):
-        return [{"bound_scale": v} for v in self.values]
+        return [{"bound_scale": float(v)} for v in options.bound_scales]
 
     def apply(self, spec, model):
         spec["bound"] = f"({spec['bound']})*({float(model['bound_scale'])!r})"
@@ -171,16 +184,23 @@ class _BoundScale(Axis):
         return {"bound_scale": float(job["model"]["bound_scale"])}
 
     def from_cli(self, values, options):
-        # a toy: its values live on the axis (a real one reads a CampaignSpec field)
-        if values["bound_scales"] is not None:
-            self.values = tuple(parse_floats(values["bound_scales"], "bound scale"))
-        return options, {}
+        text = values["bound_scales"]
+        return options, {"bound_scales": None if text is None
+                         else parse_floats(text, "bound scale")}
 
     def point_parts(self, plan, point, verbose):
         return [f"psitilde x{point.bound_scale:g}"]
 
     def varies(self, plan):
         return len({m.bound_scale for m in plan.models}) > 1
+
+
+def _toy_spec(path, **campaign):
+    """The shipped square with a campaign section (its toy key among them) as a YAML file."""
+    data = load_formation("square").spec.model_dump(mode="json", exclude_none=True)
+    data["campaign"] = campaign
+    path.write_text(yaml.safe_dump(data))
+    return path
 
 
 @contextlib.contextmanager
@@ -195,7 +215,7 @@ def axes_mod_without(axis):
 
 @pytest.fixture
 def bound_scale():
-    axis = axes_mod.register(_BoundScale((1.0, 4.0)))
+    axis = axes_mod.register(_BoundScale())
     try:
         yield axis
     finally:
@@ -214,7 +234,9 @@ def test_a_model_axis_defined_outside_the_package_runs_a_campaign(bound_scale, t
 
     f = load_formation("square")
     opts = dict(samples=2, radii=[0.6], horizon=2.0, seed=3)
-    r = campaign(f, scheduler="none", out=tmp_path, **opts)
+    spec = load_formation(_toy_spec(tmp_path / "square.yaml", bound_scales=[1, 4], **opts))
+    assert spec.spec.campaign.bound_scales == [1.0, 4.0]
+    r = campaign(spec, scheduler="none", out=tmp_path)
     models = r.plan.models
     assert [m.bound_scale for m in models] == [1.0, 4.0]          # varies slowest
     assert [m.to_dict() for m in models] == [
@@ -223,6 +245,8 @@ def test_a_model_axis_defined_outside_the_package_runs_a_campaign(bound_scale, t
     assert models[0].proof_key() != models[1].proof_key()
     plan_file = json.loads((tmp_path / "square" / "campaign-plan.json").read_text())
     assert [m["bound_scale"] for m in plan_file["models"]] == [1.0, 4.0]
+    assert plan_file["options"]["bound_scales"] == [1.0, 4.0]
+    assert list(plan_file["options"])[-1] == "bound_scales"      # a new key goes at the end
     assert [m.bound_scale for m in CampaignPlan.from_dict(plan_file).models] == [1.0, 4.0]
     assert [lv.bound_scale for lv in r.levels] == [1.0, 4.0]
     assert r.levels[1].to_dict()["bound_scale"] == 4.0
@@ -259,27 +283,89 @@ def test_a_model_axis_defined_outside_the_package_brings_its_cli_option(bound_sc
     app.callback()(lambda: None)
     campaign_cmds.register(app)
     assert "--bound-scales" in CliRunner().invoke(app, ["campaign", "--help"]).stdout
-    res = CliRunner().invoke(app, ["campaign", "square", "--samples", "2", "--radius", "0.6",
-                                   "--horizon", "2", "--bound-scales", "2,3", "--scheduler",
-                                   "none", "--out", str(tmp_path), "--no-report", "--json"])
+    path = _toy_spec(tmp_path / "square.yaml", bound_scales=[1, 4], samples=2, horizon=2.0)
+    run = ["--radius", "0.6", "--scheduler", "none", "--no-report", "--json"]
+    res = CliRunner().invoke(app, ["campaign", str(path), *run, "--out", str(tmp_path / "a")])
     assert res.exit_code == 0, res.output
     doc = json.loads(res.stdout)
-    assert [m["bound_scale"] for m in doc["models"]] == [2.0, 3.0]
+    assert [m["bound_scale"] for m in doc["models"]] == [1.0, 4.0]   # the spec's key
+    assert doc["options"]["bound_scales"] == [1.0, 4.0]
+    res = CliRunner().invoke(app, ["campaign", str(path), *run, "--bound-scales", "2,3",
+                                   "--out", str(tmp_path / "b")])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    assert [m["bound_scale"] for m in doc["models"]] == [2.0, 3.0]   # the option wins
     assert [lv["bound_scale"] for lv in doc["levels"]] == [2.0, 3.0]
     bad = CliRunner().invoke(app, ["campaign", "square", "--bound-scales", "1,x",
                                    "--scheduler", "none", "--out", str(tmp_path / "bad")])
     assert bad.exit_code == 2 and "bound scale 'x' is not a number" in bad.output
 
 
-def test_a_model_axis_defined_outside_the_package_runs_on_dask_workers(bound_scale):
+@pytest.mark.parametrize("section,message", [
+    ({"bound_scales": [1, -4]}, "campaign.bound_scales[1]: must be greater than 0"),
+    ({"bound_scales": []}, "campaign.bound_scales: List should have at least 1 item"),
+    ({"bound_scale": [2]}, "campaign.bound_scale: unknown field (did you mean bound_scales?)"),
+])
+def test_a_bad_key_of_a_toy_axis_is_refused_when_the_spec_is_loaded(bound_scale, tmp_path,
+                                                                    section, message):
+    """The toy axis's key is validated with the section's own: one line naming the file and
+    the key, exit code 2, from ``validate`` (loading only) and ``campaign``."""
+    from typer.testing import CliRunner
+
+    from bearingcert.cli.app import app
+    from bearingcert.errors import SpecError
+
+    path = _toy_spec(tmp_path / "bad.yaml", **section)
+    with pytest.raises(SpecError, match=re.escape(message)):
+        load_formation(path)
+    for args in (["validate", str(path)],
+                 ["campaign", str(path), "--scheduler", "none", "--out", str(tmp_path)]):
+        res = CliRunner().invoke(app, args)
+        lines = res.stderr.strip().splitlines()
+        assert res.exit_code == 2 and len(lines) == 1, res.output
+        assert message in lines[0] and "bad.yaml" in lines[0] and "Traceback" not in res.output
+
+
+def test_a_toy_axis_key_is_checked_against_the_spec_documented_and_dropped(bound_scale,
+                                                                           tmp_path):
+    from bearingcert.errors import SpecError
+    from bearingcert.model.loader import formation_from_dict
+    from bearingcert.model.spec import campaign_model, spec_json_schema
+
+    data = load_formation("square").spec.model_dump(mode="json", exclude_none=True)
+    data.pop("bound")
+    data["campaign"] = {"bound_scales": [2.0]}
+    with pytest.raises(SpecError, match=r"campaign\.bound_scales: bound scales scale psitilde"):
+        formation_from_dict(data, "no-bound.yaml")
+    data["campaign"] = {"bound_scales": [1.0]}
+    assert formation_from_dict(data).spec.campaign.bound_scales == [1.0]
+    # the options and resolve_campaign know the key; the JSON schema documents it
+    assert CampaignSpec().bound_scales == [1.0]
+    assert resolve_campaign(load_formation("square"), bound_scales=[3]).bound_scales == [3.0]
+    with pytest.raises(ArgumentError, match="'bound_scales.0' = 0: must be greater than 0"):
+        resolve_campaign(load_formation("square"), bound_scales=[0])
+    props = spec_json_schema()["$defs"]["CampaignSpec"]["properties"]
+    assert props["bound_scales"]["description"] == "Factors on psitilde."
+    assert list(props)[-1] == "bound_scales"
+    with axes_mod_without(bound_scale):
+        assert "bound_scales" not in campaign_model().model_fields
+        assert "bound_scales" not in spec_json_schema()["$defs"]["CampaignSpec"]["properties"]
+        with pytest.raises(SpecError, match="campaign.bound_scales: unknown field"):
+            load_formation(_toy_spec(tmp_path / "x.yaml", bound_scales=[2]))
+        with pytest.raises(ArgumentError, match="unknown campaign option 'bound_scales'"):
+            resolve_campaign(load_formation("square"), bound_scales=[3])
+
+
+def test_a_model_axis_defined_outside_the_package_runs_on_dask_workers(bound_scale, tmp_path):
     """Dask workers are spawned processes that never imported this module: the campaign ships
     the axes registered beyond the built-in ones with every batch (as it ships the laws), and
     the records on a LocalCluster are the in-process ones (a worker that missed the axis would
     simulate the factor-1 model twice and lack its column)."""
     assert axes_mod.user_axes() == (bound_scale,)
-    small = {"samples": 2, "radii": [0.6], "horizon": 2.0, "batch_size": 1}
-    here = campaign_api("square", scheduler="none", **small)
-    there = campaign_api("square", scheduler="local", workers=1, **small)
+    path = _toy_spec(tmp_path / "square.yaml", bound_scales=[1, 4], samples=2, radii=[0.6],
+                     horizon=2.0, batch_size=1)
+    here = campaign_api(path, scheduler="none")
+    there = campaign_api(path, scheduler="local", workers=1)
     strip = [{k: v for k, v in r.items() if k != "wall_time_s"} for r in there.records]
     assert [r["bound_scale"] for r in strip] == [1.0, 1.0, 4.0, 4.0]
     assert strip == [dict(r) for r in here.records]
