@@ -233,9 +233,8 @@ def enclose_transient(
         sliding-aware step off.
     frames : {"fresh", "cheaper"}
         The plain step's coordinates: a fresh eigenbasis of the Jacobian at every step, or
-        (``cheaper``) the previous frame kept where a fresh one, aligned to it
-        (:func:`~bearingcert.proofs.prefix.steps.align_basis`), would widen the box more by the
-        wrapping of the error carried into it (docs/theory.md section 16.8). A choice of
+        (``cheaper``) the previous frame kept where a fresh one would widen the box more by
+        the wrapping of the error carried into it (docs/theory.md section 16.8). A choice of
         coordinates: both are proofs.
 
     Returns
@@ -307,23 +306,20 @@ def enclose_transient(
                 done = True
         else:
             start = frame.take(B, mags) if mixed is not None else E
-            step_frame = frame  # the frame E1 is in (taken over only when the step is)
+            # the frames to try, the first that proves the step is kept (E1 is in it)
             order = [(frame, start)]
             if N > 1 and refresh:
                 # a fresh eigenbasis at the step's middle: the stiff directions decouple;
-                # carrying the error into it wraps it, so it is taken first only where the
-                # old frame's coupling would cost more (a float estimate: a choice)
+                # carrying the error into it wraps it, so with frames="cheaper" it comes
+                # second where the old frame's coupling costs less (a float estimate)
                 Jm = fld.jacobian(0.5 * (t0 + t1), 0.5 * (x0 + x1))
-                Vn = eigenbasis(Jm, like=frame.V if frames == "cheaper" else None)
+                Vn = eigenbasis(Jm)
                 if Vn is not None:
                     new = _Frame(Vn)
                     moved = new.take(B, mags) if mixed is not None else new.transfer(frame, E)
-                    fresh = (new, moved)
-                    if mixed is not None or frames == "fresh" or not _stale_is_cheaper(frame.V, Vn, Jm, E, moved,
-                                                                  hh):
-                        order.insert(0, fresh)
-                    else:
-                        order.append(fresh)
+                    stale_first = (frames == "cheaper" and mixed is None
+                                   and _stale_is_cheaper(frame.V, Vn, Jm, E, moved, hh))
+                    order.insert(len(order) if stale_first else 0, (new, moved))
             for fr, st in order:
                 done = _step(fld, fr, st, t0, t1, x0, x1)
                 if done is not None:

@@ -215,7 +215,7 @@ def centre_defect(fld: ClosedLoopField, t0: float, t1: float, x0: FloatArray, x1
                   q3=Q3, curve=(cm, d1, d2, d3))
 
 
-def eigenbasis(J: FloatArray, like: FloatArray | None = None) -> FloatArray | None:
+def eigenbasis(J: FloatArray) -> FloatArray | None:
     """A real eigenbasis of ``J`` (real and imaginary parts for complex pairs), or None.
 
     Floats only: a choice of coordinates, never a proof step.
@@ -224,22 +224,11 @@ def eigenbasis(J: FloatArray, like: FloatArray | None = None) -> FloatArray | No
     ----------
     J : ndarray, shape (N, N)
         The matrix.
-    like : ndarray, shape (N, N), optional
-        A previous basis to resemble (see :func:`align_basis`): the error carried from it
-        into the new one is then wrapped as little as the new eigenvectors allow.
 
     Returns
     -------
     ndarray or None
         Unit columns, None when not finite or worse conditioned than ``1e8``.
-
-    Examples
-    --------
-    >>> J = np.array([[-1.0, 2.0], [-2.0, -1.0]])          # eigenvalues -1 +- 2i
-    >>> V = eigenbasis(J)
-    >>> W = eigenbasis(J + 1e-9, like=V)
-    >>> bool(np.abs(np.linalg.solve(W, V) - np.eye(2)).max() < 1e-6)
-    True
     """
     if not np.isfinite(J).all():
         return None
@@ -249,7 +238,6 @@ def eigenbasis(J: FloatArray, like: FloatArray | None = None) -> FloatArray | No
         return None
     N = len(w)
     out = np.empty((N, N))
-    blocks: list[tuple[int, ...]] = []
     k = 0
     done = np.zeros(N, dtype=bool)
     for i in range(N):
@@ -258,7 +246,6 @@ def eigenbasis(J: FloatArray, like: FloatArray | None = None) -> FloatArray | No
         if abs(w[i].imag) <= 1e-12 * max(1.0, abs(w[i])):
             out[:, k] = V[:, i].real
             done[i] = True
-            blocks.append((k,))
             k += 1
         else:
             out[:, k] = V[:, i].real
@@ -266,87 +253,15 @@ def eigenbasis(J: FloatArray, like: FloatArray | None = None) -> FloatArray | No
             done[i] = True
             partner = np.argmin(np.abs(w - np.conj(w[i])) + done * 1e300)
             done[partner] = True
-            blocks.append((k, k + 1))
             k += 2
         if k >= N:
             break
     if k != N:
         return None
     out /= np.linalg.norm(out, axis=0)
-    if like is not None and np.shape(like) == out.shape:
-        out = align_basis(out, blocks, np.asarray(like, dtype=float))
     if not np.isfinite(out).all() or np.linalg.cond(out) > 1e8:
         return None
     return out
-
-
-def align_basis(V: FloatArray, blocks: list[tuple[int, ...]], like: FloatArray) -> FloatArray:
-    """The basis ``V`` made to resemble ``like`` within its freedom: the same subspaces.
-
-    An eigenvector's sign, a complex pair's phase (its real and imaginary parts turn by an
-    angle in their plane) and the order of the columns are free; each block of ``V`` is
-    matched to the columns of ``like`` it is closest to (in the coordinates of ``like``),
-    turned and signed to make those coordinates as close to the identity's as it can, and
-    put in their places. Then ``like^{-1} V`` is nearly a diagonal of ones where the
-    eigenvectors moved little, and carrying an error box from ``like`` into ``V`` (the
-    transfer ``|V^{-1} like| E``) wraps it little. Floats only: a choice of coordinates.
-
-    Parameters
-    ----------
-    V : ndarray, shape (N, N)
-        The new basis (unit columns).
-    blocks : list of tuple of int
-        Its columns by eigenvalue: ``(k,)`` for a real one, ``(k, k + 1)`` for the real and
-        imaginary parts of a complex pair.
-    like : ndarray, shape (N, N)
-        The basis to resemble.
-
-    Returns
-    -------
-    ndarray, shape (N, N)
-
-    Examples
-    --------
-    >>> V = np.array([[0.0, 1.0], [1.0, 0.0]])
-    >>> align_basis(V, [(0,), (1,)], -np.eye(2))
-    array([[-1., -0.],
-           [-0., -1.]])
-    """
-    N = V.shape[0]
-    try:
-        C = np.linalg.solve(like, V)      # the new columns in the old coordinates
-    except np.linalg.LinAlgError:
-        return V
-    free = list(range(N))
-    placed: dict[int, FloatArray] = {}
-    # the blocks that resemble an old column most are placed first
-    for blk in sorted(blocks, key=lambda b: -float(np.max(np.abs(C[:, list(b)])))):
-        cols = C[:, list(blk)]
-        if len(blk) == 1:
-            j = max(free, key=lambda r: abs(cols[r, 0]))
-            sign = 1.0 if cols[j, 0] >= 0 else -1.0
-            placed[j] = sign * V[:, blk[0]]
-            free.remove(j)
-            continue
-        a, b = V[:, blk[0]], V[:, blk[1]]
-        ca, cb = cols[:, 0], cols[:, 1]
-        best = None
-        for p in free:
-            for q in free:
-                if p == q:
-                    continue
-                for conj in (1.0, -1.0):   # (a, b) or (a, -b): the pair's conjugate
-                    phi = math.atan2(ca[q] - conj * cb[p], ca[p] + conj * cb[q])
-                    score = math.hypot(ca[q] - conj * cb[p], ca[p] + conj * cb[q])
-                    if best is None or score > best[0]:
-                        best = (score, p, q, conj, phi)
-        _, p, q, conj, phi = best
-        c, s_ = math.cos(phi), math.sin(phi)
-        placed[p] = c * a - s_ * conj * b
-        placed[q] = s_ * a + c * conj * b
-        free.remove(p)
-        free.remove(q)
-    return np.column_stack([placed[j] for j in range(N)])
 
 
 def supersolution(M: FloatArray, g: FloatArray, E0: FloatArray, h: float, hb: arb
