@@ -275,14 +275,20 @@ def test_quadrature_tail_cannot_prove_what_depends_on_an_unbounded_position():
 def test_cas_call_inside_a_search_keeps_to_the_search_deadline():
     from bearingcert.symbolic.cas import search_time_budget
 
-    start = time.monotonic()
+    from bearingcert.symbolic.cas import search_clock, search_time_left
+
     with search_time_budget(0.5):
         with pytest.raises(CasFailure, match="timed out after 0.5"):
             cas_call(_slow_sympy, what="slow", budget=30.0)
-        time.sleep(0.6)
+        # the deadline counts this thread's CPU time: waiting spends none of it, work does
+        left = search_time_left()
+        time.sleep(0.2)
+        assert search_time_left() > left - 0.1
+        burn = search_clock()
+        while search_clock() - burn < 0.6:
+            sum(range(1000))
         with pytest.raises(CasFailure, match="search time budget ran out"):
             cas_call(lambda: 1, what="late")
-    assert time.monotonic() - start < 2.0
 
 
 def test_trigonometry_of_a_huge_argument_is_bounded_not_reduced():

@@ -514,18 +514,18 @@ def test_the_budget_counts_this_threads_effort_not_the_wall_clock():
     wall time, not effort, and the enclosure is the same as an unhindered one."""
     import time as _time
 
-    from bearingcert.proofs.prefix.enclosure import effort_seconds
+    from bearingcert.symbolic.cas import search_clock
     from bearingcert.proofs.prefix.field import closed_loop_field as clf
 
     x0 = np.array([1.0, 4.0])
     counted = clf(load_formation("triangle-far"))
     inner, calls = counted.f, []
     counted.f = lambda t, x: calls.append(t) or inner(t, x)
-    cpu = effort_seconds()
+    cpu = search_clock()
     free = enclose_transient(counted, x0, x0, 0.05, max_step=1e-3)
     # waking from a wait costs some CPU itself (measured: about 2.5 x the free run's effort
     # with 471 waits), hence the margin; the waits alone add up to twice the budget
-    budget = 6 * (effort_seconds() - cpu) + 0.5
+    budget = 6 * (search_clock() - cpu) + 0.5
     pause = 2 * budget / len(calls)
 
     slowed = clf(load_formation("triangle-far"))

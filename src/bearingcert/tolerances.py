@@ -159,9 +159,10 @@ MULTIPRECISION_TIME_BUDGET_S = 30.0
 #: not finish within it is "not proven" (inconclusive), never certified.
 PROOF_MAX_EVALUATIONS = 4000
 
-#: Wall time (seconds) of one rigorous search (an all-time branch and bound, a rigorous
-#: sup over t >= 0, a verified tail majorant) and of all of one certificate's searches
-#: together (:func:`bearingcert.symbolic.cas.search_time_budget`). Limits of effort,
+#: Effort (seconds of the thread's CPU time, :func:`bearingcert.symbolic.cas.search_clock`:
+#: a loaded machine does not move where it binds) of one rigorous search (an all-time branch
+#: and bound, a rigorous sup over t >= 0, a verified tail majorant) and of all of one
+#: certificate's searches together (:func:`bearingcert.symbolic.cas.search_time_budget`). Limits of effort,
 #: as PROOF_MAX_EVALUATIONS: a box is proved whatever the budget; a search cut short by
 #: the clock is "not proven" (a sup is then only looser, still rigorous), never certified.
 #: They bound the cost of expressions whose every interval evaluation is expensive

@@ -63,7 +63,7 @@ from bearingcert.tolerances import CAS_BUDGET_S, PROOF_SEARCH_TIME_S, PROOF_TIME
 from bearingcert.formatting import seconds
 
 __all__ = ["BUDGET_ENV", "PROOF_TIME_ENV", "CasFailure", "cas_budget", "cas_call",
-           "search_clock_paused",
+           "search_clock", "search_clock_paused",
            "certificate_time_budget", "current_budget",
            "out_of_search_time", "search_time_budget", "search_time_left"]
 
@@ -87,11 +87,34 @@ _DEADLINE: contextvars.ContextVar[float | None] = contextvars.ContextVar("proof_
                                                                           default=None)
 
 
+def search_clock() -> float:
+    """The clock of every search deadline: this thread's CPU time in seconds.
+
+    Not the wall clock: a search given 20 s gets the same effort whether the machine is idle
+    or three certificates share its two cores, so where a budget binds, and so what a
+    certificate says, does not depend on the machine's load (CI once saw a wall-time budget
+    stop the validated transient earlier in a loaded process). Work this thread waits for
+    (a computer-algebra call run in a forked child) is not counted; each such call keeps its
+    own wall-time limit (:func:`cas_call`).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import time
+    >>> t = search_clock(); time.sleep(0.05); search_clock() - t < 0.04
+    True
+    """
+    return time.thread_time()
+
+
 @contextlib.contextmanager
 def search_time_budget(seconds: float | None = None) -> Iterator[float]:
-    """Bound the wall time of the rigorous searches inside a ``with`` block.
+    """Bound the effort (:func:`search_clock`) of the rigorous searches inside a ``with`` block.
 
-    The deadline is ``now + seconds`` (default
+    The deadline is ``now + seconds`` of this thread's CPU time (default
     :data:`bearingcert.tolerances.PROOF_SEARCH_TIME_S`), or the enclosing
     block's when that is earlier: an inner search never outlives its caller's
     budget. A search that reaches it stops as when its evaluation budget runs
@@ -120,7 +143,7 @@ def search_time_budget(seconds: float | None = None) -> Iterator[float]:
     budget = PROOF_SEARCH_TIME_S if seconds is None else float(seconds)
     if not budget > 0:
         raise ValueError(f"a search time budget must be positive, not {seconds!r}")
-    mine = time.monotonic() + budget
+    mine = search_clock() + budget
     outer = _DEADLINE.get()
     token = _DEADLINE.set(mine if outer is None else min(outer, mine))
     try:
@@ -137,7 +160,7 @@ def search_time_left() -> float:
     float
     """
     deadline = _DEADLINE.get()
-    return math.inf if deadline is None else max(0.0, deadline - time.monotonic())
+    return math.inf if deadline is None else max(0.0, deadline - search_clock())
 
 
 @contextlib.contextmanager
@@ -170,11 +193,11 @@ def search_clock_paused() -> Iterator[None]:
     if deadline is None:
         yield
         return
-    start = time.monotonic()
+    start = search_clock()
     try:
         yield
     finally:
-        _DEADLINE.set(deadline + (time.monotonic() - start))
+        _DEADLINE.set(deadline + (search_clock() - start))
 
 
 def out_of_search_time() -> bool:
@@ -185,7 +208,7 @@ def out_of_search_time() -> bool:
     bool
     """
     deadline = _DEADLINE.get()
-    return deadline is not None and time.monotonic() >= deadline
+    return deadline is not None and search_clock() >= deadline
 
 
 class _CasTimeout(BaseException):

@@ -19,13 +19,12 @@ import numpy as np
 from flint import arb
 
 from bearingcert.proofs.pattern.certificate import PatternCertificate, pattern_certificate
-from bearingcert.proofs.prefix.enclosure import (PREFIX_METHOD, PrefixEnclosure,
-                                                 effort_seconds, enclose_transient)
+from bearingcert.proofs.prefix.enclosure import PREFIX_METHOD, PrefixEnclosure, enclose_transient
 from bearingcert.proofs.prefix.field import closed_loop_field
 from bearingcert.proofs.start import target_boxes
 from bearingcert.rounding import float_down, float_up
 from bearingcert.model.formation import Formation
-from bearingcert.symbolic.cas import search_time_left
+from bearingcert.symbolic.cas import search_clock, search_time_left
 from bearingcert.tolerances import (PREFIX_BALL_MARGIN, PREFIX_MAX_STEP, PREFIX_MAX_T,
                                     PREFIX_TIME_BUDGET_S)
 from bearingcert.types import FloatArray
@@ -208,13 +207,13 @@ def _switch_time(fld, formation: Formation, c0: FloatArray, aim: float,
     """The first time after which the numerical trajectory stays inside the ball ``aim``.
 
     A float computation that only chooses ``T`` (no proof step); it stops at ``deadline``
-    (:func:`~bearingcert.proofs.prefix.enclosure.effort_seconds`) with :class:`_OutOfTime`,
+    (:func:`~bearingcert.symbolic.cas.search_clock`) with :class:`_OutOfTime`,
     and a trajectory that fails or is not finite gives None.
     """
     from scipy.integrate import solve_ivp
 
     def f(t, x):
-        if effort_seconds() > deadline:
+        if search_clock() > deadline:
             raise _OutOfTime()
         return fld.f(t, x)
 
@@ -330,7 +329,7 @@ def _prefix_certificate(formation: Formation, pattern: PatternCertificate,
     if isinstance(got, str):
         return no(f"not attempted: the start is not proven ({got})")
     lo, hi = got
-    started = effort_seconds()
+    started = search_clock()
     fld = closed_loop_field(formation, a=a, b=b, eps=eps)
     aim = pattern.radius * (1 - PREFIX_BALL_MARGIN)
     c0 = 0.5 * (lo + hi)
@@ -341,14 +340,14 @@ def _prefix_certificate(formation: Formation, pattern: PatternCertificate,
                   aim=aim)
     T = max(T, 1e-6)
     enc = enclose_transient(fld, lo, hi, T, max_step=max_step,
-                            time_budget=max(time_budget - (effort_seconds() - started), 0.0))
+                            time_budget=max(time_budget - (search_clock() - started), 0.0))
     if not enc.complete and enc.sliding_tries:
         # the sliding-aware step (docs/theory.md 16.5) is a choice of coordinates: where it
         # stops, the plain step alone may reach further (a square start just beyond r_sigma
         # does); both are proofs, the enclosure that reaches further is kept (a run that
         # never tried sliding coordinates, as in 3-D, was the plain step already)
         plain = enclose_transient(fld, lo, hi, T, max_step=max_step, sliding=0.0,
-                                  time_budget=max(time_budget - (effort_seconds() - started),
+                                  time_budget=max(time_budget - (search_clock() - started),
                                                   0.0))
         if plain.complete or (plain.stopped_at or 0.0) > (enc.stopped_at or 0.0):
             enc = plain

@@ -40,30 +40,12 @@ from bearingcert.proofs.prefix.sliding import mixed_error, sliding_edges, slidin
 from bearingcert.proofs.prefix.steps import (centre_defect, edge_lower, eigenbasis,
                                              supersolution, upper)
 from bearingcert.errors import ArgumentError
+from bearingcert.symbolic.cas import search_clock
 from bearingcert.types import FloatArray, FrameChoice
 from bearingcert.tolerances import (PREFIX_CONTROL_STEP, PREFIX_CRAWL, PREFIX_INPUT_RATE,
                                     PREFIX_MAX_ATTEMPTS, PREFIX_SLIDING_XI, PREFIX_STEP_GROWTH)
 
-__all__ = ["PrefixEnclosure", "enclose_transient", "effort_seconds", "PREFIX_METHOD"]
-
-
-def effort_seconds() -> float:
-    """The clock of the transient's budgets: this thread's CPU time in seconds.
-
-    Not the wall clock: three certificates run side by side on two cores each get the same
-    effort as one alone, so where a budget binds (and so the certificate) does not depend on
-    the machine's load, nor on other threads of the process.
-
-    Returns
-    -------
-    float
-
-    Examples
-    --------
-    >>> t = effort_seconds(); _ = sum(range(10**5)); effort_seconds() >= t
-    True
-    """
-    return time.thread_time()
+__all__ = ["PrefixEnclosure", "enclose_transient", "PREFIX_METHOD"]
 
 #: Method name of the validated transient.
 PREFIX_METHOD = ("validated enclosure: cubic Hermite centre (SciPy Radau, rtol 1e-11), componentwise "
@@ -219,7 +201,7 @@ def enclose_transient(
     max_step, min_step : float
         Bounds of the validation step.
     time_budget : float
-        Budget in seconds of this thread's CPU time (:func:`effort_seconds`); the enclosure
+        Budget in seconds of this thread's CPU time (:func:`~bearingcert.symbolic.cas.search_clock`); the enclosure
         stops (not proven beyond) when spent: a safety net, measured in CPU time so that
         other processes on a loaded machine do not move where it binds.
     max_attempts : int
@@ -253,7 +235,7 @@ def enclose_transient(
     if frames not in ("fresh", "cheaper"):
         raise ArgumentError(f"frames must be 'fresh' or 'cheaper', not {frames!r}")
     started = time.perf_counter()
-    effort = effort_seconds()
+    effort = search_clock()
     lo0 = np.asarray(lo0, dtype=float)
     hi0 = np.asarray(hi0, dtype=float)
     N = lo0.size
@@ -281,12 +263,12 @@ def enclose_transient(
         if crawl is not None:
             stopped, reason = t0, crawl
             break
-        if effort_seconds() - effort > time_budget:
+        if search_clock() - effort > time_budget:
             stopped, reason = t0, f"budget spent ({time_budget:.0f} s) at t = {t0:.4g}"
             break
         got = centre.after(t0, h)
         if got is None:
-            spent = effort_seconds() - effort > time_budget
+            spent = search_clock() - effort > time_budget
             stopped, reason = t0, (f"budget spent ({time_budget:.3g} s) at t = {t0:.4g}" if spent
                                    else f"the numerical centre stopped at t = {t0:.4g}")
             break
@@ -451,7 +433,7 @@ class _Centre:
             return False
         end = min(self.start + self.chunk, self.T)
         def f(t: float, x: FloatArray) -> FloatArray:
-            if effort_seconds() > self.deadline:
+            if search_clock() > self.deadline:
                 raise _Spent()
             return self.fld.f(t, x)
 
