@@ -304,7 +304,9 @@ def test_an_upper_function_from_an_underestimated_force_is_refused():
     assert low < true
     assert not slope_gap_ok(low, v0, h, rate)
     got = sliding.normal_upper(v0, arb(_G), arb(_U), arb(_C), arb(_A), arb(_EPS), 1, arb(h))
-    assert got is not None and got[0] >= true * (1 - 1e-9) > low
+    # its pieces (16 first, comparison._SUBSTEPS) end below a one-piece implicit guess with
+    # the true force: the first-order loss of one piece's slope is what they cut
+    assert got is not None and low < true and got[0] < true
     # and it is above the scalar equation's own solution (50 digits, mpmath odefun), tightly
     with mm.workdps(50):
         def rhs(t, v):
@@ -312,7 +314,7 @@ def test_an_upper_function_from_an_underestimated_force_is_refused():
             w = 2 - 2 * mm.sqrt(1 - s_ * s_)
             return -(_A + _C / (w + mm.mpf(_EPS))) * s_ + _G
         exact = float(mm.odefun(rhs, 0, mm.mpf(v0))(mm.mpf(h)))
-    assert exact <= got[0] < 1.1 * exact
+    assert exact <= got[0] < 1.01 * exact
 
 
 def slope_gap_ok(v1, v0, h, rate):

@@ -23,8 +23,11 @@ from bearingcert.proofs.prefix.steps import upper
 __all__ = ["w_of_sine", "tangential_gain", "own_rate", "slope_gap", "normal_upper",
            "normal_lower"]
 
-#: Substep counts tried by the scalar comparison (a piecewise linear bound per step).
-_SUBSTEPS = (1, 4, 16, 64)
+#: Substep counts tried by the scalar comparison (a piecewise linear bound per step), in this
+#: order. Each piece's slope covers the rate over the whole piece, so a bound loses about the
+#: rate's change along a piece times its length: an error of first order in the step, 1/n of
+#: it with n pieces; hence 16 first (docs/theory.md 16.9, measured there).
+_SUBSTEPS = (16, 64, 4, 1)
 #: Pieces the segment of one substep is cut into for the ball sup of the right side.
 _PIECES = 6
 
