@@ -213,13 +213,20 @@ def axes_mod_without(axis):
         axes_mod.register(axis)
 
 
-@pytest.fixture
-def bound_scale():
-    axis = axes_mod.register(_BoundScale())
+@contextlib.contextmanager
+def _registered(axis):
+    """The registry with ``axis`` for a while."""
+    axes_mod.register(axis)
     try:
         yield axis
     finally:
         axes_mod.unregister(axis)
+
+
+@pytest.fixture
+def bound_scale():
+    with _registered(_BoundScale()) as axis:
+        yield axis
 
 
 def test_a_model_axis_defined_outside_the_package_runs_a_campaign(bound_scale, tmp_path):
@@ -370,3 +377,83 @@ def test_a_model_axis_defined_outside_the_package_runs_on_dask_workers(bound_sca
     assert [r["bound_scale"] for r in strip] == [1.0, 1.0, 4.0, 4.0]
     assert strip == [dict(r) for r in here.records]
     assert here.records[2]["final_error"] != here.records[0]["final_error"]
+
+
+class _Replica(Axis):
+    """A toy level axis, defined here and nowhere in the package: every model's samples run
+    ``replicas`` times (the same seeded starts), each replica its own levels. Its levels are
+    its own key of the ``campaign:`` section, ``replicas``."""
+
+    name = "replica"
+    kind = "level"
+    spec_fields = (CampaignField("replicas", Annotated[int, Field(ge=1, le=10)],
+                                 Field(default=1, description="Runs of every start.")),)
+    columns = (Column("replica", "int32", "start"),)
+    fields = ("replica",)
+
+    def plan_levels(self, formation, options, settings, reference):
+        return tuple(range(options.replicas))
+
+    def level_values(self, options, levels):
+        return [{"replica": k} for k in levels]
+
+    def hash_part(self, values):
+        return {} if len(values) == 1 else {"replicas": len(values)}
+
+    def record(self, job, sample):
+        return {"replica": int(job["level"]["replica"])}
+
+    def level_parts(self, plan, level):
+        return [f"replica {level.replica}"]
+
+
+@pytest.fixture
+def replica():
+    with _registered(_Replica()) as axis:
+        yield axis
+
+
+def test_a_level_axis_defined_outside_the_package_runs_a_campaign(replica, tmp_path):
+    """A new level dimension is its Axis alone: registered from this module, its values reach
+    the plan's levels (the level axes' product, the radii fastest, each radius its share of
+    the samples), the plan's file and hash, the job, the records, the Parquet schema, the
+    summary and the level table; no source file names it, and without it the campaign is the
+    plain one (a second method: the same seeded starts run again)."""
+    import pyarrow.parquet as pq
+
+    from bearingcert.campaigns.axes import LEVEL_AXES
+
+    opts = dict(samples=3, radii=[0.3, 0.6], horizon=2.0, seed=3)
+    path = _toy_spec(tmp_path / "square.yaml", replicas=2, **opts)
+    r = campaign_api(path, scheduler="none", out=tmp_path)
+    assert tuple(LEVEL_AXES)[-1] is replica
+    assert [(lv.replica, lv.radius_index, lv.samples) for lv in r.plan.levels] == [
+        (0, 0, 2), (0, 1, 1), (1, 0, 2), (1, 1, 1)]
+    assert r.plan.levels[2].to_dict() == {"index": 2, "model": 0, "radius_index": 0,
+                                          "radius": 0.3, "samples": 2, "implementation": None,
+                                          "replica": 1}
+    plan_file = json.loads((tmp_path / "square" / "campaign-plan.json").read_text())
+    assert [lv["replica"] for lv in plan_file["levels"]] == [0, 0, 1, 1]
+    assert CampaignPlan.from_dict(plan_file).levels == r.plan.levels
+    assert r.plan.job(r.plan.batches[-1])["level"]["replica"] == 1
+    assert [x["replica"] for x in r.records] == [0, 0, 0, 1, 1, 1]
+    assert pq.read_table(tmp_path / "square" / "samples.parquet").column(
+        "replica").to_pylist() == [0, 0, 0, 1, 1, 1]
+    assert [lv.replica for lv in r.levels] == [0, 0, 1, 1]
+    assert [lv.to_dict()["replica"] for lv in r.levels] == [0, 0, 1, 1]
+    summary = json.loads((tmp_path / "square" / "campaign.json").read_text())
+    assert [lv["replica"] for lv in summary["levels"]] == [0, 0, 1, 1]
+    assert "replica 1" in (tmp_path / "square" / "campaign.html").read_text()
+    # the same seeded starts: a replica repeats the run to the last bit
+    first, second = r.records[:3], r.records[3:]
+    assert [x["x0"] for x in first] == [x["x0"] for x in second]
+    assert [x["final_error"] for x in first] == [x["final_error"] for x in second]
+    # one replica adds nothing: the plain campaign's levels and records
+    with axes_mod_without(replica):
+        plain = campaign_api(load_formation("square"), scheduler="none", **opts)
+        plain_levels = [lv.to_dict() for lv in plain.plan.levels]
+    one = campaign_api(_toy_spec(tmp_path / "one.yaml", replicas=1, **opts), scheduler="none")
+    assert [lv.to_dict() for lv in one.plan.levels] == [{**lv, "replica": 0}
+                                                        for lv in plain_levels]
+    assert [x["final_error"] for x in one.records] == [x["final_error"] for x in first] == [
+        x["final_error"] for x in plain.records]

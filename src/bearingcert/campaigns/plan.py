@@ -4,8 +4,10 @@
 data: the *models* (every parameter point x speed factor x gain point, in
 that nesting), the *implementation levels* (the sampled-data controllers of
 the ``implementation`` axis, :mod:`bearingcert.campaigns.implemented`;
-none without it), the radii, the *levels* (a model at one implementation
-level at one radius; ``samples`` starts each) and the *batches*
+none without it), the radii, the *levels* (a model at one value of every
+level axis: one implementation level, one radius; ``samples`` starts each;
+:class:`Level` holds one value per level axis as :class:`ModelPoint` does per
+model axis) and the *batches*
 (consecutive samples of one level, ``batch_size`` at most). It also
 decides, once, what the proof covers at every model
 (:mod:`bearingcert.campaigns.certified`). The plan's ``config_hash``
@@ -21,6 +23,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +31,7 @@ from typing import Any
 from bearingcert.campaigns.axes import (
     AXES,
     IMPLEMENTATION,
+    LEVEL_AXES,
     MODEL_AXES,
     RADII,
     parameter_ranges,
@@ -39,6 +43,7 @@ from bearingcert.campaigns.certified import (
     prove_model,
 )
 from bearingcert.campaigns.implemented import ImplementationLevel
+from bearingcert.campaigns.sampling import samples_per_radius  # noqa: F401 (re-export)
 from bearingcert.dynamics.laws import get_law
 from bearingcert.errors import ArgumentError
 from bearingcert.gains.apriori import ball_edge_data
@@ -67,8 +72,42 @@ PLAN_FORMAT = "bearingcert-campaign-plan-3"
 PLAN_FILE = "campaign-plan.json"
 
 
+class _AxisValues:
+    """What :class:`ModelPoint` and :class:`Level` share: one value per axis of their kind
+    (``_axes``, a live view of the registry), each axis's fields read as attributes."""
+
+    _axes: Sequence[Any] = ()
+
+    def __getattr__(self, name: str) -> Any:
+        # An axis's field (the object's own attributes are found before this is asked).
+        values = self.__dict__.get("values", {})
+        if not name.startswith("_"):
+            for axis in self._axes:
+                if name in axis.fields and axis.name in values:
+                    return values[axis.name][name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def value(self, axis: Any) -> dict[str, Any]:
+        """One axis's value.
+
+        Parameters
+        ----------
+        axis : Axis
+            The axis.
+
+        Returns
+        -------
+        dict
+            Its fields.
+        """
+        return self.values[axis.name]  # type: ignore[attr-defined]
+
+    def _fields_data(self, axes: Sequence[Any]) -> dict[str, Any]:
+        return {k: v for axis in axes for k, v in axis.to_data(self.value(axis)).items()}
+
+
 @dataclass(frozen=True)
-class ModelPoint:
+class ModelPoint(_AxisValues):
     """One point of the non-radius sweep: one value of every model axis.
 
     Each model axis's fields read as attributes (``point.a``, ``point.b`` of the gains,
@@ -85,29 +124,7 @@ class ModelPoint:
 
     index: int
     values: dict[str, dict[str, Any]] = field(default_factory=dict)
-
-    def __getattr__(self, name: str) -> Any:
-        # A model axis's field (the point's own attributes are found before this is asked).
-        if not name.startswith("_"):
-            for axis in MODEL_AXES:
-                if name in axis.fields and axis.name in self.values:
-                    return self.values[axis.name][name]
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-
-    def value(self, axis: Any) -> dict[str, Any]:
-        """One model axis's value.
-
-        Parameters
-        ----------
-        axis : Axis
-            The axis.
-
-        Returns
-        -------
-        dict
-            Its fields.
-        """
-        return self.values[axis.name]
+    _axes = MODEL_AXES
 
     def fields_data(self) -> dict[str, Any]:
         """Every model axis's fields as plain data, in the axes' order (:meth:`to_dict`
@@ -117,7 +134,7 @@ class ModelPoint:
         -------
         dict
         """
-        return {k: v for axis in MODEL_AXES for k, v in axis.to_data(self.value(axis)).items()}
+        return self._fields_data(MODEL_AXES)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the point as plain data: ``index``, then each model axis's fields
@@ -158,8 +175,13 @@ class ModelPoint:
 
 
 @dataclass(frozen=True)
-class Level:
-    """One radius at one model (and implementation level): the unit of the statistics.
+class Level(_AxisValues):
+    """One model at one value of every level axis (a radius, an implementation level ...): the
+    unit of the statistics.
+
+    Each level axis's fields read as attributes (``level.radius_index``, ``level.radius`` of
+    the radii, ``level.implementation`` of the implementation levels, None: the continuous
+    law; :data:`~bearingcert.campaigns.axes.LEVEL_AXES`).
 
     Attributes
     ----------
@@ -167,33 +189,61 @@ class Level:
         Its index in the plan.
     model : int
         The model's index.
-    radius_index : int
-        The radius's index.
-    radius : float
-        The radius ``||e(0)||`` (sphere) or its bound (ball).
     samples : int
         Starts drawn.
-    implementation : int or None
-        The implementation level's index (sampled-data runs); None: the continuous law.
+    values : dict of str to dict
+        Per level axis (by name), its value: its
+        :attr:`~bearingcert.campaigns.axes.base.Axis.fields` (``{"radius_index": 0,
+        "radius": 0.5}``).
     """
 
     index: int
     model: int
-    radius_index: int
-    radius: float
     samples: int
-    implementation: int | None = None
+    values: dict[str, dict[str, Any]] = field(default_factory=dict)
+    _axes = LEVEL_AXES
 
-    def to_dict(self) -> dict[str, Any]:
-        """Return the level as plain data.
+    def fields_data(self, slot: str | None = None) -> dict[str, Any]:
+        """The level axes' fields as plain data, in the axes' order.
+
+        Parameters
+        ----------
+        slot : str, optional
+            Only the axes of this :attr:`~bearingcert.campaigns.axes.base.Axis.level_slot`
+            (``start`` or ``end``); default every axis.
 
         Returns
         -------
         dict
         """
-        return {"index": self.index, "model": self.model, "radius_index": self.radius_index,
-                "radius": self.radius, "samples": self.samples,
-                "implementation": self.implementation}
+        return self._fields_data([a for a in LEVEL_AXES if slot in (None, a.level_slot)])
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the level as plain data: ``index``, ``model``, the ``start`` axes' fields,
+        ``samples``, the other axes' fields (``campaign-plan.json``, every batch's task).
+
+        Returns
+        -------
+        dict
+        """
+        return {"index": self.index, "model": self.model, **self.fields_data("start"),
+                "samples": self.samples, **self.fields_data("end")}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Level:
+        """Rebuild a level from :meth:`to_dict`'s data.
+
+        Parameters
+        ----------
+        data : dict
+            The plain data.
+
+        Returns
+        -------
+        Level
+        """
+        return cls(int(data["index"]), int(data["model"]), int(data["samples"]),
+                   {axis.name: axis.from_data(data) for axis in LEVEL_AXES})
 
 
 @dataclass(frozen=True)
@@ -377,7 +427,7 @@ class CampaignPlan:
             model_proofs=tuple(ModelProof(**p) for p in data["model_proofs"]),
             certificates=tuple(LevelCertificate.from_dict(c) for c in data["certificates"]),
             nominal=LevelCertificate.from_dict(data["nominal"]),
-            levels=tuple(Level(**lv) for lv in data["levels"]),
+            levels=tuple(Level.from_dict(lv) for lv in data["levels"]),
             batches=tuple(Batch(*b) for b in data["batches"]),
             parameter_names=tuple(data["parameter_names"]), config_hash=data["config_hash"],
             implementations=tuple(ImplementationLevel(**lv)
@@ -427,32 +477,6 @@ def level_formation(spec: dict[str, Any], model: dict[str, Any], settings: dict[
 
 def _hash(obj: Any) -> str:
     return hashlib.sha256(dumps(obj, indent=None).encode()).hexdigest()
-
-
-def samples_per_radius(samples: int, n_radii: int) -> tuple[int, ...]:
-    """Exactly ``samples`` spread over the radii as evenly as possible (the first get one more).
-
-    Parameters
-    ----------
-    samples : int
-        The samples per gain / speed / parameter point (and implementation level).
-    n_radii : int
-        The number of radii (at most ``samples``).
-
-    Returns
-    -------
-    tuple of int
-        Samples per radius; they add up to ``samples``.
-
-    Examples
-    --------
-    >>> samples_per_radius(20, 8)
-    (3, 3, 3, 3, 2, 2, 2, 2)
-    >>> samples_per_radius(7, 1)
-    (7,)
-    """
-    q, rem = divmod(int(samples), int(n_radii))
-    return tuple(q + (1 if k < rem else 0) for k in range(int(n_radii)))
 
 
 def plan_campaign(formation: Formation, options: CampaignSpec,
@@ -535,26 +559,34 @@ def plan_campaign(formation: Formation, options: CampaignSpec,
         kind = "the largest paper-style certified radius (conditional on no sliding)"
     else:
         reference, kind = nominal.radius, "the invariant ball's geometric limit r_sigma"
-    radii = RADII.radii(options, reference)
-    per_radius = samples_per_radius(options.samples, len(radii))
-    impls = IMPLEMENTATION.levels(formation, options, settings)
+    # every level axis's levels in the plan, and a model's cells: their product, the first
+    # level axis varying fastest, each axis taking its share of the samples
+    axis_levels = {axis.name: axis.plan_levels(formation, options, settings, reference)
+                   for axis in LEVEL_AXES}
+    level_axes = tuple(reversed(LEVEL_AXES))
+    values = [axis.level_values(options, axis_levels[axis.name]) for axis in level_axes]
+    cells: list[tuple[int, dict[str, dict[str, Any]]]] = []
+    for combo in itertools.product(*(list(enumerate(v)) for v in values)):
+        per = options.samples
+        for axis, (k, _), vals in zip(level_axes, combo, values):
+            per = axis.share(per, k, len(vals))
+        cells.append((per, {axis.name: value for axis, (_, value) in zip(level_axes, combo)}))
+    radii, impls = axis_levels[RADII.name], axis_levels[IMPLEMENTATION.name]
     levels: list[Level] = []
     batches: list[Batch] = []
     for m in models:
-        for impl in IMPLEMENTATION.cells(options, impls):
-            for ri, r in enumerate(radii):
-                per = per_radius[ri]
-                lv = Level(len(levels), m.index, ri, r, per,
-                           None if impl is None else impl.index)
-                levels.append(lv)
-                for start in range(0, per, options.batch_size):
-                    batches.append(Batch(len(batches), lv.index, start,
-                                         min(per, start + options.batch_size)))
-    # the radii and the models first (the order of the first plans), then every other level
-    # axis's part
+        for per, cell in cells:
+            lv = Level(len(levels), m.index, per, copy.deepcopy(cell))
+            levels.append(lv)
+            for start in range(0, per, options.batch_size):
+                batches.append(Batch(len(batches), lv.index, start,
+                                     min(per, start + options.batch_size)))
+    # the radii and the models first (the order of the first plans), then every level axis's
+    # part
     config = {"format": PLAN_FORMAT, "spec": spec, "options": options.model_dump(),
               "settings": sdict, "radii": list(radii), "models": [m.to_dict() for m in models]}
-    config.update(IMPLEMENTATION.hash_part(impls))
+    for axis in LEVEL_AXES:
+        config.update(axis.hash_part(axis_levels[axis.name]))
     config["lambda_lower"] = lambda_lower
     return CampaignPlan(
         name=formation.name, source=formation.source, sha256=formation.sha256, spec=spec,

@@ -37,14 +37,13 @@ def _with_intervals(summary: Any, *names: str) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class LevelSummary:
-    """The statistics of one level: one radius at one gain point, speed factor, parameter point.
+    """The statistics of one level: one radius (and implementation level) at one gain point,
+    speed factor, parameter point.
 
     Attributes
     ----------
-    index, model, radius_index : int
-        The level, its model and its radius in the plan.
-    radius : float
-        ``||e(0)||`` (sphere) or its bound (ball).
+    index, model : int
+        The level and its model in the plan.
     point : ModelPoint
         The level's model point (:class:`~bearingcert.campaigns.plan.ModelPoint`): its
         model axes' fields read as the summary's attributes too (``a``, ``b``, ``speed``,
@@ -78,16 +77,17 @@ class LevelSummary:
         The certified radius of the compensation-free ball at this level (proof).
     radius_paper, radius_sharpened : float
         The paper-style radii at this level (conditional on no sliding).
-    implementation : int or None
-        The implementation level (sampled-data runs); None: the continuous law.
+    level : Level
+        The plan's level (:class:`~bearingcert.campaigns.plan.Level`): its level axes'
+        fields read as the summary's attributes too (``radius_index``, ``radius``: ``||e(0)||``
+        (sphere) or its bound (ball), ``implementation``: the implementation level, None the
+        continuous law ...), and are its keys in :meth:`to_dict`.
     ultimate_error : dict
         Percentiles of the ultimate error (``max ||e||`` over the horizon's last part).
     """
 
     index: int
     model: int
-    radius_index: int
-    radius: float
     point: Any
     n: int
     converged: int
@@ -109,18 +109,25 @@ class LevelSummary:
     ball_limit: float | None
     radius_paper: float
     radius_sharpened: float
-    implementation: int | None = None
+    level: Any
     ultimate_error: dict[str, Any] = field(default_factory=dict)
 
     def __getattr__(self, name: str) -> Any:
-        # A model axis's field, from the point (the summary's own fields are found first).
-        if name.startswith("_") or name == "point":
+        # A level axis's field from the level, else a model axis's from the point (the
+        # summary's own fields are found first).
+        if name.startswith("_") or name in ("point", "level"):
             raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        return getattr(self.point, name)
+        try:
+            return getattr(self.level, name)
+        except AttributeError:
+            return getattr(self.point, name)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the level as JSON-ready data (``ci`` as ``[low, high]``; the point's
-        fields in its place, :meth:`~bearingcert.campaigns.plan.ModelPoint.fields_data`).
+        fields in its place, :meth:`~bearingcert.campaigns.plan.ModelPoint.fields_data`; the
+        level's ``start`` axes' fields after ``model``, its other axes' in its place,
+        :meth:`~bearingcert.campaigns.plan.Level.fields_data`: the layout of the first
+        campaigns).
 
         Returns
         -------
@@ -130,8 +137,12 @@ class LevelSummary:
         for f in dataclasses.fields(self):
             if f.name == "point":
                 out.update(self.point.fields_data())
+            elif f.name == "level":
+                out.update(copy.deepcopy(self.level.fields_data("end")))
             else:
                 out[f.name] = copy.deepcopy(getattr(self, f.name))
+            if f.name == "model":
+                out.update(copy.deepcopy(self.level.fields_data("start")))
         out["ci"] = list(self.ci)
         return to_jsonable(out)
 

@@ -1,4 +1,5 @@
-"""Deterministic, seeded sampling: starts around ``x*``, gain points, parameter points, radii.
+"""Deterministic, seeded sampling: starts around ``x*``, gain points, parameter points, radii
+(and the samples per radius).
 
 Every draw comes from its own :class:`numpy.random.SeedSequence` with the
 campaign's seed as entropy and a *spawn key* naming what is drawn, so a
@@ -55,6 +56,7 @@ __all__ = [
     "gain_points",
     "parameter_points",
     "default_radii",
+    "samples_per_radius",
 ]
 
 #: First spawn-key entry of the starts, the random gain points and the random parameter points.
@@ -282,3 +284,29 @@ def default_radii(reference: float, levels: int, factor: float) -> list[float]:
                             "give the radii")
     top = float(factor) * float(reference)
     return [top * (k + 1) / int(levels) for k in range(int(levels))]
+
+
+def samples_per_radius(samples: int, n_radii: int) -> tuple[int, ...]:
+    """Exactly ``samples`` spread over the radii as evenly as possible (the first get one more).
+
+    Parameters
+    ----------
+    samples : int
+        The samples per gain / speed / parameter point (and implementation level).
+    n_radii : int
+        The number of radii (at most ``samples``).
+
+    Returns
+    -------
+    tuple of int
+        Samples per radius; they add up to ``samples``.
+
+    Examples
+    --------
+    >>> samples_per_radius(20, 8)
+    (3, 3, 3, 3, 2, 2, 2, 2)
+    >>> samples_per_radius(7, 1)
+    (7,)
+    """
+    q, rem = divmod(int(samples), int(n_radii))
+    return tuple(q + (1 if k < rem else 0) for k in range(int(n_radii)))

@@ -160,8 +160,7 @@ def summarize_levels(plan: Any, records: Sequence[dict[str, Any]]) -> tuple[Leve
         success = sum(1 for r in recs if is_success(r["outcome"], moving))
         checks = Counter(r["proof_check"] for r in recs)
         out.append(LevelSummary(
-            index=lv.index, model=lv.model, radius_index=lv.radius_index, radius=lv.radius,
-            point=model, n=n,
+            index=lv.index, model=lv.model, point=model, n=n,
             converged=outcomes.get("converged", 0), success=success,
             p=success / n if n else math.nan, ci=clopper_pearson(success, n),
             outcomes={k: outcomes.get(k, 0) for k in CAMPAIGN_OUTCOMES},
@@ -178,8 +177,7 @@ def summarize_levels(plan: Any, records: Sequence[dict[str, Any]]) -> tuple[Leve
                                    if r["min_pair_distance"] is not None), default=None),
             ball_limit=cert.limit if cert.holds else None,
             radius_paper=cert.radius_paper, radius_sharpened=cert.radius_sharpened,
-            implementation=lv.implementation,
-            ultimate_error=percentiles([r["ultimate_error"] for r in recs])))
+            level=lv, ultimate_error=percentiles([r["ultimate_error"] for r in recs])))
     return tuple(out)
 
 

@@ -14,8 +14,11 @@ parts of a point's or a level's label in the summary, the report and the figures
 axis* (``kind = "model"``: gains, speeds, parameters) sets fields of a
 :class:`~bearingcert.campaigns.plan.ModelPoint`; the models are the product of the model
 axes, the first registered varying fastest. A *level axis* (``kind = "level"``: the radii,
-the implementation levels) splits a model's samples into levels. An override inherits its
-base method's docstring (its parameters documented once).
+the implementation levels) sets fields of a :class:`~bearingcert.campaigns.plan.Level`: a
+model's levels are the product of the level axes' values (:meth:`Axis.level_values`, the
+first registered varying fastest), and each axis may split the model's samples among its
+values (:meth:`Axis.share`: the radii do). An override inherits its base method's docstring
+(its parameters documented once).
 """
 
 from __future__ import annotations
@@ -152,11 +155,17 @@ class Axis:
         when the axis is registered.
     kind : str
         ``model`` (it sets :class:`~bearingcert.campaigns.plan.ModelPoint` fields) or
-        ``level`` (it splits a model's samples into levels).
+        ``level`` (it sets :class:`~bearingcert.campaigns.plan.Level` fields: a model's
+        levels are the level axes' product).
     columns : tuple of Column
         The record columns it adds.
     fields : tuple of str
-        The :class:`~bearingcert.campaigns.plan.ModelPoint` fields a model axis sets.
+        The :class:`~bearingcert.campaigns.plan.ModelPoint` fields a model axis sets, or the
+        :class:`~bearingcert.campaigns.plan.Level` fields a level axis sets.
+    level_slot : str
+        Where a level axis's fields go in a level's plain data: ``start`` after the level's
+        ``model``, ``end`` after its own data (the layout of the first campaigns: the radii
+        ``start``, the implementation level ``end``).
     affects_proof : bool
         A model axis whose value changes the start-independent proof (the proof is
         shared by the models that agree on every such axis).
@@ -167,6 +176,7 @@ class Axis:
     kind: str = "model"
     columns: tuple[Column, ...] = ()
     fields: tuple[str, ...] = ()
+    level_slot: str = "end"
     affects_proof: bool = False
     cli_options: tuple[CliOption, ...] = ()
 
@@ -242,13 +252,72 @@ class Axis:
         """
         return [{}]
 
+    def plan_levels(self, formation: Any, options: Any, settings: Any,
+                    reference: float) -> Any:
+        """A level axis's levels in the plan (what :meth:`hash_part` and
+        :meth:`level_values` receive).
+
+        Parameters
+        ----------
+        formation : Formation
+            The formation.
+        options : CampaignSpec
+            The resolved options.
+        settings : SimulationSettings
+            The campaign's settings.
+        reference : float
+            The radius the automatic radii are scaled to.
+
+        Returns
+        -------
+        object
+        """
+        return ()
+
+    def level_values(self, options: Any, levels: Any) -> list[dict[str, Any]]:
+        """A level axis's values at every model: each the :class:`Level` fields it sets
+        (:attr:`fields`).
+
+        Parameters
+        ----------
+        options : CampaignSpec
+            The resolved options.
+        levels : object
+            The axis's levels in the plan (:meth:`plan_levels`).
+
+        Returns
+        -------
+        list of dict
+        """
+        return [{}]
+
+    def share(self, samples: int, index: int, count: int) -> int:
+        """A level axis's share of a cell's samples at its ``index``-th value (by default all
+        of them: every value gets the samples).
+
+        Parameters
+        ----------
+        samples : int
+            The samples of the cell (per model, and per value of the axes registered later).
+        index : int
+            The value's index (:meth:`level_values`).
+        count : int
+            The number of values.
+
+        Returns
+        -------
+        int
+        """
+        return samples
+
     def from_data(self, model: dict[str, Any]) -> dict[str, Any]:
-        """A model axis's value (its :attr:`fields`) read from a model's plain data.
+        """An axis's value (its :attr:`fields`) read from a model's or a level's plain data.
 
         Parameters
         ----------
         model : dict
-            :meth:`ModelPoint.to_dict`'s data (``campaign-plan.json``'s ``models``).
+            :meth:`ModelPoint.to_dict`'s data (``campaign-plan.json``'s ``models``), or
+            :meth:`Level.to_dict`'s for a level axis.
 
         Returns
         -------
@@ -257,8 +326,9 @@ class Axis:
         return {f: model[f] for f in self.fields}
 
     def to_data(self, value: dict[str, Any]) -> dict[str, Any]:
-        """A model axis's value as plain data: its part of :meth:`ModelPoint.to_dict` (and so
-        of ``campaign-plan.json``, the plan's ``config_hash`` and every batch's task).
+        """An axis's value as plain data: its part of :meth:`ModelPoint.to_dict` (and so
+        of ``campaign-plan.json``, the plan's ``config_hash`` and every batch's task), or of
+        :meth:`Level.to_dict` for a level axis.
 
         Parameters
         ----------

@@ -153,6 +153,7 @@ class ImplementationAxis(Axis):
         "delayed, saturated): every level runs the sampled-data loop; null: the continuous "
         "law.")),)
     kind = "level"
+    fields = ("implementation",)
     columns = (Column("implementation", "int32"), Column("period", "float64"),
                Column("noise", "float64"), Column("bias", "float64"),
                Column("delay", "int32"), Column("saturation", "float64"),
@@ -275,6 +276,16 @@ class ImplementationAxis(Axis):
         with_continuous = not levels or bool(options.implementation.continuous)
         return ((None,) if with_continuous else ()) + tuple(levels)
 
+    def plan_levels(self, formation: Any, options: Any, settings: Any,
+                    reference: float) -> tuple[Any, ...]:
+        # The implementation levels (:meth:`levels`).
+        return self.levels(formation, options, settings)
+
+    def level_values(self, options: Any, levels: Any) -> list[dict[str, Any]]:
+        # ``implementation``: the level's index, or None for the continuous law (:meth:`cells`).
+        return [{"implementation": None if c is None else c.index}
+                for c in self.cells(options, levels)]
+
     def hash_part(self, values: Any) -> dict[str, Any]:
         # ``implementations``: the levels as plain data.
         return {"implementations": [lv.to_dict() for lv in values]}
@@ -282,9 +293,10 @@ class ImplementationAxis(Axis):
     def job_fields(self, plan: Any, level: Any) -> tuple[dict[str, Any], str]:
         # ``implementation``: the level's controller (None: continuous); one simulator per
         # model and level
-        if level.implementation is None:
+        index = level.value(self)["implementation"]
+        if index is None:
             return {"implementation": None}, ""
-        impl = plan.implementations[level.implementation].to_dict()
+        impl = plan.implementations[index].to_dict()
         return {"implementation": impl}, f":sampled-{impl['index']}"
 
     def record(self, job: dict[str, Any], sample: dict[str, Any]) -> dict[str, Any]:

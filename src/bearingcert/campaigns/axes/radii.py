@@ -1,5 +1,6 @@
 """The radii axis: the start's distance ``||e(0)||`` of each level (``campaign: radii:``,
-``levels``, ``max_radius_factor``; ``--radii``, ``--radius``)."""
+``levels``, ``max_radius_factor``; ``--radii``, ``--radius``); a model's samples are spread
+over the radii (:func:`~bearingcert.campaigns.sampling.samples_per_radius`)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from typing import Annotated, Any
 from pydantic import Field
 
 from bearingcert.campaigns.axes.base import Axis, CliOption, Column, parse_floats
-from bearingcert.campaigns.sampling import default_radii
+from bearingcert.campaigns.sampling import default_radii, samples_per_radius
 from bearingcert.errors import ArgumentError
 from bearingcert.model.spec import CampaignField, PositiveFloat
 
@@ -31,6 +32,8 @@ class RadiiAxis(Axis):
             default=2.0, description="The automatic radii reach this multiple of the certified "
             "radius (the geometric limit when nothing is certified)."), after="levels"))
     kind = "level"
+    fields = ("radius_index", "radius")
+    level_slot = "start"
     columns = (Column("radius_index", "int32", "start"), Column("radius", "float64", "start"))
     cli_options = (
         CliOption("radii", str | None, "Radii ||e(0)||, comma separated (default: 8 up to twice "
@@ -75,6 +78,19 @@ class RadiiAxis(Axis):
         # at most one automatic radius per sample
         return tuple(default_radii(reference, min(options.levels, options.samples),
                                    options.max_radius_factor))
+
+    def plan_levels(self, formation: Any, options: Any, settings: Any,
+                    reference: float) -> tuple[float, ...]:
+        # The radii (:meth:`radii`).
+        return self.radii(options, reference)
+
+    def level_values(self, options: Any, levels: Any) -> list[dict[str, Any]]:
+        # ``radius_index`` and ``radius`` of every radius.
+        return [{"radius_index": k, "radius": r} for k, r in enumerate(levels)]
+
+    def share(self, samples: int, index: int, count: int) -> int:
+        # ``samples`` spread over the radii, the first getting one more.
+        return samples_per_radius(samples, count)[index]
 
     def record(self, job: dict[str, Any], sample: dict[str, Any]) -> dict[str, Any]:
         level = job["level"]
