@@ -457,3 +457,34 @@ def test_a_level_axis_defined_outside_the_package_runs_a_campaign(replica, tmp_p
                                                         for lv in plain_levels]
     assert [x["final_error"] for x in one.records] == [x["final_error"] for x in first] == [
         x["final_error"] for x in plain.records]
+
+
+def test_a_campaign_section_loads_the_axes_alone(tmp_path):
+    """A spec's ``campaign:`` section needs the axes' keys: loading it imports
+    ``campaigns.axes`` and not the campaign machinery (the package re-exports lazily); every
+    name of the package's ``__all__`` still imports from it, and then is the module's own."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = _toy_spec(tmp_path / "square.yaml", samples=4)
+    code = (
+        "import json, sys\n"
+        "from bearingcert.model import load_formation\n"
+        f"assert load_formation({str(path)!r}).spec.campaign.samples == 4\n"
+        "before = sorted(m for m in sys.modules if m.startswith('bearingcert.campaigns'))\n"
+        "print(json.dumps([before, 'dask' in sys.modules, 'pyarrow' in sys.modules]))\n"
+        "import bearingcert.campaigns as c, bearingcert.campaigns.api as api\n"
+        "from bearingcert.campaigns.result import WorstCase\n"
+        "for name in c.__all__:\n"
+        "    exec(f'from bearingcert.campaigns import {name}')\n"
+        "assert c.campaign is api.campaign and c.WorstCase is WorstCase\n")
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.returncode == 0, out.stderr
+    modules, dask, arrow = json.loads(out.stdout.splitlines()[0])
+    assert "bearingcert.campaigns.axes" in modules
+    assert not {"bearingcert.campaigns.api", "bearingcert.campaigns.plan"} & set(modules)
+    assert (dask, arrow) == (False, False)

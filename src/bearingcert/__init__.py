@@ -20,6 +20,7 @@ from bearingcert.errors import (
     SpecError,
     SpecFileError,
 )
+from bearingcert.lazy import lazy_exports as _lazy_exports
 
 #: Public names re-exported lazily from the spec, analysis, simulation, certificate
 #: and design layers (importing them pulls in sympy, SciPy, pydantic, cvxpy, CasADi
@@ -62,22 +63,7 @@ _LAZY = {
 }
 
 
-def __getattr__(name: str):
-    """Import the lazily re-exported names on first use (PEP 562)."""
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'bearingcert' has no attribute {name!r}")
-    import importlib
-
-    imported = importlib.import_module(module)
-    value = imported if module == f"{__name__}.{name}" else getattr(imported, name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    """List the module's names, the lazy ones included."""
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY, globals())
 
 
 try:

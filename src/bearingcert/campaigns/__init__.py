@@ -18,19 +18,23 @@ Modules: :mod:`~bearingcert.campaigns.spec` (options),
 :mod:`~bearingcert.campaigns.api`.
 """
 
-from __future__ import annotations
+from bearingcert.lazy import lazy_exports as _lazy_exports
 
-from bearingcert.campaigns.api import campaign, campaign_dir, replay
-from bearingcert.campaigns.result import CampaignResult, LevelSummary, ReplayResult, WorstCase
-from bearingcert.campaigns.spec import resolve_campaign
+#: The public names, re-exported lazily from their modules (importing them pulls in Dask,
+#: pyarrow and the proofs, so that ``bearingcert.campaigns.axes``, which a spec's
+#: ``campaign:`` section needs, loads the axes alone).
+_LAZY = {
+    "campaign": "bearingcert.campaigns.api",
+    "campaign_dir": "bearingcert.campaigns.api",
+    "replay": "bearingcert.campaigns.api",
+    "resolve_campaign": "bearingcert.campaigns.spec",
+    "CampaignResult": "bearingcert.campaigns.result",
+    "LevelSummary": "bearingcert.campaigns.result",
+    "ReplayResult": "bearingcert.campaigns.result",
+    "WorstCase": "bearingcert.campaigns.result",
+}
 
-__all__ = [
-    "campaign",
-    "campaign_dir",
-    "replay",
-    "resolve_campaign",
-    "CampaignResult",
-    "LevelSummary",
-    "ReplayResult",
-    "WorstCase",
-]
+
+__getattr__, __dir__ = _lazy_exports(__name__, _LAZY, globals())
+
+__all__ = [*_LAZY]
