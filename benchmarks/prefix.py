@@ -14,13 +14,13 @@ machine (``PYTHONPATH=src``; wall times vary with its load, by 3x between runs):
 
     case                         T   reached  steps     width enclose s  verdict
     triangle-far             0.122     0.122    152  1.04e-07      0.37  CERTIFIED
-    triangle (3.5, 2.5)     0.2145    0.2145   1115  1.62e-05      6.27  CERTIFIED
-    paper-case1              1.366    0.2361   1590  8.60e-02     17.6   not certified
+    triangle (3.5, 2.5)     0.2145    0.2145   1115  1.63e-05      4.35  CERTIFIED
+    paper-case1              1.366    0.2360   1589  9.40e-02     14.1   not certified
     bipyramid-3d             0.062  0.001619    889  1.17e-07      6.16  not certified
 
-With 16 linear pieces per step first in the normal coordinate's comparison (docs/theory.md
-16.9; was 1 first: the triangle 1212 steps, width 9.99e-05; paper-case1 stopped at 0.2197, its
-second onset, which it now passes, stopping at 0.2361 before its third).
+With the normal coordinate's comparison taking as many linear pieces per step as its loss
+needs (docs/theory.md 16.9; was 1 first: the triangle 1212 steps, width 9.99e-05; paper-case1
+stopped at 0.2197, its second onset, which it now passes, stopping at 0.2360 before its third).
 
 Before 16.6: triangle-far 386 steps (width 9.4e-5), the triangle from (3.5, 2.5) 2225 steps
 (6.3e-4), paper-case1 stopped on the attempt budget (3000) at 0.2154 (its steps followed the

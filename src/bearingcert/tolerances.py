@@ -52,6 +52,7 @@ __all__ = [
     "PREFIX_CONTROL_STEP",
     "PREFIX_CRAWL",
     "PREFIX_SLIDING_XI",
+    "PREFIX_NORMAL_SPREAD",
     "LEADER_ENUMERATION_MAX",
     "LEADER_DENSE_MAX",
     "LEADER_BATCH_BYTES",
@@ -217,6 +218,11 @@ PREFIX_CRAWL = (300, 100.0)
 #: normal coordinate and a scalar nonlinear comparison (the sliding-aware step, docs/theory.md
 #: section 16.5): a choice of coordinates, never a proof step (every choice is checked).
 PREFIX_SLIDING_XI = 0.05
+#: The normal coordinate's upper and lower functions (docs/theory.md 16.9) take the fewest
+#: linear pieces per step (1, 4 or 16) whose estimated loss to the pieces' slopes (first
+#: order in the step) is within this fraction of the bounds' spread at the step's start: a
+#: choice of tightness, never a proof step.
+PREFIX_NORMAL_SPREAD = 0.0001
 #: Effort (seconds of the thread's CPU time, not wall time: a loaded machine does not move where
 #: it binds) of one validated transient; when spent it stops and says where ("not proven"): a
 #: safety net, the attempt budget and the crawl rule bind first on every shipped formation.

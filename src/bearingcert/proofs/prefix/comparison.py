@@ -23,11 +23,12 @@ from bearingcert.proofs.prefix.steps import upper
 __all__ = ["w_of_sine", "tangential_gain", "own_rate", "slope_gap", "normal_upper",
            "normal_lower"]
 
-#: Substep counts tried by the scalar comparison (a piecewise linear bound per step), in this
-#: order. Each piece's slope covers the rate over the whole piece, so a bound loses about the
-#: rate's change along a piece times its length: an error of first order in the step, 1/n of
-#: it with n pieces; hence 16 first (docs/theory.md 16.9, measured there).
-_SUBSTEPS = (16, 64, 4, 1)
+#: Substep counts of the scalar comparison (a piecewise linear bound per step): each piece's
+#: slope covers the rate over the whole piece, so a bound loses about the rate's change along a
+#: piece times its length, an error of first order in the step, 1/n of it with n pieces; the
+#: fewest of the first three within the caller's tolerance are tried first, then more (64 the
+#: last resort), then fewer (docs/theory.md 16.9).
+_SUBSTEPS = (1, 4, 16, 64)
 #: Pieces the segment of one substep is cut into for the ball sup of the right side.
 _PIECES = 6
 
@@ -154,8 +155,8 @@ def slope_gap(V0: float, V1: float, hs: arb, rate) -> float:
     return gap if math.isfinite(gap) else math.inf
 
 
-def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb: arb
-                 ) -> tuple | None:
+def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb: arb,
+                 tol: float = 0.0) -> tuple | None:
     """A proven upper function of ``nu`` on one step: ``(end value, max, min, nodes)`` or None.
 
     ``V`` is piecewise linear on ``n`` equal substeps with ``V(t0) = v0 >= nu(t0)`` and on
@@ -178,6 +179,11 @@ def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb
         1 (leader end) or 2 (two followers).
     hb : flint.arb
         The exact step length.
+    tol : float
+        What the bound may lose on the step to its pieces' slopes (a choice, never a proof
+        step): a piece's slope covers the rate over the whole piece, so it loses about the
+        rate's change along it times its length, ``|d rate| h / n`` with ``n`` pieces. The
+        fewest pieces whose float estimate is within ``tol`` are tried first (0: the most).
 
     Returns
     -------
@@ -192,7 +198,8 @@ def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb
     def rate(v: arb) -> arb:
         return own_rate(v, u, c, a, eps, m) + Gu
 
-    for n in _SUBSTEPS:
+    phi = lambda v: _phi_float(v, uf, cf, af, ef, m, Gf)  # noqa: E731
+    for n in _substep_order(v0, float(hb.mid()), phi, uf, tol):
         hs = hb / n
         hsf = float(hs.mid())
         V = [float(v0)]
@@ -218,8 +225,8 @@ def normal_upper(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb
     return None
 
 
-def normal_lower(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb: arb
-                 ) -> tuple | None:
+def normal_lower(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb: arb,
+                 tol: float = 0.0) -> tuple | None:
     """A proven lower function: ``(end value, max, min, nodes)`` or None.
 
     The right side is odd in ``nu`` (``own_rate(-v) = -own_rate(v)``), so ``-nu`` solves the
@@ -239,17 +246,29 @@ def normal_lower(v0: float, G: arb, u: arb, c: arb, a: arb, eps: arb, m: int, hb
         1 or 2.
     hb : flint.arb
         The exact step length.
+    tol : float
+        As in :func:`normal_upper`.
 
     Returns
     -------
     tuple or None
         As :func:`normal_upper`'s (nodes of the lower function).
     """
-    got = normal_upper(-v0, -G, u, c, a, eps, m, hb)
+    got = normal_upper(-v0, -G, u, c, a, eps, m, hb, tol)
     if got is None:
         return None
     end, hi, lo, nodes = got
     return -end, -lo, -hi, [-v for v in nodes]
+
+
+def _substep_order(v0: float, h: float, phi, u: float, tol: float) -> tuple[int, ...]:
+    """The piece counts to try: the fewest (up to 16) whose estimated loss is within ``tol``
+    first, then more, then fewer (16 first when the estimate fails)."""
+    end = _guess(v0, h, phi, u)
+    change = abs(phi(end) - phi(v0)) if end is not None else math.inf
+    k = next((i for i, n in enumerate(_SUBSTEPS[:-1]) if change * h / n <= tol),
+             len(_SUBSTEPS) - 2)
+    return _SUBSTEPS[k:] + _SUBSTEPS[:k][::-1]
 
 
 def _guess(V0: float, h: float, phi, u: float) -> float | None:

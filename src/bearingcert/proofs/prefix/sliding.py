@@ -38,6 +38,7 @@ from bearingcert.proofs.prefix.field import ClosedLoopField
 from bearingcert.proofs.prefix.jets import NotEnclosable, arb_hull
 from bearingcert.proofs.prefix.steps import (centre_defect, edge_lower, eigenbasis,
                                              supersolution, upper)
+from bearingcert.tolerances import PREFIX_NORMAL_SPREAD
 from bearingcert.types import FloatArray
 
 __all__ = ["SlidingEdge", "MixedFrame", "sliding_edges", "mixed_step", "to_mixed", "mixed_error",
@@ -386,8 +387,10 @@ def mixed_step(fld: ClosedLoopField, mf: MixedFrame, E0: FloatArray, lo0: FloatA
                             acc[d] += coef * sign * forces[q][d]
             Gk = sum((e.n[d] * acc[d] for d in range(p)), arb(0))
             try:
-                up = normal_upper(float(hi0[k]), Gk, u[k], c, a, eps, e.m, hb)
-                dn = normal_lower(float(lo0[k]), Gk, u[k], c, a, eps, e.m, hb)
+                # each bound may lose a fraction of the bounds' spread to its pieces' slopes
+                tol = PREFIX_NORMAL_SPREAD * float(spread[k])
+                up = normal_upper(float(hi0[k]), Gk, u[k], c, a, eps, e.m, hb, tol)
+                dn = normal_lower(float(lo0[k]), Gk, u[k], c, a, eps, e.m, hb, tol)
             except (NotEnclosable, ZeroDivisionError):
                 return None
             if up is None or dn is None:
