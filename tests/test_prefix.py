@@ -560,3 +560,29 @@ def test_a_crawling_enclosure_stops_on_its_attempts_not_the_clock(monkeypatch):
     assert not runs[0].complete and runs[0].steps == runs[1].steps == 20
     assert runs[0].stopped_at == runs[1].stopped_at == runs[0].reached
     assert "more than 1 times its whole budget of 40 attempts" in runs[0].reason
+
+
+def test_the_memo_never_answers_for_a_freed_balls_data():
+    """CI twice: bipyramid-3d certified in one process after other tests stopped its transient
+    at another time than a fresh process did. The memo's key holds ``id(pattern.data)``; once
+    that data was freed, another pattern's data could take its address and get the old answer.
+    The entry now keeps the data alive, so no later pattern's data has an id in the memo."""
+    import gc
+
+    import bearingcert.proofs.prefix.certificate as pc
+
+    f = load_formation("triangle-far")
+    pc._MEMO.clear()
+    first = pattern_certificate(f, LAMBDA)
+    prefix_certificate(f, first, a=1.0, b=10.0, eps=1e-6, max_step=2e-3)
+    held = {key[-1] for key in pc._MEMO}
+    # the invariant: every id in a key is the id of an object the memo itself keeps alive
+    assert held and all(isinstance(v, tuple) and id(v[0]) == key[-1]
+                        for key, v in pc._MEMO.items())
+    del first
+    gc.collect()
+    for _ in range(30):
+        again = pattern_certificate(f, LAMBDA)
+        assert id(again.data) not in held
+        del again
+    pc._MEMO.clear()

@@ -281,7 +281,7 @@ def prefix_certificate(
            formation.moving_leaders, float(a), float(b), float(eps), float(time_budget),
            float(max_step), pattern.radius, pattern.kappa0, id(pattern.data))
     if key in _MEMO:  # the same start, system and ball (a certify and its report, tests)
-        return _MEMO[key]
+        return _MEMO[key][1]
     # the transient's own budget, never beyond an enclosing search deadline (a caller's
     # limit of effort: the fuzz of issue 18 runs cases under a few seconds)
     left = search_time_left()
@@ -301,12 +301,14 @@ def prefix_certificate(
                                        f"{' '.join(str(err).split())[:160]}")
     if len(_MEMO) > 64:
         _MEMO.clear()
-    _MEMO[key] = out
+    # the entry keeps the ball's data alive: its id() in the key cannot be reused by another
+    # pattern's data while the entry lives (a stale hit once the first had been freed)
+    _MEMO[key] = (pattern.data, out)
     return out
 
 
 #: Results per (spec sha256, gains, eps, settings, ball): the enclosure is deterministic.
-_MEMO: dict[tuple, PrefixCertificate] = {}
+_MEMO: dict[tuple, tuple[Any, PrefixCertificate]] = {}
 
 
 def _prefix_certificate(formation: Formation, pattern: PatternCertificate,
