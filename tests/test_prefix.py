@@ -487,6 +487,8 @@ def test_the_transient_keeps_to_an_enclosing_search_deadline():
     pc._MEMO.clear()
     with search_time_budget(0.3):
         c = prefix_certificate(f, pat, a=f.gains[0], b=f.gains[1], eps=1e-6)
+    # where a time budget stopped it depends on the machine: never kept for the next caller
+    assert not pc._MEMO
     pc._MEMO.clear()
     assert not c.holds
     assert "budget" in c.reason

@@ -286,10 +286,13 @@ def prefix_certificate(
     # limit of effort: the fuzz of issue 18 runs cases under a few seconds)
     left = search_time_left()
     budget = min(float(time_budget), left) if math.isfinite(left) else float(time_budget)
+    timed = False
     try:
         out = _prefix_certificate(formation, pattern, got, a=a, b=b, eps=eps,
                                   time_budget=budget, max_step=max_step)
+        timed = out.enclosure is not None and out.enclosure.out_of_time
     except _OutOfTime:
+        timed = True
         out = PrefixCertificate(holds=False, attempted=True,
                                 reason=f"not proven: the numerical trajectory that chooses T did "
                                        f"not finish within the budget ({budget:.3g} s)")
@@ -299,6 +302,8 @@ def prefix_certificate(
         out = PrefixCertificate(holds=False, attempted=True,
                                 reason=f"not proven: {type(err).__name__}: "
                                        f"{' '.join(str(err).split())[:160]}")
+    if timed:  # where a time budget stopped it depends on the machine and the caller's deadline
+        return out
     if len(_MEMO) > 64:
         _MEMO.clear()
     # the entry keeps the ball's data alive: its id() in the key cannot be reused by another

@@ -87,6 +87,8 @@ class PrefixEnclosure:
         :data:`PREFIX_METHOD`.
     sliding_tries : int
         Step attempts made in sliding coordinates (0: the run was the plain step alone).
+    out_of_time : bool
+        It stopped on its time budget (where, then, depends on the machine; never memoised).
     """
 
     T: float
@@ -105,6 +107,7 @@ class PrefixEnclosure:
     seconds: float
     method: str = PREFIX_METHOD
     sliding_tries: int = 0
+    out_of_time: bool = False
     centres: FloatArray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
     @property
@@ -254,6 +257,7 @@ def enclose_transient(
     reason = ""
     stopped: float | None = None
     width_now = float(np.max(hi0 - lo0)) if N else 0.0
+    out_of_time = False
     history = [0.0]  # t0 at every attempt: the crawl rule below reads only these
     while t0 < T:
         if steps + rejected >= max_attempts:
@@ -265,10 +269,11 @@ def enclose_transient(
             break
         if search_clock() - effort > time_budget:
             stopped, reason = t0, f"budget spent ({time_budget:.0f} s) at t = {t0:.4g}"
+            out_of_time = True
             break
         got = centre.after(t0, h)
         if got is None:
-            spent = search_clock() - effort > time_budget
+            spent = out_of_time = search_clock() - effort > time_budget
             stopped, reason = t0, (f"budget spent ({time_budget:.3g} s) at t = {t0:.4g}" if spent
                                    else f"the numerical centre stopped at t = {t0:.4g}")
             break
@@ -364,7 +369,7 @@ def enclose_transient(
         T=float(T), reached=float(reached), stopped_at=stopped, reason=reason, steps=steps,
         rejected=rejected, times=np.array(times), lo=np.array(los), hi=np.array(his),
         tube_lo=np.array(tlo).reshape(-1, N), tube_hi=np.array(thi).reshape(-1, N),
-        min_edge=float(min_edge), width_at_end=width,
+        min_edge=float(min_edge), width_at_end=width, out_of_time=out_of_time,
         seconds=time.perf_counter() - started, sliding_tries=tries, centres=np.array(centres))
 
 
